@@ -1,0 +1,26 @@
+// `vobj about`: build configuration, so bug reports say what was running.
+#include <omp.h>
+
+#include <cstdio>
+#include <glm/glm.hpp>
+
+#include "command.h"
+#include "vobj/core/parallel.h"
+
+namespace {
+vobj::cli::Registrar reg{"about", "Print version, build options and thread count", [](CLI::App&) {
+                           return [] {
+                             std::printf("vobj %s\n", VOBJ_VERSION);
+                             std::printf("threads: %d (of %d processors)\n", vobj::defaultThreadCount(),
+                                         omp_get_num_procs());
+                             std::printf("GLM %d, OpenMP %d\n", GLM_VERSION, _OPENMP);
+#ifdef VOBJ_HAVE_IO
+                             std::printf("io: yes\n");
+#endif
+#ifdef VOBJ_HAVE_RENDER
+                             std::printf("render: yes\n");
+#endif
+                             return 0;
+                           };
+                         }};
+}  // namespace

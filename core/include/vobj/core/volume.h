@@ -1,0 +1,111 @@
+#pragma once
+// A voxel grid in patient space: the unit every loader produces and every renderer consumes.
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "vobj/core/affine.h"
+
+namespace vobj {
+
+enum class VoxelType : std::uint8_t { UInt8, Int16, UInt16, Float32 };
+std::size_t voxelSize(VoxelType t);
+const char* toString(VoxelType t);
+
+template <class T>
+constexpr VoxelType voxelTypeOf();
+template <> constexpr VoxelType voxelTypeOf<std::uint8_t>() { return VoxelType::UInt8; }
+template <> constexpr VoxelType voxelTypeOf<std::int16_t>() { return VoxelType::Int16; }
+template <> constexpr VoxelType voxelTypeOf<std::uint16_t>() { return VoxelType::UInt16; }
+template <> constexpr VoxelType voxelTypeOf<float>() { return VoxelType::Float32; }
+
+// What a loader knows about where a volume came from and what its values mean.
+struct VolumeMetadata {
+  std::string modality;             // DICOM Modality: CT, PT, MR, ... ("" when unknown)
+  std::string frameOfReferenceUid;  // volumes sharing it are already aligned
+  std::string studyInstanceUid;
+  std::string seriesInstanceUid;
+  std::string seriesDescription;
+  std::string sourcePath;  // file or folder it was read from
+  std::string valueUnit;   // unit of value(): "HU", "BQML", "PROPCNTS", "" ...
+  int timeIndex = 0;       // position in a time series, 0 for a static volume
+  int timeCount = 1;       // number of time points in its series
+  std::optional<double> timeValueMs;  // trigger time or acquisition time offset, when known
+  std::optional<double> suvFactor;    // value() * suvFactor = body-weight SUV (g/ml)
+  std::string suvReason;              // why there is no SUV factor, when there is none
+  bool monochrome1 = false;           // display inverted (values are not changed)
+  std::vector<std::string> warnings;  // geometry and value caveats found while loading
+};
+
+// Voxels stored as `type` with physical value = stored * rescaleSlope + rescaleIntercept.
+// Index (i, j, k) -> i + nx * (j + ny * k), 64-bit. Voxel centres sit at integer indices;
+// worldFromVoxel maps index space to patient LPS millimetres and may be any invertible affine
+// (oblique, anisotropic, sheared for gantry tilt).
+class Volume {
+ public:
+  // Allocates zeroed voxels. Throws GeometryError for non-positive dimensions, more than
+  // maxVoxels voxels, or a non-invertible worldFromVoxel.
+  Volume(glm::ivec3 dims, VoxelType type, const dmat4& worldFromVoxel);
+
+  static constexpr std::int64_t maxVoxels = std::int64_t(1) << 34;
+
+  glm::ivec3 dims() const { return dims_; }
+  VoxelType type() const { return type_; }
+  std::int64_t voxelCount() const { return std::int64_t(dims_.x) * dims_.y * dims_.z; }
+  std::size_t byteSize() const { return bytes_.size(); }
+
+  std::size_t index(int i, int j, int k) const {
+    return std::size_t(i) + std::size_t(dims_.x) * (std::size_t(j) + std::size_t(dims_.y) * std::size_t(k));
+  }
+  bool contains(int i, int j, int k) const {
+    return i >= 0 && j >= 0 && k >= 0 && i < dims_.x && j < dims_.y && k < dims_.z;
+  }
+
+  // Typed access; throws ArgumentError when T does not match type().
+  template <class T>
+  std::span<T> voxels() {
+    checkType(voxelTypeOf<T>());
+    return {reinterpret_cast<T*>(bytes_.data()), std::size_t(voxelCount())};
+  }
+  template <class T>
+  std::span<const T> voxels() const {
+    checkType(voxelTypeOf<T>());
+    return {reinterpret_cast<const T*>(bytes_.data()), std::size_t(voxelCount())};
+  }
+  std::span<std::byte> rawBytes() { return bytes_; }
+  std::span<const std::byte> rawBytes() const { return bytes_; }
+
+  double storedValue(std::size_t index) const;
+  void setStoredValue(std::size_t index, double v);  // clamps and rounds to the stored type
+  // Physical value (stored * slope + intercept).
+  double value(int i, int j, int k) const { return storedValue(index(i, j, k)) * rescaleSlope + rescaleIntercept; }
+
+  double rescaleSlope = 1.0;
+  double rescaleIntercept = 0.0;
+
+  const dmat4& worldFromVoxel() const { return worldFromVoxel_; }
+  const dmat4& voxelFromWorld() const { return voxelFromWorld_; }
+  void setWorldFromVoxel(const dmat4& m);  // throws GeometryError when not invertible
+  dvec3 worldPosition(const dvec3& ijk) const { return transformPoint(worldFromVoxel_, ijk); }
+  dvec3 spacing() const { return columnLengths(worldFromVoxel_); }
+
+  // Min and max physical value; NaN voxels are ignored (both NaN when every voxel is NaN).
+  std::pair<double, double> valueRange() const;
+
+  VolumeMetadata metadata;
+
+ private:
+  void checkType(VoxelType t) const;
+  glm::ivec3 dims_;
+  VoxelType type_;
+  dmat4 worldFromVoxel_;
+  dmat4 voxelFromWorld_;
+  std::vector<std::byte> bytes_;
+};
+
+}  // namespace vobj

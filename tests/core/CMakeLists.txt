@@ -1,0 +1,3 @@
+vobj_add_test(test_core
+  SOURCES test_affine.cpp test_volume.cpp test_error.cpp test_parallel.cpp
+  LIBS vobj::core)
