@@ -1,0 +1,10 @@
+# vobj::io: DICOM through DCMTK, NIfTI and JPEG 2000 through ITK. ITK headers stay in .cpp files.
+find_package(DCMTK REQUIRED)
+find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONIFTI ITKIOGDCM ITKIOMeta)
+include(${ITK_USE_FILE})
+file(GLOB VOBJ_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(vobj_io ${VOBJ_IO_SOURCES})
+add_library(vobj::io ALIAS vobj_io)
+target_include_directories(vobj_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(vobj_io PUBLIC vobj::core PRIVATE ${DCMTK_LIBRARIES} ${ITK_LIBRARIES} vobj::warnings)
+target_include_directories(vobj_io SYSTEM PRIVATE ${DCMTK_INCLUDE_DIRS})
