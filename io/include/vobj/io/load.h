@@ -1,0 +1,26 @@
+#pragma once
+// One entry point for every loader: a path in, volumes in patient LPS mm out.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vobj/core/volume.h"
+
+namespace vobj::io {
+
+struct LoadRequest {
+  std::string seriesUid;          // SeriesInstanceUID to pick; "" when the path holds one series
+  std::optional<int> timeIndex;   // one time point of a time series; all of them when empty
+};
+
+// Volumes at `path` (a NIfTI file, a DICOM file, a DICOMDIR or a folder), one per time point, in
+// time order. .nii / .nii.gz / .hdr go to readNifti; everything else is scanned as DICOM.
+// Throws IoError / DicomError (with path and tag) when nothing loadable is found or the request is
+// ambiguous (several series and no seriesUid: the message lists the series UIDs and descriptions).
+std::vector<Volume> load(const std::filesystem::path& path, const LoadRequest& request = {});
+
+// True for names the NIfTI reader takes (.nii, .nii.gz, .hdr), compared case-insensitively.
+bool isNiftiPath(const std::filesystem::path& path);
+
+}  // namespace vobj::io
