@@ -6,5 +6,5 @@ add_library(vobj_core
 add_library(vobj::core ALIAS vobj_core)
 target_include_directories(vobj_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vobj_core PUBLIC glm::glm OpenMP::OpenMP_CXX PRIVATE vobj::warnings)
-target_compile_definitions(vobj_core PUBLIC GLM_FORCE_XYZW_ONLY GLM_ENABLE_EXPERIMENTAL
+target_compile_definitions(vobj_core PUBLIC GLM_ENABLE_EXPERIMENTAL
                                             VOBJ_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,72 @@
+#pragma once
+// Transfer functions: a piecewise-linear map from physical value to colour and opacity, and its
+// baked form (TransferTable) that every renderer samples, so that all renderers classify
+// identically and empty-space skipping is conservative with respect to what is sampled.
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace vobj::render {
+
+struct TransferPoint {
+  float value = 0.0f;
+  glm::vec3 rgb{1.0f};
+  // Opacity of a layer one opacity unit thick (RenderSettings::opacityUnitMm): a slab of constant
+  // alpha a and thickness L transmits (1 - a)^(L / unit), whatever the step.
+  float alpha = 0.0f;
+};
+
+// Points sorted by value; outside [first, last] the end points' colour and opacity hold.
+// An empty function is fully transparent.
+class TransferFunction {
+ public:
+  TransferFunction() = default;
+  explicit TransferFunction(std::vector<TransferPoint> points);  // sorts; throws ArgumentError on NaN or alpha outside [0,1]
+  const std::vector<TransferPoint>& points() const { return points_; }
+  bool empty() const { return points_.empty(); }
+  glm::vec4 evaluate(float value) const;  // exact piecewise-linear rgb, alpha (uncorrected)
+  bool fullyTransparent() const;          // alpha is 0 everywhere
+
+ private:
+  std::vector<TransferPoint> points_;
+};
+
+// A TransferFunction baked for one step: `size` entries spanning [lo, hi], each holding rgb and the
+// step-corrected opacity 1 - (1 - alpha)^(stepMm / opacityUnitMm). Lookups interpolate linearly
+// between entries; values outside [lo, hi] clamp. maxAlpha() is conservative for that
+// interpolation: it is the largest corrected opacity lookup() can return for any value in range.
+class TransferTable {
+ public:
+  static constexpr int defaultSize = 4096;
+  TransferTable() = default;
+  TransferTable(const TransferFunction& tf, double stepMm, double opacityUnitMm, int size = defaultSize);
+
+  glm::vec4 lookup(float value) const {
+    if (size_ == 0) return glm::vec4(0.0f);
+    float x = (value - lo_) * scale_;
+    x = x > 0.0f ? x : 0.0f;  // also maps NaN to entry 0
+    const float last = float(size_ - 1);
+    x = x < last ? x : last;
+    int i = int(x);
+    i = i < size_ - 1 ? i : size_ - 2;
+    const float f = x - float(i);
+    const glm::vec4& a = entries_[i];
+    const glm::vec4& b = entries_[i + 1];
+    return a + (b - a) * f;
+  }
+  // Largest corrected alpha lookup() returns for a value in [lo, hi] (lo <= hi).
+  float maxAlpha(float lo, float hi) const;
+  bool fullyTransparent() const { return transparent_; }
+  float domainLo() const { return lo_; }
+  float domainHi() const { return hi_; }
+  int size() const { return size_; }
+
+ private:
+  int entryIndex(float value) const;  // floor of the table coordinate, clamped to [0, size-1]
+  std::vector<glm::vec4> entries_;
+  float lo_ = 0.0f, hi_ = 0.0f, scale_ = 0.0f;
+  int size_ = 0;
+  bool transparent_ = true;
+};
+
+}  // namespace vobj::render

@@ -1,0 +1,167 @@
+#include "vobj/render/kernels.h"
+
+#include <cmath>
+
+#include "vobj/core/error.h"
+
+namespace vobj::render {
+
+RayGenerator::RayGenerator(const Camera& c, int width, int height)
+    : projection_(c.projection), position_(c.position), width_(width), height_(height) {
+  if (width <= 0 || height <= 0) throw ArgumentError("image size must be positive");
+  const dvec3 f = c.target - c.position;
+  const double fl = glm::length(f);
+  if (!std::isfinite(fl) || fl <= 0.0) throw GeometryError("camera position equals its target or is not finite");
+  forward_ = f / fl;
+  const dvec3 r = glm::cross(forward_, c.up);
+  const double rl = glm::length(r);
+  if (!std::isfinite(rl) || rl < 1e-9 * std::max(1.0, glm::length(c.up)))
+    throw GeometryError("camera up vector is parallel to the view direction or not finite");
+  right_ = r / rl;
+  up_ = glm::cross(right_, forward_);
+  if (projection_ == Camera::Projection::Perspective) {
+    if (!(c.fovDegrees > 0.0 && c.fovDegrees < 180.0)) throw GeometryError("camera fov_degrees must be in (0, 180)");
+    halfHeight_ = std::tan(glm::radians(c.fovDegrees) * 0.5);
+  } else {
+    if (!(c.heightMm > 0.0) || !std::isfinite(c.heightMm)) throw GeometryError("camera height_mm must be positive");
+    halfHeight_ = c.heightMm * 0.5;
+  }
+  halfWidth_ = halfHeight_ * double(width) / double(height);
+}
+
+Ray RayGenerator::ray(int x, int y) const {
+  const double u = ((double(x) + 0.5) / double(width_) * 2.0 - 1.0) * halfWidth_;
+  const double v = (1.0 - (double(y) + 0.5) / double(height_) * 2.0) * halfHeight_;
+  if (projection_ == Camera::Projection::Perspective)
+    return {position_, glm::normalize(forward_ + u * right_ + v * up_)};
+  return {position_ + u * right_ + v * up_, forward_};
+}
+
+std::vector<PreparedObject> prepareObjects(const Scene& scene) {
+  std::vector<PreparedObject> out;
+  const RenderSettings& rs = scene.render;
+  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+    const VObject& obj = scene.objects[i];
+    if (!obj.visible || !obj.source) continue;
+    PreparedObject p;
+    p.object = &obj;
+    p.index = int(i);
+    p.volume = &obj.source->volume();
+    p.labels = obj.source->labels();
+    p.dims = p.volume->dims();
+    const dmat4 worldFromVoxel = obj.worldFromVoxel();
+    try {
+      p.voxelFromWorld = invertAffine(worldFromVoxel, "worldFromVoxel");
+    } catch (const GeometryError& e) {
+      throw GeometryError("object '" + obj.id + "': " + e.message());
+    }
+    p.gradientToWorld = glm::mat3(normalMatrix(worldFromVoxel));
+    p.rescaleSlope = float(p.volume->rescaleSlope);
+    p.rescaleIntercept = float(p.volume->rescaleIntercept);
+    p.shading = obj.shading;
+    const dmat4& objectFromVoxel = p.volume->worldFromVoxel();
+    const dmat3 a(objectFromVoxel);
+    const dvec3 b(objectFromVoxel[3]);
+    for (const ClipPlane& cp : obj.clipPlanes) {
+      const dvec3 n = glm::transpose(a) * cp.normal;
+      p.voxelClipPlanes.emplace_back(n, cp.offset - glm::dot(cp.normal, b));
+    }
+    p.regions.push_back({TransferTable(obj.transfer, rs.stepMm, rs.opacityUnitMm), obj.material});
+    int maxLabel = -1;
+    for (const Region& r : obj.regions) maxLabel = std::max(maxLabel, r.label);
+    p.regionOfLabel.assign(std::size_t(maxLabel + 1), 0);
+    for (const Region& r : obj.regions) {
+      if (r.label < 0) throw ArgumentError("object '" + obj.id + "': negative region label");
+      p.regionOfLabel[std::size_t(r.label)] = std::uint16_t(p.regions.size());
+      p.regions.push_back({TransferTable(r.transfer, rs.stepMm, rs.opacityUnitMm), r.material});
+    }
+    p.fullyTransparent = true;
+    for (const PreparedRegion& r : p.regions) p.fullyTransparent = p.fullyTransparent && r.table.fullyTransparent();
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+ObjectRay intersect(const PreparedObject& obj, const Ray& ray, double stepMm) {
+  ObjectRay r;
+  const dvec3 o = transformPoint(obj.voxelFromWorld, ray.origin);
+  const dvec3 d = transformVector(obj.voxelFromWorld, ray.direction);
+  r.origin = glm::vec3(o);
+  r.direction = glm::vec3(d);
+  double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
+  for (int axis = 0; axis < 3; ++axis) {
+    const double lo = -0.5, hi = double(obj.dims[axis]) - 0.5;
+    if (d[axis] == 0.0) {
+      if (o[axis] < lo || o[axis] > hi) return r;
+      continue;
+    }
+    double ta = (lo - o[axis]) / d[axis], tb = (hi - o[axis]) / d[axis];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  for (const glm::dvec4& plane : obj.voxelClipPlanes) {
+    const dvec3 n(plane);
+    const double nd = glm::dot(n, d), rhs = plane.w - glm::dot(n, o);
+    if (nd == 0.0) {
+      if (rhs < 0.0) return r;
+    } else if (nd > 0.0) {
+      t1 = std::min(t1, rhs / nd);
+    } else {
+      t0 = std::max(t0, rhs / nd);
+    }
+  }
+  if (!(t0 <= t1) || !std::isfinite(t0) || !std::isfinite(t1)) return r;
+  const double kf = std::ceil(t0 / stepMm), kl = std::floor(t1 / stepMm);
+  if (!(kf <= kl) || kl > 1e15) return r;
+  r.kFirst = std::int64_t(kf);
+  r.kLast = std::int64_t(kl);
+  return r;
+}
+
+int labelAt(const Volume& labels, const glm::vec3& p) {
+  const glm::ivec3 n = labels.dims();
+  const int i = std::clamp(int(std::floor(p.x + 0.5f)), 0, n.x - 1);
+  const int j = std::clamp(int(std::floor(p.y + 0.5f)), 0, n.y - 1);
+  const int k = std::clamp(int(std::floor(p.z + 0.5f)), 0, n.z - 1);
+  return int(labels.storedValue(labels.index(i, j, k)));
+}
+
+FrameLights FrameLights::from(const Scene& scene) {
+  FrameLights f;
+  for (const Light& l : scene.lights) {
+    FrameLights::L x;
+    x.headlight = l.type == Light::Type::Headlight;
+    if (!x.headlight) {
+      const double len = glm::length(l.direction);
+      if (!(len > 0.0) || !std::isfinite(len)) throw GeometryError("directional light needs a non-zero direction");
+      x.toLight = glm::vec3(-l.direction / len);
+    }
+    x.intensity = l.color * l.intensity;
+    f.lights.push_back(x);
+  }
+  return f;
+}
+
+glm::vec3 shade(const glm::vec3& rgb, const Material& m, const glm::vec3& g, const glm::vec3& toViewer,
+                const FrameLights& lights) {
+  const float len = glm::length(g);
+  glm::vec3 c = m.emissive + rgb * m.ambient;
+  if (!(len > 1e-6f)) {  // flat region: no orientation to shade
+    for (const auto& l : lights.lights) c += rgb * m.diffuse * l.intensity;
+    return c;
+  }
+  glm::vec3 n = g / len;
+  if (glm::dot(n, toViewer) < 0.0f) n = -n;
+  for (const auto& l : lights.lights) {
+    const glm::vec3 toLight = l.headlight ? toViewer : l.toLight;
+    const float ndl = std::max(0.0f, glm::dot(n, toLight));
+    const glm::vec3 h = glm::normalize(toLight + toViewer);
+    const float ndh = std::max(0.0f, glm::dot(n, h));
+    const float spec = ndh > 0.0f ? std::pow(ndh, m.shininess) : 0.0f;
+    c += (rgb * (m.diffuse * ndl) + glm::vec3(m.specular * spec)) * l.intensity;
+  }
+  return c;
+}
+
+}  // namespace vobj::render

@@ -1,0 +1,6 @@
+# One executable per test_*.cpp, so suites written in parallel do not break each other's build.
+file(GLOB VOBJ_RENDER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src ${VOBJ_RENDER_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  vobj_add_test(${name} SOURCES ${src} LIBS vobj::render)
+endforeach()
