@@ -1,0 +1,140 @@
+// Procedural volumes and scenes: known values, every voxel type, determinism.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "vobj/core/error.h"
+#include "vobj/render/kernels.h"
+#include "vobj/render/synthetic.h"
+
+using namespace vobj;
+using namespace vobj::render;
+
+namespace {
+const VoxelType kTypes[] = {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32};
+}
+
+TEST(Synthetic, CenteredGridPutsTheCentreVoxelAtTheOrigin) {
+  const dmat4 w = synth::centeredWorldFromVoxel({5, 7, 9}, {1.0, 2.0, 0.5});
+  const dvec3 c = transformPoint(w, {2.0, 3.0, 4.0});
+  EXPECT_NEAR(glm::length(c), 0.0, 1e-12);
+  EXPECT_NEAR(transformPoint(w, {3.0, 3.0, 4.0}).x, 1.0, 1e-12);
+  EXPECT_NEAR(transformPoint(w, {2.0, 4.0, 4.0}).y, 2.0, 1e-12);
+}
+
+TEST(Synthetic, BallHasInsideAtCentreAndOutsideFarAwayInEveryType) {
+  for (VoxelType t : kTypes) {
+    const Volume v = synth::makeBall({33, 33, 33}, dvec3(1.0), 10.0, 200.0, 0.0, 2.0, t);
+    EXPECT_EQ(v.type(), t);
+    EXPECT_DOUBLE_EQ(v.value(16, 16, 16), 200.0) << toString(t);
+    EXPECT_DOUBLE_EQ(v.value(0, 0, 0), 0.0) << toString(t);
+    EXPECT_DOUBLE_EQ(v.value(16, 16, 16 + 10), 100.0) << toString(t);
+  }
+}
+
+TEST(Synthetic, LinearRampIsExactlyLinearInIndices) {
+  for (VoxelType t : kTypes) {
+    const Volume v = synth::makeLinearRamp({8, 6, 4}, {0.7, 1.3, 2.0}, {3.0, 5.0, 7.0, 2.0}, t);
+    for (int k = 0; k < 4; ++k)
+      for (int j = 0; j < 6; ++j)
+        for (int i = 0; i < 8; ++i) ASSERT_DOUBLE_EQ(v.value(i, j, k), 3.0 * i + 5.0 * j + 7.0 * k + 2.0);
+  }
+}
+
+TEST(Synthetic, VolumesAreDeterministic) {
+  const Volume a = synth::makeTorsoCt({32, 24, 28}, {10, 10, 10});
+  const Volume b = synth::makeTorsoCt({32, 24, 28}, {10, 10, 10});
+  ASSERT_EQ(a.byteSize(), b.byteSize());
+  EXPECT_EQ(0, std::memcmp(a.rawBytes().data(), b.rawBytes().data(), a.byteSize()));
+  const Volume c = synth::makeTorsoCt({32, 24, 28}, {10, 10, 10}, VoxelType::Int16, 2);
+  EXPECT_NE(0, std::memcmp(a.rawBytes().data(), c.rawBytes().data(), a.byteSize()));
+}
+
+TEST(Synthetic, TorsoLabelsMatchCtValues) {
+  const glm::ivec3 dims{48, 32, 40};
+  const dvec3 sp{8, 8, 8};
+  const Volume ct = synth::makeTorsoCt(dims, sp);
+  const Volume lab = synth::makeTorsoLabels(dims, sp);
+  EXPECT_EQ(ct.type(), VoxelType::Int16);
+  EXPECT_EQ(lab.type(), VoxelType::UInt8);
+  int counts[7] = {};
+  for (int k = 0; k < dims.z; ++k)
+    for (int j = 0; j < dims.y; ++j)
+      for (int i = 0; i < dims.x; ++i) {
+        const int l = int(lab.value(i, j, k));
+        ASSERT_GE(l, 0);
+        ASSERT_LE(l, 6);
+        ++counts[l];
+        const double hu = ct.value(i, j, k);
+        if (l == synth::kTorsoAir) {
+          ASSERT_EQ(hu, -1000.0);
+        }
+        if (l == synth::kTorsoLung) {
+          ASSERT_LT(hu, -800.0);
+        }
+        if (l == synth::kTorsoBone) {
+          ASSERT_GT(hu, 650.0);
+        }
+        if (l == synth::kTorsoLiver) {
+          ASSERT_NEAR(hu, 60.0, 10.0);
+        }
+      }
+  for (int l = 0; l < 7; ++l) EXPECT_GT(counts[l], 0) << synth::torsoLabelName(l);
+}
+
+TEST(Synthetic, CardiacCavityShrinksTowardsMidCycle) {
+  const Volume a = synth::makeCardiacPhase(0, 10);
+  const Volume b = synth::makeCardiacPhase(5, 10);
+  double sa = 0.0, sb = 0.0;
+  for (std::size_t i = 0; i < std::size_t(a.voxelCount()); ++i) {
+    sa += a.storedValue(i) > 200.0;
+    sb += b.storedValue(i) > 200.0;
+  }
+  EXPECT_GT(sa, sb * 1.3);  // radius -25 % -> volume about -58 %
+  EXPECT_EQ(b.metadata.timeIndex, 5);
+  EXPECT_THROW(synth::makeCardiacPhase(10, 10), ArgumentError);
+}
+
+TEST(Synthetic, PhantomByNameValidatesParameters) {
+  synth::PhantomSpec s;
+  s.generator = "ball";
+  s.dims = glm::ivec3(16);
+  s.params["radius_mm"] = 4.0;
+  s.type = VoxelType::UInt16;
+  const Volume v = synth::makePhantom(s);
+  EXPECT_EQ(v.type(), VoxelType::UInt16);
+  EXPECT_EQ(v.dims(), glm::ivec3(16));
+  s.params["radius"] = 4.0;
+  EXPECT_THROW(synth::makePhantom(s), ArgumentError);
+  s.params.clear();
+  s.generator = "nope";
+  EXPECT_THROW(synth::makePhantom(s), ArgumentError);
+  for (const auto& g : synth::phantomGenerators()) {
+    synth::PhantomSpec p;
+    p.generator = g;
+    p.dims = glm::ivec3(12, 10, 8);
+    EXPECT_NO_THROW(synth::makePhantom(p)) << g;
+  }
+}
+
+TEST(Synthetic, ScenesPrepareAndFrameTheirObjects) {
+  for (VoxelType t : kTypes) {
+    std::vector<Scene> scenes;
+    scenes.push_back(synth::singleObjectScene(t, 24, 16, 16));
+    scenes.push_back(synth::overlappingPair(0.5, t, 24, 16, 16));
+    scenes.push_back(synth::manyObjects(5, t, 16, 16, 16));
+    for (const Scene& s : scenes) {
+      const auto prepared = prepareObjects(s);
+      ASSERT_EQ(prepared.size(), s.objects.size());
+      const RayGenerator rg(s.camera, s.render.width, s.render.height);
+      // The centre ray hits at least one object.
+      bool hit = false;
+      for (const auto& p : prepared) hit = hit || !intersect(p, rg.ray(8, 8), s.render.stepMm).empty();
+      EXPECT_TRUE(hit);
+    }
+  }
+  const Scene pair = synth::overlappingPair(0.25);
+  EXPECT_NE(pair.objects[0].source, pair.objects[1].source);
+  const Scene torso = synth::torsoScene({24, 16, 20}, {16, 16, 16});
+  EXPECT_EQ(prepareObjects(torso).front().regions.size(), 6u);
+}
