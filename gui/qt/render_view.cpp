@@ -1,0 +1,159 @@
+#include "render_view.h"
+
+#include <QMouseEvent>
+#include <QPainter>
+#include <QWheelEvent>
+#include <QtConcurrent/QtConcurrent>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "vobj/core/error.h"
+#include "vobj/render/renderer.h"
+
+namespace vobj::gui {
+
+QImage toQImage(const render::Image& image, const glm::vec4& bg) {
+  QImage q(image.width, image.height, QImage::Format_RGBA8888);
+  for (int y = 0; y < image.height; ++y) {
+    uchar* row = q.scanLine(y);
+    for (int x = 0; x < image.width; ++x) {
+      const glm::vec4 p = image.at(x, y);
+      const float t = 1.0f - p.a;
+      const glm::vec4 c(glm::vec3(p) + t * glm::vec3(bg) * bg.a, p.a + t * bg.a);
+      for (int ch = 0; ch < 4; ++ch) {
+        const float v = std::isfinite(c[ch]) ? std::clamp(c[ch], 0.0f, 1.0f) : 0.0f;
+        row[4 * x + ch] = uchar(std::lround(v * 255.0f));
+      }
+    }
+  }
+  return q;
+}
+
+RenderView::RenderView(ViewModel& model, QWidget* parent) : QWidget(parent), model_(model) {
+  const auto names = render::rendererNames();
+  renderer_ = names.empty() ? "" : names.front();
+  setMinimumSize(64, 64);
+  setFocusPolicy(Qt::StrongFocus);
+  connect(&watcher_, &QFutureWatcher<FrameResult>::finished, this, &RenderView::frameDone);
+  model_.onChanged([this] { requestFrame(dragging_); });
+}
+
+RenderView::~RenderView() { watcher_.waitForFinished(); }
+
+void RenderView::setRenderer(const std::string& name) {
+  (void)render::makeRenderer(name);  // validates the name (throws ArgumentError)
+  renderer_ = name;
+  requestFrame(false);
+}
+
+FrameResult RenderView::renderScene(const std::string& rendererName, render::Scene scene, std::uint64_t revision,
+                                    bool interactive) {
+  FrameResult r;
+  r.revision = revision;
+  r.interactive = interactive;
+  try {
+    auto renderer = render::makeRenderer(rendererName);
+    const auto image = renderer->render(scene, &r.stats);
+    r.image = toQImage(image, scene.background);
+  } catch (const std::exception& e) {
+    r.error = QString::fromStdString(e.what());
+  }
+  return r;
+}
+
+void RenderView::renderNow() {
+  watcher_.waitForFinished();
+  render::Scene scene = model_.scene();
+  scene.render.width = std::max(1, width());
+  scene.render.height = std::max(1, height());
+  FrameResult r = renderScene(renderer_, std::move(scene), model_.revision(), false);
+  if (!r.error.isEmpty()) {
+    emit renderFailed(r.error);
+    return;
+  }
+  image_ = r.image;
+  stats_ = r.stats;
+  update();
+  emit frameShown(stats_.totalMs, false);
+}
+
+void RenderView::requestFrame(bool interactive) {
+  pending_ = true;
+  pendingInteractive_ = interactive;
+  if (!watcher_.isRunning()) startFrame();
+}
+
+void RenderView::startFrame() {
+  if (!pending_ || renderer_.empty() || model_.objectCount() == 0) return;
+  pending_ = false;
+  render::Scene scene = model_.scene();
+  const int div = pendingInteractive_ ? interactiveDivisor_ : 1;
+  scene.render.width = std::max(1, width() / div);
+  scene.render.height = std::max(1, height() / div);
+  const bool interactive = pendingInteractive_;
+  const std::uint64_t revision = model_.revision();
+  watcher_.setFuture(QtConcurrent::run([name = renderer_, scene = std::move(scene), revision, interactive]() mutable {
+    return renderScene(name, std::move(scene), revision, interactive);
+  }));
+}
+
+void RenderView::frameDone() {
+  FrameResult r = watcher_.result();
+  if (!r.error.isEmpty()) {
+    emit renderFailed(r.error);
+  } else {
+    image_ = r.image;
+    stats_ = r.stats;
+    update();
+    emit frameShown(stats_.totalMs, r.interactive);
+    // Keep interactive frames around 60-100 ms by adapting their resolution.
+    if (r.interactive) {
+      if (stats_.totalMs > 120.0 && interactiveDivisor_ < 8) ++interactiveDivisor_;
+      if (stats_.totalMs < 40.0 && interactiveDivisor_ > 1) --interactiveDivisor_;
+    }
+  }
+  startFrame();
+}
+
+void RenderView::paintEvent(QPaintEvent*) {
+  QPainter p(this);
+  p.fillRect(rect(), Qt::black);
+  if (!image_.isNull()) {
+    p.setRenderHint(QPainter::SmoothPixmapTransform, true);
+    p.drawImage(rect(), image_);
+  }
+}
+
+void RenderView::resizeEvent(QResizeEvent*) { requestFrame(false); }
+
+void RenderView::mousePressEvent(QMouseEvent* e) {
+  dragging_ = true;
+  dragButton_ = e->button();
+  lastMouse_ = e->position().toPoint();
+}
+
+void RenderView::mouseMoveEvent(QMouseEvent* e) {
+  if (!dragging_) return;
+  const QPoint d = e->position().toPoint() - lastMouse_;
+  lastMouse_ = e->position().toPoint();
+  if (dragButton_ == Qt::LeftButton) {
+    model_.orbit(d.x() * 0.5, d.y() * 0.5);
+  } else {
+    const auto& c = model_.scene().camera;
+    const double mmPerPixel = glm::length(c.position - c.target) / std::max(1, height());
+    model_.pan(-d.x() * mmPerPixel, d.y() * mmPerPixel);
+  }
+}
+
+void RenderView::mouseReleaseEvent(QMouseEvent*) {
+  dragging_ = false;
+  requestFrame(false);
+}
+
+void RenderView::wheelEvent(QWheelEvent* e) {
+  const double steps = e->angleDelta().y() / 120.0;
+  model_.zoom(std::pow(1.1, steps));
+}
+
+}  // namespace vobj::gui

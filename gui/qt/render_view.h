@@ -1,0 +1,75 @@
+#pragma once
+// The 3D view: shows the view-model's scene, rendered off the GUI thread. While the user drags,
+// frames are rendered at a reduced resolution; a full-resolution frame follows when they stop.
+#include <QElapsedTimer>
+#include <QFutureWatcher>
+#include <QImage>
+#include <QPoint>
+#include <QWidget>
+#include <memory>
+#include <string>
+
+#include "vobj/gui/view_model.h"
+#include "vobj/render/image.h"
+#include "vobj/render/kernels.h"
+
+namespace vobj::gui {
+
+struct FrameResult {
+  QImage image;
+  render::RenderStats stats;
+  std::uint64_t revision = 0;
+  bool interactive = false;
+  QString error;
+};
+
+// Straight 8-bit RGBA of a premultiplied float image composited over the background.
+QImage toQImage(const render::Image& image, const glm::vec4& background);
+
+class RenderView : public QWidget {
+  Q_OBJECT
+ public:
+  explicit RenderView(ViewModel& model, QWidget* parent = nullptr);
+  ~RenderView() override;
+
+  void setRenderer(const std::string& name);
+  const std::string& rendererName() const { return renderer_; }
+  // Renders the current scene at the widget's size on the calling thread and shows it.
+  void renderNow();
+  const QImage& image() const { return image_; }
+  const render::RenderStats& lastStats() const { return stats_; }
+  QSize sizeHint() const override { return {640, 640}; }
+
+ signals:
+  void frameShown(double milliseconds, bool interactive);
+  void renderFailed(const QString& message);
+
+ protected:
+  void paintEvent(QPaintEvent*) override;
+  void resizeEvent(QResizeEvent*) override;
+  void mousePressEvent(QMouseEvent*) override;
+  void mouseMoveEvent(QMouseEvent*) override;
+  void mouseReleaseEvent(QMouseEvent*) override;
+  void wheelEvent(QWheelEvent*) override;
+
+ private:
+  void requestFrame(bool interactive);
+  void startFrame();
+  void frameDone();
+  static FrameResult renderScene(const std::string& renderer, render::Scene scene, std::uint64_t revision,
+                                 bool interactive);
+
+  ViewModel& model_;
+  std::string renderer_;
+  QImage image_;
+  render::RenderStats stats_;
+  QFutureWatcher<FrameResult> watcher_;
+  bool pending_ = false;
+  bool pendingInteractive_ = false;
+  bool dragging_ = false;
+  Qt::MouseButton dragButton_ = Qt::NoButton;
+  QPoint lastMouse_;
+  int interactiveDivisor_ = 3;
+};
+
+}  // namespace vobj::gui
