@@ -1,10 +1,12 @@
-// load(): dispatch between NIfTI and DICOM.
+// load(): dispatch between NIfTI and DICOM, series and time point selection.
 #include "vobj/io/load.h"
 
 #include <algorithm>
 #include <cctype>
+#include <set>
 
 #include "vobj/core/error.h"
+#include "vobj/io/dicom.h"
 #if __has_include("vobj/io/nifti.h")
 #include "vobj/io/nifti.h"
 #define VOBJ_IO_HAVE_NIFTI 1
@@ -15,21 +17,102 @@ namespace vobj::io {
 bool isNiftiPath(const std::filesystem::path& path) {
   std::string name = path.filename().string();
   std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  auto ends = [&](const std::string& s) { return name.size() >= s.size() && name.compare(name.size() - s.size(), s.size(), s) == 0; };
+  auto ends = [&](const std::string& s) {
+    return name.size() >= s.size() && name.compare(name.size() - s.size(), s.size(), s) == 0;
+  };
   return ends(".nii") || ends(".nii.gz") || ends(".hdr");
 }
 
+namespace {
+std::int64_t voxelsOf(const DicomSeries& s) {
+  std::int64_t n = 0;
+  for (const auto& v : s.volumes) n += std::int64_t(v.dims.x) * v.dims.y * v.dims.z;
+  return n;
+}
+std::string listing(const std::vector<const DicomSeries*>& series) {
+  std::string out;
+  for (const auto* s : series) {
+    out += "\n  " + s->seriesUid + "  " + s->modality + "  '" + s->description + "'  " + std::to_string(s->volumes.size()) +
+           " volume(s) of " + std::to_string(s->volumes.front().dims.x) + "x" + std::to_string(s->volumes.front().dims.y) +
+           "x" + std::to_string(s->volumes.front().dims.z);
+  }
+  return out;
+}
+}  // namespace
+
 std::vector<Volume> load(const std::filesystem::path& path, const LoadRequest& request) {
-  (void)request;
-  if (!std::filesystem::exists(path)) throw IoError("no such file or folder", ErrorContext{path.string(), "", ""});
+  const ErrorContext where{path.string(), "", ""};
+  if (!std::filesystem::exists(path)) throw IoError("no such file or folder", where);
   if (isNiftiPath(path) && std::filesystem::is_regular_file(path)) {
 #ifdef VOBJ_IO_HAVE_NIFTI
-    return readNifti(path);
+    auto volumes = readNifti(path);
+    if (request.timeIndex) {
+      if (*request.timeIndex < 0 || *request.timeIndex >= int(volumes.size()))
+        throw ArgumentError("time index " + std::to_string(*request.timeIndex) + " outside [0, " +
+                                std::to_string(volumes.size()) + ")",
+                            where);
+      std::vector<Volume> one;
+      one.push_back(std::move(volumes[std::size_t(*request.timeIndex)]));
+      return one;
+    }
+    return volumes;
 #else
-    throw IoError("NIfTI reader not built", ErrorContext{path.string(), "", ""});
+    throw IoError("NIfTI reader not built", where);
 #endif
   }
-  throw IoError("DICOM loading not implemented yet", ErrorContext{path.string(), "", ""});
+
+  DicomScan scan = scanDicom({path});
+  std::vector<DicomSeries> series = groupDicom(scan);
+  if (series.empty()) {
+    std::string why = scan.problems.empty() ? "no files" : "";
+    for (std::size_t i = 0; i < scan.problems.size() && i < 3; ++i) {
+      const auto& p = scan.problems[i];
+      why += (i ? "; " : "") + p.path + ": " + (p.tag.empty() ? "" : p.tag + ": ") + p.message;
+    }
+    if (scan.problems.size() > 3) why += "; and " + std::to_string(scan.problems.size() - 3) + " more";
+    if (scan.problems.size() == 1 && scan.problems.front().path == path.string())
+      throw DicomError(scan.problems.front().message, ErrorContext{path.string(), scan.problems.front().tag, ""});
+    throw DicomError("no loadable DICOM image (" + why + ")", where);
+  }
+
+  // Candidates: every series, or those matching the requested UID (a dynamic series matches by any
+  // of its member series). Stacks of one series (a localizer beside the axial stack) share a UID;
+  // the largest is the series' volume.
+  std::vector<const DicomSeries*> matches;
+  for (const auto& s : series) {
+    if (request.seriesUid.empty() || s.seriesUid == request.seriesUid ||
+        std::find(s.memberSeriesUids.begin(), s.memberSeriesUids.end(), request.seriesUid) != s.memberSeriesUids.end())
+      matches.push_back(&s);
+  }
+  std::vector<const DicomSeries*> all;
+  for (const auto& s : series) all.push_back(&s);
+  if (matches.empty()) throw IoError("no series " + request.seriesUid + "; found:" + listing(all), where);
+  std::set<std::string> uids;
+  for (const auto* s : matches) uids.insert(s->seriesUid);
+  if (uids.size() > 1)
+    throw IoError(std::to_string(uids.size()) + " series found; choose one by SeriesInstanceUID:" + listing(matches), where);
+  const DicomSeries* chosen = *std::max_element(matches.begin(), matches.end(), [](const DicomSeries* a, const DicomSeries* b) {
+    return voxelsOf(*a) < voxelsOf(*b);
+  });
+
+  std::vector<const DicomVolumePlan*> plans;
+  if (request.timeIndex) {
+    if (*request.timeIndex < 0 || *request.timeIndex >= int(chosen->volumes.size()))
+      throw ArgumentError("time index " + std::to_string(*request.timeIndex) + " outside [0, " +
+                              std::to_string(chosen->volumes.size()) + ")",
+                          where);
+    plans.push_back(&chosen->volumes[std::size_t(*request.timeIndex)]);
+  } else {
+    for (const auto& v : chosen->volumes) plans.push_back(&v);
+  }
+  std::vector<Volume> out;
+  for (const auto* p : plans) {
+    out.push_back(loadPlan(scan, *p));
+    if (matches.size() > 1)
+      out.back().metadata.warnings.push_back("series also holds " + std::to_string(matches.size() - 1) +
+                                             " smaller stack(s) (localizer or other orientation) not loaded");
+  }
+  return out;
 }
 
 }  // namespace vobj::io

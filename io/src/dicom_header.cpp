@@ -1,0 +1,318 @@
+// readDicomHeader(): one file's header through DCMTK, parsing stopped before Pixel Data.
+#include <dcmtk/config/osconfig.h>
+#include <dcmtk/dcmdata/dcdeftag.h>
+#include <dcmtk/dcmdata/dcfilefo.h>
+#include <dcmtk/dcmdata/dcitem.h>
+#include <dcmtk/dcmdata/dcmetinf.h>
+#include <dcmtk/dcmdata/dcsequen.h>
+#include <dcmtk/dcmdata/dcuid.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "dicom_internal.h"
+#include "vobj/core/error.h"
+#include "vobj/io/dicom.h"
+#include "vobj/io/suv.h"
+
+namespace vobj::io {
+
+namespace detail {
+
+std::string trim(const char* s) {
+  std::string v = s ? s : "";
+  const auto b = v.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return "";
+  const auto e = v.find_last_not_of(" \t\r\n");
+  return v.substr(b, e - b + 1);
+}
+
+std::string tagName(std::uint16_t group, std::uint16_t element, const char* keyword) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "(%04X,%04X) ", group, element);
+  return buf + std::string(keyword);
+}
+
+bool looksLikeDicom(const std::filesystem::path& path, std::uintmax_t size) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  unsigned char b[132] = {};
+  in.read(reinterpret_cast<char*>(b), sizeof b);
+  const auto got = in.gcount();
+  if (got >= 132 && b[128] == 'D' && b[129] == 'I' && b[130] == 'C' && b[131] == 'M') return true;
+  // A bare dataset (no Part 10 preamble) starts with a group 0002 or 0008 element, little endian.
+  if (size >= 8 && got >= 8 && (b[0] == 0x08 || b[0] == 0x02) && b[1] == 0x00 && b[3] == 0x00) return true;
+  return false;
+}
+
+}  // namespace detail
+
+namespace {
+
+using detail::trim;
+
+std::string str(DcmItem& item, const DcmTagKey& key) {
+  OFString v;
+  if (item.findAndGetOFStringArray(key, v).good()) return trim(v.c_str());
+  return "";
+}
+std::optional<double> num(DcmItem& item, const DcmTagKey& key, unsigned long pos = 0) {
+  Float64 v = 0;
+  if (item.findAndGetFloat64(key, v, pos).good()) return double(v);
+  return std::nullopt;
+}
+std::optional<int> integer(DcmItem& item, const DcmTagKey& key) {
+  Sint32 v = 0;
+  if (item.findAndGetSint32(key, v).good()) return int(v);
+  Uint16 u = 0;
+  if (item.findAndGetUint16(key, u).good()) return int(u);
+  if (auto d = num(item, key); d && std::isfinite(*d)) return int(*d);
+  return std::nullopt;
+}
+int count(DcmItem& item, const DcmTagKey& key) {
+  DcmElement* e = nullptr;
+  if (item.findAndGetElement(key, e).bad() || !e) return 0;
+  return int(e->getVM());
+}
+std::string tagOf(const DcmTagKey& key) {
+  DcmTag tag(key);
+  return detail::tagName(key.getGroup(), key.getElement(), tag.getTagName());
+}
+[[noreturn]] void fail(const std::filesystem::path& path, const DcmTagKey& key, const std::string& message) {
+  throw DicomError(message, ErrorContext{path.string(), tagOf(key), ""});
+}
+
+// First item of sequence `seq` in `item`, or nullptr.
+DcmItem* firstItem(DcmItem* item, const DcmTagKey& seq) {
+  if (!item) return nullptr;
+  DcmItem* out = nullptr;
+  if (item->findAndGetSequenceItem(seq, out, 0).good()) return out;
+  return nullptr;
+}
+// Functional group macro `seq` for one frame: the per-frame item wins over the shared one.
+DcmItem* group(DcmItem* perFrame, DcmItem* shared, const DcmTagKey& seq) {
+  if (DcmItem* i = firstItem(perFrame, seq)) return i;
+  return firstItem(shared, seq);
+}
+
+// Reads position / orientation / spacing / rescale / timing of one frame from `src` items.
+void readGeometry(DcmItem& item, DicomFrame& f, const std::filesystem::path& path) {
+  if (count(item, DCM_ImagePositionPatient) >= 3) {
+    dvec3 p;
+    for (int a = 0; a < 3; ++a) p[a] = *num(item, DCM_ImagePositionPatient, a);
+    f.position = p;
+  } else if (count(item, DCM_ImagePositionPatient) > 0) {
+    fail(path, DCM_ImagePositionPatient, "needs 3 values");
+  }
+  if (count(item, DCM_ImageOrientationPatient) >= 6) {
+    std::array<double, 6> o;
+    for (int a = 0; a < 6; ++a) o[a] = *num(item, DCM_ImageOrientationPatient, a);
+    f.orientation = o;
+  } else if (count(item, DCM_ImageOrientationPatient) > 0) {
+    fail(path, DCM_ImageOrientationPatient, "needs 6 values");
+  }
+  if (count(item, DCM_PixelSpacing) >= 2) f.pixelSpacing = std::array<double, 2>{*num(item, DCM_PixelSpacing, 0), *num(item, DCM_PixelSpacing, 1)};
+  if (auto t = num(item, DCM_SliceThickness)) f.sliceThickness = *t;
+}
+
+void readRescale(DcmItem& item, DicomFrame& f) {
+  if (auto s = num(item, DCM_RescaleSlope)) f.rescaleSlope = *s;
+  if (auto i = num(item, DCM_RescaleIntercept)) f.rescaleIntercept = *i;
+}
+
+void validateFrame(const DicomFrame& f, const std::filesystem::path& path) {
+  if (f.position)
+    for (int a = 0; a < 3; ++a)
+      if (!std::isfinite((*f.position)[a])) fail(path, DCM_ImagePositionPatient, "value is not a finite number");
+  if (f.orientation) {
+    for (double v : *f.orientation)
+      if (!std::isfinite(v)) fail(path, DCM_ImageOrientationPatient, "value is not a finite number");
+    const dvec3 r((*f.orientation)[0], (*f.orientation)[1], (*f.orientation)[2]);
+    const dvec3 c((*f.orientation)[3], (*f.orientation)[4], (*f.orientation)[5]);
+    // 1e-3: scanners write 6 decimals or fewer; anything further off is not a rotation.
+    if (std::abs(glm::length(r) - 1.0) > 1e-3 || std::abs(glm::length(c) - 1.0) > 1e-3 || std::abs(glm::dot(r, c)) > 1e-3)
+      fail(path, DCM_ImageOrientationPatient, "row and column directions are not orthonormal");
+  }
+  if (f.pixelSpacing)
+    for (double v : *f.pixelSpacing)
+      if (!std::isfinite(v) || !(v > 0.0)) fail(path, DCM_PixelSpacing, "value is not a positive finite number");
+  if (!std::isfinite(f.rescaleSlope) || f.rescaleSlope == 0.0) fail(path, DCM_RescaleSlope, "is zero or not finite");
+  if (!std::isfinite(f.rescaleIntercept)) fail(path, DCM_RescaleIntercept, "is not finite");
+}
+
+}  // namespace
+
+DicomFile readDicomHeader(const std::filesystem::path& path) {
+  detail::registerCodecs();
+  std::error_code ec;
+  DicomFile out;
+  out.path = path;
+  out.fileSize = std::filesystem::file_size(path, ec);
+  if (ec) throw IoError("cannot read: " + ec.message(), ErrorContext{path.string(), "", ""});
+  if (!detail::looksLikeDicom(path, out.fileSize)) throw IoError("not a DICOM file", ErrorContext{path.string(), "", ""});
+
+  DcmFileFormat ff;
+  // Values above 4 KiB (private blobs, icons) stay on disk; parsing stops at Pixel Data.
+  const OFCondition st = ff.loadFileUntilTag(path.c_str(), EXS_Unknown, EGL_noChange, 4096, ERM_autoDetect, DCM_PixelData);
+  if (st.bad()) throw DicomError(std::string("unreadable header: ") + st.text(), ErrorContext{path.string(), "", ""});
+  DcmDataset& ds = *ff.getDataset();
+  DcmMetaInfo& meta = *ff.getMetaInfo();
+
+  out.transferSyntaxUid = str(meta, DCM_TransferSyntaxUID);
+  if (out.transferSyntaxUid.empty()) {
+    DcmXfer x(ds.getOriginalXfer());
+    out.transferSyntaxUid = x.getXferID();
+  }
+  out.sopClassUid = str(ds, DCM_SOPClassUID);
+  if (out.sopClassUid.empty()) out.sopClassUid = str(meta, DCM_MediaStorageSOPClassUID);
+  if (out.sopClassUid == UID_MediaStorageDirectoryStorage)
+    throw DicomError("is a DICOMDIR", ErrorContext{path.string(), "(0002,0002) MediaStorageSOPClassUID", ""});
+  out.sopInstanceUid = str(ds, DCM_SOPInstanceUID);
+  out.studyUid = str(ds, DCM_StudyInstanceUID);
+  out.seriesUid = str(ds, DCM_SeriesInstanceUID);
+  out.frameOfReferenceUid = str(ds, DCM_FrameOfReferenceUID);
+  out.modality = str(ds, DCM_Modality);
+  out.seriesDescription = str(ds, DCM_SeriesDescription);
+  out.studyDescription = str(ds, DCM_StudyDescription);
+  out.patientName = str(ds, DCM_PatientName);
+  out.photometric = str(ds, DCM_PhotometricInterpretation);
+  out.rescaleType = str(ds, DCM_RescaleType);
+  out.imageType = str(ds, DCM_ImageType);
+  out.seriesNumber = integer(ds, DCM_SeriesNumber).value_or(0);
+  out.echoTime = num(ds, DCM_EchoTime);
+  out.cardiacNumberOfImages = integer(ds, DCM_CardiacNumberOfImages);
+
+  const auto rows = integer(ds, DCM_Rows), cols = integer(ds, DCM_Columns);
+  if (!rows || !cols) fail(path, DCM_Rows, "no Rows/Columns: not an image (SOP class " + out.sopClassUid + ")");
+  out.rows = *rows;
+  out.columns = *cols;
+  if (out.rows <= 0 || out.columns <= 0) fail(path, DCM_Rows, "Rows and Columns must be positive");
+  out.numberOfFrames = integer(ds, DCM_NumberOfFrames).value_or(1);
+  if (out.numberOfFrames <= 0) fail(path, DCM_NumberOfFrames, "must be positive");
+  out.samplesPerPixel = integer(ds, DCM_SamplesPerPixel).value_or(1);
+  out.bitsAllocated = integer(ds, DCM_BitsAllocated).value_or(0);
+  out.bitsStored = integer(ds, DCM_BitsStored).value_or(out.bitsAllocated);
+  out.highBit = integer(ds, DCM_HighBit).value_or(out.bitsStored - 1);
+  out.pixelRepresentation = integer(ds, DCM_PixelRepresentation).value_or(0);
+  if (out.bitsAllocated != 8 && out.bitsAllocated != 16 && out.bitsAllocated != 32)
+    fail(path, DCM_BitsAllocated, "must be 8, 16 or 32, is " + std::to_string(out.bitsAllocated));
+  if (out.bitsStored < 1 || out.bitsStored > out.bitsAllocated)
+    fail(path, DCM_BitsStored, "must be in [1, BitsAllocated], is " + std::to_string(out.bitsStored));
+  if (out.highBit < out.bitsStored - 1 || out.highBit >= out.bitsAllocated)
+    fail(path, DCM_HighBit, "outside BitsAllocated " + std::to_string(out.bitsAllocated) + " or below BitsStored-1 (is " +
+                                std::to_string(out.highBit) + ")");
+  if (out.pixelRepresentation != 0 && out.pixelRepresentation != 1)
+    fail(path, DCM_PixelRepresentation, "must be 0 or 1");
+  if (out.samplesPerPixel != 1)
+    fail(path, DCM_SamplesPerPixel,
+         "colour images (" + out.photometric + ", " + std::to_string(out.samplesPerPixel) + " samples) are not scalar volumes");
+  if (out.photometric == "PALETTE COLOR") fail(path, DCM_PhotometricInterpretation, "palette colour images are not scalar volumes");
+
+  // Cap what a decode may allocate by the bytes actually present: uncompressed data must fit in the
+  // file; compressed data is bounded by a generous ratio (run-length and JPEG-LS on flat images).
+  const double needed = double(out.rows) * out.columns * out.numberOfFrames * (out.bitsAllocated / 8);
+  const bool encapsulated = DcmXfer(out.transferSyntaxUid.c_str()).isEncapsulated();
+  const double cap = encapsulated ? std::max(double(out.fileSize) * 4096.0, 64.0 * 1024 * 1024) : double(out.fileSize);
+  if (needed > cap || needed > double(Volume::maxVoxels) * 4)
+    fail(path, DCM_PixelData,
+         "Rows x Columns x NumberOfFrames needs " + std::to_string(std::uint64_t(needed)) + " bytes but the file has " +
+             std::to_string(out.fileSize));
+
+  // PET
+  out.pet.units = str(ds, DCM_Units);
+  out.pet.decayCorrection = str(ds, DCM_DecayCorrection);
+  out.pet.correctedImage = str(ds, DCM_CorrectedImage);
+  out.pet.seriesDate = str(ds, DCM_SeriesDate);
+  out.pet.seriesTime = str(ds, DCM_SeriesTime);
+  out.pet.acquisitionDate = str(ds, DCM_AcquisitionDate);
+  out.pet.acquisitionTime = str(ds, DCM_AcquisitionTime);
+  out.pet.patientWeightKg = num(ds, DCM_PatientWeight);
+  if (DcmItem* rp = firstItem(&ds, DCM_RadiopharmaceuticalInformationSequence)) {
+    out.pet.injectionTime = str(*rp, DCM_RadiopharmaceuticalStartTime);
+    out.pet.injectionDateTime = str(*rp, DCM_RadiopharmaceuticalStartDateTime);
+    out.pet.totalDoseBq = num(*rp, DCM_RadionuclideTotalDose);
+    out.pet.halfLifeS = num(*rp, DCM_RadionuclideHalfLife);
+  }
+
+  // Frames: classic images have one frame described at the top level; enhanced images describe
+  // each frame in the per-frame functional groups, defaulting to the shared ones.
+  DicomFrame base;
+  readGeometry(ds, base, path);
+  readRescale(ds, base);
+  base.triggerTimeMs = num(ds, DCM_TriggerTime);
+  base.temporalPosition = integer(ds, DCM_TemporalPositionIdentifier);
+  base.cardiacPhasePercent = num(ds, DCM_NominalPercentageOfCardiacPhase);
+  base.acquisitionTimeS = parseDicomTime(out.pet.acquisitionTime);
+  base.instanceNumber = integer(ds, DCM_InstanceNumber);
+
+  DcmSequenceOfItems* perFrameSeq = nullptr;
+  DcmItem* shared = firstItem(&ds, DCM_SharedFunctionalGroupsSequence);
+  ds.findAndGetSequence(DCM_PerFrameFunctionalGroupsSequence, perFrameSeq);
+  if (perFrameSeq || shared) {
+    out.enhanced = true;
+    const int n = out.numberOfFrames;
+    if (perFrameSeq && int(perFrameSeq->card()) < n)
+      fail(path, DCM_PerFrameFunctionalGroupsSequence,
+           "has " + std::to_string(perFrameSeq->card()) + " items for " + std::to_string(n) + " frames");
+    out.frames.reserve(std::size_t(n));
+    for (int i = 0; i < n; ++i) {
+      DcmItem* pf = perFrameSeq ? perFrameSeq->getItem(unsigned(i)) : nullptr;
+      DicomFrame f = base;
+      f.index = i;
+      if (DcmItem* g = group(pf, shared, DCM_PlanePositionSequence)) readGeometry(*g, f, path);
+      if (DcmItem* g = group(pf, shared, DCM_PlaneOrientationSequence)) readGeometry(*g, f, path);
+      if (DcmItem* g = group(pf, shared, DCM_PixelMeasuresSequence)) readGeometry(*g, f, path);
+      if (DcmItem* g = group(pf, shared, DCM_PixelValueTransformationSequence)) readRescale(*g, f);
+      if (DcmItem* g = group(pf, shared, DCM_FrameContentSequence)) {
+        if (auto t = integer(*g, DCM_TemporalPositionIndex)) f.temporalPosition = *t;
+        if (auto dt = parseDicomDateTime(str(*g, DCM_FrameAcquisitionDateTime))) f.acquisitionTimeS = std::fmod(*dt, 86400.0);
+      }
+      if (DcmItem* g = group(pf, shared, DCM_CardiacSynchronizationSequence)) {
+        if (auto t = num(*g, DCM_NominalCardiacTriggerDelayTime)) f.triggerTimeMs = *t;
+        if (auto p = num(*g, DCM_NominalPercentageOfCardiacPhase)) f.cardiacPhasePercent = *p;
+      }
+      if (DcmItem* g = group(pf, shared, DCM_TemporalPositionSequence))
+        if (auto t = num(*g, DCM_TemporalPositionTimeOffset)) f.triggerTimeMs = *t * 1000.0;
+      validateFrame(f, path);
+      out.frames.push_back(f);
+    }
+  } else {
+    validateFrame(base, path);
+    // Classic multi-frame without functional groups: frames are stacked along the normal at
+    // GridFrameOffsetVector, else SpacingBetweenSlices, else SliceThickness, else 1 mm.
+    const int n = out.numberOfFrames;
+    std::vector<double> offsets;
+    if (n > 1 && (!base.orientation || !base.position)) {
+      // Multi-frame without geometry (stripped or non-patient images): an identity frame is
+      // assumed so the frames still form a volume; the warning says so.
+      if (!base.orientation) out.warnings.push_back("no (0020,0037) ImageOrientationPatient: identity orientation assumed");
+      if (!base.position) out.warnings.push_back("no (0020,0032) ImagePositionPatient: origin at 0 assumed");
+      if (!base.orientation) base.orientation = std::array<double, 6>{1, 0, 0, 0, 1, 0};
+      if (!base.position) base.position = dvec3(0.0);
+    }
+    if (n > 1) {
+      if (count(ds, DCM_GridFrameOffsetVector) >= n) {
+        for (int i = 0; i < n; ++i) offsets.push_back(num(ds, DCM_GridFrameOffsetVector, unsigned(i)).value_or(i));
+      } else {
+        double step = num(ds, DCM_SpacingBetweenSlices).value_or(base.sliceThickness.value_or(1.0));
+        if (!std::isfinite(step) || step == 0.0) step = 1.0;
+        for (int i = 0; i < n; ++i) offsets.push_back(i * step);
+      }
+      out.warnings.push_back("multi-frame image without per-frame positions: frames stacked along the normal");
+    }
+    for (int i = 0; i < n; ++i) {
+      DicomFrame f = base;
+      f.index = i;
+      if (n > 1 && f.position && f.orientation) {
+        const auto& o = *f.orientation;
+        const dvec3 normal = glm::cross(dvec3(o[0], o[1], o[2]), dvec3(o[3], o[4], o[5]));
+        f.position = *f.position + normal * offsets[std::size_t(i)];
+      }
+      out.frames.push_back(f);
+    }
+  }
+  return out;
+}
+
+}  // namespace vobj::io
