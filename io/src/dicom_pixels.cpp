@@ -12,6 +12,10 @@
 #include <dcmtk/dcmjpls/djdecode.h>
 
 #include <itkGDCMImageIO.h>
+#if __has_include(<gdcmTrace.h>)
+#include <gdcmTrace.h>
+#define VOBJ_HAVE_GDCM_TRACE 1
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -33,6 +37,10 @@ void registerCodecs() {
     // DCMTK logs every stop at Pixel Data and every tolerated oddity; problems reach the user as
     // typed errors and warnings instead.
     OFLog::configure(OFLogger::FATAL_LOG_LEVEL);
+#ifdef VOBJ_HAVE_GDCM_TRACE
+    gdcm::Trace::WarningOff();
+    gdcm::Trace::DebugOff();
+#endif
     DcmRLEDecoderRegistration::registerCodecs();
     DJDecoderRegistration::registerCodecs();
     DJLSDecoderRegistration::registerCodecs();
