@@ -43,6 +43,8 @@ bool looksLikeDicom(const std::filesystem::path& path, std::uintmax_t size) {
   if (got >= 132 && b[128] == 'D' && b[129] == 'I' && b[130] == 'C' && b[131] == 'M') return true;
   // A bare dataset (no Part 10 preamble) starts with a group 0002 or 0008 element, little endian.
   if (size >= 8 && got >= 8 && (b[0] == 0x08 || b[0] == 0x02) && b[1] == 0x00 && b[3] == 0x00) return true;
+  // ... or big endian.
+  if (size >= 8 && got >= 8 && b[0] == 0x00 && (b[1] == 0x08 || b[1] == 0x02) && b[2] == 0x00) return true;
   return false;
 }
 
@@ -204,15 +206,18 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
                                 std::to_string(out.highBit) + ")");
   if (out.pixelRepresentation != 0 && out.pixelRepresentation != 1)
     fail(path, DCM_PixelRepresentation, "must be 0 or 1");
-  if (out.samplesPerPixel != 1)
-    fail(path, DCM_SamplesPerPixel,
-         "colour images (" + out.photometric + ", " + std::to_string(out.samplesPerPixel) + " samples) are not scalar volumes");
+  if (out.samplesPerPixel != 1 && out.samplesPerPixel != 3)
+    fail(path, DCM_SamplesPerPixel, "must be 1 or 3, is " + std::to_string(out.samplesPerPixel));
+  if (out.samplesPerPixel == 3)
+    out.warnings.push_back("colour image (" + out.photometric + ") converted to luminance (Rec. 601 weights)");
   if (out.photometric == "PALETTE COLOR") fail(path, DCM_PhotometricInterpretation, "palette colour images are not scalar volumes");
 
   // Cap what a decode may allocate by the bytes actually present: uncompressed data must fit in the
   // file; compressed data is bounded by a generous ratio (run-length and JPEG-LS on flat images).
-  const double needed = double(out.rows) * out.columns * out.numberOfFrames * (out.bitsAllocated / 8);
-  const bool encapsulated = DcmXfer(out.transferSyntaxUid.c_str()).isEncapsulated();
+  const int samplesStored = out.photometric == "YBR_FULL_422" ? 2 : out.samplesPerPixel;  // 4:2:2 shares chroma
+  const double needed = double(out.rows) * out.columns * out.numberOfFrames * samplesStored * (out.bitsAllocated / 8);
+  const DcmXfer xfer(out.transferSyntaxUid.c_str());
+  const bool encapsulated = xfer.isEncapsulated() || xfer.getStreamCompression() != ESC_none;
   const double cap = encapsulated ? std::max(double(out.fileSize) * 4096.0, 64.0 * 1024 * 1024) : double(out.fileSize);
   if (needed > cap || needed > double(Volume::maxVoxels) * 4)
     fail(path, DCM_PixelData,

@@ -7,6 +7,7 @@
 #include <dcmtk/dcmdata/dcpxitem.h>
 #include <dcmtk/dcmdata/dcrledrg.h>
 #include <dcmtk/dcmdata/dcxfer.h>
+#include <dcmtk/dcmdata/dcobject.h>
 #include <dcmtk/oflog/oflog.h>
 #include <dcmtk/dcmjpeg/djdecode.h>
 #include <dcmtk/dcmjpls/djdecode.h>
@@ -37,6 +38,8 @@ void registerCodecs() {
     // DCMTK logs every stop at Pixel Data and every tolerated oddity; problems reach the user as
     // typed errors and warnings instead.
     OFLog::configure(OFLogger::FATAL_LOG_LEVEL);
+    // Elements stored with VR UN (private-tag-safe writers) are read with their dictionary VR.
+    dcmEnableUnknownVRConversion.set(OFTrue);
 #ifdef VOBJ_HAVE_GDCM_TRACE
     gdcm::Trace::WarningOff();
     gdcm::Trace::DebugOff();
@@ -83,7 +86,8 @@ std::vector<double> decodeWithItk(const DicomFile& f) {
     auto io = itk::GDCMImageIO::New();
     io->SetFileName(f.path.string());
     io->ReadImageInformation();
-    if (io->GetNumberOfComponents() != 1) fail(f, "JPEG 2000 image is not single-component");
+    const unsigned comps = io->GetNumberOfComponents();
+    if (comps != 1 && comps != 3) fail(f, "JPEG 2000 image has " + std::to_string(comps) + " components");
     std::size_t pixels = 1;
     for (unsigned d = 0; d < io->GetNumberOfDimensions(); ++d) pixels *= io->GetDimensions(d);
     const std::size_t expected = std::size_t(f.rows) * std::size_t(f.columns) * std::size_t(f.numberOfFrames);
@@ -95,7 +99,11 @@ std::vector<double> decodeWithItk(const DicomFile& f) {
     auto copy = [&](auto tag) {
       using T = decltype(tag);
       const T* p = reinterpret_cast<const T*>(buf.data());
-      for (std::size_t i = 0; i < pixels; ++i) out[i] = double(p[i]);
+      if (comps == 3)  // GDCM returns RGB: Rec. 601 luminance
+        for (std::size_t i = 0; i < pixels; ++i)
+          out[i] = 0.299 * double(p[3 * i]) + 0.587 * double(p[3 * i + 1]) + 0.114 * double(p[3 * i + 2]);
+      else
+        for (std::size_t i = 0; i < pixels; ++i) out[i] = double(p[i]);
     };
     switch (io->GetComponentType()) {
       case C::UCHAR: copy(std::uint8_t{}); break;
@@ -162,13 +170,69 @@ std::vector<double> decodeFrames(const DicomFile& f) {
       fail(f, "cannot decode transfer syntax " + tsName + ": " + (c.bad() ? c.text() : "no decoder"));
     if (ds->findAndGetElement(DCM_PixelData, px).bad() || !px) fail(f, "missing after decompression");
   }
+  const std::size_t samples = std::size_t(f.samplesPerPixel);
+  // After decompression the dataset states the photometric interpretation of what it now holds.
+  OFString pi;
+  ds->findAndGetOFString(DCM_PhotometricInterpretation, pi);
+  const std::string photometric = detail::trim(pi.c_str());
+  Uint16 planar = 0;
+  ds->findAndGetUint16(DCM_PlanarConfiguration, planar);
+  const bool ybr422 = samples == 3 && photometric == "YBR_FULL_422";
+  const std::size_t needBytes = ybr422 ? pixels * 2 * bytesPer : pixels * samples * bytesPer;
   const std::size_t have = px->getLength();
-  if (have < pixels * bytesPer)
-    fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames x BitsAllocated/8 needs " +
-                std::to_string(pixels * bytesPer));
+  if (have < needBytes)
+    fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames x SamplesPerPixel x BitsAllocated/8 needs " +
+                std::to_string(needBytes));
+
+  const BitUnpack unpack(f);
+  if (samples == 3) {
+    // Luminance: Y itself for YBR images, Rec. 601 weights for RGB.
+    std::vector<double> raw(have / bytesPer);
+    if (f.bitsAllocated == 8) {
+      Uint8* p = nullptr;
+      if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 8-bit pixel data");
+      for (std::size_t i = 0; i < raw.size(); ++i) raw[i] = unpack(p[i]);
+    } else if (f.bitsAllocated == 16) {
+      Uint16* p = nullptr;
+      if (px->getUint16Array(p).bad() || !p) fail(f, "cannot access 16-bit pixel data");
+      for (std::size_t i = 0; i < raw.size(); ++i) raw[i] = unpack(p[i]);
+    } else {
+      Uint8* p = nullptr;
+      if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 32-bit pixel data");
+      for (std::size_t i = 0; i < raw.size(); ++i) {
+        std::uint32_t v;
+        std::memcpy(&v, p + 4 * i, 4);
+        raw[i] = unpack(v);
+      }
+    }
+    std::vector<double> out(pixels);
+    const bool isYbr = photometric.rfind("YBR", 0) == 0;
+    for (std::size_t fr = 0; fr < std::size_t(f.numberOfFrames); ++fr) {
+      const std::size_t base = fr * framePixels;
+      for (std::size_t p = 0; p < framePixels; ++p) {
+        double a, b, c;
+        if (ybr422) {
+          const std::size_t q = (base + p) / 2 * 4 + (p % 2);
+          out[base + p] = raw[q];
+          continue;
+        } else if (planar == 1) {
+          const std::size_t fb = fr * framePixels * 3;
+          a = raw[fb + p];
+          b = raw[fb + framePixels + p];
+          c = raw[fb + 2 * framePixels + p];
+        } else {
+          const std::size_t q = (base + p) * 3;
+          a = raw[q];
+          b = raw[q + 1];
+          c = raw[q + 2];
+        }
+        out[base + p] = isYbr ? a : 0.299 * a + 0.587 * b + 0.114 * c;
+      }
+    }
+    return out;
+  }
 
   std::vector<double> out(pixels);
-  const BitUnpack unpack(f);
   if (f.bitsAllocated == 8) {
     Uint8* p = nullptr;
     if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 8-bit pixel data");
@@ -178,7 +242,14 @@ std::vector<double> decodeFrames(const DicomFile& f) {
     if (px->getUint16Array(p).bad() || !p) fail(f, "cannot access 16-bit pixel data");
     for (std::size_t i = 0; i < pixels; ++i) out[i] = unpack(p[i]);
   } else {
-    if (xfer.getByteOrder() == EBO_BigEndian) fail(f, "32-bit big-endian pixel data is not supported");
+    if (xfer.getByteOrder() == EBO_BigEndian && px->getVR() == EVR_OW) {
+      // DCMTK swapped the big-endian data as 16-bit words: the high word comes first.
+      Uint16* w = nullptr;
+      if (px->getUint16Array(w).bad() || !w) fail(f, "cannot access 32-bit pixel data");
+      for (std::size_t i = 0; i < pixels; ++i) out[i] = unpack((std::uint32_t(w[2 * i]) << 16) | w[2 * i + 1]);
+      return out;
+    }
+    if (xfer.getByteOrder() == EBO_BigEndian) fail(f, "32-bit big-endian pixel data with VR OB is not supported");
     Uint8* p = nullptr;
     if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 32-bit pixel data");
     for (std::size_t i = 0; i < pixels; ++i) {

@@ -1,0 +1,169 @@
+// Every file of pydicom's test set (gathered by sample_data/gather): image files decode, the others
+// (broken on purpose, or not images) give a typed error naming the file. One row per file.
+#include <gtest/gtest.h>
+
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <ostream>
+
+#include "test_data.h"
+#include "vobj/core/error.h"
+#include "vobj/io/load.h"
+
+using namespace vobj;
+
+namespace {
+
+enum class Outcome { Loads, TypedError };
+struct Row {
+  const char* file;
+  Outcome outcome;
+  glm::ivec3 dims;      // when it loads
+  const char* why;      // what the file is, and why that outcome
+};
+
+const Row kRows[] = {
+    {"693_J2KI.dcm", Outcome::Loads, {512, 512, 1}, "image"},
+    {"CT_small.dcm", Outcome::Loads, {128, 128, 1}, "image"},
+    {"ExplVR_BigEnd.dcm", Outcome::Loads, {80, 60, 1}, "image"},
+    {"ExplVR_BigEndNoMeta.dcm", Outcome::TypedError, {0, 0, 0}, "RT Ion plan without meta header: not an image"},
+    {"ExplVR_LitEndNoMeta.dcm", Outcome::TypedError, {0, 0, 0}, "RT Ion plan without meta header: not an image"},
+    {"GDCMJ2K_TextGBR.dcm", Outcome::Loads, {400, 400, 1}, "image"},
+    {"J2K_pixelrep_mismatch.dcm", Outcome::Loads, {512, 512, 1}, "image"},
+    {"JPEG-lossy.dcm", Outcome::Loads, {256, 1024, 1}, "image"},
+    {"JPEG2000-embedded-sequence-delimiter.dcm", Outcome::TypedError, {0, 0, 0}, "known limitation: GDCM rejects the sequence delimiter inside the fragment"},
+    {"JPEG2000.dcm", Outcome::Loads, {256, 1024, 1}, "image"},
+    {"JPGExtended.dcm", Outcome::Loads, {256, 1024, 1}, "image"},
+    {"MR_small.dcm", Outcome::Loads, {64, 64, 1}, "image"},
+    {"MR_small_RLE.dcm", Outcome::Loads, {64, 64, 1}, "image"},
+    {"MR_small_bigendian.dcm", Outcome::Loads, {64, 64, 1}, "image"},
+    {"MR_small_expb.dcm", Outcome::Loads, {64, 64, 1}, "image"},
+    {"MR_small_implicit.dcm", Outcome::Loads, {64, 64, 1}, "image"},
+    {"MR_small_jp2klossless.dcm", Outcome::Loads, {64, 64, 1}, "image"},
+    {"MR_small_jpeg_ls_lossless.dcm", Outcome::Loads, {64, 64, 1}, "image"},
+    {"MR_small_padded.dcm", Outcome::Loads, {64, 64, 1}, "image"},
+    {"MR_truncated.dcm", Outcome::TypedError, {0, 0, 0}, "broken on purpose: Pixel Data cut short"},
+    {"SC_jpeg_no_color_transform.dcm", Outcome::Loads, {256, 256, 1}, "colour, converted to luminance"},
+    {"SC_jpeg_no_color_transform_2.dcm", Outcome::Loads, {256, 256, 1}, "colour, converted to luminance"},
+    {"SC_rgb_dcmtk_+eb+cr.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_dcmtk_+eb+cy+n1.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_dcmtk_+eb+cy+n2.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_dcmtk_+eb+cy+np.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_dcmtk_+eb+cy+s2.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_dcmtk_+eb+cy+s4.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_gdcm_KY.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_jpeg.dcm", Outcome::TypedError, {0, 0, 0}, "broken: an element length runs past the end of the file"},
+    {"SC_rgb_jpeg_app14_dcmd.dcm", Outcome::Loads, {256, 256, 1}, "colour, converted to luminance"},
+    {"SC_rgb_jpeg_dcmd.dcm", Outcome::Loads, {256, 256, 1}, "colour, converted to luminance"},
+    {"SC_rgb_jpeg_dcmtk.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_jpeg_gdcm.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_jpeg_lossy_gdcm.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_rle.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_rle_16bit.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_rle_16bit_2frame.dcm", Outcome::Loads, {100, 100, 2}, "colour, converted to luminance"},
+    {"SC_rgb_rle_2frame.dcm", Outcome::Loads, {100, 100, 2}, "colour, converted to luminance"},
+    {"SC_rgb_rle_32bit.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_rgb_rle_32bit_2frame.dcm", Outcome::Loads, {100, 100, 2}, "colour, converted to luminance"},
+    {"SC_rgb_small_odd.dcm", Outcome::Loads, {3, 3, 1}, "colour, converted to luminance"},
+    {"SC_rgb_small_odd_jpeg.dcm", Outcome::Loads, {3, 3, 1}, "colour, converted to luminance"},
+    {"SC_ybr_full_422_uncompressed.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"UN_sequence.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file, no Pixel Data"},
+    {"badVR.dcm", Outcome::Loads, {10, 10, 1}, "image"},
+    {"empty_charset_LEI.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file"},
+    {"image_dfl.dcm", Outcome::Loads, {512, 512, 1}, "image"},
+    {"liver_1frame.dcm", Outcome::TypedError, {0, 0, 0}, "1-bit segmentation (BitsAllocated 1) is not a supported scalar volume"},
+    {"liver_expb_1frame.dcm", Outcome::TypedError, {0, 0, 0}, "1-bit segmentation (BitsAllocated 1) is not a supported scalar volume"},
+    {"meta_missing_tsyntax.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file"},
+    {"nested_priv_SQ.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file"},
+    {"no_meta.dcm", Outcome::TypedError, {0, 0, 0}, "dataset without preamble starting with a group 0010 element: not recognised"},
+    {"no_meta_group_length.dcm", Outcome::TypedError, {0, 0, 0}, "RT plan: not an image"},
+    {"priv_SQ.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file"},
+    {"reportsi.dcm", Outcome::TypedError, {0, 0, 0}, "structured report"},
+    {"reportsi_with_empty_number_tags.dcm", Outcome::TypedError, {0, 0, 0}, "structured report"},
+    {"rtdose.dcm", Outcome::Loads, {10, 10, 15}, "image"},
+    {"rtdose_1frame.dcm", Outcome::Loads, {10, 10, 1}, "image"},
+    {"rtdose_expb.dcm", Outcome::Loads, {10, 10, 15}, "image"},
+    {"rtdose_expb_1frame.dcm", Outcome::Loads, {10, 10, 1}, "image"},
+    {"rtdose_rle.dcm", Outcome::Loads, {10, 10, 15}, "image"},
+    {"rtdose_rle_1frame.dcm", Outcome::Loads, {10, 10, 1}, "image"},
+    {"rtplan.dcm", Outcome::TypedError, {0, 0, 0}, "RT plan"},
+    {"rtplan_truncated.dcm", Outcome::TypedError, {0, 0, 0}, "broken on purpose: truncated RT plan"},
+    {"rtstruct.dcm", Outcome::TypedError, {0, 0, 0}, "RT structure set"},
+    {"test-SR.dcm", Outcome::TypedError, {0, 0, 0}, "structured report"},
+    {"waveform_ecg.dcm", Outcome::TypedError, {0, 0, 0}, "ECG waveform"},
+};
+
+// VOBJ_SAMPLE_DATA_DIR, else (ctest drops the second ENVIRONMENT entry of vobj_add_test) the
+// source tree's sample_data/out.
+std::filesystem::path pydicomDir() {
+  auto d = vobj::test::sampleData("public/pydicom/test_files");
+  if (!vobj::test::envDir("VOBJ_SAMPLE_DATA_DIR").empty()) return d;
+  return std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "sample_data/out/public/pydicom/test_files";
+}
+
+// Test names carry the file name, not the bytes of the row.
+void PrintTo(const Row& r, std::ostream* os) { *os << r.file; }
+
+class PydicomFile : public ::testing::TestWithParam<Row> {};
+
+TEST_P(PydicomFile, GivesExpectedOutcome) {
+  const Row& row = GetParam();
+  const auto path = pydicomDir() / row.file;
+  VOBJ_REQUIRE_DIR(path);
+  SCOPED_TRACE(row.why);
+  if (row.outcome == Outcome::Loads) {
+    std::vector<Volume> v;
+    ASSERT_NO_THROW(v = io::load(path));
+    ASSERT_GE(v.size(), 1u);
+    EXPECT_EQ(v.front().dims(), row.dims);
+    for (const auto& vol : v) {
+      const auto [lo, hi] = vol.valueRange();
+      EXPECT_TRUE(std::isfinite(lo) && std::isfinite(hi));
+    }
+  } else {
+    try {
+      io::load(path);
+      FAIL() << "expected a typed error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(row.file), std::string::npos) << e.what();
+    }
+  }
+}
+
+std::string rowName(const ::testing::TestParamInfo<Row>& info) {
+  std::string n = info.param.file;
+  for (auto& c : n)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return n;
+}
+
+// The same image in several encodings decodes to the same values.
+TEST(PydicomPairs, EncodingsOfOneImageAgree) {
+  const auto dir = pydicomDir();
+  VOBJ_REQUIRE_DIR(dir);
+  const std::vector<std::vector<const char*>> groups = {
+      {"MR_small.dcm", "MR_small_RLE.dcm", "MR_small_bigendian.dcm", "MR_small_expb.dcm", "MR_small_implicit.dcm",
+       "MR_small_jp2klossless.dcm", "MR_small_jpeg_ls_lossless.dcm", "MR_small_padded.dcm"},
+      {"rtdose.dcm", "rtdose_expb.dcm", "rtdose_rle.dcm"},
+      {"SC_rgb_rle_32bit.dcm", "SC_rgb_dcmtk_+eb+cr.dcm"}};
+  for (const auto& g : groups) {
+    const auto ref = io::load(dir / g.front());
+    for (std::size_t i = 1; i < g.size(); ++i) {
+      SCOPED_TRACE(g[i]);
+      const auto v = io::load(dir / g[i]);
+      ASSERT_EQ(v.front().dims(), ref.front().dims());
+      if (std::string(g.front()).rfind("SC_", 0) == 0) continue;  // different bit depths: dims only
+      double maxDiff = 0;
+      for (int k = 0; k < v.front().dims().z; ++k)
+        for (int j = 0; j < v.front().dims().y; ++j)
+          for (int x = 0; x < v.front().dims().x; ++x)
+            maxDiff = std::max(maxDiff, std::abs(v.front().value(x, j, k) - ref.front().value(x, j, k)));
+      EXPECT_EQ(maxDiff, 0.0);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(TestFiles, PydicomFile, ::testing::ValuesIn(kRows), rowName);
+
+}  // namespace
