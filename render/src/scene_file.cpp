@@ -1,0 +1,658 @@
+#include "vobj/render/scene_file.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "vobj/core/error.h"
+
+namespace vobj::render {
+
+using nlohmann::json;
+
+namespace {
+
+std::string escapeToken(const std::string& key) {
+  std::string out;
+  for (char c : key) {
+    if (c == '~') out += "~0";
+    else if (c == '/') out += "~1";
+    else out += c;
+  }
+  return out;
+}
+std::string child(const std::string& ptr, const std::string& key) { return ptr + "/" + escapeToken(key); }
+std::string child(const std::string& ptr, std::size_t i) { return ptr + "/" + std::to_string(i); }
+
+const char* typeName(const json& v) {
+  switch (v.type()) {
+    case json::value_t::null: return "null";
+    case json::value_t::boolean: return "a boolean";
+    case json::value_t::string: return "a string";
+    case json::value_t::array: return "an array";
+    case json::value_t::object: return "an object";
+    case json::value_t::number_integer:
+    case json::value_t::number_unsigned: return "an integer";
+    case json::value_t::number_float: return "a number";
+    default: return "an unsupported value";
+  }
+}
+
+// Parsing helpers bound to one document: every failure names the file and the JSON pointer.
+class Reader {
+ public:
+  explicit Reader(std::filesystem::path file) : file_(std::move(file)) {}
+
+  [[noreturn]] void fail(const std::string& ptr, const std::string& msg) const {
+    throw SceneError(msg, ErrorContext{file_.string(), "", ptr.empty() ? "/" : ptr});
+  }
+
+  void object(const json& v, const std::string& ptr) const {
+    if (!v.is_object()) fail(ptr, std::string("expected an object, found ") + typeName(v));
+  }
+  void array(const json& v, const std::string& ptr) const {
+    if (!v.is_array()) fail(ptr, std::string("expected an array, found ") + typeName(v));
+  }
+  void keys(const json& v, const std::string& ptr, std::initializer_list<const char*> allowed) const {
+    object(v, ptr);
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      bool ok = false;
+      for (const char* a : allowed) ok = ok || it.key() == a;
+      if (!ok) {
+        std::string list;
+        for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+        fail(child(ptr, it.key()), "unknown key '" + it.key() + "' (allowed: " + list + ")");
+      }
+    }
+  }
+  const json* opt(const json& obj, const char* key) const {
+    const auto it = obj.find(key);
+    return it == obj.end() ? nullptr : &*it;
+  }
+  const json& req(const json& obj, const std::string& ptr, const char* key) const {
+    const json* v = opt(obj, key);
+    if (!v) fail(ptr, std::string("missing required key '") + key + "'");
+    return *v;
+  }
+  double number(const json& v, const std::string& ptr) const {
+    if (!v.is_number()) fail(ptr, std::string("expected a number, found ") + typeName(v));
+    const double d = v.get<double>();
+    if (!std::isfinite(d)) fail(ptr, "number is not finite");
+    return d;
+  }
+  double number(const json& v, const std::string& ptr, double lo, double hi, const char* what) const {
+    const double d = number(v, ptr);
+    if (d < lo || d > hi) {
+      std::ostringstream s;
+      s << what << " " << d << " outside [" << lo << ", " << hi << "]";
+      fail(ptr, s.str());
+    }
+    return d;
+  }
+  double positive(const json& v, const std::string& ptr, const char* what) const {
+    const double d = number(v, ptr);
+    if (!(d > 0.0)) fail(ptr, std::string(what) + " must be positive");
+    return d;
+  }
+  long long integer(const json& v, const std::string& ptr, long long lo, long long hi) const {
+    if (!v.is_number_integer() && !(v.is_number_float() && std::floor(v.get<double>()) == v.get<double>()))
+      fail(ptr, std::string("expected an integer, found ") + typeName(v));
+    const double d = v.get<double>();
+    if (d < double(lo) || d > double(hi))
+      fail(ptr, "integer " + std::to_string((long long)d) + " outside [" + std::to_string(lo) + ", " +
+                    std::to_string(hi) + "]");
+    return (long long)d;
+  }
+  bool boolean(const json& v, const std::string& ptr) const {
+    if (!v.is_boolean()) fail(ptr, std::string("expected true or false, found ") + typeName(v));
+    return v.get<bool>();
+  }
+  std::string string(const json& v, const std::string& ptr) const {
+    if (!v.is_string()) fail(ptr, std::string("expected a string, found ") + typeName(v));
+    return v.get<std::string>();
+  }
+  std::vector<double> numbers(const json& v, const std::string& ptr, std::size_t n) const {
+    array(v, ptr);
+    if (v.size() != n) fail(ptr, "expected " + std::to_string(n) + " numbers, found " + std::to_string(v.size()));
+    std::vector<double> out;
+    for (std::size_t i = 0; i < n; ++i) out.push_back(number(v[i], child(ptr, i)));
+    return out;
+  }
+  dvec3 vec3(const json& v, const std::string& ptr) const {
+    const auto n = numbers(v, ptr, 3);
+    return {n[0], n[1], n[2]};
+  }
+  dvec3 nonZeroVec3(const json& v, const std::string& ptr, const char* what) const {
+    const dvec3 d = vec3(v, ptr);
+    if (!(glm::length(d) > 0.0)) fail(ptr, std::string(what) + " must not be the zero vector");
+    return d;
+  }
+  glm::vec3 color(const json& v, const std::string& ptr) const {
+    array(v, ptr);
+    if (v.size() != 3) fail(ptr, "expected 3 numbers [r, g, b], found " + std::to_string(v.size()));
+    glm::vec3 c;
+    for (int i = 0; i < 3; ++i) c[i] = float(number(v[std::size_t(i)], child(ptr, std::size_t(i)), 0.0, 1e6, "colour"));
+    return c;
+  }
+
+ private:
+  std::filesystem::path file_;
+};
+
+// -- parsing -------------------------------------------------------------------------------------
+
+VoxelType parseVoxelType(const Reader& r, const json& v, const std::string& ptr) {
+  const std::string s = r.string(v, ptr);
+  for (VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32})
+    if (s == toJsonName(t)) return t;
+  r.fail(ptr, "unknown voxel type '" + s + "' (known: uint8, int16, uint16, float32)");
+}
+
+synth::PhantomSpec parsePhantom(const Reader& r, const json& v, const std::string& ptr) {
+  r.keys(v, ptr, {"generator", "dims", "spacing", "type", "params"});
+  synth::PhantomSpec p;
+  const std::string gp = child(ptr, "generator");
+  p.generator = r.string(r.req(v, ptr, "generator"), gp);
+  const auto gens = synth::phantomGenerators();
+  if (std::find(gens.begin(), gens.end(), p.generator) == gens.end()) {
+    std::string list;
+    for (const auto& g : gens) list += (list.empty() ? "" : ", ") + g;
+    r.fail(gp, "unknown phantom generator '" + p.generator + "' (known: " + list + ")");
+  }
+  if (const json* d = r.opt(v, "dims")) {
+    const std::string dp = child(ptr, "dims");
+    r.array(*d, dp);
+    if (d->size() != 3) r.fail(dp, "expected 3 integers");
+    glm::ivec3 dims;
+    for (int i = 0; i < 3; ++i) dims[i] = int(r.integer((*d)[std::size_t(i)], child(dp, std::size_t(i)), 1, 4096));
+    p.dims = dims;
+  }
+  if (const json* s = r.opt(v, "spacing")) {
+    const dvec3 sp = r.vec3(*s, child(ptr, "spacing"));
+    if (!(sp.x > 0 && sp.y > 0 && sp.z > 0)) r.fail(child(ptr, "spacing"), "spacing must be positive");
+    p.spacing = sp;
+  }
+  if (const json* t = r.opt(v, "type")) p.type = parseVoxelType(r, *t, child(ptr, "type"));
+  if (const json* params = r.opt(v, "params")) {
+    const std::string pp = child(ptr, "params");
+    r.object(*params, pp);
+    const auto allowed = synth::phantomParameters(p.generator);
+    for (auto it = params->begin(); it != params->end(); ++it) {
+      if (std::find(allowed.begin(), allowed.end(), it.key()) == allowed.end()) {
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        r.fail(child(pp, it.key()), "unknown parameter '" + it.key() + "' of phantom '" + p.generator +
+                                        "' (allowed: " + (list.empty() ? "none" : list) + ")");
+      }
+      p.params[it.key()] = r.number(*it, child(pp, it.key()));
+    }
+  }
+  return p;
+}
+
+TransferFunction parseTransfer(const Reader& r, const json& v, const std::string& ptr) {
+  r.array(v, ptr);
+  std::vector<TransferPoint> pts;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::string pp = child(ptr, i);
+    const json& e = v[i];
+    r.array(e, pp);
+    if (e.size() != 5) r.fail(pp, "a transfer point is [value, r, g, b, alpha], found " + std::to_string(e.size()) + " numbers");
+    TransferPoint p;
+    p.value = float(r.number(e[0], child(pp, 0)));
+    for (int c = 0; c < 3; ++c) p.rgb[c] = float(r.number(e[std::size_t(c + 1)], child(pp, std::size_t(c + 1)), 0.0, 1e6, "colour"));
+    p.alpha = float(r.number(e[4], child(pp, 4), 0.0, 1.0, "alpha"));
+    pts.push_back(p);
+  }
+  return TransferFunction(std::move(pts));
+}
+
+// Keys not given keep their value in `base` (a region's material starts from its object's).
+Material parseMaterial(const Reader& r, const json& v, const std::string& ptr, Material base = {}) {
+  r.keys(v, ptr, {"ambient", "diffuse", "specular", "shininess", "emissive"});
+  Material m = base;
+  if (const json* x = r.opt(v, "ambient")) m.ambient = float(r.number(*x, child(ptr, "ambient"), 0.0, 1e6, "ambient"));
+  if (const json* x = r.opt(v, "diffuse")) m.diffuse = float(r.number(*x, child(ptr, "diffuse"), 0.0, 1e6, "diffuse"));
+  if (const json* x = r.opt(v, "specular")) m.specular = float(r.number(*x, child(ptr, "specular"), 0.0, 1e6, "specular"));
+  if (const json* x = r.opt(v, "shininess"))
+    m.shininess = float(r.number(*x, child(ptr, "shininess"), 0.0, 1e6, "shininess"));
+  if (const json* x = r.opt(v, "emissive")) m.emissive = r.color(*x, child(ptr, "emissive"));
+  return m;
+}
+
+dmat4 parseTransform(const Reader& r, const json& v, const std::string& ptr) {
+  r.keys(v, ptr, {"translate", "rotate", "scale", "matrix"});
+  dmat4 m(1.0);
+  if (const json* mat = r.opt(v, "matrix")) {
+    const std::string mp = child(ptr, "matrix");
+    if (v.size() > 1) r.fail(mp, "'matrix' excludes 'translate', 'rotate' and 'scale'");
+    const auto n = r.numbers(*mat, mp, 16);
+    for (int row = 0; row < 4; ++row)
+      for (int col = 0; col < 4; ++col) m[col][row] = n[std::size_t(row * 4 + col)];
+    if (!isAffine(m, 1e-9)) r.fail(mp, "matrix is not affine (last row must be 0 0 0 1)");
+    try {
+      invertAffine(m, "worldFromObject");
+    } catch (const GeometryError& e) {
+      r.fail(mp, e.message());
+    }
+    return m;
+  }
+  dmat4 s(1.0), rot(1.0), t(1.0);
+  if (const json* x = r.opt(v, "scale")) {
+    const std::string sp = child(ptr, "scale");
+    dvec3 sc;
+    if (x->is_number()) sc = dvec3(r.number(*x, sp));
+    else sc = r.vec3(*x, sp);
+    if (sc.x == 0.0 || sc.y == 0.0 || sc.z == 0.0) r.fail(sp, "scale must be non-zero");
+    s = scaling(sc);
+  }
+  if (const json* x = r.opt(v, "rotate")) {
+    const std::string rp = child(ptr, "rotate");
+    r.keys(*x, rp, {"axis", "degrees"});
+    const dvec3 axis = r.nonZeroVec3(r.req(*x, rp, "axis"), child(rp, "axis"), "rotation axis");
+    const double deg = r.number(r.req(*x, rp, "degrees"), child(rp, "degrees"));
+    rot = rotation(axis, deg);
+  }
+  if (const json* x = r.opt(v, "translate")) t = translation(r.vec3(*x, child(ptr, "translate")));
+  return t * rot * s;
+}
+
+}  // namespace
+
+const char* toJsonName(VoxelType t) {
+  switch (t) {
+    case VoxelType::UInt8: return "uint8";
+    case VoxelType::Int16: return "int16";
+    case VoxelType::UInt16: return "uint16";
+    case VoxelType::Float32: return "float32";
+  }
+  return "?";
+}
+
+LoadedScene parseScene(std::string_view text, const std::filesystem::path& file, const SourceResolver& resolver) {
+  const Reader r(file);
+  json doc;
+  try {
+    doc = json::parse(text.begin(), text.end());
+  } catch (const json::parse_error& e) {
+    std::size_t line = 1, col = 1;
+    for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
+      if (text[i] == '\n') ++line, col = 1;
+      else ++col;
+    }
+    std::string what = e.what();
+    const auto pos = what.find("parse error");
+    if (pos != std::string::npos) what = what.substr(pos);
+    throw SceneError("invalid JSON at line " + std::to_string(line) + ", column " + std::to_string(col) + ": " + what,
+                     ErrorContext{file.string(), "", ""});
+  }
+  r.keys(doc, "", {"version", "description", "sources", "objects", "camera", "lights", "background", "render"});
+  const long long version = r.integer(r.req(doc, "", "version"), "/version", 0, 1000000);
+  if (version != sceneFormatVersion)
+    r.fail("/version", "unsupported scene format version " + std::to_string(version) + " (this build reads " +
+                           std::to_string(sceneFormatVersion) + ")");
+  if (const json* d = r.opt(doc, "description")) r.string(*d, "/description");
+  const std::filesystem::path base = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
+
+  LoadedScene out;
+  Scene& scene = out.scene;
+  std::map<std::string, std::size_t> sourceIndex;
+
+  // sources
+  const json& sources = r.req(doc, "", "sources");
+  r.array(sources, "/sources");
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    const std::string sp = child("/sources", i);
+    const json& s = sources[i];
+    r.keys(s, sp, {"id", "path", "series_uid", "time_index", "label_path", "phantom", "label_phantom"});
+    SourceSpec spec;
+    spec.jsonPointer = sp;
+    spec.id = r.string(r.req(s, sp, "id"), child(sp, "id"));
+    if (spec.id.empty()) r.fail(child(sp, "id"), "source id must not be empty");
+    if (sourceIndex.count(spec.id)) r.fail(child(sp, "id"), "duplicate source id '" + spec.id + "'");
+    const json* path = r.opt(s, "path");
+    const json* phantom = r.opt(s, "phantom");
+    if (!path && !phantom) r.fail(sp, "a source needs 'path' or 'phantom'");
+    if (path && phantom) r.fail(child(sp, "phantom"), "'phantom' excludes 'path'");
+    if (path) {
+      spec.path = r.string(*path, child(sp, "path"));
+      if (spec.path.empty()) r.fail(child(sp, "path"), "path must not be empty");
+      spec.resolved = std::filesystem::path(spec.path).is_absolute() ? std::filesystem::path(spec.path) : base / spec.path;
+    }
+    if (phantom) spec.phantom = parsePhantom(r, *phantom, child(sp, "phantom"));
+    if (const json* x = r.opt(s, "series_uid")) spec.seriesUid = r.string(*x, child(sp, "series_uid"));
+    if (const json* x = r.opt(s, "time_index")) spec.timeIndex = int(r.integer(*x, child(sp, "time_index"), 0, 1 << 20));
+    const json* lpath = r.opt(s, "label_path");
+    const json* lphantom = r.opt(s, "label_phantom");
+    if (lpath && lphantom) r.fail(child(sp, "label_phantom"), "'label_phantom' excludes 'label_path'");
+    if (lpath) {
+      spec.labelPath = r.string(*lpath, child(sp, "label_path"));
+      if (spec.labelPath.empty()) r.fail(child(sp, "label_path"), "label_path must not be empty");
+      spec.labelResolved = std::filesystem::path(spec.labelPath).is_absolute() ? std::filesystem::path(spec.labelPath)
+                                                                               : base / spec.labelPath;
+    }
+    if (lphantom) spec.labelPhantom = parsePhantom(r, *lphantom, child(sp, "label_phantom"));
+
+    // Build the volumes.
+    const auto resolve = [&](const SourceSpec& q, const std::string& ptr) -> std::shared_ptr<const Volume> {
+      if (!resolver) r.fail(ptr, "source '" + spec.id + "' names a file but no loader is available");
+      std::shared_ptr<const Volume> v;
+      try {
+        v = resolver(q);
+      } catch (const Error& e) {
+        r.fail(ptr, "source '" + spec.id + "': " + e.what());
+      }
+      if (!v) r.fail(ptr, "source '" + spec.id + "': nothing loaded from '" + q.resolved.string() + "'");
+      return v;
+    };
+    const auto generate = [&](const synth::PhantomSpec& p, const std::string& ptr) {
+      try {
+        return std::make_shared<const Volume>(synth::makePhantom(p));
+      } catch (const Error& e) {
+        r.fail(ptr, e.message());
+      }
+    };
+    std::shared_ptr<const Volume> volume =
+        spec.phantom ? generate(*spec.phantom, child(sp, "phantom")) : resolve(spec, child(sp, "path"));
+    std::shared_ptr<const Volume> labels;
+    if (spec.labelPhantom) {
+      labels = generate(*spec.labelPhantom, child(sp, "label_phantom"));
+    } else if (!spec.labelPath.empty()) {
+      SourceSpec q = spec;
+      q.role = SourceSpec::Role::Labels;
+      q.path = spec.labelPath;
+      q.resolved = spec.labelResolved;
+      q.seriesUid.clear();
+      q.timeIndex.reset();
+      labels = resolve(q, child(sp, "label_path"));
+    }
+    try {
+      scene.sources.push_back(std::make_shared<DataSource>(spec.id, volume, labels));
+    } catch (const Error& e) {
+      r.fail(child(sp, spec.labelPhantom ? "label_phantom" : "label_path"), e.message());
+    }
+    sourceIndex[spec.id] = i;
+    out.sources.push_back(std::move(spec));
+  }
+
+  // objects
+  const json& objects = r.req(doc, "", "objects");
+  r.array(objects, "/objects");
+  std::set<std::string> objectIds;
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    const std::string op = child("/objects", i);
+    const json& o = objects[i];
+    r.keys(o, op, {"id", "source", "transfer", "regions", "material", "shading", "clip_planes", "transform", "visible"});
+    VObject obj;
+    obj.id = r.string(r.req(o, op, "id"), child(op, "id"));
+    if (obj.id.empty()) r.fail(child(op, "id"), "object id must not be empty");
+    if (!objectIds.insert(obj.id).second) r.fail(child(op, "id"), "duplicate object id '" + obj.id + "'");
+    const std::string src = r.string(r.req(o, op, "source"), child(op, "source"));
+    const auto it = sourceIndex.find(src);
+    if (it == sourceIndex.end()) r.fail(child(op, "source"), "no source with id '" + src + "'");
+    obj.source = scene.sources[it->second];
+    obj.transfer = parseTransfer(r, r.req(o, op, "transfer"), child(op, "transfer"));
+    if (const json* x = r.opt(o, "material")) obj.material = parseMaterial(r, *x, child(op, "material"));
+    if (const json* regions = r.opt(o, "regions")) {
+      const std::string rp = child(op, "regions");
+      r.array(*regions, rp);
+      std::set<int> labels;
+      for (std::size_t k = 0; k < regions->size(); ++k) {
+        const std::string gp = child(rp, k);
+        const json& g = (*regions)[k];
+        r.keys(g, gp, {"label", "transfer", "material"});
+        Region reg;
+        reg.label = int(r.integer(r.req(g, gp, "label"), child(gp, "label"), 0, 65535));
+        if (!labels.insert(reg.label).second) r.fail(child(gp, "label"), "duplicate region label " + std::to_string(reg.label));
+        reg.transfer = parseTransfer(r, r.req(g, gp, "transfer"), child(gp, "transfer"));
+        reg.material = obj.material;
+        if (const json* x = r.opt(g, "material")) reg.material = parseMaterial(r, *x, child(gp, "material"), obj.material);
+        obj.regions.push_back(std::move(reg));
+      }
+      if (!obj.regions.empty() && !obj.source->labels())
+        r.fail(rp, "regions need a source with labels ('label_path' or 'label_phantom' of source '" + src + "')");
+    }
+    if (const json* x = r.opt(o, "shading")) obj.shading = r.boolean(*x, child(op, "shading"));
+    if (const json* x = r.opt(o, "visible")) obj.visible = r.boolean(*x, child(op, "visible"));
+    if (const json* planes = r.opt(o, "clip_planes")) {
+      const std::string cp = child(op, "clip_planes");
+      r.array(*planes, cp);
+      for (std::size_t k = 0; k < planes->size(); ++k) {
+        const std::string pp = child(cp, k);
+        r.keys((*planes)[k], pp, {"normal", "offset"});
+        ClipPlane c;
+        c.normal = r.nonZeroVec3(r.req((*planes)[k], pp, "normal"), child(pp, "normal"), "clip plane normal");
+        c.offset = r.number(r.req((*planes)[k], pp, "offset"), child(pp, "offset"));
+        obj.clipPlanes.push_back(c);
+      }
+    }
+    if (const json* x = r.opt(o, "transform")) obj.worldFromObject = parseTransform(r, *x, child(op, "transform"));
+    scene.objects.push_back(std::move(obj));
+  }
+
+  // camera
+  if (const json* c = r.opt(doc, "camera")) {
+    r.keys(*c, "/camera", {"projection", "position", "target", "up", "fov_degrees", "height_mm"});
+    Camera& cam = scene.camera;
+    if (const json* x = r.opt(*c, "projection")) {
+      const std::string p = r.string(*x, "/camera/projection");
+      if (p == "perspective") cam.projection = Camera::Projection::Perspective;
+      else if (p == "orthographic") cam.projection = Camera::Projection::Orthographic;
+      else r.fail("/camera/projection", "unknown projection '" + p + "' (known: perspective, orthographic)");
+    }
+    if (const json* x = r.opt(*c, "position")) cam.position = r.vec3(*x, "/camera/position");
+    if (const json* x = r.opt(*c, "target")) cam.target = r.vec3(*x, "/camera/target");
+    if (const json* x = r.opt(*c, "up")) cam.up = r.nonZeroVec3(*x, "/camera/up", "up vector");
+    if (const json* x = r.opt(*c, "fov_degrees")) {
+      cam.fovDegrees = r.number(*x, "/camera/fov_degrees");
+      if (!(cam.fovDegrees > 0.0 && cam.fovDegrees < 180.0)) r.fail("/camera/fov_degrees", "fov_degrees must be in (0, 180)");
+    }
+    if (const json* x = r.opt(*c, "height_mm")) cam.heightMm = r.positive(*x, "/camera/height_mm", "height_mm");
+    if (!(glm::length(cam.target - cam.position) > 0.0)) r.fail("/camera/target", "camera target equals its position");
+    if (!(glm::length(glm::cross(cam.target - cam.position, cam.up)) > 1e-9 * glm::length(cam.target - cam.position) * glm::length(cam.up)))
+      r.fail("/camera/up", "camera up is parallel to the view direction");
+  }
+
+  // lights
+  if (const json* ls = r.opt(doc, "lights")) {
+    r.array(*ls, "/lights");
+    scene.lights.clear();
+    for (std::size_t i = 0; i < ls->size(); ++i) {
+      const std::string lp = child("/lights", i);
+      const json& l = (*ls)[i];
+      r.keys(l, lp, {"type", "direction", "color", "intensity"});
+      Light light;
+      const std::string t = r.string(r.req(l, lp, "type"), child(lp, "type"));
+      if (t == "headlight") {
+        light.type = Light::Type::Headlight;
+        if (r.opt(l, "direction")) r.fail(child(lp, "direction"), "a headlight shines from the camera: no direction");
+      } else if (t == "directional") {
+        light.type = Light::Type::Directional;
+        light.direction = r.nonZeroVec3(r.req(l, lp, "direction"), child(lp, "direction"), "light direction");
+      } else {
+        r.fail(child(lp, "type"), "unknown light type '" + t + "' (known: headlight, directional)");
+      }
+      if (const json* x = r.opt(l, "color")) light.color = r.color(*x, child(lp, "color"));
+      if (const json* x = r.opt(l, "intensity"))
+        light.intensity = float(r.number(*x, child(lp, "intensity"), 0.0, 1e6, "intensity"));
+      scene.lights.push_back(light);
+    }
+  }
+
+  // background
+  if (const json* b = r.opt(doc, "background")) {
+    r.array(*b, "/background");
+    if (b->size() != 4 && b->size() != 3) r.fail("/background", "expected [r, g, b, a] or [r, g, b]");
+    for (std::size_t c = 0; c < b->size(); ++c)
+      scene.background[int(c)] = float(r.number((*b)[c], child("/background", c), 0.0, 1.0, "background component"));
+    if (b->size() == 3) scene.background.a = 1.0f;
+  }
+
+  // render
+  if (const json* rs = r.opt(doc, "render")) {
+    r.keys(*rs, "/render", {"width", "height", "step_mm", "opacity_unit_mm", "early_termination"});
+    RenderSettings& s = scene.render;
+    if (const json* x = r.opt(*rs, "width")) s.width = int(r.integer(*x, "/render/width", 1, 16384));
+    if (const json* x = r.opt(*rs, "height")) s.height = int(r.integer(*x, "/render/height", 1, 16384));
+    if (const json* x = r.opt(*rs, "step_mm")) s.stepMm = r.positive(*x, "/render/step_mm", "step_mm");
+    if (const json* x = r.opt(*rs, "opacity_unit_mm"))
+      s.opacityUnitMm = r.positive(*x, "/render/opacity_unit_mm", "opacity_unit_mm");
+    if (const json* x = r.opt(*rs, "early_termination")) {
+      s.earlyTermination = float(r.number(*x, "/render/early_termination"));
+      if (!(s.earlyTermination > 0.0f && s.earlyTermination <= 1.0f))
+        r.fail("/render/early_termination", "early_termination must be in (0, 1]");
+    }
+  }
+  return out;
+}
+
+LoadedScene loadScene(const std::filesystem::path& file, const SourceResolver& resolver) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw IoError("cannot open scene file", ErrorContext{file.string(), "", ""});
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parseScene(ss.str(), file, resolver);
+}
+
+// -- writing -------------------------------------------------------------------------------------
+
+namespace {
+
+json phantomJson(const synth::PhantomSpec& p) {
+  json j;
+  j["generator"] = p.generator;
+  if (p.dims) j["dims"] = {p.dims->x, p.dims->y, p.dims->z};
+  if (p.spacing) j["spacing"] = {p.spacing->x, p.spacing->y, p.spacing->z};
+  if (p.type) j["type"] = toJsonName(*p.type);
+  if (!p.params.empty()) {
+    json params = json::object();
+    for (const auto& [k, v] : p.params) params[k] = v;
+    j["params"] = params;
+  }
+  return j;
+}
+
+json transferJson(const TransferFunction& tf) {
+  json a = json::array();
+  for (const TransferPoint& p : tf.points()) a.push_back({p.value, p.rgb.r, p.rgb.g, p.rgb.b, p.alpha});
+  return a;
+}
+
+json materialJson(const Material& m) {
+  return {{"ambient", m.ambient},
+          {"diffuse", m.diffuse},
+          {"specular", m.specular},
+          {"shininess", m.shininess},
+          {"emissive", {m.emissive.r, m.emissive.g, m.emissive.b}}};
+}
+
+json vecJson(const dvec3& v) { return {v.x, v.y, v.z}; }
+
+}  // namespace
+
+std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs) {
+  const auto specOf = [&](const std::string& id) -> const SourceSpec& {
+    for (const SourceSpec& s : specs)
+      if (s.id == id) return s;
+    throw ArgumentError("source '" + id + "' has no file or phantom description to write");
+  };
+  json doc;
+  doc["version"] = sceneFormatVersion;
+  std::vector<const DataSource*> written;
+  json sources = json::array();
+  const auto addSource = [&](const DataSource& ds) {
+    if (std::find(written.begin(), written.end(), &ds) != written.end()) return;
+    for (const DataSource* w : written)
+      if (w->id() == ds.id()) throw ArgumentError("two different data sources share the id '" + ds.id() + "'");
+    written.push_back(&ds);
+    const SourceSpec& s = specOf(ds.id());
+    json j;
+    j["id"] = s.id;
+    if (s.phantom) j["phantom"] = phantomJson(*s.phantom);
+    else j["path"] = s.path;
+    if (!s.seriesUid.empty()) j["series_uid"] = s.seriesUid;
+    if (s.timeIndex) j["time_index"] = *s.timeIndex;
+    if (s.labelPhantom) j["label_phantom"] = phantomJson(*s.labelPhantom);
+    else if (!s.labelPath.empty()) j["label_path"] = s.labelPath;
+    if (!s.phantom && s.path.empty()) throw ArgumentError("source '" + s.id + "' has neither path nor phantom");
+    sources.push_back(j);
+  };
+  for (const auto& ds : scene.sources)
+    if (ds) addSource(*ds);
+  for (const VObject& o : scene.objects) {
+    if (!o.source) throw ArgumentError("object '" + o.id + "' has no source");
+    addSource(*o.source);
+  }
+  doc["sources"] = sources;
+
+  json objects = json::array();
+  for (const VObject& o : scene.objects) {
+    json j;
+    j["id"] = o.id;
+    j["source"] = o.source->id();
+    j["transfer"] = transferJson(o.transfer);
+    j["material"] = materialJson(o.material);
+    if (!o.regions.empty()) {
+      json regions = json::array();
+      for (const Region& r : o.regions)
+        regions.push_back({{"label", r.label}, {"transfer", transferJson(r.transfer)}, {"material", materialJson(r.material)}});
+      j["regions"] = regions;
+    }
+    j["shading"] = o.shading;
+    if (!o.clipPlanes.empty()) {
+      json planes = json::array();
+      for (const ClipPlane& c : o.clipPlanes) planes.push_back({{"normal", vecJson(c.normal)}, {"offset", c.offset}});
+      j["clip_planes"] = planes;
+    }
+    if (o.worldFromObject != dmat4(1.0)) {
+      json m = json::array();
+      for (int row = 0; row < 4; ++row)
+        for (int col = 0; col < 4; ++col) m.push_back(o.worldFromObject[col][row]);
+      j["transform"] = {{"matrix", m}};
+    }
+    j["visible"] = o.visible;
+    objects.push_back(j);
+  }
+  doc["objects"] = objects;
+
+  const Camera& c = scene.camera;
+  doc["camera"] = {{"projection", c.projection == Camera::Projection::Perspective ? "perspective" : "orthographic"},
+                   {"position", vecJson(c.position)},
+                   {"target", vecJson(c.target)},
+                   {"up", vecJson(c.up)},
+                   {"fov_degrees", c.fovDegrees},
+                   {"height_mm", c.heightMm}};
+  json lights = json::array();
+  for (const Light& l : scene.lights) {
+    json j;
+    j["type"] = l.type == Light::Type::Headlight ? "headlight" : "directional";
+    if (l.type == Light::Type::Directional) j["direction"] = vecJson(l.direction);
+    j["color"] = {l.color.r, l.color.g, l.color.b};
+    j["intensity"] = l.intensity;
+    lights.push_back(j);
+  }
+  doc["lights"] = lights;
+  doc["background"] = {scene.background.r, scene.background.g, scene.background.b, scene.background.a};
+  doc["render"] = {{"width", scene.render.width},
+                   {"height", scene.render.height},
+                   {"step_mm", scene.render.stepMm},
+                   {"opacity_unit_mm", scene.render.opacityUnitMm},
+                   {"early_termination", scene.render.earlyTermination}};
+  return doc.dump(2) + "\n";
+}
+
+void saveScene(const std::filesystem::path& file, const Scene& scene, const std::vector<SourceSpec>& sources) {
+  const std::string text = sceneToJson(scene, sources);
+  std::ofstream out(file, std::ios::binary);
+  if (!out) throw IoError("cannot write scene file", ErrorContext{file.string(), "", ""});
+  out << text;
+  if (!out) throw IoError("error while writing scene file", ErrorContext{file.string(), "", ""});
+}
+
+}  // namespace vobj::render
