@@ -361,12 +361,28 @@ void mergeDynamic(const DicomScan& scan, std::vector<DicomSeries>& all) {
       continue;
     }
     for (auto g : group) used[g] = true;
-    std::sort(group.begin(), group.end(), [&](std::size_t x, std::size_t y) { return *acqTime(all[x]) < *acqTime(all[y]); });
     DicomSeries merged = all[group.front()];
     merged.volumes.clear();
     merged.memberSeriesUids.clear();
+    // Times of day: a series spanning more than 12 h is taken to cross midnight.
     std::vector<double> when;
     for (auto g : group) when.push_back(*acqTime(all[g]));
+    if (*std::max_element(when.begin(), when.end()) - *std::min_element(when.begin(), when.end()) > 43200.0)
+      for (auto& w : when)
+        if (w < 43200.0) w += 86400.0;
+    {
+      std::vector<std::size_t> idx(group.size());
+      std::iota(idx.begin(), idx.end(), 0);
+      std::sort(idx.begin(), idx.end(), [&](std::size_t x, std::size_t y) { return when[x] < when[y]; });
+      std::vector<std::size_t> g2;
+      std::vector<double> w2;
+      for (auto i2 : idx) {
+        g2.push_back(group[i2]);
+        w2.push_back(when[i2]);
+      }
+      group = g2;
+      when = w2;
+    }
     const double t0 = when.front();
     for (std::size_t t = 0; t < group.size(); ++t) {
       DicomSeries& s = all[group[t]];

@@ -1,0 +1,360 @@
+// DICOM behaviour on files written by the test: geometry, sorting, time points, values, bad input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "test_dicom_synth.h"
+#include "vobj/core/error.h"
+#include "vobj/io/dicom.h"
+#include "vobj/io/load.h"
+#include "vobj/io/suv.h"
+
+using namespace vobj;
+using vobj::test::freshDir;
+using vobj::test::SynthSlice;
+using vobj::test::synthDicomBytes;
+using vobj::test::writeFile;
+
+namespace {
+
+bool hasWarning(const VolumeMetadata& md, const std::string& word) {
+  for (const auto& w : md.warnings)
+    if (w.find(word) != std::string::npos) return true;
+  return false;
+}
+
+// Slice k of a series: every pixel holds `value`, positioned at z.
+SynthSlice slice(int k, double z, std::uint16_t value) {
+  SynthSlice s;
+  s.sopUid = "1.2.3.4.1." + std::to_string(k + 1);
+  s.position = "10\\-20\\" + std::to_string(z);
+  s.pixels.assign(12, value);
+  return s;
+}
+
+// The problem reported for `file`, or "" when none.
+std::string problemTag(const io::DicomScan& scan, const std::filesystem::path& file) {
+  for (const auto& p : scan.problems)
+    if (p.path == file.string()) return p.tag.empty() ? "(no tag) " + p.message : p.tag;
+  return "";
+}
+
+}  // namespace
+
+TEST(DicomSynthetic, SortsByPositionNeverByInstanceNumber) {
+  const auto dir = freshDir("sort");
+  // Instance numbers and file names run opposite to (and shuffled against) the positions.
+  const double z[] = {4.0, -2.0, 0.0, 6.0, 2.0};
+  for (int k = 0; k < 5; ++k) {
+    auto s = slice(k, z[k], std::uint16_t(100 + int(z[k])));
+    s.instanceNumber = 5 - k;
+    writeFile(dir / ("f" + std::to_string(k) + ".dcm"), synthDicomBytes(s));
+  }
+  const auto v = io::load(dir);
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0].dims(), glm::ivec3(3, 4, 5));
+  for (int k = 0; k < 5; ++k) EXPECT_EQ(v[0].value(1, 1, k), 100 - 2 + 2 * k);  // value follows z
+  // i along the row direction at column spacing 0.7, j along columns at row spacing 0.5.
+  EXPECT_EQ(v[0].worldPosition({0, 0, 0}), dvec3(10, -20, -2));
+  EXPECT_EQ(v[0].worldPosition({1, 0, 0}), dvec3(10.7, -20, -2));
+  EXPECT_EQ(v[0].worldPosition({0, 1, 0}), dvec3(10, -19.5, -2));
+  EXPECT_NEAR(v[0].worldPosition({0, 0, 4}).z, 6.0, 1e-12);
+  EXPECT_TRUE(v[0].metadata.warnings.empty());
+}
+
+TEST(DicomSynthetic, ObliqueOrientationGivesRotatedAxes) {
+  const auto dir = freshDir("oblique");
+  const double c = std::cos(0.3), s = std::sin(0.3);
+  const dvec3 r(c, s, 0), col(0, 0, -1), n = glm::cross(r, col);
+  for (int k = 0; k < 3; ++k) {
+    auto sl = slice(k, 0, 7);
+    const dvec3 p = dvec3(1, 2, 3) + n * (2.5 * k);
+    sl.position = std::to_string(p.x) + "\\" + std::to_string(p.y) + "\\" + std::to_string(p.z);
+    sl.orientation = std::to_string(c) + "\\" + std::to_string(s) + "\\0\\0\\0\\-1";
+    writeFile(dir / ("o" + std::to_string(k)), synthDicomBytes(sl));
+  }
+  const auto v = io::load(dir);
+  const dmat4& m = v[0].worldFromVoxel();
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(m[0][a], r[a] * 0.7, 1e-6);
+    EXPECT_NEAR(m[1][a], col[a] * 0.5, 1e-6);
+    EXPECT_NEAR(m[2][a], n[a] * 2.5, 1e-5);
+  }
+}
+
+TEST(DicomSynthetic, NonUniformSpacingIsResampledAndSaid) {
+  const auto dir = freshDir("nonuniform");
+  // z = 0, 1, 2, 4, 5 (a missing slice at 3); value = 10 * z, so linear interpolation is exact.
+  const double z[] = {0, 1, 2, 4, 5};
+  for (int k = 0; k < 5; ++k) writeFile(dir / std::to_string(k), synthDicomBytes(slice(k, z[k], std::uint16_t(10 * z[k]))));
+  const auto v = io::load(dir);
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0].dims().z, 6);
+  EXPECT_NEAR(v[0].spacing().z, 1.0, 1e-12);
+  for (int k = 0; k < 6; ++k) EXPECT_NEAR(v[0].value(0, 0, k), 10.0 * k, 1e-4);
+  EXPECT_TRUE(hasWarning(v[0].metadata, "missing slices"));
+  EXPECT_TRUE(hasWarning(v[0].metadata, "resampled"));
+}
+
+TEST(DicomSynthetic, SpacingWithinToleranceIsUniform) {
+  const auto dir = freshDir("jitter");
+  // Steps 2.0 +- 0.5 % (DS rounding): under the stated 1 % tolerance, no resampling.
+  const double z[] = {0, 2.01, 4.01, 6.0};
+  for (int k = 0; k < 4; ++k) writeFile(dir / std::to_string(k), synthDicomBytes(slice(k, z[k], 1)));
+  const auto v = io::load(dir);
+  EXPECT_EQ(v[0].dims().z, 4);
+  EXPECT_FALSE(hasWarning(v[0].metadata, "resampled"));
+}
+
+TEST(DicomSynthetic, CardiacPhasesByTriggerTimeCheckedAgainstCardiacNumberOfImages) {
+  const auto dir = freshDir("cardiac");
+  int n = 0;
+  for (int phase = 0; phase < 4; ++phase)
+    for (int k = 0; k < 3; ++k) {
+      auto s = slice(n, 2.0 * k, std::uint16_t(phase * 10 + k));
+      s.triggerTime = std::to_string(phase * 200 + k);  // a little jitter per slice
+      s.cardiacImages = "5";                             // says 5, there are 4
+      s.instanceNumber = 100 - n;
+      writeFile(dir / ("c" + std::to_string(n++)), synthDicomBytes(s));
+    }
+  const auto v = io::load(dir);
+  ASSERT_EQ(v.size(), 4u);
+  for (int t = 0; t < 4; ++t) {
+    EXPECT_EQ(v[std::size_t(t)].metadata.timeIndex, t);
+    EXPECT_EQ(v[std::size_t(t)].metadata.timeCount, 4);
+    ASSERT_TRUE(v[std::size_t(t)].metadata.timeValueMs);
+    EXPECT_NEAR(*v[std::size_t(t)].metadata.timeValueMs, t * 200 + 1, 1e-9);
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(v[std::size_t(t)].value(0, 0, k), t * 10 + k);
+  }
+  EXPECT_TRUE(hasWarning(v[0].metadata, "CardiacNumberOfImages is 5"));
+}
+
+TEST(DicomSynthetic, DuplicatePositionsAreReported) {
+  const auto dir = freshDir("dup");
+  for (int k = 0; k < 3; ++k) writeFile(dir / ("a" + std::to_string(k)), synthDicomBytes(slice(k, k, 1)));
+  writeFile(dir / "b", synthDicomBytes(slice(7, 1, 2)));
+  const auto v = io::load(dir);
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0].dims().z, 3);
+  EXPECT_TRUE(hasWarning(v[0].metadata, "duplicate"));
+}
+
+TEST(DicomSynthetic, BitsStoredMaskingSignExtensionRescaleAndMonochrome1) {
+  const auto dir = freshDir("bits");
+  SynthSlice s = slice(0, 0, 0);
+  s.bitsStored = 12;
+  s.highBit = 11;
+  s.pixelRepresentation = 1;
+  s.photometric = "MONOCHROME1";
+  s.slope = "2";
+  s.intercept = "-10";
+  // Garbage above bit 11 must be ignored; 0xFFF is -1 in 12-bit two's complement; 0x7FF = 2047.
+  s.pixels = {0xF000 | 0xFFF, 0x07FF, 0xA000 | 0x800, 5, 0, 0, 0, 0, 0, 0, 0, 0};
+  writeFile(dir / "x.dcm", synthDicomBytes(s));
+  const auto v = io::load(dir / "x.dcm");
+  EXPECT_EQ(v[0].value(0, 0, 0), -1 * 2 - 10);
+  EXPECT_EQ(v[0].value(1, 0, 0), 2047 * 2 - 10);
+  EXPECT_EQ(v[0].value(2, 0, 0), -2048 * 2 - 10);
+  EXPECT_EQ(v[0].value(0, 1, 0), 5 * 2 - 10);
+  EXPECT_TRUE(v[0].metadata.monochrome1);
+  EXPECT_EQ(v[0].metadata.valueUnit, "HU");
+}
+
+TEST(DicomSynthetic, VaryingSlopesGiveFloatPhysicalValues) {
+  const auto dir = freshDir("slopes");
+  for (int k = 0; k < 3; ++k) {
+    auto s = slice(k, k, 10);
+    s.slope = std::to_string(0.5 * (k + 1));
+    writeFile(dir / std::to_string(k), synthDicomBytes(s));
+  }
+  const auto v = io::load(dir);
+  EXPECT_EQ(v[0].type(), VoxelType::Float32);
+  for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ(v[0].value(2, 3, k), 10 * 0.5 * (k + 1));
+}
+
+TEST(DicomSynthetic, DynamicSeriesOrderedByAcquisitionTimeOnly) {
+  const auto dir = freshDir("dynamic");
+  // Series numbers and UIDs run opposite to acquisition time; one crosses midnight.
+  const char* times[] = {"235958", "000001.5", "235955"};  // order: 2, 0, 1
+  for (int t = 0; t < 3; ++t)
+    for (int k = 0; k < 2; ++k) {
+      auto s = slice(t * 2 + k, k, std::uint16_t(t));
+      s.seriesUid = "1.2.3.4." + std::to_string(9 - t);
+      s.acquisitionTime = times[t];
+      writeFile(dir / ("s" + std::to_string(t) + "_" + std::to_string(k)), synthDicomBytes(s));
+    }
+  auto scan = io::scanDicom({dir});
+  const auto series = io::groupDicom(scan);
+  ASSERT_EQ(series.size(), 1u);
+  const auto v = io::load(dir);
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_EQ(v[0].value(0, 0, 0), 2);
+  EXPECT_EQ(v[1].value(0, 0, 0), 0);
+  EXPECT_EQ(*v[1].metadata.timeValueMs, 3000.0);
+}
+
+// ---- bad input: each corruption is a typed error or a per-file problem naming the file and tag.
+
+TEST(DicomBadInput, TruncatedFileIsATypedError) {
+  const auto dir = freshDir("truncated");
+  const std::string bytes = synthDicomBytes(slice(0, 0, 1));
+  writeFile(dir / "t.dcm", bytes.substr(0, bytes.size() - 10));
+  try {
+    io::load(dir / "t.dcm");
+    FAIL();
+  } catch (const DicomError& e) {
+    EXPECT_EQ(e.context().path, (dir / "t.dcm").string());
+  }
+}
+
+TEST(DicomBadInput, LengthPastTheEndIsATypedError) {
+  const auto dir = freshDir("lengthpast");
+  auto s = slice(0, 0, 1);
+  s.pixelLengthOverride = 0x7FFFFFF0u;
+  writeFile(dir / "l.dcm", synthDicomBytes(s));
+  EXPECT_THROW(io::load(dir / "l.dcm"), DicomError);
+}
+
+TEST(DicomBadInput, HeaderProblemsNameFileAndTag) {
+  const auto dir = freshDir("headers");
+  struct Case {
+    const char* name;
+    void (*corrupt)(SynthSlice&);
+    const char* tag;
+  };
+  const Case cases[] = {
+      {"rows_larger_than_data", [](SynthSlice& s) { s.rows = 1000; s.pixels.clear(); s.pixelWords = 12; }, "(7FE0,0010)"},
+      {"absurd_dims", [](SynthSlice& s) { s.rows = 65535; s.columns = 65535; s.frames = 100000; s.pixels.clear(); s.pixelWords = 12; }, "(7FE0,0010)"},
+      {"highbit_outside", [](SynthSlice& s) { s.highBit = 16; }, "(0028,0102)"},
+      {"bits_stored_zero", [](SynthSlice& s) { s.bitsStored = 0; }, "(0028,0101)"},
+      {"non_orthonormal_iop", [](SynthSlice& s) { s.orientation = "1\\0\\0\\0.5\\1\\0"; }, "(0020,0037)"},
+      {"nan_spacing", [](SynthSlice& s) { s.pixelSpacing = "NaN\\0.5"; }, "(0028,0030)"},
+      {"nan_position", [](SynthSlice& s) { s.position = "0\\nan\\0"; }, "(0020,0032)"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    SynthSlice s = slice(0, 0, 1);
+    c.corrupt(s);
+    const std::string bytes = synthDicomBytes(s);
+    const auto file = dir / (std::string(c.name) + ".dcm");
+    writeFile(file, bytes);
+    try {
+      (void)io::readDicomHeader(file);
+      FAIL() << "expected DicomError";
+    } catch (const DicomError& e) {
+      EXPECT_EQ(e.context().path, file.string());
+      EXPECT_EQ(e.context().tag.substr(0, 11), c.tag) << e.what();
+    }
+  }
+}
+
+TEST(DicomBadInput, BadFilesInAFolderDoNotStopTheGoodOnes) {
+  const auto dir = freshDir("mixed");
+  for (int k = 0; k < 3; ++k) writeFile(dir / ("good" + std::to_string(k)), synthDicomBytes(slice(k, k, 3)));
+  writeFile(dir / "notes.txt", "not DICOM at all\n");
+  writeFile(dir / "empty.dcm", "");
+  auto noIop = slice(9, 9, 3);
+  noIop.orientation = "";
+  writeFile(dir / "noiop.dcm", synthDicomBytes(noIop));
+  auto bad = slice(10, 10, 3);
+  bad.highBit = 20;
+  writeFile(dir / "badbits.dcm", synthDicomBytes(bad));
+  auto scan = io::scanDicom({dir});
+  const auto series = io::groupDicom(scan);
+  ASSERT_EQ(series.size(), 1u);
+  EXPECT_EQ(series[0].volumes[0].dims.z, 3);
+  EXPECT_NE(problemTag(scan, dir / "notes.txt"), "");
+  EXPECT_NE(problemTag(scan, dir / "empty.dcm"), "");
+  EXPECT_EQ(problemTag(scan, dir / "noiop.dcm"), "(0020,0037) ImageOrientationPatient");
+  EXPECT_EQ(problemTag(scan, dir / "badbits.dcm"), "(0028,0102) HighBit");
+  const auto v = io::load(dir);
+  EXPECT_EQ(v.size(), 1u);
+}
+
+TEST(DicomBadInput, SingleImageWithoutOrientationLoadsWithAWarning) {
+  const auto dir = freshDir("single");
+  auto s = slice(0, 0, 3);
+  s.orientation = "";
+  writeFile(dir / "one.dcm", synthDicomBytes(s));
+  const auto v = io::load(dir / "one.dcm");
+  EXPECT_TRUE(hasWarning(v[0].metadata, "ImageOrientationPatient"));
+}
+
+TEST(DicomBadInput, EmptyFolderAndMissingPathAreTypedErrors) {
+  const auto dir = freshDir("empty");
+  EXPECT_THROW(io::load(dir), IoError);
+  EXPECT_THROW(io::load(dir / "nope"), IoError);
+  writeFile(dir / "junk.bin", std::string(1000, '\x42'));
+  try {
+    io::load(dir);
+    FAIL();
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("junk.bin"), std::string::npos) << e.what();
+  }
+}
+
+TEST(DicomBadInput, RandomByteFlipsNeverCrash) {
+  const auto dir = freshDir("fuzz");
+  const std::string good = synthDicomBytes(slice(0, 0, 1));
+  std::uint32_t seed = 12345;
+  for (int i = 0; i < 300; ++i) {
+    std::string b = good;
+    for (int f = 0; f < 3; ++f) {
+      seed = seed * 1664525u + 1013904223u;
+      b[(seed >> 8) % b.size()] = char(seed >> 24);
+    }
+    const auto file = dir / "f.dcm";
+    writeFile(file, b);
+    try {
+      (void)io::load(file);
+    } catch (const Error&) {
+      // typed: fine
+    }
+  }
+}
+
+// ---- SUV rules, analytically.
+
+TEST(DicomSuv, QibaRulesAndMidnightCrossing) {
+  io::DicomPetInfo pet;
+  pet.units = "BQML";
+  pet.decayCorrection = "START";
+  pet.patientWeightKg = 70.0;
+  pet.totalDoseBq = 370e6;
+  pet.halfLifeS = 6586.2;
+  pet.seriesDate = "20240101";
+  pet.seriesTime = "001000";  // 00:10, injected 23:40 the day before
+  pet.injectionTime = "234000";
+  auto r = io::computeSuv(pet, "20240101", "001000");
+  ASSERT_TRUE(r.factor) << r.reason;
+  EXPECT_DOUBLE_EQ(r.decaySeconds, 1800.0);
+  EXPECT_NEAR(*r.factor, 70000.0 / (370e6 * std::pow(2.0, -1800.0 / 6586.2)), 1e-15);
+  // SeriesTime later than the earliest acquisition: the acquisition is the scan start.
+  pet.seriesTime = "003000";
+  r = io::computeSuv(pet, "20240101", "001000");
+  EXPECT_EQ(r.scanTimeSource, "AcquisitionTime");
+  EXPECT_DOUBLE_EQ(r.decaySeconds, 1800.0);
+  // Full date-times take precedence and need no midnight rule.
+  pet.injectionDateTime = "20231231233000";
+  r = io::computeSuv(pet, "20240101", "001000");
+  EXPECT_DOUBLE_EQ(r.decaySeconds, 2400.0);
+  // Missing fields: no factor and a reason naming the tag.
+  pet.patientWeightKg.reset();
+  r = io::computeSuv(pet, "20240101", "001000");
+  EXPECT_FALSE(r.factor);
+  EXPECT_NE(r.reason.find("(0010,1030)"), std::string::npos);
+  pet.patientWeightKg = 70.0;
+  pet.decayCorrection = "ADMIN";
+  EXPECT_FALSE(io::computeSuv(pet, "", "").factor);
+}
+
+TEST(DicomTime, ParsesTmDaDt) {
+  EXPECT_DOUBLE_EQ(*io::parseDicomTime("072100.00"), 7 * 3600 + 21 * 60);
+  EXPECT_DOUBLE_EQ(*io::parseDicomTime("07:21:30.5"), 7 * 3600 + 21 * 60 + 30.5);
+  EXPECT_DOUBLE_EQ(*io::parseDicomTime("0721"), 7 * 3600 + 21 * 60);
+  EXPECT_FALSE(io::parseDicomTime("7"));
+  EXPECT_FALSE(io::parseDicomTime("256000"));
+  EXPECT_EQ(*io::parseDicomDate("19700102"), 1);
+  EXPECT_FALSE(io::parseDicomDate("20240230"));
+  EXPECT_DOUBLE_EQ(*io::parseDicomDateTime("19700102000010+0100"), 86410.0);
+}
