@@ -1,0 +1,78 @@
+#pragma once
+// The paper's method (Grimm et al. 2004, section 3): per ray, conservative per-object intervals
+// from each object's visibility octree cut the ray into empty, mono-object and multi-object
+// segments (segmentation.h). Mono segments of an object are marched brick by brick over its
+// source's bricked layout, bricks taken in visibility (front-to-back) order so that a brick stays
+// in cache while every segment through it advances; multi segments are marched per ray, sampling
+// only the objects active there. Same sampling grid and kernels as ReferenceRenderer.
+//
+// Early ray termination and compositing: segments of a ray are processed in depth order in
+// "waves" (wave w holds the w-th segment of every ray), each segment starting from the ray's
+// accumulated colour, which is the over operator applied to the segments in depth order. The
+// termination test therefore sees exactly the opacity the reference sees at the same sample, and
+// rays that terminated skip their remaining segments: the image equals the reference's to float
+// round-off for any earlyTermination threshold, not just within 1 - threshold.
+//
+// Work: vobj::parallelFor over screen tiles; inside a tile the waves, mono renderers (one per
+// object) and the multi renderer run in turn. Every pixel is computed by one thread in a fixed
+// order, so the image is bit-identical for any thread count.
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "vobj/render/renderer.h"
+#include "vobj/render/visibility.h"
+
+namespace vobj::render {
+
+struct SegmentedOptions {
+  // Bricks of brickSize^3 voxels; 16 measured fastest on this machine (docs/performance.md).
+  int brickSize = 16;
+  int leafSize = 4;   // octree leaves of leafSize^3 cells
+  int tileSize = 32;  // screen tile edge in pixels
+  enum class Traversal { BrickWise, PerRay };
+  Traversal traversal = Traversal::BrickWise;  // mono segments
+  enum class Layout { Bricked, Linear };
+  Layout layout = Layout::Bricked;  // voxel addressing of every sample
+  bool skipEmpty = true;            // false: intervals are intersect()'s, every grid sample taken
+};
+
+// One sampleObject() call, recorded when a recorder is set (tests).
+struct SampleRecord {
+  int x = 0, y = 0;
+  int object = 0;  // scene object index
+  std::int64_t k = 0;
+  bool operator<(const SampleRecord& o) const {
+    return y != o.y ? y < o.y : x != o.x ? x < o.x : object != o.object ? object < o.object : k < o.k;
+  }
+  bool operator==(const SampleRecord& o) const = default;
+};
+
+class SegmentedRenderer : public Renderer {
+ public:
+  explicit SegmentedRenderer(SegmentedOptions options = {});
+  std::string name() const override { return "segmented"; }
+  // RenderStats: rays, samples, monoSamples, multiSamples, samplesPerObject, earlyTerminations;
+  // counters mono_segments, multi_segments, mono_length, multi_length (samples of the segments),
+  // bricks_skipped (bricks a mono segment jumped over), nodes_skipped (invisible octree nodes
+  // jumped over by the segmentation), leaf_samples_skipped (grid samples inside a segment whose
+  // leaf is invisible), visibility_builds, waves, tiles, threads; phaseMs prepare, segmentation,
+  // mono, multi, compositing (thread time summed over tiles, divided by the thread count).
+  Image render(const Scene& scene, RenderStats* stats = nullptr) override;
+
+  const SegmentedOptions& options() const { return options_; }
+  void setOptions(const SegmentedOptions& o) { options_ = o; }
+  // Per-object visibility structures computed so far by this renderer (rebuild counter).
+  std::uint64_t visibilityBuildCount() const { return cache_.buildCount(); }
+  // Debug hook: when set, every sampleObject() call of the next renders is appended (unsorted).
+  void setSampleRecorder(std::vector<SampleRecord>* out) { recorder_ = out; }
+
+ private:
+  SegmentedOptions options_;
+  VisibilityCache cache_;
+  std::vector<SampleRecord>* recorder_ = nullptr;
+};
+
+}  // namespace vobj::render

@@ -1,0 +1,87 @@
+#pragma once
+// Per-object visibility of the nodes of a source's MinMaxOctree (Grimm et al. 2004, section 3.1):
+// a node is transparent for an object when, for every region whose label occurs in the node, the
+// region's TransferTable gives zero opacity over the node's value range, or when the node lies
+// outside one of the object's clip planes. Derived from the classification inputs only (transfer
+// functions, regions, step, opacity unit, clip planes); VisibilityCache keys on exactly those, so
+// moving the object or the camera never rebuilds it.
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "vobj/render/brick_octree.h"
+#include "vobj/render/kernels.h"
+#include "vobj/render/transfer_function.h"
+
+namespace vobj::render {
+
+// Conservative O(1) form of TransferTable::maxAlpha(lo, hi) > 0: true whenever lookup() can
+// return a non-zero alpha for a value in [lo, hi] (and for NaN bounds). The table is cut into
+// buckets between consecutive entry values; each bucket is tested once with maxAlpha(), queries
+// widen by one bucket either side and count visible buckets with a prefix sum.
+class AlphaRangeTest {
+ public:
+  AlphaRangeTest() = default;
+  explicit AlphaRangeTest(const TransferTable& table);
+  bool visible(float lo, float hi) const;
+
+ private:
+  bool transparent_ = true;
+  float lo_ = 0.0f, hi_ = 0.0f, scale_ = 0.0f;
+  bool belowVisible_ = false, aboveVisible_ = false;
+  int buckets_ = 0;
+  std::vector<std::uint32_t> prefix_;  // prefix_[b]: visible buckets before b
+};
+
+struct ObjectVisibility {
+  // visible[level][node], levels and node indexing as in MinMaxOctree.
+  std::vector<std::vector<std::uint8_t>> visible;
+  int leafShift = 0, brickShift = 0;
+  glm::ivec3 dims{0};
+  glm::ivec3 leafNodes{0}, brickNodes{0};
+  std::uint64_t visibleLeaves = 0, visibleBricks = 0;
+
+  const std::uint8_t* leafBits() const { return visible.front().data(); }
+  const std::uint8_t* brickBits() const { return visible.back().data(); }
+  // Cell (clamped floor of a sample position) -> is its leaf possibly visible.
+  bool leafVisible(const glm::ivec3& c) const {
+    return visible.front()[std::size_t(c.x >> leafShift) +
+                           std::size_t(leafNodes.x) *
+                               (std::size_t(c.y >> leafShift) + std::size_t(leafNodes.y) * std::size_t(c.z >> leafShift))] != 0;
+  }
+  bool brickVisible(int bx, int by, int bz) const {
+    return visible.back()[std::size_t(bx) + std::size_t(brickNodes.x) * (std::size_t(by) + std::size_t(brickNodes.y) * std::size_t(bz))] != 0;
+  }
+};
+
+// Computes the visibility of every node for object `o` (prepared for the current step).
+ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& tree);
+
+// Cache of ObjectVisibility keyed on the classification inputs (octree, transfer functions and
+// regions, step, opacity unit, clip planes). Thread-safe; keeps at most `capacity` entries.
+class VisibilityCache {
+ public:
+  explicit VisibilityCache(std::size_t capacity = 64) : capacity_(capacity) {}
+  std::shared_ptr<const ObjectVisibility> get(const PreparedObject& o, const MinMaxOctree& tree, double stepMm,
+                                              double opacityUnitMm);
+  // Visibility structures computed so far (tests count rebuilds with it).
+  std::uint64_t buildCount() const;
+  void clear();
+
+ private:
+  struct Key {
+    const void* tree = nullptr;
+    std::vector<double> values;
+    bool operator<(const Key& o) const { return tree != o.tree ? tree < o.tree : values < o.values; }
+  };
+  mutable std::mutex mutex_;
+  std::size_t capacity_;
+  std::uint64_t builds_ = 0, tick_ = 0;
+  std::map<Key, std::pair<std::shared_ptr<const ObjectVisibility>, std::uint64_t>> entries_;
+};
+
+}  // namespace vobj::render

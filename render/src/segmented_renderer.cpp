@@ -1,0 +1,504 @@
+#include "vobj/render/segmented_renderer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <queue>
+#include <variant>
+
+#include "vobj/core/error.h"
+#include "vobj/core/parallel.h"
+#include "vobj/render/brick_octree.h"
+#include "vobj/render/bricked_volume.h"
+#include "vobj/render/segmentation.h"
+
+namespace vobj::render {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+using AnyAccessor = std::variant<std::monostate, BrickedAccessor<std::uint8_t>, BrickedAccessor<std::int16_t>,
+                                 BrickedAccessor<std::uint16_t>, BrickedAccessor<float>, LinearAccessor<std::uint8_t>,
+                                 LinearAccessor<std::int16_t>, LinearAccessor<std::uint16_t>, LinearAccessor<float>>;
+
+AnyAccessor makeAccessor(const DataSource& src, const SegmentedOptions& o) {
+  const Volume& v = src.volume();
+  if (o.layout == SegmentedOptions::Layout::Linear) {
+    switch (v.type()) {
+      case VoxelType::UInt8: return LinearAccessor<std::uint8_t>(v);
+      case VoxelType::Int16: return LinearAccessor<std::int16_t>(v);
+      case VoxelType::UInt16: return LinearAccessor<std::uint16_t>(v);
+      case VoxelType::Float32: return LinearAccessor<float>(v);
+    }
+  }
+  const BrickedVolume& b = BrickedVolume::of(src, o.brickSize);
+  switch (v.type()) {
+    case VoxelType::UInt8: return BrickedAccessor<std::uint8_t>(b);
+    case VoxelType::Int16: return BrickedAccessor<std::int16_t>(b);
+    case VoxelType::UInt16: return BrickedAccessor<std::uint16_t>(b);
+    case VoxelType::Float32: return BrickedAccessor<float>(b);
+  }
+  throw ArgumentError("unsupported voxel type");
+}
+
+struct FrameObject {
+  PreparedObject prep;
+  std::shared_ptr<const ObjectVisibility> vis;
+  AnyAccessor acc;
+  int brickShift = 0;
+  glm::ivec3 bricks{0};
+  // Visibility order of bricks: perspective rays move away from the eye on every axis, so the
+  // Manhattan distance in bricks from the eye's brick grows along every ray; orthographic rays
+  // share one direction, so sum(sign(d) * brick) grows. Bricks of equal key never follow each
+  // other on a ray.
+  bool perspective = true;
+  glm::i64vec3 eyeBrick{0};
+  glm::i64vec3 sign{0};
+  std::int64_t key(const glm::ivec3& b) const {
+    const glm::i64vec3 x(b);
+    if (perspective) {
+      const glm::i64vec3 d = glm::abs(x - eyeBrick);
+      return d.x + d.y + d.z;
+    }
+    return sign.x * x.x + sign.y * x.y + sign.z * x.z;
+  }
+  std::uint32_t brickIndex(const glm::ivec3& b) const {
+    return std::uint32_t(b.x + bricks.x * (b.y + bricks.y * b.z));
+  }
+};
+
+struct Frame {
+  std::vector<FrameObject> objects;
+  FrameLights lights;
+  double stepMm = 1.0;
+  float earlyTermination = 1.0f;
+  int width = 0, height = 0;
+  SegmentedOptions options;
+  bool record = false;
+};
+
+struct TileStats {
+  std::uint64_t rays = 0, monoSamples = 0, multiSamples = 0, earlyTerminations = 0;
+  std::uint64_t monoSegments = 0, multiSegments = 0, monoLength = 0, multiLength = 0;
+  std::uint64_t bricksSkipped = 0, nodesSkipped = 0, leafSkipped = 0;
+  std::uint64_t waves = 0;
+  double segmentationMs = 0, monoMs = 0, multiMs = 0, compositingMs = 0;
+  std::vector<std::uint64_t> perObject;
+  std::vector<SampleRecord> records;
+};
+
+struct MonoSeg {
+  std::uint32_t pixel;
+  std::int64_t k, kEnd;
+};
+
+struct TileScratch {
+  std::vector<ObjectRay> objRays;  // pixel * objects + object
+  std::vector<std::int64_t> kf, kl;
+  std::vector<RaySegment> segs;
+  std::vector<std::uint16_t> pool;
+  std::vector<std::uint32_t> segBegin, segCount;
+  std::vector<glm::vec4> acc;
+  std::vector<std::uint8_t> done;
+  std::vector<glm::vec3> toViewer;
+  std::vector<glm::ivec2> pixelXY;
+  std::vector<std::vector<MonoSeg>> mono;  // per object, the current wave
+  std::vector<std::uint32_t> multi;        // segment indices of the current wave
+  std::vector<std::vector<std::uint32_t>> queues;
+  std::vector<std::pair<std::int64_t, std::uint32_t>> heap;
+  std::vector<glm::ivec3> queuedBrick;
+};
+
+struct Tile {
+  const Frame& f;
+  TileScratch& s;
+  TileStats& st;
+  std::size_t nObj;
+
+  const ObjectRay& objRay(std::uint32_t pixel, std::size_t a) const { return s.objRays[pixel * nObj + a]; }
+
+  void record(std::uint32_t pixel, std::size_t a, std::int64_t k) {
+    SampleRecord r;
+    r.x = s.pixelXY[pixel].x;
+    r.y = s.pixelXY[pixel].y;
+    r.object = f.objects[a].prep.index;
+    r.k = k;
+    st.records.push_back(r);
+  }
+
+  // Samples object a at sample k of pixel's ray and composites it; true when it contributed.
+  template <class Acc>
+  bool sample(std::size_t a, const Acc& acc, std::uint32_t pixel, const glm::vec3& p, std::int64_t k) {
+    ++st.perObject[a];
+    if (f.record) record(pixel, a, k);
+    glm::vec4 c;
+    if (!sampleObject(f.objects[a].prep, acc, p, s.toViewer[pixel], f.lights, c)) return false;
+    compositeOver(s.acc[pixel], c);
+    return true;
+  }
+  // Early ray termination, tested like the reference: after every object at a grid sample.
+  bool terminated(std::uint32_t pixel) {
+    if (!(s.acc[pixel].a >= f.earlyTermination)) return false;
+    s.done[pixel] = 1;
+    ++st.earlyTerminations;
+    return true;
+  }
+
+  // Moves segment m to the first visible brick at or after its current sample and queues it
+  // there; false when the segment has no visible brick left.
+  bool place(const FrameObject& o, std::size_t a, MonoSeg& m) {
+    const ObjectRay& r = objRay(m.pixel, a);
+    const glm::ivec3 n = o.prep.dims;
+    while (m.k <= m.kEnd) {
+      const glm::ivec3 b = cellOf(samplePosition(r, m.k, f.stepMm), n) >> o.brickShift;
+      if (!f.options.skipEmpty || o.vis->brickVisible(b.x, b.y, b.z)) {
+        const std::uint32_t bi = o.brickIndex(b);
+        auto& q = s.queues[bi];
+        if (q.empty()) {
+          s.heap.emplace_back(o.key(b), bi);
+          std::push_heap(s.heap.begin(), s.heap.end(), std::greater<>());
+          s.queuedBrick[bi] = b;
+        }
+        q.push_back(std::uint32_t(&m - s.mono[a].data()));
+        return true;
+      }
+      ++st.bricksSkipped;
+      const glm::ivec3 c0 = b << o.brickShift;
+      m.k = exitSample(r, f.stepMm, m.k, m.kEnd, c0, glm::min(c0 + glm::ivec3((1 << o.brickShift) - 1), n - 1), n);
+    }
+    return false;
+  }
+
+  // Brick-wise mono renderer: every queued segment advances through brick b, then moves on.
+  template <class Acc>
+  void monoBrick(const FrameObject& o, std::size_t a, const Acc& acc, const glm::ivec3& b, std::vector<std::uint32_t>& q) {
+    const glm::ivec3 n = o.prep.dims;
+    const bool skip = f.options.skipEmpty;
+    for (const std::uint32_t idx : q) {
+      MonoSeg& m = s.mono[a][idx];
+      const ObjectRay& r = objRay(m.pixel, a);
+      while (true) {
+        const glm::vec3 p = samplePosition(r, m.k, f.stepMm);
+        const glm::ivec3 c = cellOf(p, n);
+        if ((c >> o.brickShift) != b) {
+          place(o, a, m);
+          break;
+        }
+        if (!skip || o.vis->leafVisible(c)) {
+          ++st.monoSamples;
+          if (sample(a, acc, m.pixel, p, m.k) && terminated(m.pixel)) break;
+        } else {
+          ++st.leafSkipped;
+        }
+        if (++m.k > m.kEnd) break;
+      }
+    }
+  }
+
+  // Per-ray mono renderer (the layout benchmark's baseline): the same skipping, one ray at a time.
+  template <class Acc>
+  void monoRay(const FrameObject& o, std::size_t a, const Acc& acc, MonoSeg& m) {
+    const glm::ivec3 n = o.prep.dims;
+    const bool skip = f.options.skipEmpty;
+    const ObjectRay& r = objRay(m.pixel, a);
+    glm::ivec3 last(-1);
+    while (m.k <= m.kEnd) {
+      const glm::vec3 p = samplePosition(r, m.k, f.stepMm);
+      const glm::ivec3 c = cellOf(p, n);
+      const glm::ivec3 b = c >> o.brickShift;
+      if (b != last) {
+        if (skip && !o.vis->brickVisible(b.x, b.y, b.z)) {
+          ++st.bricksSkipped;
+          const glm::ivec3 c0 = b << o.brickShift;
+          m.k = exitSample(r, f.stepMm, m.k, m.kEnd, c0, glm::min(c0 + glm::ivec3((1 << o.brickShift) - 1), n - 1), n);
+          continue;
+        }
+        last = b;
+      }
+      if (!skip || o.vis->leafVisible(c)) {
+        ++st.monoSamples;
+        if (sample(a, acc, m.pixel, p, m.k) && terminated(m.pixel)) return;
+      } else {
+        ++st.leafSkipped;
+      }
+      ++m.k;
+    }
+  }
+
+  void runMono(std::size_t a) {
+    std::vector<MonoSeg>& segs = s.mono[a];
+    if (segs.empty()) return;
+    const FrameObject& o = f.objects[a];
+    std::visit(
+        [&](const auto& acc) {
+          if constexpr (std::is_same_v<std::decay_t<decltype(acc)>, std::monostate>) {
+            return;
+          } else {
+          if (f.options.traversal == SegmentedOptions::Traversal::PerRay) {
+            for (MonoSeg& m : segs) monoRay(o, a, acc, m);
+            return;
+          }
+          const std::size_t nb = std::size_t(o.bricks.x) * o.bricks.y * o.bricks.z;
+          if (s.queues.size() < nb) s.queues.resize(nb);
+          if (s.queuedBrick.size() < nb) s.queuedBrick.resize(nb);
+          s.heap.clear();
+          for (MonoSeg& m : segs) place(o, a, m);
+          while (!s.heap.empty()) {
+            std::pop_heap(s.heap.begin(), s.heap.end(), std::greater<>());
+            const std::uint32_t bi = s.heap.back().second;
+            s.heap.pop_back();
+            // Segments leaving this brick go to bricks of larger key, never back here.
+            monoBrick(o, a, acc, s.queuedBrick[bi], s.queues[bi]);
+            s.queues[bi].clear();
+          }
+          }
+        },
+        o.acc);
+  }
+
+  void runMulti() {
+    const bool skip = f.options.skipEmpty;
+    for (const std::uint32_t si : s.multi) {
+      const RaySegment& seg = s.segs[si];
+      // Pixel of the segment: stored in the high bits of the lookup below.
+      const std::uint32_t pixel = segPixel[si];
+      const std::uint16_t* active = s.pool.data() + seg.activeBegin;
+      for (std::int64_t k = seg.kBegin; k <= seg.kEnd; ++k) {
+        bool any = false;
+        for (std::uint32_t i = 0; i < seg.activeCount; ++i) {
+          const std::size_t a = active[i];
+          const FrameObject& o = f.objects[a];
+          const glm::vec3 p = samplePosition(objRay(pixel, a), k, f.stepMm);
+          if (skip && !o.vis->leafVisible(cellOf(p, o.prep.dims))) {
+            ++st.leafSkipped;
+            continue;
+          }
+          ++st.multiSamples;
+          any |= std::visit(
+              [&](const auto& acc) {
+                if constexpr (std::is_same_v<std::decay_t<decltype(acc)>, std::monostate>)
+                  return false;
+                else
+                  return sample(a, acc, pixel, p, k);
+              },
+              o.acc);
+        }
+        if (any && terminated(pixel)) break;
+      }
+    }
+  }
+
+  std::vector<std::uint32_t> segPixel;
+};
+
+}  // namespace
+
+SegmentedRenderer::SegmentedRenderer(SegmentedOptions options) : options_(options) {}
+
+Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
+  const auto t0 = Clock::now();
+  const RenderSettings& rs = scene.render;
+  if (rs.width <= 0 || rs.height <= 0) throw ArgumentError("image size must be positive");
+  if (!(rs.stepMm > 0.0) || !std::isfinite(rs.stepMm)) throw ArgumentError("render step_mm must be positive");
+  if (options_.tileSize < 1) throw ArgumentError("tile size must be positive");
+  const RayGenerator rayGen(scene.camera, rs.width, rs.height);
+
+  Frame f;
+  f.lights = FrameLights::from(scene);
+  f.stepMm = rs.stepMm;
+  f.earlyTermination = rs.earlyTermination;
+  f.width = rs.width;
+  f.height = rs.height;
+  f.options = options_;
+  f.record = recorder_ != nullptr;
+  const std::uint64_t buildsBefore = cache_.buildCount();
+  for (PreparedObject& p : prepareObjects(scene)) {
+    if (p.fullyTransparent) continue;  // contributes nothing: no interval, no sample
+    FrameObject o;
+    const DataSource& src = *p.object->source;
+    const MinMaxOctree& tree = MinMaxOctree::of(src, options_.brickSize, options_.leafSize);
+    o.vis = cache_.get(p, tree, rs.stepMm, rs.opacityUnitMm);
+    if (options_.skipEmpty && o.vis->visibleLeaves == 0) continue;
+    o.acc = makeAccessor(src, options_);
+    o.brickShift = tree.bricks().shift;
+    o.bricks = tree.bricks().nodes;
+    o.perspective = scene.camera.projection == Camera::Projection::Perspective;
+    if (o.perspective) {
+      const glm::vec3 eye(transformPoint(p.voxelFromWorld, scene.camera.position));
+      const glm::dvec3 e = glm::clamp(glm::floor(glm::dvec3(eye)), glm::dvec3(-1e12), glm::dvec3(1e12));
+      o.eyeBrick = glm::i64vec3(e) >> std::int64_t(o.brickShift);
+    } else {
+      const glm::vec3 d(transformVector(p.voxelFromWorld, rayGen.forward()));
+      for (int ax = 0; ax < 3; ++ax) o.sign[ax] = d[ax] > 0.0f ? 1 : (d[ax] < 0.0f ? -1 : 0);
+    }
+    o.prep = std::move(p);
+    f.objects.push_back(std::move(o));
+  }
+  if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
+  const double prepareMs = msSince(t0);
+
+  Image img(rs.width, rs.height);
+  const int ts = options_.tileSize;
+  const int tilesX = (rs.width + ts - 1) / ts, tilesY = (rs.height + ts - 1) / ts;
+  const std::int64_t tiles = std::int64_t(tilesX) * tilesY;
+  std::vector<TileStats> tileStats(static_cast<std::size_t>(tiles));
+  const std::size_t nObj = f.objects.size();
+
+  const auto t1 = Clock::now();
+  parallelFor(
+      0, tiles,
+      [&](std::int64_t t) {
+        thread_local TileScratch s;
+        TileStats& st = tileStats[std::size_t(t)];
+        st.perObject.assign(nObj, 0);
+        Tile tile{f, s, st, nObj, {}};
+        const int x0 = int(t % tilesX) * ts, y0 = int(t / tilesX) * ts;
+        const int x1 = std::min(x0 + ts, rs.width), y1 = std::min(y0 + ts, rs.height);
+        const std::size_t pixels = std::size_t(x1 - x0) * std::size_t(y1 - y0);
+        st.rays = pixels;
+        auto tp = Clock::now();
+
+        // Segmentation.
+        s.objRays.resize(pixels * nObj);
+        s.kf.resize(nObj);
+        s.kl.resize(nObj);
+        s.segs.clear();
+        s.pool.clear();
+        s.segBegin.resize(pixels);
+        s.segCount.resize(pixels);
+        s.acc.assign(pixels, glm::vec4(0.0f));
+        s.done.assign(pixels, 0);
+        s.toViewer.resize(pixels);
+        s.pixelXY.resize(pixels);
+        tile.segPixel.clear();
+        std::uint32_t maxSegs = 0;
+        for (int y = y0; y < y1; ++y)
+          for (int x = x0; x < x1; ++x) {
+            const std::uint32_t pixel = std::uint32_t((y - y0) * (x1 - x0) + (x - x0));
+            const Ray ray = rayGen.ray(x, y);
+            s.toViewer[pixel] = -glm::vec3(ray.direction);
+            s.pixelXY[pixel] = {x, y};
+            for (std::size_t a = 0; a < nObj; ++a) {
+              const ObjectRay r = intersect(f.objects[a].prep, ray, f.stepMm);
+              s.objRays[pixel * nObj + a] = r;
+              s.kf[a] = 1;
+              s.kl[a] = 0;
+              if (r.empty()) continue;
+              if (f.options.skipEmpty) {
+                visibleInterval(r, f.stepMm, *f.objects[a].vis, s.kf[a], s.kl[a], &st.nodesSkipped);
+              } else {
+                s.kf[a] = r.kFirst;
+                s.kl[a] = r.kLast;
+              }
+            }
+            s.segBegin[pixel] = std::uint32_t(s.segs.size());
+            segmentRay(s.kf, s.kl, s.segs, s.pool);
+            s.segCount[pixel] = std::uint32_t(s.segs.size()) - s.segBegin[pixel];
+            maxSegs = std::max(maxSegs, s.segCount[pixel]);
+            for (std::uint32_t i = 0; i < s.segCount[pixel]; ++i) tile.segPixel.push_back(pixel);
+          }
+        for (const RaySegment& g : s.segs) {
+          const std::uint64_t len = std::uint64_t(g.kEnd - g.kBegin + 1);
+          if (g.mono()) {
+            ++st.monoSegments;
+            st.monoLength += len;
+          } else {
+            ++st.multiSegments;
+            st.multiLength += len;
+          }
+        }
+        st.segmentationMs += msSince(tp);
+
+        // Waves: the w-th segment of every live ray, mono renderers then the multi renderer.
+        if (s.mono.size() < nObj) s.mono.resize(nObj);
+        st.waves = maxSegs;
+        for (std::uint32_t w = 0; w < maxSegs; ++w) {
+          for (auto& m : s.mono) m.clear();
+          s.multi.clear();
+          for (std::uint32_t pixel = 0; pixel < pixels; ++pixel) {
+            if (s.done[pixel] || w >= s.segCount[pixel]) continue;
+            const std::uint32_t si = s.segBegin[pixel] + w;
+            const RaySegment& g = s.segs[si];
+            if (g.mono())
+              s.mono[std::size_t(g.object)].push_back({pixel, g.kBegin, g.kEnd});
+            else
+              s.multi.push_back(si);
+          }
+          tp = Clock::now();
+          for (std::size_t a = 0; a < nObj; ++a) tile.runMono(a);
+          st.monoMs += msSince(tp);
+          tp = Clock::now();
+          tile.runMulti();
+          st.multiMs += msSince(tp);
+        }
+
+        // Final compositing: each segment started from the ray's accumulated colour (over
+        // operator in depth order), so the ray's sum is the pixel.
+        tp = Clock::now();
+        for (std::uint32_t pixel = 0; pixel < pixels; ++pixel) img.at(s.pixelXY[pixel].x, s.pixelXY[pixel].y) = s.acc[pixel];
+        st.compositingMs += msSince(tp);
+      },
+      rs.threads, 1);
+  const double marchMs = msSince(t1);
+
+  if (recorder_)
+    for (TileStats& st : tileStats) recorder_->insert(recorder_->end(), st.records.begin(), st.records.end());
+
+  if (stats) {
+    const int threads = rs.threads > 0 ? rs.threads : defaultThreadCount();
+    *stats = RenderStats{};
+    stats->samplesPerObject.assign(scene.objects.size(), 0);
+    TileStats sum;
+    for (const TileStats& st : tileStats) {
+      sum.rays += st.rays;
+      sum.monoSamples += st.monoSamples;
+      sum.multiSamples += st.multiSamples;
+      sum.earlyTerminations += st.earlyTerminations;
+      sum.monoSegments += st.monoSegments;
+      sum.multiSegments += st.multiSegments;
+      sum.monoLength += st.monoLength;
+      sum.multiLength += st.multiLength;
+      sum.bricksSkipped += st.bricksSkipped;
+      sum.nodesSkipped += st.nodesSkipped;
+      sum.leafSkipped += st.leafSkipped;
+      sum.waves = std::max(sum.waves, st.waves);
+      sum.segmentationMs += st.segmentationMs;
+      sum.monoMs += st.monoMs;
+      sum.multiMs += st.multiMs;
+      sum.compositingMs += st.compositingMs;
+      for (std::size_t a = 0; a < st.perObject.size(); ++a)
+        stats->samplesPerObject[std::size_t(f.objects[a].prep.index)] += st.perObject[a];
+    }
+    stats->rays = std::uint64_t(rs.width) * std::uint64_t(rs.height);
+    stats->monoSamples = sum.monoSamples;
+    stats->multiSamples = sum.multiSamples;
+    stats->samples = sum.monoSamples + sum.multiSamples;
+    stats->earlyTerminations = sum.earlyTerminations;
+    const double th = double(std::max<std::int64_t>(1, std::min<std::int64_t>(threads, tiles)));
+    stats->phaseMs = {{"prepare", prepareMs},
+                      {"segmentation", sum.segmentationMs / th},
+                      {"mono", sum.monoMs / th},
+                      {"multi", sum.multiMs / th},
+                      {"compositing", sum.compositingMs / th},
+                      {"march", marchMs}};
+    stats->counters = {{"mono_segments", double(sum.monoSegments)},
+                       {"multi_segments", double(sum.multiSegments)},
+                       {"mono_length", double(sum.monoLength)},
+                       {"multi_length", double(sum.multiLength)},
+                       {"bricks_skipped", double(sum.bricksSkipped)},
+                       {"nodes_skipped", double(sum.nodesSkipped)},
+                       {"leaf_samples_skipped", double(sum.leafSkipped)},
+                       {"visibility_builds", double(cache_.buildCount() - buildsBefore)},
+                       {"waves", double(sum.waves)},
+                       {"tiles", double(tiles)},
+                       {"threads", double(threads)},
+                       {"brick_size", double(options_.brickSize)},
+                       {"leaf_size", double(options_.leafSize)}};
+    stats->totalMs = msSince(t0);
+  }
+  return img;
+}
+
+}  // namespace vobj::render

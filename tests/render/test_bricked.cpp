@@ -1,0 +1,122 @@
+// Bricked layout and min/max octree: exact values everywhere, conservative ranges, built once.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "vobj/core/error.h"
+#include "vobj/render/brick_octree.h"
+#include "vobj/render/bricked_volume.h"
+#include "vobj/render/kernels.h"
+#include "vobj/render/synthetic.h"
+
+using namespace vobj;
+using namespace vobj::render;
+
+namespace {
+
+template <class T>
+void expectSameAsLinear(const Volume& v, int brickSize) {
+  const BrickedVolume b(v, brickSize);
+  const LinearAccessor<T> lin(v);
+  const BrickedAccessor<T> bri(b);
+  const glm::ivec3 n = v.dims();
+  for (int k = 0; k < n.z; ++k)
+    for (int j = 0; j < n.y; ++j)
+      for (int i = 0; i < n.x; ++i) ASSERT_EQ(bri.fetch(i, j, k), lin.fetch(i, j, k)) << i << " " << j << " " << k;
+  // Samples everywhere, including brick borders, the clamped margin and outside the box.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.5f, 1.0f);
+  for (int s = 0; s < 4000; ++s) {
+    const glm::vec3 p(u(rng) * 0.0f + std::uniform_real_distribution<float>(-1.5f, float(n.x) + 0.5f)(rng),
+                      std::uniform_real_distribution<float>(-1.5f, float(n.y) + 0.5f)(rng),
+                      std::uniform_real_distribution<float>(-1.5f, float(n.z) + 0.5f)(rng));
+    ASSERT_EQ(trilinear(bri, p), trilinear(lin, p));
+    const glm::vec3 gb = gradient(bri, p), gl = gradient(lin, p);
+    ASSERT_EQ(gb, gl);
+  }
+  // Exactly on brick borders.
+  for (int i = 0; i < n.x; i += std::max(1, brickSize - 1))
+    for (float f : {0.0f, 0.5f, 0.999f}) {
+      const glm::vec3 p(float(i) + f, float(n.y) * 0.5f, float(n.z) - 1.0f);
+      ASSERT_EQ(trilinear(bri, p), trilinear(lin, p));
+      ASSERT_EQ(gradient(bri, p), gradient(lin, p));
+    }
+}
+
+Volume noiseVolume(glm::ivec3 dims, VoxelType type) {
+  return synth::makeVolume(dims, dvec3(1.0), type, [&](const dvec3& w) {
+    return 100.0 + 90.0 * synth::hashNoise(int(std::lround(w.x * 3)), int(std::lround(w.y * 5)), int(std::lround(w.z * 7)), 11);
+  });
+}
+
+}  // namespace
+
+TEST(Bricked, ExactValuesEveryTypeOddSizesAndBorders) {
+  for (const glm::ivec3 dims : {glm::ivec3(37, 19, 5), glm::ivec3(1, 1, 1), glm::ivec3(16, 17, 33), glm::ivec3(2, 40, 3)})
+    for (int b : {2, 4, 8, 16, 32}) {
+      SCOPED_TRACE(testing::Message() << dims.x << "x" << dims.y << "x" << dims.z << " brick " << b);
+      expectSameAsLinear<std::uint8_t>(noiseVolume(dims, VoxelType::UInt8), b);
+      expectSameAsLinear<std::int16_t>(noiseVolume(dims, VoxelType::Int16), b);
+      expectSameAsLinear<std::uint16_t>(noiseVolume(dims, VoxelType::UInt16), b);
+      expectSameAsLinear<float>(noiseVolume(dims, VoxelType::Float32), b);
+    }
+}
+
+TEST(Bricked, RejectsBadBrickSizes) {
+  const Volume v = noiseVolume({8, 8, 8}, VoxelType::UInt8);
+  EXPECT_THROW(BrickedVolume(v, 12), ArgumentError);
+  EXPECT_THROW(BrickedVolume(v, 1), ArgumentError);
+  EXPECT_THROW(MinMaxOctree(v, nullptr, 8, 16), ArgumentError);
+}
+
+TEST(Bricked, BuiltOncePerSourceAndShared) {
+  auto src = synth::makeSource("n", noiseVolume({20, 20, 20}, VoxelType::Int16));
+  const std::uint64_t before = src->derivedBuildCount();
+  const BrickedVolume& a = BrickedVolume::of(*src, 8);
+  const BrickedVolume& b = BrickedVolume::of(*src, 8);
+  EXPECT_EQ(&a, &b);
+  const MinMaxOctree& t1 = MinMaxOctree::of(*src, 8, 2);
+  const MinMaxOctree& t2 = MinMaxOctree::of(*src, 8, 2);
+  EXPECT_EQ(&t1, &t2);
+  EXPECT_EQ(src->derivedBuildCount(), before + 2);
+}
+
+// Every trilinear sample whose cell lies in a node stays within the node's range, and the label of
+// its nearest voxel is in the node's label set: the ranges cover what classification reads.
+TEST(Bricked, OctreeRangesCoverEverySampleOfANode) {
+  const glm::ivec3 dims(29, 23, 18);
+  const Volume v = noiseVolume(dims, VoxelType::Float32);
+  const Volume labels = synth::makeVolume(dims, dvec3(1.0), VoxelType::UInt8, [](const dvec3& w) {
+    return double((int(std::floor(w.x / 3.0)) + 2 * int(std::floor(w.z / 4.0)) + 100) % 7);
+  });
+  const MinMaxOctree tree(v, &labels, 8, 2);
+  ASSERT_EQ(tree.levelCount(), 3);
+  const LinearAccessor<float> lin(v);
+  std::mt19937 rng(5);
+  for (int s = 0; s < 20000; ++s) {
+    const glm::vec3 p(std::uniform_real_distribution<float>(-0.5f, dims.x - 0.5f)(rng),
+                      std::uniform_real_distribution<float>(-0.5f, dims.y - 0.5f)(rng),
+                      std::uniform_real_distribution<float>(-0.5f, dims.z - 0.5f)(rng));
+    const glm::ivec3 c = glm::clamp(glm::ivec3(glm::floor(p)), glm::ivec3(0), dims - 1);
+    const float x = trilinear(lin, p);
+    const int label = labelAt(labels, p);
+    for (int l = 0; l < tree.levelCount(); ++l) {
+      const auto& lv = tree.level(l);
+      const glm::ivec3 node = c >> lv.shift;
+      const std::size_t i = lv.index(node.x, node.y, node.z);
+      ASSERT_LE(lv.lo[i], x);
+      ASSERT_GE(lv.hi[i], x);
+      ASSERT_TRUE(lv.labels[i] & (std::uint64_t(1) << label));
+    }
+  }
+}
+
+TEST(Bricked, NonFiniteVoxelsMakeRangesUnknown) {
+  Volume v = noiseVolume({10, 10, 10}, VoxelType::Float32);
+  v.voxels<float>()[v.index(5, 5, 5)] = std::numeric_limits<float>::infinity();
+  const MinMaxOctree tree(v, nullptr, 8, 2);
+  const auto& leaves = tree.leaves();
+  EXPECT_TRUE(std::isnan(leaves.lo[leaves.index(2, 2, 2)]));  // cells 4..5 read voxel 5 (c + 1)
+  EXPECT_TRUE(std::isnan(leaves.lo[leaves.index(1, 2, 2)]) == false);
+  EXPECT_TRUE(std::isnan(tree.bricks().lo[0]));
+}

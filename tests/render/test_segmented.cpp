@@ -1,0 +1,278 @@
+// The segmented renderer gives the reference's image and takes a subset of its samples: exactly
+// the grid samples the reference takes, minus those proven transparent.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <set>
+
+#include "vobj/core/parallel.h"
+#include "vobj/render/kernels.h"
+#include "vobj/render/segmented_renderer.h"
+#include "vobj/render/synthetic.h"
+#if __has_include("vobj/render/reference_renderer.h")
+#include "vobj/render/reference_renderer.h"
+#define VOBJ_TEST_HAVE_REFERENCE 1
+#endif
+
+using namespace vobj;
+using namespace vobj::render;
+
+namespace {
+
+// The reference method written out plainly (per pixel, union of intervals, every object defined
+// at a sample in scene order, early termination after each sample). Records what it samples.
+struct BruteSample {
+  int x, y, object;
+  std::int64_t k;
+  bool contributes;
+};
+Image bruteForce(const Scene& scene, std::vector<BruteSample>* samples = nullptr) {
+  const RenderSettings& rs = scene.render;
+  const RayGenerator gen(scene.camera, rs.width, rs.height);
+  const FrameLights lights = FrameLights::from(scene);
+  std::vector<PreparedObject> objs;
+  for (auto& p : prepareObjects(scene))
+    if (!p.fullyTransparent) objs.push_back(std::move(p));
+  Image img(rs.width, rs.height);
+  for (int y = 0; y < rs.height; ++y)
+    for (int x = 0; x < rs.width; ++x) {
+      const Ray ray = gen.ray(x, y);
+      std::vector<ObjectRay> rr;
+      std::int64_t k0 = std::numeric_limits<std::int64_t>::max(), k1 = std::numeric_limits<std::int64_t>::min();
+      for (const auto& o : objs) {
+        rr.push_back(intersect(o, ray, rs.stepMm));
+        if (!rr.back().empty()) {
+          k0 = std::min(k0, rr.back().kFirst);
+          k1 = std::max(k1, rr.back().kLast);
+        }
+      }
+      glm::vec4 acc(0.0f);
+      for (std::int64_t k = k0; k <= k1; ++k) {
+        for (std::size_t a = 0; a < objs.size(); ++a) {
+          if (k < rr[a].kFirst || k > rr[a].kLast) continue;
+          const glm::vec3 p = samplePosition(rr[a], k, rs.stepMm);
+          glm::vec4 c;
+          bool contributes = false;
+          const Volume& v = *objs[a].volume;
+          switch (v.type()) {
+            case VoxelType::UInt8: contributes = sampleObject(objs[a], LinearAccessor<std::uint8_t>(v), p, -glm::vec3(ray.direction), lights, c); break;
+            case VoxelType::Int16: contributes = sampleObject(objs[a], LinearAccessor<std::int16_t>(v), p, -glm::vec3(ray.direction), lights, c); break;
+            case VoxelType::UInt16: contributes = sampleObject(objs[a], LinearAccessor<std::uint16_t>(v), p, -glm::vec3(ray.direction), lights, c); break;
+            case VoxelType::Float32: contributes = sampleObject(objs[a], LinearAccessor<float>(v), p, -glm::vec3(ray.direction), lights, c); break;
+          }
+          if (samples) samples->push_back({x, y, objs[a].index, k, contributes});
+          if (contributes) compositeOver(acc, c);
+        }
+        if (acc.a >= rs.earlyTermination) break;
+      }
+      img.at(x, y) = acc;
+    }
+  return img;
+}
+
+float maxDiff(const Image& a, const Image& b) {
+  EXPECT_EQ(a.width, b.width);
+  EXPECT_EQ(a.height, b.height);
+  float m = 0.0f;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i)
+    for (int c = 0; c < 4; ++c) {
+      const float d = std::fabs(a.pixels[i][c] - b.pixels[i][c]);
+      m = std::isfinite(d) ? std::max(m, d) : INFINITY;
+    }
+  return m;
+}
+
+float maxAlpha(const Image& a) {
+  float m = 0.0f;
+  for (const auto& p : a.pixels) m = std::max(m, p.a);
+  return m;
+}
+
+// Compares segmented (several option sets) against the brute-force loop and the reference.
+void expectMatchesReference(const Scene& scene, const std::string& what) {
+  SCOPED_TRACE(what);
+  const Image expected = bruteForce(scene);
+  EXPECT_GT(maxAlpha(expected), 0.05f) << "scene shows nothing: the comparison would be vacuous";
+#ifdef VOBJ_TEST_HAVE_REFERENCE
+  ReferenceRenderer ref;
+  EXPECT_LE(maxDiff(ref.render(scene), expected), 1e-6f) << "brute force differs from ReferenceRenderer";
+#endif
+  for (const int brick : {8, 16, 32})
+    for (const auto traversal : {SegmentedOptions::Traversal::BrickWise, SegmentedOptions::Traversal::PerRay}) {
+      SegmentedOptions o;
+      o.brickSize = brick;
+      o.leafSize = brick == 8 ? 2 : 4;
+      o.tileSize = brick == 16 ? 7 : 32;  // odd tiles too
+      o.traversal = traversal;
+      SegmentedRenderer seg(o);
+      RenderStats st;
+      const Image got = seg.render(scene, &st);
+      EXPECT_LE(maxDiff(got, expected), 1e-4f) << "brick " << brick << " traversal " << int(traversal);
+    }
+}
+
+Scene withSize(Scene s, int w, int h) {
+  s.render.width = w;
+  s.render.height = h;
+  return s;
+}
+
+}  // namespace
+
+TEST(Segmented, OneObjectEveryVoxelType) {
+  for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32})
+    expectMatchesReference(synth::singleObjectScene(t, 40, 40, 40), toString(t));
+}
+
+TEST(Segmented, TwoObjectsAtEveryOverlap) {
+  for (const double overlap : {0.0, 0.25, 0.5, 1.0})
+    expectMatchesReference(synth::overlappingPair(overlap, VoxelType::Int16, 40, 48, 40),
+                           "overlap " + std::to_string(overlap));
+}
+
+TEST(Segmented, ThreeAndEightObjectsRotatedSharedSources) {
+  expectMatchesReference(synth::manyObjects(3, VoxelType::Float32, 32, 48, 48), "3 objects");
+  Scene eight = synth::manyObjects(8, VoxelType::UInt16, 28, 56, 48);
+  eight.objects[2].worldFromObject = eight.objects[2].worldFromObject * scaling({1.4, 0.8, 1.1});  // scaled
+  eight.objects[5].clipPlanes.push_back({dvec3(1.0, 0.3, -0.2), 2.0});
+  expectMatchesReference(eight, "8 objects");
+}
+
+TEST(Segmented, ClipPlanesOrthographicAndEarlyTermination) {
+  Scene s = synth::overlappingPair(0.3, VoxelType::Float32, 36, 40, 40);
+  s.objects[0].clipPlanes.push_back({dvec3(0.0, 0.0, 1.0), 4.0});
+  s.objects[1].clipPlanes.push_back({dvec3(-1.0, 1.0, 0.0), 0.0});
+  s.objects[1].clipPlanes.push_back({dvec3(0.0, -1.0, 0.3), 5.0});
+  expectMatchesReference(s, "perspective");
+  s.camera = synth::orthographicCamera(dvec3(0.0), 80.0, glm::normalize(dvec3(0.3, 1.0, -0.2)));
+  expectMatchesReference(s, "orthographic oblique");
+  for (auto& o : s.objects) o.transfer = synth::rampTransfer(20.0f, 120.0f, glm::vec3(0.8f, 0.5f, 0.2f), 0.9f);
+  for (const float t : {0.3f, 0.9f, 0.99f, 1.0f}) {
+    s.render.earlyTermination = t;
+    expectMatchesReference(s, "early termination " + std::to_string(t));
+  }
+}
+
+TEST(Segmented, LabelRegions) {
+  Scene s = synth::torsoScene({48, 32, 40}, {8.0, 8.0, 8.0}, 40, 40);
+  expectMatchesReference(s, "torso");
+  s.objects[0].clipPlanes.push_back({dvec3(0.0, 1.0, 0.0), 10.0});
+  s.objects[0].worldFromObject = rotation({0, 0, 1}, 20.0) * scaling(dvec3(0.9));
+  expectMatchesReference(s, "torso clipped rotated");
+}
+
+TEST(Segmented, CameraInsideAnObject) {
+  Scene s = synth::overlappingPair(0.5, VoxelType::Int16, 40, 32, 32);
+  s.camera.position = dvec3(-5.0, -3.0, 2.0);
+  s.camera.target = dvec3(30.0, 40.0, 0.0);
+  s.camera.fovDegrees = 80.0;
+  expectMatchesReference(s, "eye inside");
+}
+
+// The samples the segmented renderer takes: (pixel, object, k) from the reference's own set, with
+// every contributing reference sample present; positions are samplePosition() of that k in both.
+TEST(Segmented, SamplesAreTheReferencesMinusTransparentOnes) {
+  Scene s = synth::overlappingPair(0.4, VoxelType::Float32, 24, 12, 10);
+  s.render.stepMm = 0.7;
+  s.objects[1].clipPlanes.push_back({dvec3(0.0, 1.0, 1.0), 3.0});
+  std::vector<BruteSample> ref;
+  bruteForce(s, &ref);
+  std::set<SampleRecord> all, contributing;
+  for (const BruteSample& b : ref) {
+    all.insert({b.x, b.y, b.object, b.k});
+    if (b.contributes) contributing.insert({b.x, b.y, b.object, b.k});
+  }
+  ASSERT_GT(contributing.size(), 100u);
+  for (const auto traversal : {SegmentedOptions::Traversal::BrickWise, SegmentedOptions::Traversal::PerRay}) {
+    SegmentedOptions o;
+    o.brickSize = 8;
+    o.leafSize = 2;
+    o.traversal = traversal;
+    SegmentedRenderer seg(o);
+    std::vector<SampleRecord> rec;
+    seg.setSampleRecorder(&rec);
+    RenderStats st;
+    seg.render(s, &st);
+    const std::set<SampleRecord> got(rec.begin(), rec.end());
+    EXPECT_EQ(got.size(), rec.size()) << "a sample was taken twice";
+    EXPECT_TRUE(std::includes(all.begin(), all.end(), got.begin(), got.end())) << "a sample off the reference grid";
+    EXPECT_TRUE(std::includes(got.begin(), got.end(), contributing.begin(), contributing.end()))
+        << "a visible sample was skipped";
+    EXPECT_LT(got.size(), all.size()) << "nothing was skipped";
+    EXPECT_EQ(st.samples, rec.size());
+    EXPECT_EQ(st.monoSamples + st.multiSamples, st.samples);
+  }
+}
+
+TEST(Segmented, FullyTransparentObjectAddsNoSamples) {
+  Scene s = synth::overlappingPair(0.5, VoxelType::Int16, 32, 32, 32);
+  SegmentedRenderer seg;
+  RenderStats before;
+  const Image a = seg.render(s, &before);
+  Scene t = s;
+  VObject ghost = t.objects[0];
+  ghost.id = "ghost";
+  ghost.transfer = synth::constantTransfer(glm::vec3(1.0f), 0.0f);  // zero alpha everywhere
+  t.objects.push_back(ghost);
+  VObject high = t.objects[1];
+  high.id = "high";
+  high.transfer = synth::rampTransfer(5000.0f, 6000.0f, glm::vec3(1.0f), 1.0f);  // above the data range
+  t.objects.push_back(high);
+  RenderStats after;
+  const Image b = seg.render(t, &after);
+  ASSERT_EQ(after.samplesPerObject.size(), 4u);
+  EXPECT_EQ(after.samplesPerObject[2], 0u);
+  EXPECT_EQ(after.samplesPerObject[3], 0u);
+  EXPECT_EQ(after.samples, before.samples);
+  EXPECT_EQ(maxDiff(a, b), 0.0f);
+}
+
+TEST(Segmented, TransformChangeRebuildsNothing) {
+  Scene s = synth::manyObjects(3, VoxelType::Int16, 32, 32, 32);
+  SegmentedRenderer seg;
+  seg.render(s);
+  std::vector<std::uint64_t> derived;
+  for (const auto& src : s.sources) derived.push_back(src->derivedBuildCount());
+  const std::uint64_t vis = seg.visibilityBuildCount();
+  for (int frame = 0; frame < 3; ++frame) {
+    for (auto& o : s.objects) o.worldFromObject = translation({1.0, 2.0, -1.0}) * rotation({1, 1, 0}, 7.0) * o.worldFromObject;
+    s.camera.position = s.camera.position * 1.05;
+    RenderStats st;
+    seg.render(s, &st);
+    EXPECT_EQ(seg.visibilityBuildCount(), vis);
+    for (std::size_t i = 0; i < s.sources.size(); ++i) EXPECT_EQ(s.sources[i]->derivedBuildCount(), derived[i]);
+  }
+}
+
+TEST(Segmented, SameImageForOneAndTwoThreads) {
+  Scene s = synth::manyObjects(3, VoxelType::Float32, 32, 40, 40);
+  SegmentedRenderer seg;
+  s.render.threads = 1;
+  const Image a = seg.render(s);
+  s.render.threads = 2;
+  const Image b = seg.render(s);
+  EXPECT_EQ(maxDiff(a, b), 0.0f);
+}
+
+TEST(Segmented, ReportsSegmentsAndPhases) {
+  Scene s = synth::overlappingPair(0.25, VoxelType::Int16, 40, 48, 40);
+  SegmentedRenderer seg;
+  RenderStats st;
+  seg.render(s, &st);
+  const auto counter = [&](const std::string& n) {
+    for (const auto& [k, v] : st.counters)
+      if (k == n) return v;
+    ADD_FAILURE() << "no counter " << n;
+    return -1.0;
+  };
+  EXPECT_GT(counter("mono_length"), 0.0);
+  EXPECT_GT(counter("multi_length"), 0.0);
+  EXPECT_GT(counter("mono_segments"), counter("multi_segments"));
+  EXPECT_GT(st.monoSamples, 0u);
+  EXPECT_GT(st.multiSamples, 0u);
+  EXPECT_GT(counter("nodes_skipped") + counter("bricks_skipped"), 0.0);
+  std::set<std::string> phases;
+  for (const auto& [k, v] : st.phaseMs) phases.insert(k);
+  for (const char* p : {"segmentation", "mono", "multi", "compositing"}) EXPECT_TRUE(phases.count(p)) << p;
+  EXPECT_EQ(makeRenderer("segmented")->name(), "segmented");
+}
