@@ -49,6 +49,8 @@ TorsoSample classifyTorso(const dvec3& q) {
     if (ell(q, {0.4 * side, -0.05, 0.35}, {0.3, 0.55, 0.5}) <= 1.0) s = {kTorsoLung, -850.0, 0.4};
   const double heart = ell(q, {0.12, -0.25, 0.2}, {0.28, 0.3, 0.25});
   if (heart <= 1.0) s = heart <= 0.6 ? TorsoSample{kTorsoHeart, 250.0, 1.5} : TorsoSample{kTorsoHeart, 50.0, 4.0};
+  if (glm::length(glm::dvec2((q.x - 0.1) / 0.07, (q.y - 0.3) / 0.09)) <= 1.0 && q.z > -0.7)
+    s = {kTorsoVessel, 200.0, 1.5};
   // Ribs: bands of an elliptical shell in the upper torso, open at the front.
   if (q.z > -0.25 && body > 0.76 && body < 0.84 && !(std::abs(q.x) < 0.15 && q.y < 0.0)) {
     const double band = q.z * 5.0 - std::floor(q.z * 5.0);
@@ -150,6 +152,7 @@ const char* torsoLabelName(int label) {
     case kTorsoHeart: return "heart";
     case kTorsoLiver: return "liver";
     case kTorsoKidney: return "kidney";
+    case kTorsoVessel: return "vessel";
     default: return "unknown";
   }
 }
@@ -441,6 +444,7 @@ Scene torsoScene(glm::ivec3 dims, dvec3 spacing, int width, int height) {
   o.regions.push_back(region(kTorsoHeart, rampTransfer(20.0f, 250.0f, {0.9f, 0.2f, 0.2f}, 0.15f), shiny));
   o.regions.push_back(region(kTorsoLiver, rampTransfer(20.0f, 60.0f, {0.6f, 0.3f, 0.2f}, 0.08f), Material{}));
   o.regions.push_back(region(kTorsoKidney, rampTransfer(0.0f, 30.0f, {0.95f, 0.6f, 0.2f}, 0.2f), Material{}));
+  o.regions.push_back(region(kTorsoVessel, rampTransfer(100.0f, 200.0f, {0.95f, 0.15f, 0.15f}, 0.4f), shiny));
   s.objects.push_back(o);
   const dvec3 e = dvec3(dims) * spacing;
   s.camera = framingCamera(dvec3(0.0), 0.5 * glm::length(dvec3(e.x, 0.0, e.z)) + 0.1 * e.y);

@@ -57,13 +57,13 @@ TEST(Synthetic, TorsoLabelsMatchCtValues) {
   const Volume lab = synth::makeTorsoLabels(dims, sp);
   EXPECT_EQ(ct.type(), VoxelType::Int16);
   EXPECT_EQ(lab.type(), VoxelType::UInt8);
-  int counts[7] = {};
+  int counts[8] = {};
   for (int k = 0; k < dims.z; ++k)
     for (int j = 0; j < dims.y; ++j)
       for (int i = 0; i < dims.x; ++i) {
         const int l = int(lab.value(i, j, k));
         ASSERT_GE(l, 0);
-        ASSERT_LE(l, 6);
+        ASSERT_LE(l, 7);
         ++counts[l];
         const double hu = ct.value(i, j, k);
         if (l == synth::kTorsoAir) {
@@ -79,7 +79,7 @@ TEST(Synthetic, TorsoLabelsMatchCtValues) {
           ASSERT_NEAR(hu, 60.0, 10.0);
         }
       }
-  for (int l = 0; l < 7; ++l) EXPECT_GT(counts[l], 0) << synth::torsoLabelName(l);
+  for (int l = 0; l < 8; ++l) EXPECT_GT(counts[l], 0) << synth::torsoLabelName(l);
 }
 
 TEST(Synthetic, CardiacCavityShrinksTowardsMidCycle) {
@@ -136,5 +136,5 @@ TEST(Synthetic, ScenesPrepareAndFrameTheirObjects) {
   const Scene pair = synth::overlappingPair(0.25);
   EXPECT_NE(pair.objects[0].source, pair.objects[1].source);
   const Scene torso = synth::torsoScene({24, 16, 20}, {16, 16, 16});
-  EXPECT_EQ(prepareObjects(torso).front().regions.size(), 6u);
+  EXPECT_EQ(prepareObjects(torso).front().regions.size(), 7u);
 }

@@ -63,20 +63,22 @@ Volume makeGradientBlob(glm::ivec3 dims, dvec3 spacing, double peak = 200.0, Vox
 // ---------------------------------------------------------------------------------------------
 // Medical-looking phantoms. Shapes are defined relative to the volume's extent, so any grid works.
 
-// Labels of the torso phantom (label volume values).
+// Labels of the torso phantom (label volume values), numbered like the DICOM phantoms written by
+// sample_data's vobj-phantoms (ct_labels.nii.gz), so scenes can switch between the two.
 enum TorsoLabel : int {
   kTorsoAir = 0,
-  kTorsoSoftTissue = 1,  // body, fat and muscle
+  kTorsoSoftTissue = 1,  // body: fat and muscle
   kTorsoLung = 2,
-  kTorsoBone = 3,  // spine and ribs
-  kTorsoHeart = 4,
-  kTorsoLiver = 5,
-  kTorsoKidney = 6,
+  kTorsoHeart = 3,
+  kTorsoLiver = 4,
+  kTorsoKidney = 5,
+  kTorsoVessel = 6,  // aorta
+  kTorsoBone = 7,    // spine and ribs
 };
 const char* torsoLabelName(int label);
 
 // CT-like torso in HU (int16 by default): air -1000, fat -100, soft tissue 40, lungs -850, bone
-// 700, heart 50 with a contrast blood pool 250, liver 60, kidneys 30, deterministic +-10 HU noise
+// 700, heart 50 with a contrast blood pool 250, aorta 200, liver 60, kidneys 30, +-10 HU noise
 // (seed). Other types store the same values clamped (uint types lose negative HU: use int16/float).
 Volume makeTorsoCt(glm::ivec3 dims = {96, 64, 80}, dvec3 spacing = {4.0, 4.0, 4.0},
                    VoxelType type = VoxelType::Int16, std::uint32_t seed = 1);

@@ -1,0 +1,134 @@
+// `vobj render SCENE.json -o OUT.png`: load a scene file, render it, write PNG / npy / stats.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "command.h"
+#include "vobj/core/error.h"
+#include "vobj/core/parallel.h"
+
+#if defined(VOBJ_HAVE_RENDER)
+#include "vobj/render/image_io.h"
+#include "vobj/render/renderer.h"
+#include "vobj/render/scene_file.h"
+#if defined(VOBJ_HAVE_IO) && __has_include("vobj/io/load.h")
+#include "vobj/io/load.h"
+#define VOBJ_RENDER_WITH_IO 1
+#endif
+
+namespace {
+
+struct Options {
+  std::string scene;
+  std::string output;
+  std::string floatOutput;
+  std::string statsOutput;
+  std::string renderer;
+  int width = 0, height = 0;
+  int threads = 0;
+  double stepMm = 0.0;
+};
+
+vobj::render::SourceResolver fileResolver() {
+#ifdef VOBJ_RENDER_WITH_IO
+  return [](const vobj::render::SourceSpec& s) -> std::shared_ptr<const vobj::Volume> {
+    vobj::io::LoadRequest req;
+    req.seriesUid = s.seriesUid;
+    req.timeIndex = s.timeIndex;
+    std::vector<vobj::Volume> v = vobj::io::load(s.resolved, req);
+    if (v.empty()) throw vobj::IoError("no volume found", {s.resolved.string(), "", ""});
+    if (v.size() > 1)
+      throw vobj::IoError("series has " + std::to_string(v.size()) + " time points: choose one with \"time_index\"",
+                          {s.resolved.string(), "", ""});
+    return std::make_shared<const vobj::Volume>(std::move(v.front()));
+  };
+#else
+  return [](const vobj::render::SourceSpec& s) -> std::shared_ptr<const vobj::Volume> {
+    throw vobj::IoError("this build of vobj cannot read image files (built without io)", {s.resolved.string(), "", ""});
+  };
+#endif
+}
+
+std::string defaultRenderer() {
+  for (const auto& n : vobj::render::rendererNames())
+    if (n == "segmented") return n;
+  return "reference";
+}
+
+void writeStats(const std::string& path, const std::string& renderer, const vobj::render::Scene& scene,
+                const vobj::render::RenderStats& st, double loadMs, int threads) {
+  nlohmann::json j;
+  j["renderer"] = renderer;
+  j["width"] = scene.render.width;
+  j["height"] = scene.render.height;
+  j["step_mm"] = scene.render.stepMm;
+  j["threads"] = threads;
+  j["rays"] = st.rays;
+  j["samples"] = st.samples;
+  j["mono_samples"] = st.monoSamples;
+  j["multi_samples"] = st.multiSamples;
+  j["early_terminations"] = st.earlyTerminations;
+  nlohmann::json per = nlohmann::json::object();
+  for (std::size_t i = 0; i < st.samplesPerObject.size() && i < scene.objects.size(); ++i)
+    per[scene.objects[i].id] = st.samplesPerObject[i];
+  j["samples_per_object"] = per;
+  nlohmann::json counters = nlohmann::json::object();
+  for (const auto& [k, v] : st.counters) counters[k] = v;
+  j["counters"] = counters;
+  nlohmann::json phases = nlohmann::json::object();
+  phases["load"] = loadMs;
+  for (const auto& [k, v] : st.phaseMs) phases[k] = v;
+  j["phase_ms"] = phases;
+  j["total_ms"] = st.totalMs;
+  std::ofstream out(path);
+  if (!out) throw vobj::IoError("cannot write stats file", {path, "", ""});
+  out << j.dump(2) << "\n";
+}
+
+int run(const Options& o) {
+  using namespace vobj::render;
+  if (o.output.empty() && o.floatOutput.empty()) throw vobj::ArgumentError("nothing to write: give -o OUT.png and/or --float OUT.npy");
+  const auto t0 = std::chrono::steady_clock::now();
+  LoadedScene loaded = loadScene(o.scene, fileResolver());
+  const double loadMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  Scene& scene = loaded.scene;
+  if (o.width > 0) scene.render.width = o.width;
+  if (o.height > 0) scene.render.height = o.height;
+  if (o.stepMm > 0.0) scene.render.stepMm = o.stepMm;
+  scene.render.threads = o.threads > 0 ? o.threads : vobj::defaultThreadCount();
+  const std::string name = o.renderer.empty() ? defaultRenderer() : o.renderer;
+  const auto renderer = makeRenderer(name);
+  RenderStats stats;
+  const Image img = renderer->render(scene, &stats);
+  if (!o.output.empty()) writePng(o.output, toRgba8(img, scene.background));
+  if (!o.floatOutput.empty()) writeNpy(o.floatOutput, img);
+  if (!o.statsOutput.empty()) writeStats(o.statsOutput, name, scene, stats, loadMs, scene.render.threads);
+  std::printf("%s: %dx%d, %s, %.1f ms render, %llu samples\n", o.output.empty() ? o.floatOutput.c_str() : o.output.c_str(),
+              img.width, img.height, name.c_str(), stats.totalMs, static_cast<unsigned long long>(stats.samples));
+  return 0;
+}
+
+vobj::cli::Registrar reg{"render", "Render a scene file to PNG (and float .npy)", [](CLI::App& sub) {
+                           auto o = std::make_shared<Options>();
+                           sub.add_option("scene", o->scene, "Scene file (JSON, docs/scene-format.md)")->required();
+                           sub.add_option("-o,--output", o->output, "PNG to write (8-bit RGBA over the background)");
+                           sub.add_option("--float", o->floatOutput, "Premultiplied float32 RGBA as NumPy .npy (H x W x 4)");
+                           sub.add_option("--stats", o->statsOutput, "Counters and timings as JSON");
+                           sub.add_option("--width", o->width, "Image width (overrides the scene)")->check(CLI::PositiveNumber);
+                           sub.add_option("--height", o->height, "Image height (overrides the scene)")->check(CLI::PositiveNumber);
+                           sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene)")->check(CLI::PositiveNumber);
+                           std::string names;
+                           for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;
+                           sub.add_option("--renderer", o->renderer, "Renderer: " + names + " (default: " + defaultRenderer() + ")");
+                           sub.add_option("--threads", o->threads, "Worker threads for this render (default: the global --threads)")
+                               ->check(CLI::NonNegativeNumber);
+                           return [o] { return run(*o); };
+                         }};
+
+}  // namespace
+#endif
