@@ -23,6 +23,7 @@
 #include <cstring>
 #include <map>
 #include <mutex>
+#include <type_traits>
 
 #include "dicom_internal.h"
 #include "vobj/core/error.h"
@@ -317,8 +318,15 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
             float* o = vol.voxels<float>().data() + framePixels * std::size_t(k);
             for (std::size_t p = 0; p < framePixels; ++p) o[p] = float(in[p] * s.slope + s.intercept);
           } else {
+            // Stored values already fit the type chosen from BitsStored/PixelRepresentation.
             const std::size_t base = framePixels * std::size_t(k);
-            for (std::size_t p = 0; p < framePixels; ++p) vol.setStoredValue(base + p, in[p]);
+            auto put = [&](auto* o) {
+              using T = std::remove_pointer_t<decltype(o)>;
+              for (std::size_t p = 0; p < framePixels; ++p) o[base + p] = T(in[p]);
+            };
+            if (type == VoxelType::Int16) put(vol.voxels<std::int16_t>().data());
+            else if (type == VoxelType::UInt16) put(vol.voxels<std::uint16_t>().data());
+            else put(vol.voxels<std::uint8_t>().data());
           }
         }
       },

@@ -94,13 +94,7 @@ const Row kRows[] = {
     {"waveform_ecg.dcm", Outcome::TypedError, {0, 0, 0}, "ECG waveform"},
 };
 
-// VOBJ_SAMPLE_DATA_DIR, else (ctest drops the second ENVIRONMENT entry of vobj_add_test) the
-// source tree's sample_data/out.
-std::filesystem::path pydicomDir() {
-  auto d = vobj::test::sampleData("public/pydicom/test_files");
-  if (!vobj::test::envDir("VOBJ_SAMPLE_DATA_DIR").empty()) return d;
-  return std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "sample_data/out/public/pydicom/test_files";
-}
+std::filesystem::path pydicomDir() { return vobj::test::sampleData("public/pydicom/test_files"); }
 
 // Test names carry the file name, not the bytes of the row.
 void PrintTo(const Row& r, std::ostream* os) { *os << r.file; }

@@ -1,0 +1,90 @@
+// `vobj bench-io [--files N] [--data DIR]`: header scan rate on N generated DICOM files, and load
+// times of the ACRIN CT and PET of ../shared/data. Measured, never asserted (docs/performance.md).
+#ifdef VOBJ_HAVE_IO
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "../tests/io/test_dicom_synth.h"
+#include "command.h"
+#include "vobj/core/error.h"
+#include "vobj/core/parallel.h"
+#include "vobj/io/dicom.h"
+#include "vobj/io/load.h"
+
+namespace {
+
+struct Opts {
+  int files = 2000;
+  std::string data = "../shared/data";
+  int repeats = 3;
+};
+
+double seconds(std::chrono::steady_clock::time_point a) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
+}
+
+int run(const Opts& o) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "vobj_bench_scan";
+  fs::remove_all(dir);
+  // 64x64 slices, 100 per series: realistic header sizes, small pixel payloads.
+  for (int i = 0; i < o.files; ++i) {
+    vobj::test::SynthSlice s;
+    s.rows = s.columns = 64;
+    s.seriesUid = "1.2.3.4." + std::to_string(i / 100);
+    s.sopUid = "1.2.3.4." + std::to_string(i / 100) + "." + std::to_string(i + 1);
+    s.position = "0\\0\\" + std::to_string(2.0 * (i % 100));
+    s.instanceNumber = i % 100 + 1;
+    vobj::test::writeFile(dir / ("s" + std::to_string(i / 100)) / ("i" + std::to_string(i) + ".dcm"),
+                          vobj::test::synthDicomBytes(s));
+  }
+  std::printf("threads: %d\n", vobj::defaultThreadCount());
+  double best = 1e30;
+  std::size_t series = 0;
+  for (int r = 0; r < o.repeats; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto scan = vobj::io::scanDicom({dir});
+    series = vobj::io::groupDicom(scan).size();
+    best = std::min(best, seconds(t0));
+  }
+  std::printf("scan+group %d files (%zu series): %.3f s best of %d = %.0f files/s\n", o.files, series, best, o.repeats,
+              o.files / best);
+  fs::remove_all(dir);
+  for (const char* sub : {"acrin-nsclc-fdg-pet/CT", "acrin-nsclc-fdg-pet/PET_AC"}) {
+    const fs::path p = fs::path(o.data) / sub;
+    if (!fs::exists(p)) {
+      std::printf("%s: absent, skipped\n", p.c_str());
+      continue;
+    }
+    double b = 1e30;
+    glm::ivec3 dims{0};
+    for (int r = 0; r < o.repeats; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const auto v = vobj::io::load(p);
+      b = std::min(b, seconds(t0));
+      dims = v.front().dims();
+    }
+    std::printf("load %s (%dx%dx%d): %.3f s best of %d\n", sub, dims.x, dims.y, dims.z, b, o.repeats);
+  }
+  return 0;
+}
+
+vobj::cli::Registrar reg{"bench-io", "Benchmark DICOM header scanning and ACRIN CT/PET loading", [](CLI::App& sub) {
+                           auto opts = std::make_shared<Opts>();
+                           sub.add_option("--files", opts->files, "Generated files to scan (default 2000)");
+                           sub.add_option("--data", opts->data, "Folder of real studies (default ../shared/data)");
+                           sub.add_option("--repeats", opts->repeats, "Best of this many runs (default 3)");
+                           return [opts] {
+                             try {
+                               return run(*opts);
+                             } catch (const vobj::Error& e) {
+                               std::fprintf(stderr, "vobj bench-io: %s\n", e.what());
+                               return 2;
+                             }
+                           };
+                         }};
+
+}  // namespace
+#endif
