@@ -9,13 +9,17 @@ function(vobj_add_test name)
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main GTest::gmock vobj::warnings)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/support)
-  gtest_discover_tests(${name}
-    DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT
-      "VOBJ_SHARED_DATA_DIR=${VOBJ_SHARED_DATA_DIR};VOBJ_SAMPLE_DATA_DIR=${VOBJ_SAMPLE_DATA_DIR};QT_QPA_PLATFORM=offscreen;VOBJ_BINARY_DIR=${PROJECT_BINARY_DIR}")
+  # Data folders are compiled in (tests/support/test_data.h; environment variables override):
+  # gtest_discover_tests passes only one ENVIRONMENT entry through its PROPERTIES.
+  target_compile_definitions(${name} PRIVATE
+    VOBJ_TEST_SHARED_DATA_DIR="${VOBJ_SHARED_DATA_DIR}"
+    VOBJ_TEST_SAMPLE_DATA_DIR="${VOBJ_SAMPLE_DATA_DIR}"
+    VOBJ_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    VOBJ_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen")
 endfunction()
 
-foreach(dir core io registration render gui apps)
+foreach(dir core io registration render gui apps regression)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -8,15 +8,21 @@
 
 namespace vobj::test {
 
-inline std::filesystem::path envDir(const char* name) {
+// The environment variable when set, else the folder CMake configured (compile definitions set by
+// vobj_add_test), so a test run by hand finds the same data as under ctest.
+inline std::filesystem::path envDir(const char* name, const char* configured) {
   const char* v = std::getenv(name);
-  return v ? std::filesystem::path(v) : std::filesystem::path();
+  return std::filesystem::path(v && *v ? v : configured);
 }
+inline std::filesystem::path envDir(const char* name) { return envDir(name, ""); }
 inline std::filesystem::path sharedData(const std::string& sub = "") {
-  return envDir("VOBJ_SHARED_DATA_DIR") / sub;
+  return envDir("VOBJ_SHARED_DATA_DIR", VOBJ_TEST_SHARED_DATA_DIR) / sub;
 }
 inline std::filesystem::path sampleData(const std::string& sub = "") {
-  return envDir("VOBJ_SAMPLE_DATA_DIR") / sub;
+  return envDir("VOBJ_SAMPLE_DATA_DIR", VOBJ_TEST_SAMPLE_DATA_DIR) / sub;
+}
+inline std::filesystem::path binaryDir(const std::string& sub = "") {
+  return envDir("VOBJ_BINARY_DIR", VOBJ_TEST_BINARY_DIR) / sub;
 }
 
 }  // namespace vobj::test

@@ -20,6 +20,10 @@ struct LoadRequest {
 // ambiguous (several series and no seriesUid: the message lists the series UIDs and descriptions).
 std::vector<Volume> load(const std::filesystem::path& path, const LoadRequest& request = {});
 
+// Exactly one volume at `path`: as load(), and an IoError naming the path when the request
+// leaves several time points (the message says to choose one with a time index).
+Volume loadOne(const std::filesystem::path& path, const LoadRequest& request = {});
+
 // True for names the NIfTI reader takes (.nii, .nii.gz, .hdr), compared case-insensitively.
 bool isNiftiPath(const std::filesystem::path& path);
 

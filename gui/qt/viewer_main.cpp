@@ -1,0 +1,80 @@
+// vobj-viewer [SCENE.json] [--renderer NAME] [--size WxH] [--screenshot OUT.png]
+// The Qt6 viewer. Without a scene it shows the synthetic torso phantom. With --screenshot it
+// renders once at the given size, saves the window's 3D view and exits (used by tests and docs).
+#include <QApplication>
+#include <QCommandLineParser>
+#include <QTimer>
+#include <cstdio>
+
+#include "main_window.h"
+#include "vobj/core/error.h"
+#include "vobj/render/scene_file.h"
+#include "vobj/render/synthetic.h"
+#ifdef VOBJ_HAVE_IO
+#include "vobj/io/load.h"
+#endif
+
+namespace {
+vobj::render::Scene loadSceneFile(const std::string& path) {
+  vobj::render::SourceResolver resolver = [](const vobj::render::SourceSpec& s) -> std::shared_ptr<const vobj::Volume> {
+#ifdef VOBJ_HAVE_IO
+    return std::make_shared<const vobj::Volume>(vobj::io::loadOne(s.resolved, {s.seriesUid, s.timeIndex}));
+#else
+    throw vobj::IoError("this viewer was built without file readers", {s.resolved.string()});
+#endif
+  };
+  return vobj::render::loadScene(path, resolver).scene;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  QApplication app(argc, argv);
+  QApplication::setApplicationName("vobj-viewer");
+  QApplication::setApplicationVersion(VOBJ_VERSION);
+  QCommandLineParser cli;
+  cli.setApplicationDescription("VObjects viewer: direct volume rendering of scenes of intersecting volumes");
+  cli.addHelpOption();
+  cli.addVersionOption();
+  cli.addPositionalArgument("scene", "Scene file (JSON, docs/scene-format.md)", "[SCENE.json]");
+  QCommandLineOption renderer("renderer", "Renderer: reference or segmented", "name");
+  QCommandLineOption size("size", "View size in pixels", "WxH", "640x640");
+  QCommandLineOption screenshot("screenshot", "Render once, save the 3D view as PNG and exit", "file");
+  QCommandLineOption windowShot("window-screenshot", "With --screenshot: also save the whole window", "file");
+  cli.addOptions({renderer, size, screenshot, windowShot});
+  cli.process(app);
+
+  try {
+    vobj::gui::ViewModel model(cli.positionalArguments().isEmpty()
+                                   ? vobj::render::synth::torsoScene()
+                                   : loadSceneFile(cli.positionalArguments().front().toStdString()));
+    vobj::gui::MainWindow window(model, loadSceneFile);
+    const QStringList wh = cli.value(size).split('x');
+    const int w = wh.size() == 2 ? wh[0].toInt() : 0, h = wh.size() == 2 ? wh[1].toInt() : 0;
+    if (w <= 0 || h <= 0) throw vobj::ArgumentError("--size must be WxH with positive integers");
+    window.view().setFixedSize(w, h);
+    if (cli.isSet(renderer)) window.view().setRenderer(cli.value(renderer).toStdString());
+    window.show();
+    if (cli.isSet(screenshot)) {
+      app.processEvents();
+      window.view().renderNow();
+      if (window.view().image().isNull()) throw vobj::Error("rendering failed");
+      if (!window.view().image().save(cli.value(screenshot)))
+        throw vobj::IoError("cannot write image", {cli.value(screenshot).toStdString()});
+      if (cli.isSet(windowShot) && !window.grab().save(cli.value(windowShot)))
+        throw vobj::IoError("cannot write image", {cli.value(windowShot).toStdString()});
+      std::printf("vobj-viewer: %s (%s, %.0f ms)\n", cli.value(screenshot).toUtf8().constData(),
+                  window.view().rendererName().c_str(), window.view().lastStats().totalMs);
+      return 0;
+    }
+    window.view().setFixedSize(QWIDGETSIZE_MAX, QWIDGETSIZE_MAX);
+    window.view().setMinimumSize(64, 64);
+    window.resize(w + 260, h + 60);
+    return app.exec();
+  } catch (const vobj::Error& e) {
+    std::fprintf(stderr, "vobj-viewer: %s: %s\n", e.kind(), e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vobj-viewer: error: %s\n", e.what());
+    return 3;
+  }
+}

@@ -1,0 +1,103 @@
+// The real Qt window, run with QT_QPA_PLATFORM=offscreen (set by ctest): it renders, reacts to
+// the object list, renders asynchronously after camera moves, and reports bad scene files.
+#include <gtest/gtest.h>
+
+#include <QApplication>
+#include <QElapsedTimer>
+#include <QListWidget>
+#include <QStatusBar>
+#include <memory>
+
+#include "main_window.h"
+#include "vobj/core/error.h"
+#include "vobj/render/synthetic.h"
+
+using namespace vobj;
+using namespace vobj::gui;
+
+namespace {
+// The application lives in main() below: a function-static QApplication would be destroyed after
+// Qt's own globals at exit.
+QApplication& app() { return *static_cast<QApplication*>(QCoreApplication::instance()); }
+
+// Sum of one channel over the image (0..255 per pixel).
+double channelSum(const QImage& img, int channel) {
+  const QImage c = img.convertToFormat(QImage::Format_RGBA8888);
+  double s = 0;
+  for (int y = 0; y < c.height(); ++y) {
+    const uchar* row = c.constScanLine(y);
+    for (int x = 0; x < c.width(); ++x) s += row[4 * x + channel];
+  }
+  return s;
+}
+
+bool waitFor(const std::function<bool()>& done, int ms = 20000) {
+  QElapsedTimer t;
+  t.start();
+  while (!done() && t.elapsed() < ms) app().processEvents(QEventLoop::AllEvents, 20);
+  return done();
+}
+}  // namespace
+
+TEST(ViewerWindow, RendersAndFollowsTheObjectList) {
+  app();
+  // Object 0 pure red, object 1 pure blue, no specular highlight: blue comes from object 1 only.
+  render::Scene scene = render::synth::overlappingPair(0.25);
+  scene.objects[0].transfer = render::synth::rampTransfer(40.0f, 160.0f, {1, 0, 0}, 0.15f);
+  scene.objects[1].transfer = render::synth::rampTransfer(40.0f, 160.0f, {0, 0, 1}, 0.15f);
+  for (auto& o : scene.objects) o.material.specular = 0.0f;
+  ViewModel vm(scene);
+  MainWindow w(vm, [](const std::string& p) -> render::Scene { throw IoError("cannot open", {p}); });
+  w.resize(500, 400);
+  w.show();
+  app().processEvents();
+  w.view().renderNow();
+  const QImage both = w.view().image();
+  ASSERT_FALSE(both.isNull());
+  EXPECT_EQ(both.size(), w.view().size());
+  const double blueBoth = channelSum(both, 2), redBoth = channelSum(both, 0);
+  EXPECT_GT(blueBoth, 0.0);
+  EXPECT_GT(redBoth, 0.0);
+
+  ASSERT_EQ(w.objectList().count(), 2);
+  w.objectList().item(1)->setCheckState(Qt::Unchecked);  // as a user click does
+  EXPECT_FALSE(vm.scene().objects[1].visible);
+  w.view().renderNow();
+  // Hiding the blue object removes all blue; red stays.
+  EXPECT_EQ(channelSum(w.view().image(), 2), 0.0);
+  EXPECT_GT(channelSum(w.view().image(), 0), 0.5 * redBoth);
+
+  vm.undo();
+  EXPECT_EQ(w.objectList().item(1)->checkState(), Qt::Checked);
+}
+
+TEST(ViewerWindow, CameraMovesRenderAsynchronously) {
+  app();
+  ViewModel vm(render::synth::overlappingPair(0.0));
+  MainWindow w(vm, [](const std::string& p) -> render::Scene { throw IoError("cannot open", {p}); });
+  w.resize(300, 300);
+  w.show();
+  w.view().renderNow();
+  const QImage before = w.view().image();
+  int frames = 0;
+  QObject::connect(&w.view(), &RenderView::frameShown, [&](double, bool) { ++frames; });
+  vm.orbit(90.0, 0.0);  // look along x: the two balls now overlap on screen
+  ASSERT_TRUE(waitFor([&] { return frames > 0; })) << "no frame after a camera move";
+  EXPECT_NE(w.view().image(), before);
+}
+
+TEST(ViewerWindow, BadSceneFileIsReportedNotFatal) {
+  app();
+  ViewModel vm(render::synth::overlappingPair(0.0));
+  MainWindow w(vm, [](const std::string& p) -> render::Scene { throw IoError("cannot open", {p}); });
+  EXPECT_FALSE(w.openScene("/nonexistent/scene.json"));
+  EXPECT_TRUE(w.statusBar()->currentMessage().contains("/nonexistent/scene.json"));
+  EXPECT_EQ(vm.objectCount(), 2);  // the scene shown before is kept
+}
+
+int main(int argc, char** argv) {
+  if (qEnvironmentVariableIsEmpty("QT_QPA_PLATFORM")) qputenv("QT_QPA_PLATFORM", "offscreen");
+  QApplication a(argc, argv);
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
