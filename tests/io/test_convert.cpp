@@ -21,8 +21,28 @@ using namespace vobj;
 
 namespace {
 
+// Fallbacks when the test runs without the CTest environment (VOBJ_* unset): the source tree's
+// sample_data/out, ../shared/data beside the project, and the build's bin/ beside tests/.
+inline bool envSet(const char* name) {
+  const char* v = std::getenv(name);
+  return v && *v;
+}
+inline fs::path projectRoot() {
+  return fs::path(__FILE__).parent_path().parent_path().parent_path();
+}
+inline fs::path sampleDir(const std::string& sub) {
+  return envSet("VOBJ_SAMPLE_DATA_DIR") ? vobj::test::sampleData(sub)
+                                        : projectRoot() / "sample_data/out" / sub;
+}
+inline fs::path sharedDir(const std::string& sub) {
+  return envSet("VOBJ_SHARED_DATA_DIR") ? vobj::test::sharedData(sub)
+                                        : projectRoot().parent_path() / "shared/data" / sub;
+}
+
 fs::path vobjExe() {
-  return vobj::test::envDir("VOBJ_BINARY_DIR") / "bin" / "vobj";
+  if (envSet("VOBJ_BINARY_DIR")) return vobj::test::envDir("VOBJ_BINARY_DIR") / "bin" / "vobj";
+  // build/<dir>/tests/io/test_convert -> build/<dir>/bin/vobj
+  return fs::read_symlink("/proc/self/exe").parent_path().parent_path().parent_path() / "bin" / "vobj";
 }
 
 bool haveTool(const std::string& name) {
@@ -79,7 +99,7 @@ void expectSameVolume(const Volume& ours, const Volume& theirs, double tolMm) {
 }  // namespace
 
 TEST(Convert, AcrinCtAgreesWithDcm2niix) {
-  const fs::path ct = vobj::test::sharedData("acrin-nsclc-fdg-pet/CT");
+  const fs::path ct = sharedDir("acrin-nsclc-fdg-pet/CT");
   VOBJ_REQUIRE_DIR(ct);
   if (!fs::exists(vobjExe())) GTEST_SKIP() << "vobj executable not built: " << vobjExe();
   if (!haveTool("dcm2niix") || !haveTool("dcmdjpls"))
@@ -107,7 +127,7 @@ TEST(Convert, AcrinCtAgreesWithDcm2niix) {
 }
 
 TEST(Convert, CardiacPhantomBecomes4dOrOnePhase) {
-  const fs::path cardiac = vobj::test::sampleData("phantoms/cardiac");
+  const fs::path cardiac = sampleDir("phantoms/cardiac");
   VOBJ_REQUIRE_DIR(cardiac);
   if (!fs::exists(vobjExe())) GTEST_SKIP() << "vobj executable not built: " << vobjExe();
   const fs::path dir = tempDir("cardiac");

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -20,6 +21,24 @@ using vobj::io::readNifti;
 using vobj::io::writeNifti;
 
 namespace {
+
+// Fallbacks when the test runs without the CTest environment (VOBJ_* unset): the source tree's
+// sample_data/out, ../shared/data beside the project, and the build's bin/ beside tests/.
+inline bool envSet(const char* name) {
+  const char* v = std::getenv(name);
+  return v && *v;
+}
+inline fs::path projectRoot() {
+  return fs::path(__FILE__).parent_path().parent_path().parent_path();
+}
+inline fs::path sampleDir(const std::string& sub) {
+  return envSet("VOBJ_SAMPLE_DATA_DIR") ? vobj::test::sampleData(sub)
+                                             : projectRoot() / "sample_data/out" / sub;
+}
+inline fs::path sharedDir(const std::string& sub) {
+  return envSet("VOBJ_SHARED_DATA_DIR") ? vobj::test::sharedData(sub)
+                                             : projectRoot().parent_path() / "shared/data" / sub;
+}
 
 // RAS affine (nibabel's convention) of a volume whose worldFromVoxel is LPS.
 dmat4 rasOf(const Volume& v) {
@@ -233,10 +252,10 @@ const NibabelCase kNibabel[] = {
 };
 
 TEST(NiftiRead, AgreesWithNibabelOnPublicFiles) {
-  VOBJ_REQUIRE_DIR(vobj::test::sampleData("public/nibabel"));
+  VOBJ_REQUIRE_DIR(sampleDir("public/nibabel"));
   int checked = 0;
   for (const NibabelCase& c : kNibabel) {
-    const fs::path path = vobj::test::sampleData("public") / c.file;
+    const fs::path path = sampleDir("public") / c.file;
     if (!fs::exists(path)) continue;
     SCOPED_TRACE(c.file);
     const std::vector<Volume> vols = readNifti(path);
@@ -276,7 +295,7 @@ TEST(NiftiRead, AgreesWithNibabelOnPublicFiles) {
 }
 
 TEST(NiftiRead, TimeValuesFromPixdim4AndUnits) {
-  const fs::path path = vobj::test::sampleData("public/nibabel/functional.nii");
+  const fs::path path = sampleDir("public/nibabel/functional.nii");
   VOBJ_REQUIRE_DIR(path);
   // nibabel: pixdim[4] = 2.0, xyzt_units = ('mm', 'sec'), toffset = 0.
   const auto vols = readNifti(path);
@@ -288,7 +307,7 @@ TEST(NiftiRead, TimeValuesFromPixdim4AndUnits) {
 }
 
 TEST(NiftiRead, Nifti2MatchesNibabelGeometry) {
-  const fs::path path = vobj::test::sampleData("public/nibabel/example_nifti2.nii.gz");
+  const fs::path path = sampleDir("public/nibabel/example_nifti2.nii.gz");
   VOBJ_REQUIRE_DIR(path);
   const auto vols = readNifti(path);
   ASSERT_EQ(vols.size(), 2u);
@@ -301,7 +320,7 @@ TEST(NiftiRead, Nifti2MatchesNibabelGeometry) {
 TEST(NiftiRead, SformPreferredOverDisagreeingQform) {
   // jhu189.nii.gz: qform (code 2) is the identity at the origin, sform (code 2) flips x and puts
   // the origin at (78, -112, -50) RAS. nibabel uses the sform; ITK 5.2 uses the qform.
-  const fs::path path = vobj::test::sampleData("public/mricron/jhu189.nii.gz");
+  const fs::path path = sampleDir("public/mricron/jhu189.nii.gz");
   VOBJ_REQUIRE_DIR(path);
   const auto vols = readNifti(path);
   const dmat4 ras = rasOf(vols[0]);
@@ -492,7 +511,7 @@ TEST(NiftiRead, ScaledIntegerAndFloatData) {
 
 TEST(NiftiRead, BigEndianFile) {
   // nibabel's anatomical.nii is big endian (">i2"); the nibabel test above checks its values.
-  const fs::path path = vobj::test::sampleData("public/nibabel/anatomical.nii");
+  const fs::path path = sampleDir("public/nibabel/anatomical.nii");
   VOBJ_REQUIRE_DIR(path);
   const auto v = readNifti(path);
   EXPECT_EQ(v[0].value(0, 0, 0), 10712.0);  // nibabel: fd.flat[0]
@@ -579,8 +598,8 @@ TEST(NiftiBadInput, TypedErrorsNamingTheFile) {
 }
 
 TEST(NiftiBadInput, PublicFilesThatCannotLoad) {
-  VOBJ_REQUIRE_DIR(vobj::test::sampleData("public/nibabel"));
-  const fs::path nib = vobj::test::sampleData("public/nibabel");
+  VOBJ_REQUIRE_DIR(sampleDir("public/nibabel"));
+  const fs::path nib = sampleDir("public/nibabel");
   if (fs::exists(nib / "analyze.hdr")) expectIoError(nib / "analyze.hdr", "Analyze");
   if (fs::exists(nib / "nifti1.hdr")) expectIoError(nib / "nifti1.hdr", "is missing");
   if (fs::exists(nib / "nifti2.hdr")) expectIoError(nib / "nifti2.hdr", "is missing");
