@@ -83,7 +83,7 @@ struct TileStats {
   std::uint64_t rays = 0, monoSamples = 0, multiSamples = 0, earlyTerminations = 0;
   std::uint64_t monoSegments = 0, multiSegments = 0, monoLength = 0, multiLength = 0;
   std::uint64_t bricksSkipped = 0, nodesSkipped = 0, leafSkipped = 0;
-  std::uint64_t waves = 0;
+  std::uint64_t waves = 0, shaded = 0;
   double segmentationMs = 0, monoMs = 0, multiMs = 0, compositingMs = 0;
   std::vector<std::uint64_t> perObject;
   std::vector<SampleRecord> records;
@@ -136,6 +136,7 @@ struct Tile {
     glm::vec4 c;
     if (!sampleObject(f.objects[a].prep, acc, p, s.toViewer[pixel], f.lights, c)) return false;
     compositeOver(s.acc[pixel], c);
+    ++st.shaded;
     return true;
   }
   // Early ray termination, tested like the reference: after every object at a grid sample.
@@ -463,6 +464,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
       sum.bricksSkipped += st.bricksSkipped;
       sum.nodesSkipped += st.nodesSkipped;
       sum.leafSkipped += st.leafSkipped;
+      sum.shaded += st.shaded;
       sum.waves = std::max(sum.waves, st.waves);
       sum.segmentationMs += st.segmentationMs;
       sum.monoMs += st.monoMs;
@@ -490,6 +492,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
                        {"bricks_skipped", double(sum.bricksSkipped)},
                        {"nodes_skipped", double(sum.nodesSkipped)},
                        {"leaf_samples_skipped", double(sum.leafSkipped)},
+                       {"contributing_samples", double(sum.shaded)},
                        {"visibility_builds", double(cache_.buildCount() - buildsBefore)},
                        {"waves", double(sum.waves)},
                        {"tiles", double(tiles)},

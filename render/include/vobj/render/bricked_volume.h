@@ -76,7 +76,7 @@ struct BrickedAccessor {
 // gradient() and sampleObject(). Arithmetic identical to the generic trilinear(), operation for
 // operation, so results are bit-identical to LinearAccessor's; only the addressing differs.
 template <class T>
-inline float trilinear(const BrickedAccessor<T>& a, const glm::vec3& p) {
+[[gnu::always_inline]] inline float trilinear(const BrickedAccessor<T>& a, const glm::vec3& p) {
   const glm::ivec3 n = a.dims_;
   const glm::vec3 fl = glm::floor(p);
   const glm::vec3 f = p - fl;
@@ -95,6 +95,49 @@ inline float trilinear(const BrickedAccessor<T>& a, const glm::vec3& p) {
   const float c01 = c001 + (c101 - c001) * f.x, c11 = c011 + (c111 - c011) * f.x;
   const float c0 = c00 + (c10 - c00) * f.y, c1 = c01 + (c11 - c01) * f.y;
   return c0 + (c1 - c0) * f.z;
+}
+
+namespace detail {
+// One axis of a trilinear lookup: clamped indices (as table offsets) and the fraction, computed
+// exactly as trilinear() computes them for coordinate x.
+struct AxisTap {
+  std::size_t o0, o1;
+  float f;
+};
+[[gnu::always_inline]] inline AxisTap axisTap(float x, int n, const std::size_t* off) {
+  const float fl = std::floor(x);
+  const int i = int(fl);
+  return {off[std::clamp(i, 0, n - 1)], off[std::clamp(i + 1, 0, n - 1)], x - fl};
+}
+template <class T>
+[[gnu::always_inline]] inline float lerp3(const T* d, const AxisTap& x, const AxisTap& y, const AxisTap& z) {
+  const float c000 = float(d[x.o0 + y.o0 + z.o0]), c100 = float(d[x.o1 + y.o0 + z.o0]);
+  const float c010 = float(d[x.o0 + y.o1 + z.o0]), c110 = float(d[x.o1 + y.o1 + z.o0]);
+  const float c001 = float(d[x.o0 + y.o0 + z.o1]), c101 = float(d[x.o1 + y.o0 + z.o1]);
+  const float c011 = float(d[x.o0 + y.o1 + z.o1]), c111 = float(d[x.o1 + y.o1 + z.o1]);
+  const float c00 = c000 + (c100 - c000) * x.f, c10 = c010 + (c110 - c010) * x.f;
+  const float c01 = c001 + (c101 - c001) * x.f, c11 = c011 + (c111 - c011) * x.f;
+  const float c0 = c00 + (c10 - c00) * y.f, c1 = c01 + (c11 - c01) * y.f;
+  return c0 + (c1 - c0) * z.f;
+}
+}  // namespace detail
+
+// Faster gradient for the bricked layout: kernels.h's gradient() is six trilinear() lookups at
+// p +- one voxel per axis; the axis that does not move keeps p's coordinate (p.y + 0.0f has p.y's
+// floor and fraction), so the nine distinct axis taps are computed once. Same floating-point
+// operations per lookup, so the result is bit-identical to gradient() over any accessor.
+template <class T>
+[[gnu::always_inline]] inline glm::vec3 gradient(const BrickedAccessor<T>& a, const glm::vec3& p) {
+  const glm::ivec3 n = a.dims_;
+  using detail::axisTap;
+  const detail::AxisTap x = axisTap(p.x, n.x, a.ox), y = axisTap(p.y, n.y, a.oy), z = axisTap(p.z, n.z, a.oz);
+  const detail::AxisTap xp = axisTap(p.x + 1.0f, n.x, a.ox), xm = axisTap(p.x - 1.0f, n.x, a.ox);
+  const detail::AxisTap yp = axisTap(p.y + 1.0f, n.y, a.oy), ym = axisTap(p.y - 1.0f, n.y, a.oy);
+  const detail::AxisTap zp = axisTap(p.z + 1.0f, n.z, a.oz), zm = axisTap(p.z - 1.0f, n.z, a.oz);
+  const T* d = a.data;
+  return 0.5f * glm::vec3(detail::lerp3(d, xp, y, z) - detail::lerp3(d, xm, y, z),
+                          detail::lerp3(d, x, yp, z) - detail::lerp3(d, x, ym, z),
+                          detail::lerp3(d, x, y, zp) - detail::lerp3(d, x, y, zm));
 }
 
 }  // namespace vobj::render

@@ -58,7 +58,8 @@ class SegmentedRenderer : public Renderer {
   // counters mono_segments, multi_segments, mono_length, multi_length (samples of the segments),
   // bricks_skipped (bricks a mono segment jumped over), nodes_skipped (invisible octree nodes
   // jumped over by the segmentation), leaf_samples_skipped (grid samples inside a segment whose
-  // leaf is invisible), visibility_builds, waves, tiles, threads; phaseMs prepare, segmentation,
+  // leaf is invisible), contributing_samples (non-zero alpha: classified and
+  // shaded), visibility_builds, waves, tiles, threads; phaseMs prepare, segmentation,
   // mono, multi, compositing (thread time summed over tiles, divided by the thread count).
   Image render(const Scene& scene, RenderStats* stats = nullptr) override;
 

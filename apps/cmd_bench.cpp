@@ -1,0 +1,299 @@
+// `vobj bench overlap` and `vobj bench layout`: the segmented renderer measured against the
+// reference (the paper's Figure 7) and bricked brick-wise traversal against linear per-ray
+// traversal. Ratios measured in one run, medians of several renders; never asserted in tests.
+// Numbers and commands: docs/performance.md, section "render".
+#if defined(VOBJ_HAVE_RENDER)
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "command.h"
+#include "vobj/core/error.h"
+#include "vobj/core/parallel.h"
+#if __has_include("vobj/render/reference_renderer.h")
+#include "vobj/render/reference_renderer.h"
+#define VOBJ_BENCH_WITH_REFERENCE 1
+#endif
+#include "vobj/render/segmented_renderer.h"
+#include "vobj/render/synthetic.h"
+#if defined(VOBJ_HAVE_IO) && __has_include("vobj/io/load.h")
+#include "vobj/io/load.h"
+#define VOBJ_BENCH_WITH_IO 1
+#endif
+
+namespace {
+
+using namespace vobj;
+using namespace vobj::render;
+using nlohmann::json;
+
+struct Opts {
+  std::string data = "../shared/data";
+  std::string json;
+  int width = 512, height = 512;
+  int runs = 3;
+  int threads = 0;
+  double stepMm = 1.0;
+  bool synthetic = false;
+  std::vector<int> brickSizes{8, 16, 32};
+};
+
+double msSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+double counter(const RenderStats& s, const std::string& name) {
+  for (const auto& [k, v] : s.counters)
+    if (k == name) return v;
+  return 0.0;
+}
+double phase(const RenderStats& s, const std::string& name) {
+  for (const auto& [k, v] : s.phaseMs)
+    if (k == name) return v;
+  return 0.0;
+}
+
+// The CT of the benchmark: the ACRIN CT, else a generated CT phantom series, else the synthetic
+// torso. `what` says which.
+std::shared_ptr<DataSource> loadCt(const Opts& o, std::string& what) {
+  namespace fs = std::filesystem;
+#ifdef VOBJ_BENCH_WITH_IO
+  if (!o.synthetic) {
+    const std::vector<fs::path> candidates = {fs::path(o.data) / "acrin-nsclc-fdg-pet" / "CT",
+                                              fs::path("sample_data/out/phantoms")};
+    for (const fs::path& p : candidates) {
+      if (!fs::exists(p)) continue;
+      try {
+        std::vector<Volume> v = io::load(p);
+        if (v.empty()) continue;
+        what = p.string();
+        return std::make_shared<DataSource>("ct", std::make_shared<const Volume>(std::move(v.front())));
+      } catch (const Error& e) {
+        std::fprintf(stderr, "bench: cannot load %s (%s), trying the next CT\n", p.string().c_str(), e.what());
+      }
+    }
+  }
+#endif
+  what = "synthetic torso CT 256x192x160 at 1.5 mm";
+  return synth::makeSource("ct", synth::makeTorsoCt({256, 192, 160}, {1.5, 1.5, 1.5}));
+}
+
+// Two objects on one CT moved apart along x so that their boxes overlap by `overlap` of the box
+// width, seen from the front; one camera for all overlaps (framing the 0% case).
+Scene overlapScene(const std::shared_ptr<DataSource>& ct, double overlap, const Opts& o) {
+  Scene s;
+  s.sources.push_back(ct);
+  const Volume& v = ct->volume();
+  const dvec3 lo = transformPoint(v.worldFromVoxel(), dvec3(-0.5)), hi = transformPoint(v.worldFromVoxel(), dvec3(v.dims()) - 0.5);
+  const dvec3 centre = 0.5 * (lo + hi), extent = glm::abs(hi - lo);
+  const double shift = (1.0 - overlap) * extent.x;
+  for (int i = 0; i < 2; ++i) {
+    VObject obj;
+    obj.id = i == 0 ? "left" : "right";
+    obj.source = ct;
+    obj.transfer = synth::ctTransfer();
+    if (i == 1) {
+      std::vector<TransferPoint> pts = obj.transfer.points();
+      for (auto& p : pts) p.rgb = glm::vec3(p.rgb.b, p.rgb.g, p.rgb.r);  // the second one bluish
+      obj.transfer = TransferFunction(pts);
+    }
+    obj.worldFromObject = translation(dvec3((i == 0 ? -0.5 : 0.5) * shift, 0.0, 0.0) - centre);
+    s.objects.push_back(obj);
+  }
+  const double radius = 0.5 * glm::length(dvec3(2.0 * extent.x, extent.y, extent.z));
+  s.camera = synth::framingCamera(dvec3(0.0), radius, dvec3(0.0, 1.0, 0.0));
+  s.render.width = o.width;
+  s.render.height = o.height;
+  s.render.stepMm = o.stepMm;
+  s.render.threads = o.threads;
+  return s;
+}
+
+void writeJson(const Opts& o, const json& j) {
+  if (o.json.empty()) return;
+  std::ofstream f(o.json);
+  if (!f) throw IoError("cannot write", {o.json});
+  f << j.dump(2) << "\n";
+  std::printf("wrote %s\n", o.json.c_str());
+}
+
+int runOverlap(const Opts& o) {
+#ifndef VOBJ_BENCH_WITH_REFERENCE
+  (void)o;
+  std::fprintf(stderr, "vobj bench overlap: built without the reference renderer\n");
+  return 1;
+#else
+  std::string what;
+  const auto ct = loadCt(o, what);
+  const int threads = o.threads > 0 ? o.threads : defaultThreadCount();
+  std::printf("overlap benchmark: %s (%dx%dx%d), %dx%d, step %.2f mm, %d threads, median of %d\n", what.c_str(),
+              ct->volume().dims().x, ct->volume().dims().y, ct->volume().dims().z, o.width, o.height, o.stepMm,
+              threads, o.runs);
+  json out = {{"benchmark", "overlap"}, {"data", what}, {"width", o.width}, {"height", o.height},
+              {"step_mm", o.stepMm}, {"threads", threads}, {"runs", o.runs}, {"cases", json::array()}};
+  ReferenceRenderer ref;
+  SegmentedRenderer seg;
+  std::printf("%8s %12s %10s %10s %8s %10s %10s\n", "overlap", "multi/total", "ref ms", "seg ms", "speedup", "max diff",
+              "setup ms");
+  for (const double overlap : {0.0, 0.05, 0.10, 0.25, 0.50, 1.0}) {
+    const Scene s = overlapScene(ct, overlap, o);
+    // Warm-up: builds bricks, octrees and visibility once (reported as setup), warms caches.
+    const auto tw = std::chrono::steady_clock::now();
+    RenderStats st;
+    const Image a = seg.render(s, &st);
+    const double setupMs = msSince(tw);
+    RenderStats rst;
+    const Image b = ref.render(s, &rst);
+    float diff = 0.0f;
+    for (std::size_t i = 0; i < a.pixels.size(); ++i)
+      for (int c = 0; c < 4; ++c) diff = std::max(diff, std::fabs(a.pixels[i][c] - b.pixels[i][c]));
+    std::vector<double> tr, ts;
+    for (int r = 0; r < o.runs; ++r) {  // interleaved, so drift in machine load hits both
+      auto t = std::chrono::steady_clock::now();
+      ref.render(s);
+      tr.push_back(msSince(t));
+      t = std::chrono::steady_clock::now();
+      seg.render(s, &st);
+      ts.push_back(msSince(t));
+    }
+    const double mono = counter(st, "mono_length"), multi = counter(st, "multi_length");
+    const double ratio = multi / std::max(1.0, mono + multi);
+    const double rm = median(tr), sm = median(ts);
+    std::printf("%7.0f%% %12.3f %10.1f %10.1f %7.2fx %10.2g %10.1f\n", overlap * 100.0, ratio, rm, sm, rm / sm, diff,
+                setupMs);
+    std::printf("         samples ref %.1fM seg %.1fM (mono %.1fM multi %.1fM, contributing %.1fM); seg phases: "
+                "segmentation %.0f mono %.0f multi %.0f compositing %.1f ms\n",
+                rst.samples * 1e-6, st.samples * 1e-6, st.monoSamples * 1e-6, st.multiSamples * 1e-6,
+                counter(st, "contributing_samples") * 1e-6, phase(st, "segmentation"), phase(st, "mono"),
+                phase(st, "multi"), phase(st, "compositing"));
+    out["cases"].push_back({{"overlap", overlap},
+                            {"reference_samples", rst.samples},
+                            {"multi_length_ratio", ratio},
+                            {"reference_ms", rm},
+                            {"segmented_ms", sm},
+                            {"speedup", rm / sm},
+                            {"max_abs_diff", diff},
+                            {"reference_runs_ms", tr},
+                            {"segmented_runs_ms", ts},
+                            {"segmented_first_frame_ms", setupMs},
+                            {"mono_samples", st.monoSamples},
+                            {"multi_samples", st.multiSamples},
+                            {"phase_ms",
+                             {{"segmentation", phase(st, "segmentation")},
+                              {"mono", phase(st, "mono")},
+                              {"multi", phase(st, "multi")},
+                              {"compositing", phase(st, "compositing")}}}});
+  }
+  writeJson(o, out);
+  return 0;
+#endif
+}
+
+int runLayout(const Opts& o) {
+  std::string what;
+  const auto ct = loadCt(o, what);
+  const int threads = o.threads > 0 ? o.threads : defaultThreadCount();
+  std::printf("layout benchmark: %s, one object, %dx%d, step %.2f mm, %d threads, median of %d\n", what.c_str(), o.width,
+              o.height, o.stepMm, threads, o.runs);
+  Scene s = overlapScene(ct, 1.0, o);
+  s.objects.resize(1);
+  s.objects[0].worldFromObject = translation(-0.5 * (transformPoint(ct->volume().worldFromVoxel(), dvec3(-0.5)) +
+                                                     transformPoint(ct->volume().worldFromVoxel(), dvec3(ct->volume().dims()) - 0.5)));
+  const Volume& v = ct->volume();
+  const double radius = 0.5 * glm::length(dvec3(v.dims()) * v.spacing());
+  const std::vector<std::pair<std::string, dvec3>> views = {
+      {"+x", {1, 0, 0}}, {"-x", {-1, 0, 0}}, {"+y", {0, 1, 0}}, {"-y", {0, -1, 0}},
+      {"+z", {0, 0.02, 1}}, {"-z", {0, 0.02, -1}}, {"diag", {1, 1, 1}}, {"-diag", {-1, 0.7, -0.4}}};
+  json out = {{"benchmark", "layout"}, {"data", what}, {"width", o.width}, {"height", o.height}, {"step_mm", o.stepMm},
+              {"threads", threads}, {"runs", o.runs}, {"cases", json::array()}};
+  struct Mode {
+    std::string name;
+    SegmentedOptions::Layout layout;
+    SegmentedOptions::Traversal traversal;
+  };
+  const std::vector<Mode> modes = {{"linear/per-ray", SegmentedOptions::Layout::Linear, SegmentedOptions::Traversal::PerRay},
+                                   {"bricked/per-ray", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::PerRay},
+                                   {"bricked/brick-wise", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise}};
+  std::printf("%-7s %6s %-19s %9s %12s %14s %14s\n", "view", "brick", "mode", "frame ms", "mono ms/core", "M samples/s/c",
+              "M shaded/s/c");
+  for (const auto& [vname, dir] : views) {
+    s.camera = synth::framingCamera(dvec3(0.0), radius, dir);
+    if (std::abs(dir.z) > 0.9) s.camera.up = dvec3(0.0, -1.0, 0.0);
+    for (const int bsz : o.brickSizes)
+      for (const Mode& m : modes) {
+        SegmentedOptions so;
+        so.brickSize = bsz;
+        so.leafSize = std::min(4, bsz);
+        so.layout = m.layout;
+        so.traversal = m.traversal;
+        SegmentedRenderer r(so);
+        RenderStats st;
+        r.render(s, &st);  // warm-up and one-time builds
+        std::vector<double> frame, mono;
+        for (int i = 0; i < o.runs; ++i) {
+          const auto t = std::chrono::steady_clock::now();
+          r.render(s, &st);
+          frame.push_back(msSince(t));
+          mono.push_back(phase(st, "mono"));
+        }
+        // phase "mono" is thread time summed over tiles / threads, so per core = samples / (ms * threads).
+        const double monoMs = median(mono) * threads;
+        const double rate = double(st.monoSamples) / (monoMs * 1e3);
+        const double shaded = counter(st, "contributing_samples") / (monoMs * 1e3);
+        std::printf("%-7s %6d %-19s %9.1f %12.1f %14.1f %14.1f\n", vname.c_str(), bsz, m.name.c_str(), median(frame), monoMs,
+                    rate, shaded);
+        out["cases"].push_back({{"view", vname}, {"brick_size", bsz}, {"mode", m.name}, {"frame_ms", median(frame)},
+                                {"mono_thread_ms", monoMs}, {"mono_samples", st.monoSamples},
+                                {"contributing_samples", counter(st, "contributing_samples")},
+                                {"msamples_per_s_per_core", rate}, {"mshaded_per_s_per_core", shaded}});
+        if (m.layout == SegmentedOptions::Layout::Linear && bsz != o.brickSizes.front()) {
+          // linear layout does not depend on the brick size beyond skipping granularity; still measured.
+        }
+      }
+  }
+  writeJson(o, out);
+  return 0;
+}
+
+vobj::cli::Registrar reg{"bench", "Render benchmarks: `bench overlap` (paper Fig. 7), `bench layout`", [](CLI::App& sub) {
+                           auto o = std::make_shared<Opts>();
+                           sub.require_subcommand(1);
+                           const auto common = [o](CLI::App* c) {
+                             c->add_option("--data", o->data, "folder of real studies (../shared/data)");
+                             c->add_option("--json", o->json, "write results as JSON");
+                             c->add_option("--width", o->width, "image width");
+                             c->add_option("--height", o->height, "image height");
+                             c->add_option("--runs", o->runs, "renders per case (median)");
+                             c->add_option("--threads", o->threads, "threads (0: default)");
+                             c->add_option("--step", o->stepMm, "sample step in mm");
+                             c->add_flag("--synthetic", o->synthetic, "use the synthetic torso CT");
+                           };
+                           CLI::App* overlap = sub.add_subcommand("overlap", "segmented vs reference at 0-100% overlap");
+                           CLI::App* layout = sub.add_subcommand("layout", "linear per-ray vs bricked brick-wise");
+                           common(overlap);
+                           common(layout);
+                           layout->add_option("--bricks", o->brickSizes, "brick sizes");
+                           return [o, overlap, layout] {
+                             try {
+                               if (overlap->parsed()) return runOverlap(*o);
+                               if (layout->parsed()) return runLayout(*o);
+                             } catch (const vobj::Error& e) {
+                               std::fprintf(stderr, "vobj bench: %s: %s\n", e.kind(), e.what());
+                               return 1;
+                             }
+                             return 2;
+                           };
+                         }};
+
+}  // namespace
+#endif
