@@ -43,13 +43,15 @@ vobj::render::SourceResolver fileResolver() {
     std::vector<vobj::Volume> v = vobj::io::load(s.resolved, req);
     if (v.empty()) throw vobj::IoError("no volume found", {s.resolved.string(), "", ""});
     if (v.size() > 1)
-      throw vobj::IoError("series has " + std::to_string(v.size()) + " time points: choose one with \"time_index\"",
-                          {s.resolved.string(), "", ""});
+      throw vobj::IoError(
+          "series has " + std::to_string(v.size()) + " time points: choose one with \"time_index\"",
+          {s.resolved.string(), "", ""});
     return std::make_shared<const vobj::Volume>(std::move(v.front()));
   };
 #else
   return [](const vobj::render::SourceSpec& s) -> std::shared_ptr<const vobj::Volume> {
-    throw vobj::IoError("this build of vobj cannot read image files (built without io)", {s.resolved.string(), "", ""});
+    throw vobj::IoError("this build of vobj cannot read image files (built without io)",
+                        {s.resolved.string(), "", ""});
   };
 #endif
 }
@@ -92,10 +94,12 @@ void writeStats(const std::string& path, const std::string& renderer, const vobj
 
 int run(const Options& o) {
   using namespace vobj::render;
-  if (o.output.empty() && o.floatOutput.empty()) throw vobj::ArgumentError("nothing to write: give -o OUT.png and/or --float OUT.npy");
+  if (o.output.empty() && o.floatOutput.empty())
+    throw vobj::ArgumentError("nothing to write: give -o OUT.png and/or --float OUT.npy");
   const auto t0 = std::chrono::steady_clock::now();
   LoadedScene loaded = loadScene(o.scene, fileResolver());
-  const double loadMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double loadMs =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   Scene& scene = loaded.scene;
   if (o.width > 0) scene.render.width = o.width;
   if (o.height > 0) scene.render.height = o.height;
@@ -108,27 +112,32 @@ int run(const Options& o) {
   if (!o.output.empty()) writePng(o.output, toRgba8(img, scene.background));
   if (!o.floatOutput.empty()) writeNpy(o.floatOutput, img);
   if (!o.statsOutput.empty()) writeStats(o.statsOutput, name, scene, stats, loadMs, scene.render.threads);
-  std::printf("%s: %dx%d, %s, %.1f ms render, %llu samples\n", o.output.empty() ? o.floatOutput.c_str() : o.output.c_str(),
-              img.width, img.height, name.c_str(), stats.totalMs, static_cast<unsigned long long>(stats.samples));
+  std::printf("%s: %dx%d, %s, %.1f ms render, %llu samples\n",
+              o.output.empty() ? o.floatOutput.c_str() : o.output.c_str(), img.width, img.height,
+              name.c_str(), stats.totalMs, static_cast<unsigned long long>(stats.samples));
   return 0;
 }
 
-vobj::cli::Registrar reg{"render", "Render a scene file to PNG (and float .npy)", [](CLI::App& sub) {
-                           auto o = std::make_shared<Options>();
-                           sub.add_option("scene", o->scene, "Scene file (JSON, docs/scene-format.md)")->required();
-                           sub.add_option("-o,--output", o->output, "PNG to write (8-bit RGBA over the background)");
-                           sub.add_option("--float", o->floatOutput, "Premultiplied float32 RGBA as NumPy .npy (H x W x 4)");
-                           sub.add_option("--stats", o->statsOutput, "Counters and timings as JSON");
-                           sub.add_option("--width", o->width, "Image width (overrides the scene)")->check(CLI::PositiveNumber);
-                           sub.add_option("--height", o->height, "Image height (overrides the scene)")->check(CLI::PositiveNumber);
-                           sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene)")->check(CLI::PositiveNumber);
-                           std::string names;
-                           for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;
-                           sub.add_option("--renderer", o->renderer, "Renderer: " + names + " (default: " + defaultRenderer() + ")");
-                           sub.add_option("--threads", o->threads, "Worker threads for this render (default: the global --threads)")
-                               ->check(CLI::NonNegativeNumber);
-                           return [o] { return run(*o); };
-                         }};
+vobj::cli::Registrar reg{
+    "render", "Render a scene file to PNG (and float .npy)", [](CLI::App& sub) {
+      auto o = std::make_shared<Options>();
+      sub.add_option("scene", o->scene, "Scene file (JSON, docs/scene-format.md)")->required();
+      sub.add_option("-o,--output", o->output, "PNG to write (8-bit RGBA over the background)");
+      sub.add_option("--float", o->floatOutput, "Premultiplied float32 RGBA as NumPy .npy (H x W x 4)");
+      sub.add_option("--stats", o->statsOutput, "Counters and timings as JSON");
+      sub.add_option("--width", o->width, "Image width (overrides the scene)")->check(CLI::PositiveNumber);
+      sub.add_option("--height", o->height, "Image height (overrides the scene)")->check(CLI::PositiveNumber);
+      sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene)")
+          ->check(CLI::PositiveNumber);
+      std::string names;
+      for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;
+      sub.add_option("--renderer", o->renderer,
+                     "Renderer: " + names + " (default: " + defaultRenderer() + ")");
+      sub.add_option("--threads", o->threads,
+                     "Worker threads for this render (default: the global --threads)")
+          ->check(CLI::NonNegativeNumber);
+      return [o] { return run(*o); };
+    }};
 
 }  // namespace
 #endif

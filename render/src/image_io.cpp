@@ -49,7 +49,8 @@ Rgba8Image toRgba8(const Image& img, const glm::vec4& bg) {
 }
 
 void writePng(const std::filesystem::path& path, const Rgba8Image& image) {
-  if (image.width <= 0 || image.height <= 0 || image.rgba.size() != std::size_t(image.width) * image.height * 4)
+  if (image.width <= 0 || image.height <= 0 ||
+      image.rgba.size() != std::size_t(image.width) * image.height * 4)
     throw ArgumentError("writePng: image has no pixels or a wrong buffer size");
   png_image p;
   std::memset(&p, 0, sizeof p);
@@ -68,7 +69,8 @@ Rgba8Image readPng(const std::filesystem::path& path) {
   png_image p;
   std::memset(&p, 0, sizeof p);
   p.version = PNG_IMAGE_VERSION;
-  if (!png_image_begin_read_from_file(&p, path.string().c_str())) ioFail(path, std::string("cannot read PNG: ") + p.message);
+  if (!png_image_begin_read_from_file(&p, path.string().c_str()))
+    ioFail(path, std::string("cannot read PNG: ") + p.message);
   p.format = PNG_FORMAT_RGBA;
   Rgba8Image out;
   out.width = int(p.width);
@@ -83,8 +85,8 @@ Rgba8Image readPng(const std::filesystem::path& path) {
 }
 
 void writeNpy(const std::filesystem::path& path, const Image& image) {
-  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(image.height) + ", " +
-                       std::to_string(image.width) + ", 4), }";
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(image.height) +
+                       ", " + std::to_string(image.width) + ", 4), }";
   const std::size_t total = 10 + header.size() + 1;  // magic(6) + version(2) + len(2) + header + '\n'
   header.append((64 - total % 64) % 64, ' ');
   header += '\n';
@@ -95,7 +97,8 @@ void writeNpy(const std::filesystem::path& path, const Image& image) {
   const std::uint16_t len = std::uint16_t(header.size());
   out.write(reinterpret_cast<const char*>(&len), 2);
   out.write(header.data(), std::streamsize(header.size()));
-  out.write(reinterpret_cast<const char*>(image.pixels.data()), std::streamsize(image.pixels.size() * sizeof(glm::vec4)));
+  out.write(reinterpret_cast<const char*>(image.pixels.data()),
+            std::streamsize(image.pixels.size() * sizeof(glm::vec4)));
   if (!out) ioFail(path, "error while writing npy file");
 }
 
@@ -123,8 +126,10 @@ Image readNpy(const std::filesystem::path& path) {
   std::string compact;
   for (char c : header)
     if (c != ' ' && c != '\n') compact += c;
-  if (compact.find("'descr':'<f4'") == std::string::npos) ioFail(path, "npy array is not little-endian float32");
-  if (compact.find("'fortran_order':False") == std::string::npos) ioFail(path, "npy array is in Fortran order");
+  if (compact.find("'descr':'<f4'") == std::string::npos)
+    ioFail(path, "npy array is not little-endian float32");
+  if (compact.find("'fortran_order':False") == std::string::npos)
+    ioFail(path, "npy array is in Fortran order");
   const auto s = compact.find("'shape':(");
   if (s == std::string::npos) ioFail(path, "npy header has no shape");
   int h = 0, w = 0, c = 0;
@@ -138,8 +143,8 @@ Image readNpy(const std::filesystem::path& path) {
 
 ImageDifference compareImages(const Rgba8Image& a, const Rgba8Image& b) {
   if (a.width != b.width || a.height != b.height)
-    throw ArgumentError("image sizes differ: " + std::to_string(a.width) + "x" + std::to_string(a.height) + " vs " +
-                        std::to_string(b.width) + "x" + std::to_string(b.height));
+    throw ArgumentError("image sizes differ: " + std::to_string(a.width) + "x" + std::to_string(a.height) +
+                        " vs " + std::to_string(b.width) + "x" + std::to_string(b.height));
   ImageDifference d;
   double sum = 0.0;
   for (std::size_t i = 0; i < a.rgba.size(); i += 4) {

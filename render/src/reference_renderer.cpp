@@ -12,17 +12,23 @@ namespace vobj::render {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+double msSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
 
 using AnyAccessor = std::variant<LinearAccessor<std::uint8_t>, LinearAccessor<std::int16_t>,
                                  LinearAccessor<std::uint16_t>, LinearAccessor<float>>;
 
 AnyAccessor makeAccessor(const Volume& v) {
   switch (v.type()) {
-    case VoxelType::UInt8: return LinearAccessor<std::uint8_t>(v);
-    case VoxelType::Int16: return LinearAccessor<std::int16_t>(v);
-    case VoxelType::UInt16: return LinearAccessor<std::uint16_t>(v);
-    case VoxelType::Float32: return LinearAccessor<float>(v);
+    case VoxelType::UInt8:
+      return LinearAccessor<std::uint8_t>(v);
+    case VoxelType::Int16:
+      return LinearAccessor<std::int16_t>(v);
+    case VoxelType::UInt16:
+      return LinearAccessor<std::uint16_t>(v);
+    case VoxelType::Float32:
+      return LinearAccessor<float>(v);
   }
   throw ArgumentError("unsupported voxel type");
 }
@@ -60,8 +66,9 @@ glm::vec4 marchRay(const Frame& f, const Ray& ray, RayScratch& s, TileStats& st,
   }
   glm::vec4 acc(0.0f);
   if (s.byStart.empty()) return acc;
-  std::sort(s.byStart.begin(), s.byStart.end(),
-            [&](int a, int b) { return s.rays[a].kFirst < s.rays[b].kFirst || (s.rays[a].kFirst == s.rays[b].kFirst && a < b); });
+  std::sort(s.byStart.begin(), s.byStart.end(), [&](int a, int b) {
+    return s.rays[a].kFirst < s.rays[b].kFirst || (s.rays[a].kFirst == s.rays[b].kFirst && a < b);
+  });
   const glm::vec3 toViewer = -glm::vec3(ray.direction);
   std::size_t next = 0;
   std::int64_t k = s.rays[std::size_t(s.byStart[0])].kFirst;
@@ -112,7 +119,8 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
     if (!p.fullyTransparent) f.objects.push_back(std::move(p));
   for (const PreparedObject& p : f.objects) f.accessors.push_back(makeAccessor(*p.volume));
   bool uniform = true;
-  for (const PreparedObject& p : f.objects) uniform = uniform && p.volume->type() == f.objects[0].volume->type();
+  for (const PreparedObject& p : f.objects)
+    uniform = uniform && p.volume->type() == f.objects[0].volume->type();
   const double prepareMs = msSince(t0);
 
   const auto t1 = Clock::now();
@@ -151,10 +159,18 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
     // Nothing can contribute: every pixel stays transparent.
   } else if (uniform) {
     switch (f.objects[0].volume->type()) {
-      case VoxelType::UInt8: runTyped(std::type_identity<std::uint8_t>{}); break;
-      case VoxelType::Int16: runTyped(std::type_identity<std::int16_t>{}); break;
-      case VoxelType::UInt16: runTyped(std::type_identity<std::uint16_t>{}); break;
-      case VoxelType::Float32: runTyped(std::type_identity<float>{}); break;
+      case VoxelType::UInt8:
+        runTyped(std::type_identity<std::uint8_t>{});
+        break;
+      case VoxelType::Int16:
+        runTyped(std::type_identity<std::int16_t>{});
+        break;
+      case VoxelType::UInt16:
+        runTyped(std::type_identity<std::uint16_t>{});
+        break;
+      case VoxelType::Float32:
+        runTyped(std::type_identity<float>{});
+        break;
     }
   } else {
     run([&](int a, const glm::vec3& p, const glm::vec3& toViewer, glm::vec4& out) {

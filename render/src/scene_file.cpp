@@ -21,26 +21,41 @@ namespace {
 std::string escapeToken(const std::string& key) {
   std::string out;
   for (char c : key) {
-    if (c == '~') out += "~0";
-    else if (c == '/') out += "~1";
-    else out += c;
+    if (c == '~')
+      out += "~0";
+    else if (c == '/')
+      out += "~1";
+    else
+      out += c;
   }
   return out;
 }
-std::string child(const std::string& ptr, const std::string& key) { return ptr + "/" + escapeToken(key); }
-std::string child(const std::string& ptr, std::size_t i) { return ptr + "/" + std::to_string(i); }
+std::string child(const std::string& ptr, const std::string& key) {
+  return ptr + "/" + escapeToken(key);
+}
+std::string child(const std::string& ptr, std::size_t i) {
+  return ptr + "/" + std::to_string(i);
+}
 
 const char* typeName(const json& v) {
   switch (v.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::boolean: return "a boolean";
-    case json::value_t::string: return "a string";
-    case json::value_t::array: return "an array";
-    case json::value_t::object: return "an object";
+    case json::value_t::null:
+      return "null";
+    case json::value_t::boolean:
+      return "a boolean";
+    case json::value_t::string:
+      return "a string";
+    case json::value_t::array:
+      return "an array";
+    case json::value_t::object:
+      return "an object";
     case json::value_t::number_integer:
-    case json::value_t::number_unsigned: return "an integer";
-    case json::value_t::number_float: return "a number";
-    default: return "an unsupported value";
+    case json::value_t::number_unsigned:
+      return "an integer";
+    case json::value_t::number_float:
+      return "a number";
+    default:
+      return "an unsupported value";
   }
 }
 
@@ -119,7 +134,8 @@ class Reader {
   }
   std::vector<double> numbers(const json& v, const std::string& ptr, std::size_t n) const {
     array(v, ptr);
-    if (v.size() != n) fail(ptr, "expected " + std::to_string(n) + " numbers, found " + std::to_string(v.size()));
+    if (v.size() != n)
+      fail(ptr, "expected " + std::to_string(n) + " numbers, found " + std::to_string(v.size()));
     std::vector<double> out;
     for (std::size_t i = 0; i < n; ++i) out.push_back(number(v[i], child(ptr, i)));
     return out;
@@ -137,7 +153,8 @@ class Reader {
     array(v, ptr);
     if (v.size() != 3) fail(ptr, "expected 3 numbers [r, g, b], found " + std::to_string(v.size()));
     glm::vec3 c;
-    for (int i = 0; i < 3; ++i) c[i] = float(number(v[std::size_t(i)], child(ptr, std::size_t(i)), 0.0, 1e6, "colour"));
+    for (int i = 0; i < 3; ++i)
+      c[i] = float(number(v[std::size_t(i)], child(ptr, std::size_t(i)), 0.0, 1e6, "colour"));
     return c;
   }
 
@@ -170,7 +187,8 @@ synth::PhantomSpec parsePhantom(const Reader& r, const json& v, const std::strin
     r.array(*d, dp);
     if (d->size() != 3) r.fail(dp, "expected 3 integers");
     glm::ivec3 dims;
-    for (int i = 0; i < 3; ++i) dims[i] = int(r.integer((*d)[std::size_t(i)], child(dp, std::size_t(i)), 1, 4096));
+    for (int i = 0; i < 3; ++i)
+      dims[i] = int(r.integer((*d)[std::size_t(i)], child(dp, std::size_t(i)), 1, 4096));
     p.dims = dims;
   }
   if (const json* s = r.opt(v, "spacing")) {
@@ -203,10 +221,13 @@ TransferFunction parseTransfer(const Reader& r, const json& v, const std::string
     const std::string pp = child(ptr, i);
     const json& e = v[i];
     r.array(e, pp);
-    if (e.size() != 5) r.fail(pp, "a transfer point is [value, r, g, b, alpha], found " + std::to_string(e.size()) + " numbers");
+    if (e.size() != 5)
+      r.fail(pp,
+             "a transfer point is [value, r, g, b, alpha], found " + std::to_string(e.size()) + " numbers");
     TransferPoint p;
     p.value = float(r.number(e[0], child(pp, 0)));
-    for (int c = 0; c < 3; ++c) p.rgb[c] = float(r.number(e[std::size_t(c + 1)], child(pp, std::size_t(c + 1)), 0.0, 1e6, "colour"));
+    for (int c = 0; c < 3; ++c)
+      p.rgb[c] = float(r.number(e[std::size_t(c + 1)], child(pp, std::size_t(c + 1)), 0.0, 1e6, "colour"));
     p.alpha = float(r.number(e[4], child(pp, 4), 0.0, 1.0, "alpha"));
     pts.push_back(p);
   }
@@ -217,9 +238,12 @@ TransferFunction parseTransfer(const Reader& r, const json& v, const std::string
 Material parseMaterial(const Reader& r, const json& v, const std::string& ptr, Material base = {}) {
   r.keys(v, ptr, {"ambient", "diffuse", "specular", "shininess", "emissive"});
   Material m = base;
-  if (const json* x = r.opt(v, "ambient")) m.ambient = float(r.number(*x, child(ptr, "ambient"), 0.0, 1e6, "ambient"));
-  if (const json* x = r.opt(v, "diffuse")) m.diffuse = float(r.number(*x, child(ptr, "diffuse"), 0.0, 1e6, "diffuse"));
-  if (const json* x = r.opt(v, "specular")) m.specular = float(r.number(*x, child(ptr, "specular"), 0.0, 1e6, "specular"));
+  if (const json* x = r.opt(v, "ambient"))
+    m.ambient = float(r.number(*x, child(ptr, "ambient"), 0.0, 1e6, "ambient"));
+  if (const json* x = r.opt(v, "diffuse"))
+    m.diffuse = float(r.number(*x, child(ptr, "diffuse"), 0.0, 1e6, "diffuse"));
+  if (const json* x = r.opt(v, "specular"))
+    m.specular = float(r.number(*x, child(ptr, "specular"), 0.0, 1e6, "specular"));
   if (const json* x = r.opt(v, "shininess"))
     m.shininess = float(r.number(*x, child(ptr, "shininess"), 0.0, 1e6, "shininess"));
   if (const json* x = r.opt(v, "emissive")) m.emissive = r.color(*x, child(ptr, "emissive"));
@@ -247,8 +271,10 @@ dmat4 parseTransform(const Reader& r, const json& v, const std::string& ptr) {
   if (const json* x = r.opt(v, "scale")) {
     const std::string sp = child(ptr, "scale");
     dvec3 sc;
-    if (x->is_number()) sc = dvec3(r.number(*x, sp));
-    else sc = r.vec3(*x, sp);
+    if (x->is_number())
+      sc = dvec3(r.number(*x, sp));
+    else
+      sc = r.vec3(*x, sp);
     if (sc.x == 0.0 || sc.y == 0.0 || sc.z == 0.0) r.fail(sp, "scale must be non-zero");
     s = scaling(sc);
   }
@@ -267,15 +293,20 @@ dmat4 parseTransform(const Reader& r, const json& v, const std::string& ptr) {
 
 const char* toJsonName(VoxelType t) {
   switch (t) {
-    case VoxelType::UInt8: return "uint8";
-    case VoxelType::Int16: return "int16";
-    case VoxelType::UInt16: return "uint16";
-    case VoxelType::Float32: return "float32";
+    case VoxelType::UInt8:
+      return "uint8";
+    case VoxelType::Int16:
+      return "int16";
+    case VoxelType::UInt16:
+      return "uint16";
+    case VoxelType::Float32:
+      return "float32";
   }
   return "?";
 }
 
-LoadedScene parseScene(std::string_view text, const std::filesystem::path& file, const SourceResolver& resolver) {
+LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
+                       const SourceResolver& resolver) {
   const Reader r(file);
   json doc;
   try {
@@ -283,16 +314,20 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
   } catch (const json::parse_error& e) {
     std::size_t line = 1, col = 1;
     for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') ++line, col = 1;
-      else ++col;
+      if (text[i] == '\n')
+        ++line, col = 1;
+      else
+        ++col;
     }
     std::string what = e.what();
     const auto pos = what.find("parse error");
     if (pos != std::string::npos) what = what.substr(pos);
-    throw SceneError("invalid JSON at line " + std::to_string(line) + ", column " + std::to_string(col) + ": " + what,
-                     ErrorContext{file.string(), "", ""});
+    throw SceneError(
+        "invalid JSON at line " + std::to_string(line) + ", column " + std::to_string(col) + ": " + what,
+        ErrorContext{file.string(), "", ""});
   }
-  r.keys(doc, "", {"version", "description", "sources", "objects", "camera", "lights", "background", "render"});
+  r.keys(doc, "",
+         {"version", "description", "sources", "objects", "camera", "lights", "background", "render"});
   const long long version = r.integer(r.req(doc, "", "version"), "/version", 0, 1000000);
   if (version != sceneFormatVersion)
     r.fail("/version", "unsupported scene format version " + std::to_string(version) + " (this build reads " +
@@ -323,19 +358,22 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
     if (path) {
       spec.path = r.string(*path, child(sp, "path"));
       if (spec.path.empty()) r.fail(child(sp, "path"), "path must not be empty");
-      spec.resolved = std::filesystem::path(spec.path).is_absolute() ? std::filesystem::path(spec.path) : base / spec.path;
+      spec.resolved = std::filesystem::path(spec.path).is_absolute() ? std::filesystem::path(spec.path)
+                                                                     : base / spec.path;
     }
     if (phantom) spec.phantom = parsePhantom(r, *phantom, child(sp, "phantom"));
     if (const json* x = r.opt(s, "series_uid")) spec.seriesUid = r.string(*x, child(sp, "series_uid"));
-    if (const json* x = r.opt(s, "time_index")) spec.timeIndex = int(r.integer(*x, child(sp, "time_index"), 0, 1 << 20));
+    if (const json* x = r.opt(s, "time_index"))
+      spec.timeIndex = int(r.integer(*x, child(sp, "time_index"), 0, 1 << 20));
     const json* lpath = r.opt(s, "label_path");
     const json* lphantom = r.opt(s, "label_phantom");
     if (lpath && lphantom) r.fail(child(sp, "label_phantom"), "'label_phantom' excludes 'label_path'");
     if (lpath) {
       spec.labelPath = r.string(*lpath, child(sp, "label_path"));
       if (spec.labelPath.empty()) r.fail(child(sp, "label_path"), "label_path must not be empty");
-      spec.labelResolved = std::filesystem::path(spec.labelPath).is_absolute() ? std::filesystem::path(spec.labelPath)
-                                                                               : base / spec.labelPath;
+      spec.labelResolved = std::filesystem::path(spec.labelPath).is_absolute()
+                               ? std::filesystem::path(spec.labelPath)
+                               : base / spec.labelPath;
     }
     if (lphantom) spec.labelPhantom = parsePhantom(r, *lphantom, child(sp, "label_phantom"));
 
@@ -388,7 +426,9 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
   for (std::size_t i = 0; i < objects.size(); ++i) {
     const std::string op = child("/objects", i);
     const json& o = objects[i];
-    r.keys(o, op, {"id", "source", "transfer", "regions", "material", "shading", "clip_planes", "transform", "visible"});
+    r.keys(o, op,
+           {"id", "source", "transfer", "regions", "material", "shading", "clip_planes", "transform",
+            "visible"});
     VObject obj;
     obj.id = r.string(r.req(o, op, "id"), child(op, "id"));
     if (obj.id.empty()) r.fail(child(op, "id"), "object id must not be empty");
@@ -409,14 +449,17 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
         r.keys(g, gp, {"label", "transfer", "material"});
         Region reg;
         reg.label = int(r.integer(r.req(g, gp, "label"), child(gp, "label"), 0, 65535));
-        if (!labels.insert(reg.label).second) r.fail(child(gp, "label"), "duplicate region label " + std::to_string(reg.label));
+        if (!labels.insert(reg.label).second)
+          r.fail(child(gp, "label"), "duplicate region label " + std::to_string(reg.label));
         reg.transfer = parseTransfer(r, r.req(g, gp, "transfer"), child(gp, "transfer"));
         reg.material = obj.material;
-        if (const json* x = r.opt(g, "material")) reg.material = parseMaterial(r, *x, child(gp, "material"), obj.material);
+        if (const json* x = r.opt(g, "material"))
+          reg.material = parseMaterial(r, *x, child(gp, "material"), obj.material);
         obj.regions.push_back(std::move(reg));
       }
       if (!obj.regions.empty() && !obj.source->labels())
-        r.fail(rp, "regions need a source with labels ('label_path' or 'label_phantom' of source '" + src + "')");
+        r.fail(rp,
+               "regions need a source with labels ('label_path' or 'label_phantom' of source '" + src + "')");
     }
     if (const json* x = r.opt(o, "shading")) obj.shading = r.boolean(*x, child(op, "shading"));
     if (const json* x = r.opt(o, "visible")) obj.visible = r.boolean(*x, child(op, "visible"));
@@ -432,7 +475,8 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
         obj.clipPlanes.push_back(c);
       }
     }
-    if (const json* x = r.opt(o, "transform")) obj.worldFromObject = parseTransform(r, *x, child(op, "transform"));
+    if (const json* x = r.opt(o, "transform"))
+      obj.worldFromObject = parseTransform(r, *x, child(op, "transform"));
     scene.objects.push_back(std::move(obj));
   }
 
@@ -442,20 +486,27 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
     Camera& cam = scene.camera;
     if (const json* x = r.opt(*c, "projection")) {
       const std::string p = r.string(*x, "/camera/projection");
-      if (p == "perspective") cam.projection = Camera::Projection::Perspective;
-      else if (p == "orthographic") cam.projection = Camera::Projection::Orthographic;
-      else r.fail("/camera/projection", "unknown projection '" + p + "' (known: perspective, orthographic)");
+      if (p == "perspective")
+        cam.projection = Camera::Projection::Perspective;
+      else if (p == "orthographic")
+        cam.projection = Camera::Projection::Orthographic;
+      else
+        r.fail("/camera/projection", "unknown projection '" + p + "' (known: perspective, orthographic)");
     }
     if (const json* x = r.opt(*c, "position")) cam.position = r.vec3(*x, "/camera/position");
     if (const json* x = r.opt(*c, "target")) cam.target = r.vec3(*x, "/camera/target");
     if (const json* x = r.opt(*c, "up")) cam.up = r.nonZeroVec3(*x, "/camera/up", "up vector");
     if (const json* x = r.opt(*c, "fov_degrees")) {
       cam.fovDegrees = r.number(*x, "/camera/fov_degrees");
-      if (!(cam.fovDegrees > 0.0 && cam.fovDegrees < 180.0)) r.fail("/camera/fov_degrees", "fov_degrees must be in (0, 180)");
+      if (!(cam.fovDegrees > 0.0 && cam.fovDegrees < 180.0))
+        r.fail("/camera/fov_degrees", "fov_degrees must be in (0, 180)");
     }
-    if (const json* x = r.opt(*c, "height_mm")) cam.heightMm = r.positive(*x, "/camera/height_mm", "height_mm");
-    if (!(glm::length(cam.target - cam.position) > 0.0)) r.fail("/camera/target", "camera target equals its position");
-    if (!(glm::length(glm::cross(cam.target - cam.position, cam.up)) > 1e-9 * glm::length(cam.target - cam.position) * glm::length(cam.up)))
+    if (const json* x = r.opt(*c, "height_mm"))
+      cam.heightMm = r.positive(*x, "/camera/height_mm", "height_mm");
+    if (!(glm::length(cam.target - cam.position) > 0.0))
+      r.fail("/camera/target", "camera target equals its position");
+    if (!(glm::length(glm::cross(cam.target - cam.position, cam.up)) >
+          1e-9 * glm::length(cam.target - cam.position) * glm::length(cam.up)))
       r.fail("/camera/up", "camera up is parallel to the view direction");
   }
 
@@ -471,7 +522,8 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
       const std::string t = r.string(r.req(l, lp, "type"), child(lp, "type"));
       if (t == "headlight") {
         light.type = Light::Type::Headlight;
-        if (r.opt(l, "direction")) r.fail(child(lp, "direction"), "a headlight shines from the camera: no direction");
+        if (r.opt(l, "direction"))
+          r.fail(child(lp, "direction"), "a headlight shines from the camera: no direction");
       } else if (t == "directional") {
         light.type = Light::Type::Directional;
         light.direction = r.nonZeroVec3(r.req(l, lp, "direction"), child(lp, "direction"), "light direction");
@@ -490,7 +542,8 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
     r.array(*b, "/background");
     if (b->size() != 4 && b->size() != 3) r.fail("/background", "expected [r, g, b, a] or [r, g, b]");
     for (std::size_t c = 0; c < b->size(); ++c)
-      scene.background[int(c)] = float(r.number((*b)[c], child("/background", c), 0.0, 1.0, "background component"));
+      scene.background[int(c)] =
+          float(r.number((*b)[c], child("/background", c), 0.0, 1.0, "background component"));
     if (b->size() == 3) scene.background.a = 1.0f;
   }
 
@@ -552,7 +605,9 @@ json materialJson(const Material& m) {
           {"emissive", {m.emissive.r, m.emissive.g, m.emissive.b}}};
 }
 
-json vecJson(const dvec3& v) { return {v.x, v.y, v.z}; }
+json vecJson(const dvec3& v) {
+  return {v.x, v.y, v.z};
+}
 
 }  // namespace
 
@@ -569,18 +624,24 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
   const auto addSource = [&](const DataSource& ds) {
     if (std::find(written.begin(), written.end(), &ds) != written.end()) return;
     for (const DataSource* w : written)
-      if (w->id() == ds.id()) throw ArgumentError("two different data sources share the id '" + ds.id() + "'");
+      if (w->id() == ds.id())
+        throw ArgumentError("two different data sources share the id '" + ds.id() + "'");
     written.push_back(&ds);
     const SourceSpec& s = specOf(ds.id());
     json j;
     j["id"] = s.id;
-    if (s.phantom) j["phantom"] = phantomJson(*s.phantom);
-    else j["path"] = s.path;
+    if (s.phantom)
+      j["phantom"] = phantomJson(*s.phantom);
+    else
+      j["path"] = s.path;
     if (!s.seriesUid.empty()) j["series_uid"] = s.seriesUid;
     if (s.timeIndex) j["time_index"] = *s.timeIndex;
-    if (s.labelPhantom) j["label_phantom"] = phantomJson(*s.labelPhantom);
-    else if (!s.labelPath.empty()) j["label_path"] = s.labelPath;
-    if (!s.phantom && s.path.empty()) throw ArgumentError("source '" + s.id + "' has neither path nor phantom");
+    if (s.labelPhantom)
+      j["label_phantom"] = phantomJson(*s.labelPhantom);
+    else if (!s.labelPath.empty())
+      j["label_path"] = s.labelPath;
+    if (!s.phantom && s.path.empty())
+      throw ArgumentError("source '" + s.id + "' has neither path nor phantom");
     sources.push_back(j);
   };
   for (const auto& ds : scene.sources)
@@ -601,13 +662,16 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
     if (!o.regions.empty()) {
       json regions = json::array();
       for (const Region& r : o.regions)
-        regions.push_back({{"label", r.label}, {"transfer", transferJson(r.transfer)}, {"material", materialJson(r.material)}});
+        regions.push_back({{"label", r.label},
+                           {"transfer", transferJson(r.transfer)},
+                           {"material", materialJson(r.material)}});
       j["regions"] = regions;
     }
     j["shading"] = o.shading;
     if (!o.clipPlanes.empty()) {
       json planes = json::array();
-      for (const ClipPlane& c : o.clipPlanes) planes.push_back({{"normal", vecJson(c.normal)}, {"offset", c.offset}});
+      for (const ClipPlane& c : o.clipPlanes)
+        planes.push_back({{"normal", vecJson(c.normal)}, {"offset", c.offset}});
       j["clip_planes"] = planes;
     }
     if (o.worldFromObject != dmat4(1.0)) {
@@ -622,12 +686,13 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
   doc["objects"] = objects;
 
   const Camera& c = scene.camera;
-  doc["camera"] = {{"projection", c.projection == Camera::Projection::Perspective ? "perspective" : "orthographic"},
-                   {"position", vecJson(c.position)},
-                   {"target", vecJson(c.target)},
-                   {"up", vecJson(c.up)},
-                   {"fov_degrees", c.fovDegrees},
-                   {"height_mm", c.heightMm}};
+  doc["camera"] = {
+      {"projection", c.projection == Camera::Projection::Perspective ? "perspective" : "orthographic"},
+      {"position", vecJson(c.position)},
+      {"target", vecJson(c.target)},
+      {"up", vecJson(c.up)},
+      {"fov_degrees", c.fovDegrees},
+      {"height_mm", c.heightMm}};
   json lights = json::array();
   for (const Light& l : scene.lights) {
     json j;
@@ -647,7 +712,8 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
   return doc.dump(2) + "\n";
 }
 
-void saveScene(const std::filesystem::path& file, const Scene& scene, const std::vector<SourceSpec>& sources) {
+void saveScene(const std::filesystem::path& file, const Scene& scene,
+               const std::vector<SourceSpec>& sources) {
   const std::string text = sceneToJson(scene, sources);
   std::ofstream out(file, std::ios::binary);
   if (!out) throw IoError("cannot write scene file", ErrorContext{file.string(), "", ""});

@@ -17,16 +17,22 @@ double smoothstep(double e0, double e1, double x) {
   return t * t * (3.0 - 2.0 * t);
 }
 
-dvec3 extentOf(glm::ivec3 dims, dvec3 spacing) { return dvec3(dims) * spacing; }
+dvec3 extentOf(glm::ivec3 dims, dvec3 spacing) {
+  return dvec3(dims) * spacing;
+}
 
 void checkGrid(glm::ivec3 dims, dvec3 spacing) {
-  if (dims.x <= 0 || dims.y <= 0 || dims.z <= 0) throw ArgumentError("synthetic volume: dimensions must be positive");
-  if (!(spacing.x > 0.0 && spacing.y > 0.0 && spacing.z > 0.0) || !std::isfinite(spacing.x + spacing.y + spacing.z))
+  if (dims.x <= 0 || dims.y <= 0 || dims.z <= 0)
+    throw ArgumentError("synthetic volume: dimensions must be positive");
+  if (!(spacing.x > 0.0 && spacing.y > 0.0 && spacing.z > 0.0) ||
+      !std::isfinite(spacing.x + spacing.y + spacing.z))
     throw ArgumentError("synthetic volume: spacing must be positive and finite");
 }
 
 // Ellipsoidal radius of p around c with semi-axes s (1 on the surface).
-double ell(const dvec3& p, const dvec3& c, const dvec3& s) { return glm::length((p - c) / s); }
+double ell(const dvec3& p, const dvec3& c, const dvec3& s) {
+  return glm::length((p - c) / s);
+}
 
 struct TorsoSample {
   int label = kTorsoAir;
@@ -48,7 +54,8 @@ TorsoSample classifyTorso(const dvec3& q) {
   for (const double side : {-1.0, 1.0})
     if (ell(q, {0.4 * side, -0.05, 0.35}, {0.3, 0.55, 0.5}) <= 1.0) s = {kTorsoLung, -850.0, 0.4};
   const double heart = ell(q, {0.12, -0.25, 0.2}, {0.28, 0.3, 0.25});
-  if (heart <= 1.0) s = heart <= 0.6 ? TorsoSample{kTorsoHeart, 250.0, 1.5} : TorsoSample{kTorsoHeart, 50.0, 4.0};
+  if (heart <= 1.0)
+    s = heart <= 0.6 ? TorsoSample{kTorsoHeart, 250.0, 1.5} : TorsoSample{kTorsoHeart, 50.0, 4.0};
   if (glm::length(glm::dvec2((q.x - 0.1) / 0.07, (q.y - 0.3) / 0.09)) <= 1.0 && q.z > -0.7)
     s = {kTorsoVessel, 200.0, 1.5};
   // Ribs: bands of an elliptical shell in the upper torso, open at the front.
@@ -64,7 +71,9 @@ TorsoSample classifyTorso(const dvec3& q) {
   return s;
 }
 
-dvec3 normalised(const dvec3& p, glm::ivec3 dims, dvec3 spacing) { return p / (0.5 * extentOf(dims, spacing)); }
+dvec3 normalised(const dvec3& p, glm::ivec3 dims, dvec3 spacing) {
+  return p / (0.5 * extentOf(dims, spacing));
+}
 
 }  // namespace
 
@@ -96,7 +105,8 @@ Volume makeVolume(glm::ivec3 dims, const dmat4& worldFromVoxel, VoxelType type,
   return v;
 }
 
-Volume makeVolume(glm::ivec3 dims, dvec3 spacing, VoxelType type, const std::function<double(const dvec3&)>& f) {
+Volume makeVolume(glm::ivec3 dims, dvec3 spacing, VoxelType type,
+                  const std::function<double(const dvec3&)>& f) {
   checkGrid(dims, spacing);
   return makeVolume(dims, centeredWorldFromVoxel(dims, spacing), type, f);
 }
@@ -115,8 +125,8 @@ Volume makeLinearRamp(glm::ivec3 dims, dvec3 spacing, glm::dvec4 c, VoxelType ty
   });
 }
 
-Volume makeBall(glm::ivec3 dims, dvec3 spacing, double radiusMm, double inside, double outside, double falloffMm,
-                VoxelType type) {
+Volume makeBall(glm::ivec3 dims, dvec3 spacing, double radiusMm, double inside, double outside,
+                double falloffMm, VoxelType type) {
   return makeVolume(dims, spacing, type, [=](const dvec3& p) {
     const double r = glm::length(p);
     return outside + (inside - outside) * (1.0 - smoothstep(radiusMm - falloffMm, radiusMm + falloffMm, r));
@@ -145,15 +155,24 @@ Volume makeGradientBlob(glm::ivec3 dims, dvec3 spacing, double peak, VoxelType t
 
 const char* torsoLabelName(int label) {
   switch (label) {
-    case kTorsoAir: return "air";
-    case kTorsoSoftTissue: return "soft tissue";
-    case kTorsoLung: return "lung";
-    case kTorsoBone: return "bone";
-    case kTorsoHeart: return "heart";
-    case kTorsoLiver: return "liver";
-    case kTorsoKidney: return "kidney";
-    case kTorsoVessel: return "vessel";
-    default: return "unknown";
+    case kTorsoAir:
+      return "air";
+    case kTorsoSoftTissue:
+      return "soft tissue";
+    case kTorsoLung:
+      return "lung";
+    case kTorsoBone:
+      return "bone";
+    case kTorsoHeart:
+      return "heart";
+    case kTorsoLiver:
+      return "liver";
+    case kTorsoKidney:
+      return "kidney";
+    case kTorsoVessel:
+      return "vessel";
+    default:
+      return "unknown";
   }
 }
 
@@ -176,8 +195,9 @@ Volume makeTorsoCt(glm::ivec3 dims, dvec3 spacing, VoxelType type, std::uint32_t
 
 Volume makeTorsoLabels(glm::ivec3 dims, dvec3 spacing, VoxelType type) {
   if (type == VoxelType::Float32) throw ArgumentError("torso labels need an integer voxel type");
-  Volume v = makeVolume(dims, spacing, type,
-                        [&](const dvec3& p) { return double(classifyTorso(normalised(p, dims, spacing)).label); });
+  Volume v = makeVolume(dims, spacing, type, [&](const dvec3& p) {
+    return double(classifyTorso(normalised(p, dims, spacing)).label);
+  });
   v.metadata.seriesDescription = "synthetic torso labels";
   v.metadata.frameOfReferenceUid = "vobj.synthetic.torso";
   return v;
@@ -272,7 +292,8 @@ Volume makePhantom(const PhantomSpec& spec) {
   for (const auto& [k, val] : spec.params) {
     if (std::find(g->params.begin(), g->params.end(), k) == g->params.end())
       throw ArgumentError("phantom '" + spec.generator + "': unknown parameter '" + k + "'");
-    if (!std::isfinite(val)) throw ArgumentError("phantom '" + spec.generator + "': parameter '" + k + "' not finite");
+    if (!std::isfinite(val))
+      throw ArgumentError("phantom '" + spec.generator + "': parameter '" + k + "' not finite");
   }
   const auto param = [&](const char* k, double def) {
     const auto it = spec.params.find(k);
@@ -285,11 +306,12 @@ Volume makePhantom(const PhantomSpec& spec) {
   const std::string& n = spec.generator;
   if (n == "slab") return makeSlab(dims, spacing, param("value", 100.0), type);
   if (n == "ramp")
-    return makeLinearRamp(dims, spacing, {param("cx", 1.0), param("cy", 0.0), param("cz", 0.0), param("cw", 0.0)}, type);
+    return makeLinearRamp(dims, spacing,
+                          {param("cx", 1.0), param("cy", 0.0), param("cz", 0.0), param("cw", 0.0)}, type);
   if (n == "ball") {
     const dvec3 e = extentOf(dims, spacing);
-    return makeBall(dims, spacing, param("radius_mm", 0.35 * std::min({e.x, e.y, e.z})), param("inside", 200.0),
-                    param("outside", 0.0), param("falloff_mm", 2.0), type);
+    return makeBall(dims, spacing, param("radius_mm", 0.35 * std::min({e.x, e.y, e.z})),
+                    param("inside", 200.0), param("outside", 0.0), param("falloff_mm", 2.0), type);
   }
   if (n == "blob") return makeGradientBlob(dims, spacing, param("peak", 200.0), type);
   if (n == "torso_ct") return makeTorsoCt(dims, spacing, type, std::uint32_t(param("seed", 1.0)));
@@ -310,7 +332,9 @@ TransferFunction rampTransfer(float lo, float hi, glm::vec3 rgb, float alphaMax)
   return TransferFunction({{lo, rgb, 0.0f}, {hi, rgb, alphaMax}});
 }
 
-TransferFunction constantTransfer(glm::vec3 rgb, float alpha) { return TransferFunction({{0.0f, rgb, alpha}}); }
+TransferFunction constantTransfer(glm::vec3 rgb, float alpha) {
+  return TransferFunction({{0.0f, rgb, alpha}});
+}
 
 TransferFunction ctTransfer() {
   return TransferFunction({{-200.0f, {0.8f, 0.4f, 0.3f}, 0.0f},
@@ -360,8 +384,8 @@ Scene baseScene(int width, int height) {
   return s;
 }
 glm::vec3 palette(int i) {
-  static const glm::vec3 p[] = {{0.9f, 0.3f, 0.25f}, {0.25f, 0.45f, 0.95f}, {0.3f, 0.85f, 0.35f},
-                                {0.95f, 0.8f, 0.2f}, {0.8f, 0.35f, 0.9f},  {0.2f, 0.85f, 0.85f},
+  static const glm::vec3 p[] = {{0.9f, 0.3f, 0.25f},  {0.25f, 0.45f, 0.95f}, {0.3f, 0.85f, 0.35f},
+                                {0.95f, 0.8f, 0.2f},  {0.8f, 0.35f, 0.9f},   {0.2f, 0.85f, 0.85f},
                                 {0.95f, 0.55f, 0.2f}, {0.7f, 0.7f, 0.7f}};
   return p[i % 8];
 }
@@ -381,7 +405,8 @@ Scene singleObjectScene(VoxelType type, int size, int width, int height) {
 }
 
 Scene overlappingPair(double overlapFraction, VoxelType type, int size, int width, int height) {
-  if (!(overlapFraction >= 0.0 && overlapFraction <= 1.0)) throw ArgumentError("overlap fraction must be in [0, 1]");
+  if (!(overlapFraction >= 0.0 && overlapFraction <= 1.0))
+    throw ArgumentError("overlap fraction must be in [0, 1]");
   Scene s = baseScene(width, height);
   const glm::ivec3 dims(size);
   const double w = double(size);  // box width in mm (1 mm spacing)
@@ -416,7 +441,8 @@ Scene manyObjects(int n, VoxelType type, int size, int width, int height) {
     o.id = "object" + std::to_string(i);
     o.source = s.sources[std::size_t(i % 2)];
     o.transfer = rampTransfer(50.0f, 170.0f, palette(i), 0.12f);
-    const dvec3 jitter = 0.1 * size * dvec3(hashNoise(i, 0, 0, 7), hashNoise(i, 1, 0, 7), hashNoise(i, 2, 0, 7));
+    const dvec3 jitter =
+        0.1 * size * dvec3(hashNoise(i, 0, 0, 7), hashNoise(i, 1, 0, 7), hashNoise(i, 2, 0, 7));
     const dvec3 pos = dvec3((cx - 0.5 * (cols - 1)) * pitch, 0.0, (0.5 * (rows - 1) - cz) * pitch) + jitter;
     const dvec3 axis(hashNoise(i, 3, 0, 7), hashNoise(i, 4, 0, 7), 1.0 + hashNoise(i, 5, 0, 7));
     o.worldFromObject = translation(pos) * rotation(axis, 90.0 * hashNoise(i, 6, 0, 7));
@@ -434,12 +460,15 @@ Scene torsoScene(glm::ivec3 dims, dvec3 spacing, int width, int height) {
   o.id = "torso";
   o.source = s.sources.back();
   o.transfer = TransferFunction({{-200.0f, {0.85f, 0.6f, 0.5f}, 0.0f}, {40.0f, {0.85f, 0.6f, 0.5f}, 0.004f}});
-  const auto region = [](int label, TransferFunction tf, Material m) { return Region{label, std::move(tf), m}; };
+  const auto region = [](int label, TransferFunction tf, Material m) {
+    return Region{label, std::move(tf), m};
+  };
   Material shiny;
   shiny.specular = 0.5f;
-  o.regions.push_back(region(kTorsoLung, TransferFunction({{-900.0f, {0.6f, 0.7f, 0.9f}, 0.0f},
-                                                            {-700.0f, {0.6f, 0.7f, 0.9f}, 0.01f}}),
-                             Material{}));
+  o.regions.push_back(
+      region(kTorsoLung,
+             TransferFunction({{-900.0f, {0.6f, 0.7f, 0.9f}, 0.0f}, {-700.0f, {0.6f, 0.7f, 0.9f}, 0.01f}}),
+             Material{}));
   o.regions.push_back(region(kTorsoBone, rampTransfer(200.0f, 600.0f, {1.0f, 0.97f, 0.9f}, 0.6f), shiny));
   o.regions.push_back(region(kTorsoHeart, rampTransfer(20.0f, 250.0f, {0.9f, 0.2f, 0.2f}, 0.15f), shiny));
   o.regions.push_back(region(kTorsoLiver, rampTransfer(20.0f, 60.0f, {0.6f, 0.3f, 0.2f}, 0.08f), Material{}));

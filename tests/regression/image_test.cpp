@@ -30,21 +30,31 @@ int main(int argc, char** argv) {
   double threshold = -1.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
-    if (k == "--scene") scenePath = v;
-    else if (k == "--baseline") baselinePath = v;
-    else if (k == "--out-dir") outDir = v;
-    else if (k == "--renderer") renderer = v;
-    else if (k == "--name") caseName = v;
-    else if (k == "--width") width = std::atoi(v.c_str());
-    else if (k == "--height") height = std::atoi(v.c_str());
-    else if (k == "--threshold") threshold = std::atof(v.c_str());
+    if (k == "--scene")
+      scenePath = v;
+    else if (k == "--baseline")
+      baselinePath = v;
+    else if (k == "--out-dir")
+      outDir = v;
+    else if (k == "--renderer")
+      renderer = v;
+    else if (k == "--name")
+      caseName = v;
+    else if (k == "--width")
+      width = std::atoi(v.c_str());
+    else if (k == "--height")
+      height = std::atoi(v.c_str());
+    else if (k == "--threshold")
+      threshold = std::atof(v.c_str());
     else {
       std::fprintf(stderr, "vobj-image-test: unknown option %s\n", k.c_str());
       return 2;
     }
   }
   if (scenePath.empty() || baselinePath.empty() || width <= 0 || height <= 0 || threshold < 0.0) {
-    std::fprintf(stderr, "usage: vobj-image-test --scene S --baseline B --out-dir D --width W --height H --threshold T\n");
+    std::fprintf(
+        stderr,
+        "usage: vobj-image-test --scene S --baseline B --out-dir D --width W --height H --threshold T\n");
     return 2;
   }
   try {
@@ -71,18 +81,19 @@ int main(int argc, char** argv) {
     const Rgba8Image ref = readPng(baselinePath);
     if (ref.width != out.width || ref.height != out.height) {
       writePng(fs::path(outDir) / (name + ".output.png"), out);
-      std::fprintf(stderr, "FAIL: baseline is %dx%d, output %dx%d\n", ref.width, ref.height, out.width, out.height);
+      std::fprintf(stderr, "FAIL: baseline is %dx%d, output %dx%d\n", ref.width, ref.height, out.width,
+                   out.height);
       return 1;
     }
     const ImageDifference d = compareImages(ref, out);
-    std::printf("%s: RMSE %.4f (threshold %.4f), max abs %d, %zu pixels differ\n", name.c_str(), d.rmse, threshold,
-                d.maxAbs, d.pixelsDiffering);
+    std::printf("%s: RMSE %.4f (threshold %.4f), max abs %d, %zu pixels differ\n", name.c_str(), d.rmse,
+                threshold, d.maxAbs, d.pixelsDiffering);
     if (d.rmse > threshold) {
       writePng(fs::path(outDir) / (name + ".reference.png"), ref);
       writePng(fs::path(outDir) / (name + ".output.png"), out);
       writePng(fs::path(outDir) / (name + ".diff.png"), differenceImage(ref, out));
-      std::fprintf(stderr, "FAIL: RMSE %.4f above %.4f; wrote reference, output and diff to %s\n", d.rmse, threshold,
-                   outDir.c_str());
+      std::fprintf(stderr, "FAIL: RMSE %.4f above %.4f; wrote reference, output and diff to %s\n", d.rmse,
+                   threshold, outDir.c_str());
       return 1;
     }
     return 0;

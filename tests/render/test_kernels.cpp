@@ -59,7 +59,8 @@ TEST(Kernels, GradientIsCarriedToWorldSpaceUnderAnisotropicSpacingAndRotation) {
   // moved by a rotation + non-uniform scale: the world gradient must be that of
   // f(objectFromWorld x), i.e. inverse-transpose(worldFromObject linear) * w.
   const dvec3 w{0.7, -1.3, 2.1};
-  const dmat4 worldFromVoxel = translation({-10, 4, 7}) * rotation({1, 2, 0.5}, 37.0) * scaling({0.6, 1.4, 2.5});
+  const dmat4 worldFromVoxel =
+      translation({-10, 4, 7}) * rotation({1, 2, 0.5}, 37.0) * scaling({0.6, 1.4, 2.5});
   Volume v = synth::makeVolume({12, 12, 12}, worldFromVoxel, VoxelType::Float32,
                                [&](const dvec3& x) { return glm::dot(w, x) + 50.0; });
   Scene s;
@@ -85,7 +86,8 @@ TEST(Kernels, GradientIsCarriedToWorldSpaceUnderAnisotropicSpacingAndRotation) {
     dvec3 e(0.0);
     e[axis] = 1e-3;
     const double fd = (glm::dot(w, transformPoint(objectFromWorld, x0 + e)) -
-                       glm::dot(w, transformPoint(objectFromWorld, x0 - e))) / 2e-3;
+                       glm::dot(w, transformPoint(objectFromWorld, x0 - e))) /
+                      2e-3;
     EXPECT_NEAR(gWorld[axis], fd, 1e-3);
   }
 }
@@ -96,7 +98,8 @@ TEST(Kernels, MaxAlphaIsNeverBelowAnyLookupInRange) {
   for (int trial = 0; trial < 40; ++trial) {
     std::vector<TransferPoint> pts;
     const int n = 1 + trial % 6;
-    for (int i = 0; i < n; ++i) pts.push_back({-500.0f + 1000.0f * u(rng), glm::vec3(u(rng)), u(rng) < 0.3f ? 0.0f : u(rng)});
+    for (int i = 0; i < n; ++i)
+      pts.push_back({-500.0f + 1000.0f * u(rng), glm::vec3(u(rng)), u(rng) < 0.3f ? 0.0f : u(rng)});
     const TransferFunction tf(pts);
     const TransferTable table(tf, 0.5 + 2.0 * u(rng), 1.0, trial % 2 ? 64 : TransferTable::defaultSize);
     for (int r = 0; r < 50; ++r) {
@@ -106,7 +109,8 @@ TEST(Kernels, MaxAlphaIsNeverBelowAnyLookupInRange) {
       const float m = table.maxAlpha(lo, hi);
       for (int k = 0; k <= 400; ++k) {
         const float v = k == 400 ? hi : lo + (hi - lo) * float(k) / 400.0f;
-        ASSERT_LE(table.lookup(v).a, m) << "trial " << trial << " range [" << lo << ", " << hi << "] value " << v;
+        ASSERT_LE(table.lookup(v).a, m)
+            << "trial " << trial << " range [" << lo << ", " << hi << "] value " << v;
       }
       for (const float v : {lo, hi, std::nextafter(lo, hi), std::nextafter(hi, lo)})
         if (v >= lo && v <= hi) {
@@ -170,7 +174,8 @@ TEST(Kernels, IntersectRangeHoldsExactlyTheSamplesInsideBoxAndClipRegion) {
       const ObjectRay r = intersect(o, rg.ray(x, y), step);
       if (r.empty()) continue;
       ++hits;
-      for (std::int64_t k = r.kFirst; k <= r.kLast; ++k) ASSERT_TRUE(inside(r, k)) << x << "," << y << " k " << k;
+      for (std::int64_t k = r.kFirst; k <= r.kLast; ++k)
+        ASSERT_TRUE(inside(r, k)) << x << "," << y << " k " << k;
       // The neighbours outside the range are outside (with a margin for round-off at the faces).
       const auto strictlyOutside = [&](std::int64_t k) {
         const dvec3 p = dvec3(r.origin) + dvec3(r.direction) * sampleT(k, step);
@@ -192,8 +197,10 @@ TEST(Kernels, IntersectRangeHoldsExactlyTheSamplesInsideBoxAndClipRegion) {
 
 TEST(Kernels, CompositeOverIsAssociative) {
   // Segments composited separately and then combined equal one front-to-back pass (invariant 2).
-  const std::vector<glm::vec4> samples = {{0.1f, 0.05f, 0.0f, 0.2f}, {0.3f, 0.1f, 0.2f, 0.5f},
-                                          {0.0f, 0.2f, 0.1f, 0.25f}, {0.4f, 0.4f, 0.4f, 0.6f}};
+  const std::vector<glm::vec4> samples = {{0.1f, 0.05f, 0.0f, 0.2f},
+                                          {0.3f, 0.1f, 0.2f, 0.5f},
+                                          {0.0f, 0.2f, 0.1f, 0.25f},
+                                          {0.4f, 0.4f, 0.4f, 0.6f}};
   glm::vec4 all(0.0f), front(0.0f), back(0.0f);
   for (const auto& s : samples) compositeOver(all, s);
   compositeOver(front, samples[0]);

@@ -134,7 +134,8 @@ TEST(Reference, TwoObjectsOnOneSourceShareOneCopyOfTheVoxels) {
   EXPECT_EQ(prepared[0].volume->rawBytes().data(), prepared[1].volume->rawBytes().data());
   const LinearAccessor<std::int16_t> a0(*prepared[0].volume), a1(*prepared[1].volume);
   EXPECT_EQ(a0.data, a1.data);
-  EXPECT_EQ(static_cast<const void*>(a0.data), static_cast<const void*>(s.sources[0]->volume().rawBytes().data()));
+  EXPECT_EQ(static_cast<const void*>(a0.data),
+            static_cast<const void*>(s.sources[0]->volume().rawBytes().data()));
   const Image img = ReferenceRenderer().render(s);  // rendering copies nothing either
   EXPECT_EQ(s.sources[0]->volumePtr().use_count(), before);
   EXPECT_GT(maxAlpha(img), 0.1);
@@ -143,11 +144,13 @@ TEST(Reference, TwoObjectsOnOneSourceShareOneCopyOfTheVoxels) {
 TEST(Reference, TwoIdenticalObjectsEqualOneWithCombinedAlpha) {
   for (const float a : {0.05f, 0.3f}) {
     Scene one = synth::singleObjectScene(VoxelType::Float32, 32, 24, 24);
-    one.objects[0].transfer = TransferFunction({{0.0f, {1.0f, 0.2f, 0.1f}, 1.0f - (1.0f - a) * (1.0f - a)},
-                                                {200.0f, {0.1f, 0.4f, 1.0f}, 1.0f - (1.0f - a) * (1.0f - a)}});
+    one.objects[0].transfer =
+        TransferFunction({{0.0f, {1.0f, 0.2f, 0.1f}, 1.0f - (1.0f - a) * (1.0f - a)},
+                          {200.0f, {0.1f, 0.4f, 1.0f}, 1.0f - (1.0f - a) * (1.0f - a)}});
     one.render.earlyTermination = 2.0f;
     Scene two = one;
-    two.objects[0].transfer = TransferFunction({{0.0f, {1.0f, 0.2f, 0.1f}, a}, {200.0f, {0.1f, 0.4f, 1.0f}, a}});
+    two.objects[0].transfer =
+        TransferFunction({{0.0f, {1.0f, 0.2f, 0.1f}, a}, {200.0f, {0.1f, 0.4f, 1.0f}, a}});
     two.objects.push_back(two.objects[0]);
     const Image i1 = ReferenceRenderer().render(one);
     const Image i2 = ReferenceRenderer().render(two);
@@ -257,7 +260,8 @@ TEST(Reference, MixedVoxelTypesSampleLikeUniformOnes) {
   const auto build = [](VoxelType second) {
     Scene s = synth::overlappingPair(0.5, VoxelType::Float32, 24, 32, 32);
     s.sources[0] = synth::makeSource("a", synth::makeLinearRamp({24, 24, 24}, dvec3(1.0), {4, 2, 1, 10}));
-    s.sources[1] = synth::makeSource("b", synth::makeLinearRamp({24, 24, 24}, dvec3(1.0), {1, 3, 5, 0}, second));
+    s.sources[1] =
+        synth::makeSource("b", synth::makeLinearRamp({24, 24, 24}, dvec3(1.0), {1, 3, 5, 0}, second));
     s.objects[0].source = s.sources[0];
     s.objects[1].source = s.sources[1];
     return s;

@@ -76,7 +76,8 @@ TEST(ImageIo, CompareImagesMeasuresRmseInEightBitUnits) {
 
 TEST(ImageIo, NpyRoundTripsBitExactWithAVersion1Header) {
   Image img(7, 3);
-  for (std::size_t i = 0; i < img.pixels.size(); ++i) img.pixels[i] = glm::vec4(float(i), 0.1f * float(i), -1.0f, 0.5f);
+  for (std::size_t i = 0; i < img.pixels.size(); ++i)
+    img.pixels[i] = glm::vec4(float(i), 0.1f * float(i), -1.0f, 0.5f);
   writeNpy(tmp("a.npy"), img);
   std::ifstream in(tmp("a.npy"), std::ios::binary);
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

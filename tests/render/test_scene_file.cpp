@@ -164,12 +164,16 @@ TEST(SceneFile, SaveAndLoadFromDisk) {
 
 TEST(SceneFile, FileSourcesGoToTheResolverWithPathsRelativeToTheSceneFile) {
   json j = fullScene();
-  j["sources"][1] = {{"id", "ball"}, {"path", "../data/ball.nii.gz"}, {"series_uid", "1.2.3"}, {"time_index", 4},
+  j["sources"][1] = {{"id", "ball"},
+                     {"path", "../data/ball.nii.gz"},
+                     {"series_uid", "1.2.3"},
+                     {"time_index", 4},
                      {"label_path", "labels.nii"}};
   std::vector<SourceSpec> calls;
   const SourceResolver resolver = [&](const SourceSpec& s) {
     calls.push_back(s);
-    return std::make_shared<const Volume>(synth::makeBall({8, 8, 8}, dvec3(1.0), 3.0, 200, 0, 1, VoxelType::UInt8));
+    return std::make_shared<const Volume>(
+        synth::makeBall({8, 8, 8}, dvec3(1.0), 3.0, 200, 0, 1, VoxelType::UInt8));
   };
   const LoadedScene l = parse(j, resolver);
   ASSERT_EQ(calls.size(), 2u);
@@ -202,37 +206,69 @@ TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
     const char* pointer;
   };
   const std::vector<Case> cases = {
-      {"alpha out of range", [](json& j) { j["objects"][1]["transfer"][2][4] = 1.5; }, "/objects/1/transfer/2/4"},
-      {"value is a string", [](json& j) { j["objects"][1]["transfer"][0][0] = "fifty"; }, "/objects/1/transfer/0/0"},
-      {"short transfer point", [](json& j) { j["objects"][0]["transfer"][1] = {40, 1, 1, 1}; }, "/objects/0/transfer/1"},
+      {"alpha out of range", [](json& j) { j["objects"][1]["transfer"][2][4] = 1.5; },
+       "/objects/1/transfer/2/4"},
+      {"value is a string", [](json& j) { j["objects"][1]["transfer"][0][0] = "fifty"; },
+       "/objects/1/transfer/0/0"},
+      {"short transfer point",
+       [](json& j) {
+         j["objects"][0]["transfer"][1] = {40, 1, 1, 1};
+       },
+       "/objects/0/transfer/1"},
       {"unknown root key", [](json& j) { j["camera_x"] = 1; }, "/camera_x"},
       {"unknown object key", [](json& j) { j["objects"][2]["colour"] = 1; }, "/objects/2/colour"},
-      {"unknown material key", [](json& j) { j["objects"][0]["material"]["shine"] = 1; }, "/objects/0/material/shine"},
+      {"unknown material key", [](json& j) { j["objects"][0]["material"]["shine"] = 1; },
+       "/objects/0/material/shine"},
       {"missing source", [](json& j) { j["objects"][1]["source"] = "nope"; }, "/objects/1/source"},
       {"source key missing", [](json& j) { j["objects"][1].erase("source"); }, "/objects/1"},
       {"version 2", [](json& j) { j["version"] = 2; }, "/version"},
       {"no version", [](json& j) { j.erase("version"); }, "/"},
       {"bad projection", [](json& j) { j["camera"]["projection"] = "fisheye"; }, "/camera/projection"},
       {"fov 180", [](json& j) { j["camera"]["fov_degrees"] = 180; }, "/camera/fov_degrees"},
-      {"up parallel", [](json& j) { j["camera"]["up"] = {0, 1, 0}; }, "/camera/up"},
+      {"up parallel",
+       [](json& j) {
+         j["camera"]["up"] = {0, 1, 0};
+       },
+       "/camera/up"},
       {"negative step", [](json& j) { j["render"]["step_mm"] = -1; }, "/render/step_mm"},
       {"width not an integer", [](json& j) { j["render"]["width"] = 3.5; }, "/render/width"},
       {"width is a string", [](json& j) { j["render"]["width"] = "32"; }, "/render/width"},
-      {"background of 2", [](json& j) { j["background"] = {0, 0}; }, "/background"},
+      {"background of 2",
+       [](json& j) {
+         j["background"] = {0, 0};
+       },
+       "/background"},
       {"light type", [](json& j) { j["lights"][1]["type"] = "spot"; }, "/lights/1/type"},
       {"directional without direction", [](json& j) { j["lights"][1].erase("direction"); }, "/lights/1"},
-      {"zero light direction", [](json& j) { j["lights"][1]["direction"] = {0, 0, 0}; }, "/lights/1/direction"},
-      {"clip normal zero", [](json& j) { j["objects"][0]["clip_planes"][0]["normal"] = {0, 0, 0}; },
+      {"zero light direction",
+       [](json& j) {
+         j["lights"][1]["direction"] = {0, 0, 0};
+       },
+       "/lights/1/direction"},
+      {"clip normal zero",
+       [](json& j) {
+         j["objects"][0]["clip_planes"][0]["normal"] = {0, 0, 0};
+       },
        "/objects/0/clip_planes/0/normal"},
       {"clip offset missing", [](json& j) { j["objects"][0]["clip_planes"][0].erase("offset"); },
        "/objects/0/clip_planes/0"},
       {"matrix not affine", [](json& j) { j["objects"][2]["transform"]["matrix"][12] = 1; },
        "/objects/2/transform/matrix"},
-      {"matrix singular", [](json& j) { j["objects"][2]["transform"]["matrix"] = {1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}; },
+      {"matrix singular",
+       [](json& j) {
+         j["objects"][2]["transform"]["matrix"] = {1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+       },
        "/objects/2/transform/matrix"},
-      {"matrix and translate", [](json& j) { j["objects"][2]["transform"]["translate"] = {1, 2, 3}; },
+      {"matrix and translate",
+       [](json& j) {
+         j["objects"][2]["transform"]["translate"] = {1, 2, 3};
+       },
        "/objects/2/transform/matrix"},
-      {"zero scale", [](json& j) { j["objects"][1]["transform"]["scale"] = {2, 0, 1}; }, "/objects/1/transform/scale"},
+      {"zero scale",
+       [](json& j) {
+         j["objects"][1]["transform"]["scale"] = {2, 0, 1};
+       },
+       "/objects/1/transform/scale"},
       {"rotate without degrees", [](json& j) { j["objects"][1]["transform"]["rotate"].erase("degrees"); },
        "/objects/1/transform/rotate"},
       {"duplicate object id", [](json& j) { j["objects"][2]["id"] = "a"; }, "/objects/2/id"},
@@ -242,16 +278,22 @@ TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
        "/sources/1/phantom/generator"},
       {"unknown phantom param", [](json& j) { j["sources"][1]["phantom"]["params"]["radius"] = 3; },
        "/sources/1/phantom/params/radius"},
-      {"bad voxel type", [](json& j) { j["sources"][1]["phantom"]["type"] = "int8"; }, "/sources/1/phantom/type"},
-      {"labels on other grid", [](json& j) { j["sources"][0]["label_phantom"]["dims"] = {8, 8, 8}; },
+      {"bad voxel type", [](json& j) { j["sources"][1]["phantom"]["type"] = "int8"; },
+       "/sources/1/phantom/type"},
+      {"labels on other grid",
+       [](json& j) {
+         j["sources"][0]["label_phantom"]["dims"] = {8, 8, 8};
+       },
        "/sources/0/label_phantom"},
-      {"regions without labels", [](json& j) { j["objects"][1]["regions"] = json::parse(R"([{"label": 1, "transfer": []}])"); },
+      {"regions without labels",
+       [](json& j) { j["objects"][1]["regions"] = json::parse(R"([{"label": 1, "transfer": []}])"); },
        "/objects/1/regions"},
       {"region label negative", [](json& j) { j["objects"][0]["regions"][0]["label"] = -1; },
        "/objects/0/regions/0/label"},
       {"objects not an array", [](json& j) { j["objects"] = json::object(); }, "/objects"},
       {"key with slash", [](json& j) { j["render"]["a/b~c"] = 1; }, "/render/a~1b~0c"},
-      {"early termination 0", [](json& j) { j["render"]["early_termination"] = 0; }, "/render/early_termination"},
+      {"early termination 0", [](json& j) { j["render"]["early_termination"] = 0; },
+       "/render/early_termination"},
       {"shading not bool", [](json& j) { j["objects"][0]["shading"] = 1; }, "/objects/0/shading"},
   };
   for (const Case& c : cases) {

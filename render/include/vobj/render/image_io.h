@@ -25,7 +25,9 @@ struct Rgba8Image {
   int width = 0;
   int height = 0;
   std::vector<std::uint8_t> rgba;
-  const std::uint8_t* at(int x, int y) const { return &rgba[(std::size_t(y) * std::size_t(width) + std::size_t(x)) * 4]; }
+  const std::uint8_t* at(int x, int y) const {
+    return &rgba[(std::size_t(y) * std::size_t(width) + std::size_t(x)) * 4];
+  }
 };
 
 Rgba8Image toRgba8(const Image& premultiplied, const glm::vec4& background);
@@ -39,8 +41,8 @@ Image readNpy(const std::filesystem::path& path);  // '<f4' arrays of shape (H, 
 
 // Differences of two 8-bit images of the same size, over all four channels, in 8-bit units.
 struct ImageDifference {
-  double rmse = 0.0;      // sqrt(mean((a - b)^2)) over all channels of all pixels
-  int maxAbs = 0;         // largest channel difference
+  double rmse = 0.0;  // sqrt(mean((a - b)^2)) over all channels of all pixels
+  int maxAbs = 0;     // largest channel difference
   std::size_t pixelsDiffering = 0;
 };
 // Throws ArgumentError when the sizes differ.

@@ -51,7 +51,8 @@ inline constexpr int sceneFormatVersion = 1;
 // Reads and validates a scene file. Without a resolver, file sources are a SceneError.
 LoadedScene loadScene(const std::filesystem::path& file, const SourceResolver& resolver = {});
 // Same from text; `file` names the document in errors and anchors relative paths.
-LoadedScene parseScene(std::string_view json, const std::filesystem::path& file, const SourceResolver& resolver = {});
+LoadedScene parseScene(std::string_view json, const std::filesystem::path& file,
+                       const SourceResolver& resolver = {});
 
 // Scene -> JSON text (version 1). Every DataSource of the scene (and of its objects) needs a
 // SourceSpec with the same id in `sources`; throws ArgumentError naming the source otherwise.

@@ -28,7 +28,8 @@ dmat4 centeredWorldFromVoxel(glm::ivec3 dims, dvec3 spacing);
 
 // A volume whose voxel (i, j, k) holds f(world position of its centre), clamped and rounded to
 // `type` (Volume::setStoredValue). Slope 1, intercept 0.
-Volume makeVolume(glm::ivec3 dims, dvec3 spacing, VoxelType type, const std::function<double(const dvec3&)>& f);
+Volume makeVolume(glm::ivec3 dims, dvec3 spacing, VoxelType type,
+                  const std::function<double(const dvec3&)>& f);
 // Same, with an explicit worldFromVoxel (f still receives world positions).
 Volume makeVolume(glm::ivec3 dims, const dmat4& worldFromVoxel, VoxelType type,
                   const std::function<double(const dvec3&)>& f);
@@ -58,7 +59,8 @@ inline Volume makeSphere(glm::ivec3 dims, dvec3 spacing, double radiusMm, double
 
 // Sum of a few anisotropic Gaussians of peak `peak` at fixed, off-centre positions (relative to
 // the extent): smooth, non-symmetric, with gradients in every direction. Values in [0, ~peak].
-Volume makeGradientBlob(glm::ivec3 dims, dvec3 spacing, double peak = 200.0, VoxelType type = VoxelType::Float32);
+Volume makeGradientBlob(glm::ivec3 dims, dvec3 spacing, double peak = 200.0,
+                        VoxelType type = VoxelType::Float32);
 
 // ---------------------------------------------------------------------------------------------
 // Medical-looking phantoms. Shapes are defined relative to the volume's extent, so any grid works.
@@ -92,8 +94,8 @@ Volume makeTorsoPet(glm::ivec3 dims = {48, 32, 40}, dvec3 spacing = {8.0, 8.0, 8
 // One phase of a beating left ventricle (HU, int16 by default): myocardium shell 100 HU around a
 // contrast blood pool 300 HU in soft tissue 40 HU; the cavity radius follows
 // r(phase) = r0 * (1 - 0.25 * (1 - cos(2 pi phase / phaseCount)) / 2).
-Volume makeCardiacPhase(int phase, int phaseCount, glm::ivec3 dims = {64, 64, 64}, dvec3 spacing = {1.5, 1.5, 1.5},
-                        VoxelType type = VoxelType::Int16);
+Volume makeCardiacPhase(int phase, int phaseCount, glm::ivec3 dims = {64, 64, 64},
+                        dvec3 spacing = {1.5, 1.5, 1.5}, VoxelType type = VoxelType::Int16);
 
 // ---------------------------------------------------------------------------------------------
 // Named generators, for scene-file `phantom` sources:
@@ -134,8 +136,10 @@ TransferFunction ctTransfer();
 // Camera at distance `distanceMm` from `target` looking along `viewDir` (default +y, i.e. from the
 // patient's front), +z up. Perspective with fov 30 degrees or orthographic with view height
 // heightMm.
-Camera perspectiveCamera(dvec3 target, double distanceMm, dvec3 viewDir = {0, 1, 0}, double fovDegrees = 30.0);
-Camera orthographicCamera(dvec3 target, double heightMm, dvec3 viewDir = {0, 1, 0}, double distanceMm = 1000.0);
+Camera perspectiveCamera(dvec3 target, double distanceMm, dvec3 viewDir = {0, 1, 0},
+                         double fovDegrees = 30.0);
+Camera orthographicCamera(dvec3 target, double heightMm, dvec3 viewDir = {0, 1, 0},
+                          double distanceMm = 1000.0);
 // A perspective camera that frames a sphere of radius radiusMm around target (fov 30 degrees).
 Camera framingCamera(dvec3 target, double radiusMm, dvec3 viewDir = {0, 1, 0});
 
@@ -143,18 +147,22 @@ Camera framingCamera(dvec3 target, double radiusMm, dvec3 viewDir = {0, 1, 0});
 // Scenes. Every builder returns a complete scene (sources, objects, camera, one headlight, black
 // opaque background, settings of `width` x `height`, step 1 mm, opacity unit 1 mm).
 
-std::shared_ptr<DataSource> makeSource(std::string id, Volume volume, std::optional<Volume> labels = std::nullopt);
+std::shared_ptr<DataSource> makeSource(std::string id, Volume volume,
+                                       std::optional<Volume> labels = std::nullopt);
 
 // One ball of `size`^3 voxels (1 mm) in `type`, ramp transfer function, framed by the camera.
-Scene singleObjectScene(VoxelType type = VoxelType::Float32, int size = 64, int width = 128, int height = 128);
+Scene singleObjectScene(VoxelType type = VoxelType::Float32, int size = 64, int width = 128,
+                        int height = 128);
 // Two balls of `size`^3 voxels side by side along x whose boxes overlap by overlapFraction of the
 // box width (0: touching, 1: coincident); each its own source, one red, one blue.
-Scene overlappingPair(double overlapFraction, VoxelType type = VoxelType::Float32, int size = 64, int width = 128,
-                      int height = 128);
+Scene overlappingPair(double overlapFraction, VoxelType type = VoxelType::Float32, int size = 64,
+                      int width = 128, int height = 128);
 // n objects on a few shared sources (ball, blob, ramp-ish) placed on a jittered grid with
 // deterministic rotations, neighbours overlapping; every object its own colour.
-Scene manyObjects(int n, VoxelType type = VoxelType::Float32, int size = 48, int width = 128, int height = 128);
+Scene manyObjects(int n, VoxelType type = VoxelType::Float32, int size = 48, int width = 128,
+                  int height = 128);
 // The torso phantom with labels and per-region transfer functions and materials.
-Scene torsoScene(glm::ivec3 dims = {96, 64, 80}, dvec3 spacing = {4.0, 4.0, 4.0}, int width = 128, int height = 128);
+Scene torsoScene(glm::ivec3 dims = {96, 64, 80}, dvec3 spacing = {4.0, 4.0, 4.0}, int width = 128,
+                 int height = 128);
 
 }  // namespace vobj::render::synth
