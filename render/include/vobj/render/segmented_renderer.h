@@ -28,7 +28,8 @@
 namespace vobj::render {
 
 struct SegmentedOptions {
-  // Bricks of brickSize^3 voxels; 16 measured fastest on this machine (docs/performance.md).
+  // Bricks of brickSize^3 voxels; 16 was fastest or within noise in 5 of 8 views of `vobj bench
+  // layout` on this machine (docs/performance.md, section render).
   int brickSize = 16;
   int leafSize = 4;   // octree leaves of leafSize^3 cells
   int tileSize = 32;  // screen tile edge in pixels
