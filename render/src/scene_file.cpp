@@ -189,6 +189,8 @@ synth::PhantomSpec parsePhantom(const Reader& r, const json& v, const std::strin
     glm::ivec3 dims;
     for (int i = 0; i < 3; ++i)
       dims[i] = int(r.integer((*d)[std::size_t(i)], child(dp, std::size_t(i)), 1, 4096));
+    if (double(dims.x) * dims.y * dims.z > double(1 << 28))
+      r.fail(dp, "phantom of more than 2^28 voxels: generate it as a file instead");
     p.dims = dims;
   }
   if (const json* s = r.opt(v, "spacing")) {

@@ -334,3 +334,30 @@ TEST(Reference, DegenerateInputsAreTypedErrors) {
   s.render.stepMm = 0.0;
   EXPECT_THROW(ReferenceRenderer().render(s), ArgumentError);
 }
+
+TEST(Reference, FarFromTheOriginAndGrazingRaysStayFinite) {
+  // Invariant 6: the same object and camera moved 100 km away render the same image (voxel
+  // coordinates are formed in double before they become float), and rays grazing a box face or
+  // running inside a face plane give finite pixels.
+  Scene s = synth::singleObjectScene(VoxelType::Int16, 32, 32, 32);
+  const Image near = ReferenceRenderer().render(s);
+  const dmat4 m = translation({1e8, -3e7, 5e7});
+  Scene far = s;
+  far.objects[0].worldFromObject = m;
+  far.camera.position = transformPoint(m, s.camera.position);
+  far.camera.target = transformPoint(m, s.camera.target);
+  const Image a = ReferenceRenderer().render(far);
+  for (const auto& p : a.pixels)
+    for (int c = 0; c < 4; ++c) ASSERT_TRUE(std::isfinite(p[c]));
+  EXPECT_LT(maxAbsDiff(near, a), 1e-3);
+  // Orthographic rays along +y whose origins lie exactly in the box faces x = +-16 mm.
+  Scene graze = s;
+  graze.objects[0].transfer = synth::constantTransfer({1, 1, 1}, 0.2f);
+  graze.camera = synth::orthographicCamera(dvec3(0.0), 32.0, {0, 1, 0}, 100.0);
+  graze.render.width = 32;
+  graze.render.height = 32;
+  const Image g = ReferenceRenderer().render(graze);
+  for (const auto& p : g.pixels)
+    for (int c = 0; c < 4; ++c) ASSERT_TRUE(std::isfinite(p[c]));
+  EXPECT_GT(maxAlpha(g), 0.5);
+}

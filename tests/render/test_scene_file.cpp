@@ -278,6 +278,11 @@ TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
        "/sources/1/phantom/generator"},
       {"unknown phantom param", [](json& j) { j["sources"][1]["phantom"]["params"]["radius"] = 3; },
        "/sources/1/phantom/params/radius"},
+      {"huge phantom",
+       [](json& j) {
+         j["sources"][1]["phantom"]["dims"] = {4096, 4096, 4096};
+       },
+       "/sources/1/phantom/dims"},
       {"bad voxel type", [](json& j) { j["sources"][1]["phantom"]["type"] = "int8"; },
        "/sources/1/phantom/type"},
       {"labels on other grid",
