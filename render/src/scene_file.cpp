@@ -412,6 +412,20 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
       q.timeIndex.reset();
       labels = resolve(q, child(sp, "label_path"));
     }
+    if (labels && labels->dims() == volume->dims()) {
+      // Labels are looked up by voxel index: they must sit where the voxels sit (0.01 voxel).
+      const dvec3 sp0 = volume->spacing();
+      const double tol = 0.01 * std::min({sp0.x, sp0.y, sp0.z});
+      const glm::ivec3 n = volume->dims() - 1;
+      for (const dvec3 corner : {dvec3(0.0), dvec3(n.x, 0, 0), dvec3(0, n.y, 0), dvec3(0, 0, n.z)}) {
+        const double d = glm::length(volume->worldPosition(corner) - labels->worldPosition(corner));
+        if (!(d <= tol))
+          r.fail(child(sp, spec.labelPhantom ? "label_phantom" : "label_path"),
+                 "label volume is not on the volume's grid (voxel corner " + std::to_string(int(corner.x)) +
+                     "," + std::to_string(int(corner.y)) + "," + std::to_string(int(corner.z)) + " is " +
+                     std::to_string(d) + " mm away)");
+      }
+    }
     try {
       scene.sources.push_back(std::make_shared<DataSource>(spec.id, volume, labels));
     } catch (const Error& e) {

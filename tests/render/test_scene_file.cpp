@@ -290,6 +290,11 @@ TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
          j["sources"][0]["label_phantom"]["dims"] = {8, 8, 8};
        },
        "/sources/0/label_phantom"},
+      {"labels on a shifted grid",
+       [](json& j) {
+         j["sources"][0]["label_phantom"]["spacing"] = {16, 16, 17};
+       },
+       "/sources/0/label_phantom"},
       {"regions without labels",
        [](json& j) { j["objects"][1]["regions"] = json::parse(R"([{"label": 1, "transfer": []}])"); },
        "/objects/1/regions"},
