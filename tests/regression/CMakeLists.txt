@@ -86,3 +86,12 @@ add_test(NAME Cli.RenderUnwritableOutputFails
 # The harness itself: a different scene against a baseline must fail (and write the diff images).
 vobj_image_test(harness_detects_change overlap_order.json 128 128 1.0 BASELINE ball_shaded)
 set_tests_properties(Image.harness_detects_change PROPERTIES WILL_FAIL TRUE)
+
+# The demo scenes read the vobj-phantoms DICOM / NIfTI files through vobj::io (when prepared).
+if(EXISTS ${PROJECT_SOURCE_DIR}/sample_data/out/phantoms/.complete)
+  foreach(scene ct_torso ct_pet_fusion cardiac_phases organ_ghost)
+    add_test(NAME Cli.RenderDemo.${scene}
+             COMMAND ${CMAKE_COMMAND} "-DCMD=$<TARGET_FILE:vobj>;render;${PROJECT_SOURCE_DIR}/sample_data/scenes/${scene}.json;-o;${VOBJ_CLI_OUT}/${scene}.png;--width;48;--height;32;--renderer;reference"
+                     "-DEXPECT_FILES=${VOBJ_CLI_OUT}/${scene}.png" -P ${VOBJ_CLI_SCRIPT})
+  endforeach()
+endif()
