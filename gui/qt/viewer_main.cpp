@@ -20,7 +20,7 @@ vobj::render::Scene loadSceneFile(const std::string& path) {
 #ifdef VOBJ_HAVE_IO
     return std::make_shared<const vobj::Volume>(vobj::io::loadOne(s.resolved, {s.seriesUid, s.timeIndex}));
 #else
-    throw vobj::IoError("this viewer was built without file readers", {s.resolved.string()});
+    throw vobj::IoError("this viewer was built without file readers", {s.resolved.string(), "", ""});
 #endif
   };
   return vobj::render::loadScene(path, resolver).scene;
@@ -59,9 +59,9 @@ int main(int argc, char** argv) {
       window.view().renderNow();
       if (window.view().image().isNull()) throw vobj::Error("rendering failed");
       if (!window.view().image().save(cli.value(screenshot)))
-        throw vobj::IoError("cannot write image", {cli.value(screenshot).toStdString()});
+        throw vobj::IoError("cannot write image", {cli.value(screenshot).toStdString(), "", ""});
       if (cli.isSet(windowShot) && !window.grab().save(cli.value(windowShot)))
-        throw vobj::IoError("cannot write image", {cli.value(windowShot).toStdString()});
+        throw vobj::IoError("cannot write image", {cli.value(windowShot).toStdString(), "", ""});
       std::printf("vobj-viewer: %s (%s, %.0f ms)\n", cli.value(screenshot).toUtf8().constData(),
                   window.view().rendererName().c_str(), window.view().lastStats().totalMs);
       return 0;

@@ -7,6 +7,9 @@
 namespace vobj {
 
 struct ErrorContext {
+  // A constructor (not an aggregate) so that {path} and {path, tag} name what they give.
+  ErrorContext(std::string p = {}, std::string t = {}, std::string pointer = {})
+      : path(std::move(p)), tag(std::move(t)), jsonPointer(std::move(pointer)) {}
   std::string path;         // file or folder involved, if any
   std::string tag;          // DICOM tag as "(gggg,eeee) Keyword", if any
   std::string jsonPointer;  // RFC 6901 pointer into a scene/JSON file, if any
