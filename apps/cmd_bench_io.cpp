@@ -1,10 +1,14 @@
 // `vobj bench-io [--files N] [--data DIR]`: header scan rate on N generated DICOM files, and load
 // times of the ACRIN CT and PET of ../shared/data. Measured, never asserted (docs/performance.md).
 #ifdef VOBJ_HAVE_IO
+#include <sys/resource.h>
+
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <memory>
+#include <string>
 
 #include "../tests/io/test_dicom_synth.h"
 #include "command.h"
@@ -25,6 +29,22 @@ double seconds(std::chrono::steady_clock::time_point a) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
 }
 
+// User + system CPU seconds of every thread of the process so far. On a shared machine the wall
+// time depends on what else runs; the CPU time of a run does not, and cpu/wall shows the
+// parallelism actually obtained.
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+std::string loadAverage() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  if (!(in >> a >> b >> c)) return "unknown";
+  return a + " " + b + " " + c;
+}
+
 int run(const Opts& o) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / "vobj_bench_scan";
@@ -40,7 +60,7 @@ int run(const Opts& o) {
     vobj::test::writeFile(dir / ("s" + std::to_string(i / 100)) / ("i" + std::to_string(i) + ".dcm"),
                           vobj::test::synthDicomBytes(s));
   }
-  std::printf("threads: %d\n", vobj::defaultThreadCount());
+  std::printf("threads: %d, load average at start: %s\n", vobj::defaultThreadCount(), loadAverage().c_str());
   double best = 1e30;
   std::size_t series = 0;
   for (int r = 0; r < o.repeats; ++r) {
@@ -58,15 +78,26 @@ int run(const Opts& o) {
       std::printf("%s: absent, skipped\n", p.c_str());
       continue;
     }
-    double b = 1e30;
+    double b = 1e30, bCpu = 0.0, bScan = 1e30;
     glm::ivec3 dims{0};
     for (int r = 0; r < o.repeats; ++r) {
+      // Headers only (scan + grouping), the part of a load that precedes any decode.
+      const auto s0 = std::chrono::steady_clock::now();
+      auto scan = vobj::io::scanDicom({p});
+      vobj::io::groupDicom(scan);
+      bScan = std::min(bScan, seconds(s0));
+      const double c0 = cpuSeconds();
       const auto t0 = std::chrono::steady_clock::now();
       const auto v = vobj::io::load(p);
-      b = std::min(b, seconds(t0));
+      const double wall = seconds(t0);
+      if (wall < b) {
+        b = wall;
+        bCpu = cpuSeconds() - c0;
+      }
       dims = v.front().dims();
     }
-    std::printf("load %s (%dx%dx%d): %.3f s best of %d\n", sub, dims.x, dims.y, dims.z, b, o.repeats);
+    std::printf("load %s (%dx%dx%d): %.3f s best of %d (cpu %.3f s, cpu/wall %.2f; of which header scan %.3f s)\n", sub,
+                dims.x, dims.y, dims.z, b, o.repeats, bCpu, bCpu / b, bScan);
   }
   return 0;
 }

@@ -69,6 +69,8 @@ std::optional<int> integer(DcmItem& item, const DcmTagKey& key) {
   if (item.findAndGetSint32(key, v).good()) return int(v);
   Uint16 u = 0;
   if (item.findAndGetUint16(key, u).good()) return int(u);
+  Sint16 ss = 0;
+  if (item.findAndGetSint16(key, ss).good()) return int(ss);
   if (auto d = num(item, key); d && std::isfinite(*d)) return int(*d);
   return std::nullopt;
 }
@@ -197,8 +199,9 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
   out.bitsStored = integer(ds, DCM_BitsStored).value_or(out.bitsAllocated);
   out.highBit = integer(ds, DCM_HighBit).value_or(out.bitsStored - 1);
   out.pixelRepresentation = integer(ds, DCM_PixelRepresentation).value_or(0);
-  if (out.bitsAllocated != 8 && out.bitsAllocated != 16 && out.bitsAllocated != 32)
-    fail(path, DCM_BitsAllocated, "must be 8, 16 or 32, is " + std::to_string(out.bitsAllocated));
+  // 1: packed bits (segmentations, PS3.5 8.1.1), decoded to 0/1 in UInt8 voxels.
+  if (out.bitsAllocated != 1 && out.bitsAllocated != 8 && out.bitsAllocated != 16 && out.bitsAllocated != 32)
+    fail(path, DCM_BitsAllocated, "must be 1, 8, 16 or 32, is " + std::to_string(out.bitsAllocated));
   if (out.bitsStored < 1 || out.bitsStored > out.bitsAllocated)
     fail(path, DCM_BitsStored, "must be in [1, BitsAllocated], is " + std::to_string(out.bitsStored));
   if (out.highBit < out.bitsStored - 1 || out.highBit >= out.bitsAllocated)
@@ -215,7 +218,7 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
   // Cap what a decode may allocate by the bytes actually present: uncompressed data must fit in the
   // file; compressed data is bounded by a generous ratio (run-length and JPEG-LS on flat images).
   const int samplesStored = out.photometric == "YBR_FULL_422" ? 2 : out.samplesPerPixel;  // 4:2:2 shares chroma
-  const double needed = double(out.rows) * out.columns * out.numberOfFrames * samplesStored * (out.bitsAllocated / 8);
+  const double needed = double(out.rows) * out.columns * out.numberOfFrames * samplesStored * (out.bitsAllocated / 8.0);
   const DcmXfer xfer(out.transferSyntaxUid.c_str());
   const bool encapsulated = xfer.isEncapsulated() || xfer.getStreamCompression() != ESC_none;
   const double cap = encapsulated ? std::max(double(out.fileSize) * 4096.0, 64.0 * 1024 * 1024) : double(out.fileSize);
@@ -223,6 +226,15 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
     fail(path, DCM_PixelData,
          "Rows x Columns x NumberOfFrames needs " + std::to_string(std::uint64_t(needed)) + " bytes but the file has " +
              std::to_string(out.fileSize));
+
+  // Padding voxels (outside the reconstructed field of view) keep their value, as every other
+  // converter does; the warning says which value is padding so nobody reads it as tissue. With
+  // implicit VR the dictionary's US-or-SS is read as US: signed images reinterpret it.
+  if (auto pad = integer(ds, DCM_PixelPaddingValue)) {
+    long v = *pad;
+    if (out.pixelRepresentation == 1 && v > 32767) v -= 65536;
+    out.pixelPaddingValue = double(v);
+  }
 
   // PET
   out.pet.units = str(ds, DCM_Units);
@@ -268,7 +280,10 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
       if (DcmItem* g = group(pf, shared, DCM_PlanePositionSequence)) readGeometry(*g, f, path);
       if (DcmItem* g = group(pf, shared, DCM_PlaneOrientationSequence)) readGeometry(*g, f, path);
       if (DcmItem* g = group(pf, shared, DCM_PixelMeasuresSequence)) readGeometry(*g, f, path);
-      if (DcmItem* g = group(pf, shared, DCM_PixelValueTransformationSequence)) readRescale(*g, f);
+      if (DcmItem* g = group(pf, shared, DCM_PixelValueTransformationSequence)) {
+        readRescale(*g, f);
+        if (out.rescaleType.empty()) out.rescaleType = str(*g, DCM_RescaleType);
+      }
       if (DcmItem* g = group(pf, shared, DCM_FrameContentSequence)) {
         if (auto t = integer(*g, DCM_TemporalPositionIndex)) f.temporalPosition = *t;
         if (auto dt = parseDicomDateTime(str(*g, DCM_FrameAcquisitionDateTime))) f.acquisitionTimeS = std::fmod(*dt, 86400.0);
@@ -298,7 +313,11 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
     }
     if (n > 1) {
       if (count(ds, DCM_GridFrameOffsetVector) >= n) {
-        for (int i = 0; i < n; ++i) offsets.push_back(num(ds, DCM_GridFrameOffsetVector, unsigned(i)).value_or(i));
+        // PS3.3 C.8.8.3.2: offsets are relative to ImagePositionPatient when the first is 0, and
+        // z coordinates (the first equal to ImagePositionPatient's) otherwise; measured from the
+        // first offset, both read the same.
+        const double first = num(ds, DCM_GridFrameOffsetVector, 0).value_or(0.0);
+        for (int i = 0; i < n; ++i) offsets.push_back(num(ds, DCM_GridFrameOffsetVector, unsigned(i)).value_or(i) - first);
       } else {
         double step = num(ds, DCM_SpacingBetweenSlices).value_or(base.sliceThickness.value_or(1.0));
         if (!std::isfinite(step) || step == 0.0) step = 1.0;
@@ -316,6 +335,13 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
       }
       out.frames.push_back(f);
     }
+  }
+  if (out.pixelPaddingValue && !out.frames.empty()) {
+    const auto& f0 = out.frames.front();
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "(0028,0120) PixelPaddingValue %g (stored; %g physical): voxels outside the field of view hold it",
+                  *out.pixelPaddingValue, *out.pixelPaddingValue * f0.rescaleSlope + f0.rescaleIntercept);
+    out.warnings.push_back(buf);
   }
   return out;
 }

@@ -65,21 +65,20 @@ bool isJpeg2000(const std::string& uid) {
          uid == "1.2.840.10008.1.2.4.93";
 }
 
-// Stored value of raw bits: shift down to BitsStored, mask, sign-extend.
+// Stored value of raw bits: shift down to BitsStored, mask, sign-extend (branch-free, so the
+// per-voxel loops below vectorise).
 struct BitUnpack {
-  int shift, bits;
-  std::uint32_t mask;
-  bool isSigned;
+  int shift;
+  std::uint32_t mask, sign;
   explicit BitUnpack(const DicomFile& f)
       : shift(f.highBit + 1 - f.bitsStored),
-        bits(f.bitsStored),
         mask(f.bitsStored >= 32 ? 0xFFFFFFFFu : ((1u << f.bitsStored) - 1u)),
-        isSigned(f.pixelRepresentation == 1) {}
-  double operator()(std::uint32_t raw) const {
+        sign(f.pixelRepresentation == 1 ? (1u << (f.bitsStored - 1)) : 0u) {}
+  std::int64_t stored(std::uint32_t raw) const {
     const std::uint32_t v = (raw >> shift) & mask;
-    if (isSigned && (v >> (bits - 1)) & 1u) return double(std::int64_t(v) - (std::int64_t(1) << bits));
-    return double(v);
+    return std::int64_t(v ^ sign) - std::int64_t(sign);
   }
+  double operator()(std::uint32_t raw) const { return double(stored(raw)); }
 };
 
 std::vector<double> decodeWithItk(const DicomFile& f) {
@@ -181,6 +180,21 @@ std::vector<double> decodeFrames(const DicomFile& f) {
   const bool ybr422 = samples == 3 && photometric == "YBR_FULL_422";
   const std::size_t needBytes = ybr422 ? pixels * 2 * bytesPer : pixels * samples * bytesPer;
   const std::size_t have = px->getLength();
+  if (f.bitsAllocated == 1) {
+    // PS3.5 8.1.1: 1-bit pixels are packed eight to a byte, first pixel in the least significant
+    // bit, and frames follow each other without padding (frame k starts at bit k*Rows*Columns).
+    // A big-endian OW value was swapped to host order as 16-bit words by DCMTK, which gives the
+    // little-endian byte stream the rule is stated for.
+    if (samples != 1) fail(f, "1-bit pixel data must have one sample per pixel", "(0028,0002) SamplesPerPixel");
+    const std::size_t need1 = (pixels + 7) / 8;
+    if (have < need1)
+      fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames bits need " + std::to_string(need1));
+    Uint8* p = nullptr;
+    if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 1-bit pixel data");
+    std::vector<double> out(pixels);
+    for (std::size_t i = 0; i < pixels; ++i) out[i] = double((p[i >> 3] >> (i & 7)) & 1u);
+    return out;
+  }
   if (have < needBytes)
     fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames x SamplesPerPixel x BitsAllocated/8 needs " +
                 std::to_string(needBytes));
@@ -262,6 +276,148 @@ std::vector<double> decodeFrames(const DicomFile& f) {
   return out;
 }
 
+namespace {
+
+// Where one decoded frame goes: stored values of an integer type, or physical values as float.
+struct FrameTarget {
+  int frame = 0;
+  VoxelType type = VoxelType::Float32;
+  void* dst = nullptr;  // Rows x Columns elements of `type`
+  double slope = 1.0, intercept = 0.0;
+};
+
+template <class Dst, class Src>
+void putStored(const Src* in, std::size_t n, const BitUnpack& u, Dst* out) {
+  for (std::size_t p = 0; p < n; ++p) out[p] = Dst(u.stored(std::uint32_t(in[p])));
+}
+
+// Raw samples (native byte order) of one frame -> target, masked and sign-extended on the way.
+// `in` may be the target's own memory (same element size): each element is read before written.
+template <class Src>
+void writeRaw(const Src* in, std::size_t n, const BitUnpack& u, const FrameTarget& t) {
+  switch (t.type) {
+    case VoxelType::UInt8: putStored(in, n, u, static_cast<std::uint8_t*>(t.dst)); break;
+    case VoxelType::Int16: putStored(in, n, u, static_cast<std::int16_t*>(t.dst)); break;
+    case VoxelType::UInt16: putStored(in, n, u, static_cast<std::uint16_t*>(t.dst)); break;
+    case VoxelType::Float32: {
+      // In double, then rounded once: the same float whichever path decoded the frame.
+      float* o = static_cast<float*>(t.dst);
+      for (std::size_t p = 0; p < n; ++p) o[p] = float(double(u.stored(std::uint32_t(in[p]))) * t.slope + t.intercept);
+      break;
+    }
+  }
+}
+
+// Stored values already unpacked (decodeFrames) -> target. Rounded, not truncated: colour
+// luminance is fractional, and truncation would darken every voxel by up to one step.
+void writeStored(const double* in, std::size_t n, const FrameTarget& t) {
+  auto put = [&](auto* o) {
+    using T = std::remove_pointer_t<decltype(o)>;
+    for (std::size_t p = 0; p < n; ++p) o[p] = T(std::nearbyint(in[p]));
+  };
+  switch (t.type) {
+    case VoxelType::UInt8: put(static_cast<std::uint8_t*>(t.dst)); break;
+    case VoxelType::Int16: put(static_cast<std::int16_t*>(t.dst)); break;
+    case VoxelType::UInt16: put(static_cast<std::uint16_t*>(t.dst)); break;
+    case VoxelType::Float32:
+      for (std::size_t p = 0; p < n; ++p) static_cast<float*>(t.dst)[p] = float(in[p] * t.slope + t.intercept);
+      break;
+  }
+}
+
+void decodeViaFrames(const DicomFile& f, const std::vector<FrameTarget>& targets) {
+  const std::vector<double> values = decodeFrames(f);
+  const std::size_t n = std::size_t(f.rows) * std::size_t(f.columns);
+  for (const auto& t : targets) writeStored(values.data() + n * std::size_t(t.frame), n, t);
+}
+
+// Greyscale 8/16/32-bit frames of one file straight into their targets: one file read, no
+// intermediate volume-sized buffers. Compressed frames are decoded one by one with
+// DcmPixelData::getUncompressedFrame (DCMTK's codec list is guarded by a read lock and the RLE,
+// JPEG and JPEG-LS decoders keep their state per call, so files decode concurrently). Returns false
+// when DCMTK's frame decoder declines, so the caller can take the whole-dataset path, which gives the
+// typed error when that fails too.
+bool decodeGreyDirect(const DicomFile& f, std::vector<FrameTarget> targets) {
+  const std::size_t n = std::size_t(f.rows) * std::size_t(f.columns);
+  const std::size_t bytesPer = std::size_t(f.bitsAllocated / 8);
+  const std::size_t frameBytes = n * bytesPer;
+  DcmFileFormat ff;
+  const OFCondition st = ff.loadFile(f.path.c_str());
+  if (st.bad()) fail(f, std::string("cannot read pixel data: ") + st.text() + " (truncated file or a length past its end)", "");
+  DcmDataset* ds = ff.getDataset();
+  DcmElement* px = nullptr;
+  if (ds->findAndGetElement(DCM_PixelData, px).bad() || !px) fail(f, "missing: no pixel data in the file");
+  const DcmXfer xfer(ds->getOriginalXfer());
+  const BitUnpack unpack(f);
+  std::sort(targets.begin(), targets.end(), [](const FrameTarget& a, const FrameTarget& b) { return a.frame < b.frame; });
+
+  auto write = [&](const void* raw, const FrameTarget& t) {
+    if (bytesPer == 1) writeRaw(static_cast<const std::uint8_t*>(raw), n, unpack, t);
+    else if (bytesPer == 2) writeRaw(static_cast<const std::uint16_t*>(raw), n, unpack, t);
+    else writeRaw(static_cast<const std::uint32_t*>(raw), n, unpack, t);
+  };
+
+  if (xfer.isEncapsulated()) {
+    auto* pixData = dynamic_cast<DcmPixelData*>(px);
+    if (!pixData) return false;
+    // One frame of scratch per thread, reused across files (large allocations cost page faults).
+    thread_local std::vector<std::uint64_t> scratch;
+    const std::size_t bufBytes = (frameBytes + 1) / 2 * 2;  // DCMTK wants an even buffer size
+    Uint32 startFragment = 0;
+    int next = 0;  // frame whose first fragment startFragment names
+    for (const auto& t : targets) {
+      if (t.frame != next) startFragment = 0;  // skipped frames: let DCMTK find the fragment
+      // Decode in place when the target has the raw element size and room for DCMTK's padding.
+      const bool inPlace = t.type != VoxelType::Float32 && voxelSize(t.type) == bytesPer && bufBytes == frameBytes;
+      void* buf = t.dst;
+      if (!inPlace) {
+        if (scratch.size() * 8 < bufBytes) scratch.resize(bufBytes / 8 + 1);
+        buf = scratch.data();
+      }
+      OFString colorModel;
+      const OFCondition c = pixData->getUncompressedFrame(ds, Uint32(t.frame), startFragment, buf, Uint32(bufBytes), colorModel);
+      if (c.bad()) return false;
+      write(buf, t);
+      next = t.frame + 1;
+    }
+    return true;
+  }
+
+  const std::size_t frames = std::size_t(f.numberOfFrames);
+  const std::size_t have = px->getLength();
+  if (have < frameBytes * frames)
+    fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames x SamplesPerPixel x BitsAllocated/8 needs " +
+                std::to_string(frameBytes * frames));
+  if (bytesPer == 1) {
+    Uint8* p = nullptr;
+    if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 8-bit pixel data");
+    for (const auto& t : targets) write(p + n * std::size_t(t.frame), t);
+  } else if (bytesPer == 2) {
+    Uint16* p = nullptr;
+    if (px->getUint16Array(p).bad() || !p) fail(f, "cannot access 16-bit pixel data");
+    for (const auto& t : targets) write(p + n * std::size_t(t.frame), t);
+  } else {
+    if (xfer.getByteOrder() == EBO_BigEndian) return false;  // word order handled by decodeFrames
+    Uint8* p = nullptr;
+    if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 32-bit pixel data");
+    std::vector<std::uint32_t> words(n);
+    for (const auto& t : targets) {
+      std::memcpy(words.data(), p + 4 * n * std::size_t(t.frame), 4 * n);
+      write(words.data(), t);
+    }
+  }
+  return true;
+}
+
+void decodeInto(const DicomFile& f, const std::vector<FrameTarget>& targets) {
+  detail::registerCodecs();
+  const bool direct = f.samplesPerPixel == 1 && f.bitsAllocated >= 8 && !isJpeg2000(f.transferSyntaxUid);
+  if (direct && decodeGreyDirect(f, targets)) return;
+  decodeViaFrames(f, targets);
+}
+
+}  // namespace
+
 Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads) {
   if (plan.slices.empty()) throw DicomError("volume has no slices", ErrorContext{plan.metadata.sourcePath, "", ""});
   const DicomFile& first = scan.files[std::size_t(plan.slices.front().file)];
@@ -294,41 +450,34 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
 
   const std::size_t framePixels = std::size_t(plan.dims.x) * std::size_t(plan.dims.y);
   const int nSrc = int(plan.slices.size());
-  // Source slices per file, so a multi-frame file is decoded once.
-  std::map<int, std::vector<int>> byFile;
-  for (int k = 0; k < nSrc; ++k) byFile[plan.slices[std::size_t(k)].file].push_back(k);
-  std::vector<std::pair<int, std::vector<int>>> jobs(byFile.begin(), byFile.end());
-
   std::vector<float> src;  // physical values of the source slices when resampling
   if (resample) src.resize(framePixels * std::size_t(nSrc));
+  std::byte* out = vol.rawBytes().data();
+  // Source slices per file, so a multi-frame file is read once; each frame lands in its slice.
+  std::map<int, std::vector<FrameTarget>> byFile;
+  for (int k = 0; k < nSrc; ++k) {
+    const DicomSliceRef& s = plan.slices[std::size_t(k)];
+    FrameTarget t;
+    t.frame = s.frame;
+    t.slope = s.slope;
+    t.intercept = s.intercept;
+    if (resample) {
+      t.type = VoxelType::Float32;
+      t.dst = src.data() + framePixels * std::size_t(k);
+    } else {
+      t.type = type;
+      t.dst = out + framePixels * std::size_t(k) * voxelSize(type);
+    }
+    byFile[s.file].push_back(t);
+  }
+  std::vector<std::pair<int, std::vector<FrameTarget>>> jobs(byFile.begin(), byFile.end());
   parallelFor(
       0, std::int64_t(jobs.size()),
       [&](std::int64_t j) {
         const DicomFile& f = scan.files[std::size_t(jobs[std::size_t(j)].first)];
         if (f.rows != plan.dims.y || f.columns != plan.dims.x)
           fail(f, "Rows/Columns differ from the rest of the volume", "(0028,0010) Rows");
-        const std::vector<double> values = decodeFrames(f);
-        for (int k : jobs[std::size_t(j)].second) {
-          const DicomSliceRef& s = plan.slices[std::size_t(k)];
-          const double* in = values.data() + framePixels * std::size_t(s.frame);
-          if (resample) {
-            float* o = src.data() + framePixels * std::size_t(k);
-            for (std::size_t p = 0; p < framePixels; ++p) o[p] = float(in[p] * s.slope + s.intercept);
-          } else if (type == VoxelType::Float32) {
-            float* o = vol.voxels<float>().data() + framePixels * std::size_t(k);
-            for (std::size_t p = 0; p < framePixels; ++p) o[p] = float(in[p] * s.slope + s.intercept);
-          } else {
-            // Stored values already fit the type chosen from BitsStored/PixelRepresentation.
-            const std::size_t base = framePixels * std::size_t(k);
-            auto put = [&](auto* o) {
-              using T = std::remove_pointer_t<decltype(o)>;
-              for (std::size_t p = 0; p < framePixels; ++p) o[base + p] = T(in[p]);
-            };
-            if (type == VoxelType::Int16) put(vol.voxels<std::int16_t>().data());
-            else if (type == VoxelType::UInt16) put(vol.voxels<std::uint16_t>().data());
-            else put(vol.voxels<std::uint8_t>().data());
-          }
-        }
+        decodeInto(f, jobs[std::size_t(j)].second);
       },
       threads);
   if (resample) {

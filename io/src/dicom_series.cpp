@@ -56,8 +56,11 @@ void addUnique(std::vector<std::string>& v, const std::string& s) {
   if (std::find(v.begin(), v.end(), s) == v.end()) v.push_back(s);
 }
 
+// RescaleType "US" means unspecified (PS3.3 C.11.1.1.2), not a unit: such values are unlabelled,
+// and a CT so labelled is not in Hounsfield units. A CT without RescaleType is HU (CT Image IOD).
 std::string valueUnitOf(const DicomFile& f) {
   if (f.modality == "PT") return f.pet.units;
+  if (f.rescaleType == "US") return "";
   if (!f.rescaleType.empty()) return f.rescaleType;
   if (f.modality == "CT") return "HU";
   return "";

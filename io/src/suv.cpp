@@ -69,17 +69,42 @@ SuvResult computeSuv(const DicomPetInfo& pet, const std::string& earliestAcquisi
     return r;
   };
   if (pet.units != "BQML") return fail("(0054,1001) Units is '" + pet.units + "', not BQML");
-  if (pet.decayCorrection != "START")
-    return fail("(0054,1102) DecayCorrection is '" + pet.decayCorrection + "', not START");
+  // START: activity decay-corrected to the scan start, so the dose is decayed to it too. ADMIN:
+  // corrected to the injection, so the full injected dose applies. NONE: each slice holds the
+  // activity at its own acquisition time, which one factor per volume cannot express.
+  const bool admin = pet.decayCorrection == "ADMIN";
+  if (pet.decayCorrection == "NONE")
+    return fail("(0054,1102) DecayCorrection is NONE: values are not decay corrected, and SUV would need a "
+                "per-slice decay factor");
+  if (pet.decayCorrection != "START" && !admin)
+    return fail("(0054,1102) DecayCorrection is '" + pet.decayCorrection + "', not START or ADMIN");
   if (!pet.correctedImage.empty() &&
       (pet.correctedImage.find("ATTN") == std::string::npos || pet.correctedImage.find("DECY") == std::string::npos))
     return fail("(0028,0051) CorrectedImage '" + pet.correctedImage + "' lacks ATTN or DECY");
   if (!pet.patientWeightKg || !(*pet.patientWeightKg > 0.0) || !std::isfinite(*pet.patientWeightKg))
     return fail("(0010,1030) PatientWeight missing or not positive");
+  // PatientWeight is in kg (PS3.3 C.7.2.2). Above kMaxWeightKg it was almost certainly written in
+  // grams or pounds by mistake; guessing which would give an SUV off by 1000 or 2.2, so none is given.
+  constexpr double kMaxWeightKg = 650.0;  // above the heaviest humans recorded
+  if (*pet.patientWeightKg > kMaxWeightKg)
+    return fail("(0010,1030) PatientWeight " + std::to_string(*pet.patientWeightKg) +
+                " kg is not plausible (grams or pounds instead of kg?)");
   if (!pet.totalDoseBq || !(*pet.totalDoseBq > 0.0) || !std::isfinite(*pet.totalDoseBq))
     return fail("(0018,1074) RadionuclideTotalDose missing or not positive");
+  // RadionuclideTotalDose is in Bq. Below 1 MBq it was written in MBq or mCi (clinical doses are
+  // 10^7 to 10^9 Bq, preclinical ones above 10^6).
+  constexpr double kMinDoseBq = 1e6;
+  if (*pet.totalDoseBq < kMinDoseBq)
+    return fail("(0018,1074) RadionuclideTotalDose " + std::to_string(*pet.totalDoseBq) +
+                " Bq is not plausible (MBq or mCi instead of Bq?)");
   if (!pet.halfLifeS || !(*pet.halfLifeS > 0.0) || !std::isfinite(*pet.halfLifeS))
     return fail("(0018,1075) RadionuclideHalfLife missing or not positive");
+
+  if (admin) {  // values already refer to the injection time: no decay, no scan time needed
+    r.factor = *pet.patientWeightKg * 1000.0 / *pet.totalDoseBq;
+    r.scanTimeSource = "none (DecayCorrection ADMIN)";
+    return r;
+  }
 
   // Scan start: SeriesDate/Time, unless later than the earliest acquisition (some scanners reset
   // SeriesTime on reconstruction); then the earliest acquisition.

@@ -21,12 +21,19 @@ struct Row {
   Outcome outcome;
   glm::ivec3 dims;      // when it loads
   const char* why;      // what the file is, and why that outcome
+  // Sum over every voxel of what pydicom 2.3.1 decodes, or -1 where pydicom cannot decode the file
+  // here (no JPEG / JPEG-LS / JPEG 2000 handler installed; those files are checked by the
+  // encoding pairs below). Grey: sum of ds.pixel_array (stored values). Colour: Rec. 601 luminance
+  // 0.299 R + 0.587 G + 0.114 B of pixel_array, or its Y channel for YBR images. Computed by
+  //   python3 -c "import pydicom, numpy as np; a = pydicom.dcmread(f).pixel_array.astype(np.float64);
+  //               print(a.sum())"   (colour: the weighted channel sum)
+  double pydicomSum = -1;
 };
 
 const Row kRows[] = {
     {"693_J2KI.dcm", Outcome::Loads, {512, 512, 1}, "image"},
-    {"CT_small.dcm", Outcome::Loads, {128, 128, 1}, "image"},
-    {"ExplVR_BigEnd.dcm", Outcome::Loads, {80, 60, 1}, "image"},
+    {"CT_small.dcm", Outcome::Loads, {128, 128, 1}, "image", 14826310},
+    {"ExplVR_BigEnd.dcm", Outcome::Loads, {80, 60, 1}, "colour (RGB, PlanarConfiguration 1), converted to luminance", 1067691.4},
     {"ExplVR_BigEndNoMeta.dcm", Outcome::TypedError, {0, 0, 0}, "RT Ion plan without meta header: not an image"},
     {"ExplVR_LitEndNoMeta.dcm", Outcome::TypedError, {0, 0, 0}, "RT Ion plan without meta header: not an image"},
     {"GDCMJ2K_TextGBR.dcm", Outcome::Loads, {400, 400, 1}, "image"},
@@ -35,14 +42,14 @@ const Row kRows[] = {
     {"JPEG2000-embedded-sequence-delimiter.dcm", Outcome::TypedError, {0, 0, 0}, "known limitation: GDCM rejects the sequence delimiter inside the fragment"},
     {"JPEG2000.dcm", Outcome::Loads, {256, 1024, 1}, "image"},
     {"JPGExtended.dcm", Outcome::Loads, {256, 1024, 1}, "image"},
-    {"MR_small.dcm", Outcome::Loads, {64, 64, 1}, "image"},
-    {"MR_small_RLE.dcm", Outcome::Loads, {64, 64, 1}, "image"},
-    {"MR_small_bigendian.dcm", Outcome::Loads, {64, 64, 1}, "image"},
-    {"MR_small_expb.dcm", Outcome::Loads, {64, 64, 1}, "image"},
-    {"MR_small_implicit.dcm", Outcome::Loads, {64, 64, 1}, "image"},
+    {"MR_small.dcm", Outcome::Loads, {64, 64, 1}, "image", 2125338},
+    {"MR_small_RLE.dcm", Outcome::Loads, {64, 64, 1}, "image", 2125338},
+    {"MR_small_bigendian.dcm", Outcome::Loads, {64, 64, 1}, "image", 2125338},
+    {"MR_small_expb.dcm", Outcome::Loads, {64, 64, 1}, "image", 2125338},
+    {"MR_small_implicit.dcm", Outcome::Loads, {64, 64, 1}, "image", 2125338},
     {"MR_small_jp2klossless.dcm", Outcome::Loads, {64, 64, 1}, "image"},
     {"MR_small_jpeg_ls_lossless.dcm", Outcome::Loads, {64, 64, 1}, "image"},
-    {"MR_small_padded.dcm", Outcome::Loads, {64, 64, 1}, "image"},
+    {"MR_small_padded.dcm", Outcome::Loads, {64, 64, 1}, "image", 2125338},
     {"MR_truncated.dcm", Outcome::TypedError, {0, 0, 0}, "broken on purpose: Pixel Data cut short"},
     {"SC_jpeg_no_color_transform.dcm", Outcome::Loads, {256, 256, 1}, "colour, converted to luminance"},
     {"SC_jpeg_no_color_transform_2.dcm", Outcome::Loads, {256, 256, 1}, "colour, converted to luminance"},
@@ -55,25 +62,25 @@ const Row kRows[] = {
     {"SC_rgb_gdcm_KY.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
     {"SC_rgb_jpeg.dcm", Outcome::TypedError, {0, 0, 0}, "broken: an element length runs past the end of the file"},
     {"SC_rgb_jpeg_app14_dcmd.dcm", Outcome::Loads, {256, 256, 1}, "colour, converted to luminance"},
-    {"SC_rgb_jpeg_dcmd.dcm", Outcome::Loads, {256, 256, 1}, "colour, converted to luminance"},
+    {"SC_rgb_jpeg_dcmd.dcm", Outcome::Loads, {256, 256, 1}, "colour, converted to luminance", 15989121.7},
     {"SC_rgb_jpeg_dcmtk.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
     {"SC_rgb_jpeg_gdcm.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
     {"SC_rgb_jpeg_lossy_gdcm.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
-    {"SC_rgb_rle.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
-    {"SC_rgb_rle_16bit.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
-    {"SC_rgb_rle_16bit_2frame.dcm", Outcome::Loads, {100, 100, 2}, "colour, converted to luminance"},
-    {"SC_rgb_rle_2frame.dcm", Outcome::Loads, {100, 100, 2}, "colour, converted to luminance"},
-    {"SC_rgb_rle_32bit.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
-    {"SC_rgb_rle_32bit_2frame.dcm", Outcome::Loads, {100, 100, 2}, "colour, converted to luminance"},
-    {"SC_rgb_small_odd.dcm", Outcome::Loads, {3, 3, 1}, "colour, converted to luminance"},
+    {"SC_rgb_rle.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance", 1277000.0},
+    {"SC_rgb_rle_16bit.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance", 328189000.0},
+    {"SC_rgb_rle_16bit_2frame.dcm", Outcome::Loads, {100, 100, 2}, "colour, converted to luminance", 655350000.0},
+    {"SC_rgb_rle_2frame.dcm", Outcome::Loads, {100, 100, 2}, "colour, converted to luminance", 2550000.0},
+    {"SC_rgb_rle_32bit.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance", 21508522493000.0},
+    {"SC_rgb_rle_32bit_2frame.dcm", Outcome::Loads, {100, 100, 2}, "colour, converted to luminance", 42949672950000.0},
+    {"SC_rgb_small_odd.dcm", Outcome::Loads, {3, 3, 1}, "colour, converted to luminance", 1158.9},
     {"SC_rgb_small_odd_jpeg.dcm", Outcome::Loads, {3, 3, 1}, "colour, converted to luminance"},
-    {"SC_ybr_full_422_uncompressed.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance"},
+    {"SC_ybr_full_422_uncompressed.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance", 1276900.0},
     {"UN_sequence.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file, no Pixel Data"},
     {"badVR.dcm", Outcome::Loads, {10, 10, 1}, "image"},
     {"empty_charset_LEI.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file"},
-    {"image_dfl.dcm", Outcome::Loads, {512, 512, 1}, "image"},
-    {"liver_1frame.dcm", Outcome::TypedError, {0, 0, 0}, "1-bit segmentation (BitsAllocated 1) is not a supported scalar volume"},
-    {"liver_expb_1frame.dcm", Outcome::TypedError, {0, 0, 0}, "1-bit segmentation (BitsAllocated 1) is not a supported scalar volume"},
+    {"image_dfl.dcm", Outcome::Loads, {512, 512, 1}, "image", 33322688},
+    {"liver_1frame.dcm", Outcome::Loads, {512, 512, 1}, "1-bit segmentation (BitsAllocated 1), unpacked LSB first to 0/1", 36233},
+    {"liver_expb_1frame.dcm", Outcome::Loads, {512, 512, 1}, "1-bit segmentation, big endian (OB: bytes as stored)", 36233},
     {"meta_missing_tsyntax.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file"},
     {"nested_priv_SQ.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file"},
     {"no_meta.dcm", Outcome::TypedError, {0, 0, 0}, "dataset without preamble starting with a group 0010 element: not recognised"},
@@ -81,12 +88,12 @@ const Row kRows[] = {
     {"priv_SQ.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file"},
     {"reportsi.dcm", Outcome::TypedError, {0, 0, 0}, "structured report"},
     {"reportsi_with_empty_number_tags.dcm", Outcome::TypedError, {0, 0, 0}, "structured report"},
-    {"rtdose.dcm", Outcome::Loads, {10, 10, 15}, "image"},
-    {"rtdose_1frame.dcm", Outcome::Loads, {10, 10, 1}, "image"},
-    {"rtdose_expb.dcm", Outcome::Loads, {10, 10, 15}, "image"},
-    {"rtdose_expb_1frame.dcm", Outcome::Loads, {10, 10, 1}, "image"},
-    {"rtdose_rle.dcm", Outcome::Loads, {10, 10, 15}, "image"},
-    {"rtdose_rle_1frame.dcm", Outcome::Loads, {10, 10, 1}, "image"},
+    {"rtdose.dcm", Outcome::Loads, {10, 10, 15}, "image", 1519910000},
+    {"rtdose_1frame.dcm", Outcome::Loads, {10, 10, 1}, "image", 101378000},
+    {"rtdose_expb.dcm", Outcome::Loads, {10, 10, 15}, "image", 1519910000},
+    {"rtdose_expb_1frame.dcm", Outcome::Loads, {10, 10, 1}, "image", 101378000},
+    {"rtdose_rle.dcm", Outcome::Loads, {10, 10, 15}, "image", 1519910000},
+    {"rtdose_rle_1frame.dcm", Outcome::Loads, {10, 10, 1}, "image", 101378000},
     {"rtplan.dcm", Outcome::TypedError, {0, 0, 0}, "RT plan"},
     {"rtplan_truncated.dcm", Outcome::TypedError, {0, 0, 0}, "broken on purpose: truncated RT plan"},
     {"rtstruct.dcm", Outcome::TypedError, {0, 0, 0}, "RT structure set"},
@@ -115,6 +122,19 @@ TEST_P(PydicomFile, GivesExpectedOutcome) {
       const auto [lo, hi] = vol.valueRange();
       EXPECT_TRUE(std::isfinite(lo) && std::isfinite(hi));
     }
+    if (row.pydicomSum >= 0) {
+      double sum = 0.0, n = 0.0;
+      for (const auto& vol : v)
+        for (std::size_t i = 0; i < std::size_t(vol.voxelCount()); ++i) {
+          sum += vol.storedValue(i);
+          n += 1.0;
+        }
+      // Grey stored values are integers: equal sums. Colour luminance is rounded per voxel to the
+      // stored integer type (0.5 at most each), and 32-bit samples keep float's 24 bits (1e-6).
+      const bool colour = std::string(row.why).find("colour") != std::string::npos;
+      const double tol = colour ? 0.5 * n + 1e-6 * row.pydicomSum : 0.0;
+      EXPECT_NEAR(sum, row.pydicomSum, tol) << "sum of stored values vs pydicom";
+    }
   } else {
     try {
       io::load(path);
@@ -130,6 +150,29 @@ std::string rowName(const ::testing::TestParamInfo<Row>& info) {
   for (auto& c : n)
     if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
   return n;
+}
+
+// 1-bit packing order: the set voxels are where pydicom puts them, not only as many. Computed by
+//   a = pydicom.dcmread(f).pixel_array; np.count_nonzero(a), np.flatnonzero(a).sum()
+TEST(PydicomOneBit, SetVoxelsMatchPydicom) {
+  for (const char* name : {"liver_1frame.dcm", "liver_expb_1frame.dcm"}) {
+    SCOPED_TRACE(name);
+    const auto path = pydicomDir() / name;
+    VOBJ_REQUIRE_DIR(path);
+    const Volume v = io::loadOne(path);
+    ASSERT_EQ(v.type(), VoxelType::UInt8);
+    const auto vox = v.voxels<std::uint8_t>();
+    std::int64_t count = 0, indexSum = 0;
+    for (std::size_t i = 0; i < vox.size(); ++i) {
+      ASSERT_LE(vox[i], 1);
+      if (vox[i]) {
+        ++count;
+        indexSum += std::int64_t(i);
+      }
+    }
+    EXPECT_EQ(count, 36233);
+    EXPECT_EQ(indexSum, 4439751323);
+  }
 }
 
 // The same image in several encodings decodes to the same values.

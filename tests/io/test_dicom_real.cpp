@@ -122,7 +122,10 @@ TEST(DicomAcrin, CtGives135SlicesOf512WithHeaderGeometry) {
   EXPECT_EQ(ct.type(), VoxelType::Int16);
   EXPECT_EQ(ct.metadata.modality, "CT");
   EXPECT_EQ(ct.metadata.valueUnit, "HU");
-  EXPECT_TRUE(ct.metadata.warnings.empty()) << ct.metadata.warnings.front();
+  // The only caveat: the padding outside the reconstruction circle (PixelPaddingValue -2000, SS).
+  ASSERT_EQ(ct.metadata.warnings.size(), 1u) << ct.metadata.warnings.back();
+  EXPECT_EQ(ct.metadata.warnings.front(),
+            "(0028,0120) PixelPaddingValue -2000 (stored; -2000 physical): voxels outside the field of view hold it");
   // Air outside the body and bone inside: a real CT, decoded, in HU.
   const auto [lo, hi] = ct.valueRange();
   EXPECT_LE(lo, -1000.0);

@@ -28,6 +28,8 @@ struct SynthSlice {
   std::vector<std::uint16_t> pixels;  // rows*columns*frames words (16-bit only); zeros when empty
   std::optional<std::uint32_t> pixelLengthOverride;  // a Pixel Data length that lies
   std::optional<std::size_t> pixelWords;             // words actually written (default: all)
+  // More elements: (group << 16 | element) -> {VR, value as written}. Replaces a default one.
+  std::map<std::uint32_t, std::pair<std::string, std::string>> extra;
 };
 
 namespace synth {
@@ -92,6 +94,7 @@ inline std::string synthDicomBytes(const SynthSlice& d) {
   set(0x0028, 0x0103, "US", us(std::uint16_t(d.pixelRepresentation)));
   set(0x0028, 0x1052, "DS", d.intercept);
   set(0x0028, 0x1053, "DS", d.slope);
+  for (const auto& [key, v] : d.extra) ds[key] = {v.first.c_str(), v.second};
   for (const auto& [key, v] : ds) element(out, std::uint16_t(key >> 16), std::uint16_t(key & 0xFFFF), v.first, v.second);
   std::vector<std::uint16_t> px = d.pixels;
   px.resize(d.pixelWords.value_or(std::size_t(d.rows) * std::size_t(d.columns) * std::size_t(std::max(1, d.frames))));

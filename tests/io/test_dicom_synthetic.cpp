@@ -344,8 +344,27 @@ TEST(DicomSuv, QibaRulesAndMidnightCrossing) {
   EXPECT_FALSE(r.factor);
   EXPECT_NE(r.reason.find("(0010,1030)"), std::string::npos);
   pet.patientWeightKg = 70.0;
+  // ADMIN: already decay corrected to the injection, so the undecayed dose, and no time needed.
   pet.decayCorrection = "ADMIN";
-  EXPECT_FALSE(io::computeSuv(pet, "", "").factor);
+  r = io::computeSuv(pet, "", "");
+  ASSERT_TRUE(r.factor) << r.reason;
+  EXPECT_DOUBLE_EQ(*r.factor, 70000.0 / 370e6);
+  // NONE: one factor per volume cannot undo per-slice decay.
+  pet.decayCorrection = "NONE";
+  r = io::computeSuv(pet, "20240101", "001000");
+  EXPECT_FALSE(r.factor);
+  EXPECT_NE(r.reason.find("(0054,1102)"), std::string::npos);
+  // Weight in grams, dose in MBq: implausible units give no factor rather than one off by 1000.
+  pet.decayCorrection = "START";
+  pet.patientWeightKg = 70000.0;
+  r = io::computeSuv(pet, "20240101", "001000");
+  EXPECT_FALSE(r.factor);
+  EXPECT_NE(r.reason.find("(0010,1030)"), std::string::npos);
+  pet.patientWeightKg = 70.0;
+  pet.totalDoseBq = 370.0;
+  r = io::computeSuv(pet, "20240101", "001000");
+  EXPECT_FALSE(r.factor);
+  EXPECT_NE(r.reason.find("(0018,1074)"), std::string::npos);
 }
 
 TEST(DicomTime, ParsesTmDaDt) {

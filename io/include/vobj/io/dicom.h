@@ -54,6 +54,7 @@ struct DicomFile {
   int bitsAllocated = 0, bitsStored = 0, highBit = 0, pixelRepresentation = 0;
   bool enhanced = false;         // per-frame functional groups were read
   std::optional<int> cardiacNumberOfImages;
+  std::optional<double> pixelPaddingValue;  // (0028,0120), stored units, signed per PixelRepresentation
   std::optional<double> echoTime;
   DicomPetInfo pet;
   std::vector<DicomFrame> frames;

@@ -23,10 +23,12 @@ struct SuvResult {
 };
 
 // SUVbw = activity concentration * weight[g] / (dose[Bq] * 2^(-decay / halfLife)).
-// Requires Units BQML, DecayCorrection START, a positive patient weight, dose and half-life, an
-// injection time. Scan time is SeriesDate/Time unless it is later than the earliest acquisition of
-// the series (`earliestAcquisition`, as DicomPetInfo with acquisitionDate/Time), then that. When the
-// injection has no date, an injection later than the scan is taken as the day before (midnight).
+// Requires Units BQML, DecayCorrection START (or ADMIN: already corrected to the injection, the
+// dose is not decayed; NONE gives no factor), a plausible patient weight in kg (<= 650) and dose
+// in Bq (>= 1 MBq), a positive half-life, and for START an injection time. Scan time is SeriesDate/Time
+// unless it is later than the earliest acquisition of the series (`earliestAcquisition`, as DicomPetInfo with
+// acquisitionDate/Time), then that. When the injection has no date, an injection later than the scan is taken
+// as the day before (midnight).
 SuvResult computeSuv(const DicomPetInfo& pet, const std::string& earliestAcquisitionDate,
                      const std::string& earliestAcquisitionTime);
 
