@@ -1,5 +1,9 @@
 // Every file of pydicom's test set (gathered by sample_data/gather): image files decode, the others
 // (broken on purpose, or not images) give a typed error naming the file. One row per file.
+// Every file pydicom 2.3.1 decodes here (`pydicom.dcmread(f).pixel_array`, 26 files) decodes with
+// us to the same values (pydicomSum). We decode 23 more that pydicom cannot without its optional
+// JPEG / JPEG-LS / JPEG 2000 plugins. Typed errors where a decodable image might be expected:
+// JPEG2000-embedded-sequence-delimiter.dcm (GDCM rejects it; pydicom has no handler here either).
 #include <gtest/gtest.h>
 
 #include <cctype>

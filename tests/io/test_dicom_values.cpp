@@ -155,3 +155,36 @@ TEST(DicomValues, WindowDoesNotChangeValues) {
   const Volume v = io::loadOne(dir / "w.dcm");
   EXPECT_DOUBLE_EQ(v.value(1, 1, 0), 500.0);
 }
+
+// PlanarConfiguration 0 (R G B R G B ...) and 1 (all R, all G, all B) of one RGB image give the
+// same luminance, 0.299 R + 0.587 G + 0.114 B rounded to the stored 8 bits.
+TEST(DicomValues, PlanarConfigurationOfColourImages) {
+  const auto dir = freshDir("planar");
+  const std::uint8_t rgb[4][3] = {{255, 0, 0}, {0, 255, 0}, {0, 0, 255}, {100, 100, 100}};
+  const double expected[4] = {76, 150, 29, 100};  // 76.245, 149.685, 29.07, 100
+  for (int planar : {0, 1}) {
+    SCOPED_TRACE(planar);
+    std::uint8_t bytes[12];
+    for (int p = 0; p < 4; ++p)
+      for (int c = 0; c < 3; ++c) bytes[planar ? c * 4 + p : p * 3 + c] = rgb[p][c];
+    SynthSlice s;
+    s.rows = 2;
+    s.columns = 2;
+    s.bitsAllocated = 8;
+    s.bitsStored = 8;
+    s.highBit = 7;
+    s.pixelRepresentation = 0;
+    s.photometric = "RGB";
+    s.modality = "OT";
+    s.pixels.resize(6);
+    std::memcpy(s.pixels.data(), bytes, 12);
+    s.pixelWords = 6;
+    const std::uint16_t three = 3, pc = std::uint16_t(planar);
+    s.extra[tag(0x0028, 0x0002)] = {"US", std::string(reinterpret_cast<const char*>(&three), 2)};
+    s.extra[tag(0x0028, 0x0006)] = {"US", std::string(reinterpret_cast<const char*>(&pc), 2)};
+    writeFile(dir / "rgb.dcm", synthDicomBytes(s));
+    const Volume v = io::loadOne(dir / "rgb.dcm");
+    ASSERT_EQ(v.dims(), glm::ivec3(2, 2, 1));
+    for (int p = 0; p < 4; ++p) EXPECT_DOUBLE_EQ(v.value(p % 2, p / 2, 0), expected[p]) << "pixel " << p;
+  }
+}
