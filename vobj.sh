@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# VObjects entry point. ./vobj.sh demo | test | build | setup | vobj ARGS...
+# VObjects entry point. ./vobj.sh demo | test | build | setup | sample-data | vobj ARGS... | viewer ARGS...
 set -euo pipefail
 root=$(cd "$(dirname "$0")" && pwd)
 cd "$root"
@@ -7,12 +7,14 @@ preset=${VOBJ_PRESET:-release}
 build="$root/build/$preset"
 
 setup() { "$root/scripts/setup"; }
-build() {
+build() {  # build [TARGET...]: everything when no target is named
   setup
   if [ ! -f "$build/CMakeCache.txt" ]; then cmake --preset "$preset" >/dev/null; fi
-  local jobs; jobs=$(nproc)
-  cmake --build "$build" -j "$jobs"
+  local targets=()
+  for t in "$@"; do targets+=(--target "$t"); done
+  cmake --build "$build" -j "$(nproc)" "${targets[@]}"
 }
+app_targets=(vobj vobj-phantoms vobj-viewer)
 sample() { "$root/sample_data/prepare" "$build/bin"; }
 
 cmd=${1:-help}
@@ -20,21 +22,23 @@ shift || true
 case "$cmd" in
   setup) setup ;;
   build) build ;;
-  sample-data) build; sample ;;
+  sample-data) build "${app_targets[@]}"; sample ;;
   demo)
-    build
+    build "${app_targets[@]}"
     sample
     "$root/scripts/demo" "$build/bin" "$@"
     ;;
   test)
     build
     sample
+    cmake "$build" >/dev/null  # re-configure: some tests are added only when the phantoms exist
     cd "$build"
     QT_QPA_PLATFORM=offscreen ctest --output-on-failure -j "$(nproc)" --timeout 900 "$@"
     ;;
-  vobj) build >/dev/null; exec "$build/bin/vobj" "$@" ;;
+  vobj) build vobj >/dev/null; exec "$build/bin/vobj" "$@" ;;
+  viewer) build vobj-viewer >/dev/null; exec "$build/bin/vobj-viewer" "$@" ;;
   help|-h|--help)
-    echo "usage: ./vobj.sh demo | test | build | setup | sample-data | vobj ARGS..."
+    echo "usage: ./vobj.sh demo | test | build | setup | sample-data | vobj ARGS... | viewer ARGS..."
     ;;
   *) echo "vobj.sh: unknown command '$cmd' (try ./vobj.sh help)" >&2; exit 2 ;;
 esac

@@ -46,6 +46,7 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
   addDockWidget(Qt::LeftDockWidgetArea, dock);
 
   stats_ = new QLabel;
+  stats_->setMinimumWidth(320);
   statusBar()->addPermanentWidget(stats_);
 
   QMenu* file = menuBar()->addMenu("&File");
