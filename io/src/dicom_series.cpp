@@ -274,9 +274,26 @@ std::vector<DicomVolumePlan> planStack(const DicomScan& scan, Stack& st) {
                            " time points: later time points miss slices");
       for (std::size_t t = 0; t < most; ++t) {
         const double mean = std::accumulate(values[t].begin(), values[t].end(), 0.0) / double(values[t].size());
-        if (std::string(key->name) == "TriggerTime") timeValueMs.push_back(mean);
-        else if (std::string(key->name) == "AcquisitionTime") timeValueMs.push_back((mean - values[0].front()) * 1000.0);
-        else timeValueMs.push_back(std::nullopt);
+        if (std::string(key->name) == "TriggerTime") {
+          timeValueMs.push_back(mean);
+        } else if (std::string(key->name) == "AcquisitionTime") {
+          timeValueMs.push_back((mean - values[0].front()) * 1000.0);
+        } else {
+          // Ordered by TemporalPositionIdentifier or cardiac phase percentage: the time value is
+          // still the trigger time when every frame of the time point carries one.
+          double sum = 0.0;
+          bool all = true;
+          for (const auto& fr : times[t]) {
+            const auto tt = frameOf(scan, fr).triggerTimeMs;
+            if (!tt) {
+              all = false;
+              break;
+            }
+            sum += *tt;
+          }
+          timeValueMs.push_back(all && !times[t].empty() ? std::optional<double>(sum / double(times[t].size()))
+                                                         : std::nullopt);
+        }
       }
       warnings.push_back(std::to_string(most) + " time points told apart by " + key->name);
       const auto& cni = scan.files[std::size_t(st.frames.front().file)].cardiacNumberOfImages;

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "test_data.h"
+#include "vobj/io/load.h"
 #include "vobj/io/nifti.h"
 
 namespace fs = std::filesystem;
@@ -244,4 +245,19 @@ TEST(Phantoms, CardiacLeftVentricleBeatsWithEjectionFraction60) {
   EXPECT_NEAR(edv, 139, 20);
   // Sinusoidal: phases t and 10 - t hold the same volume.
   for (int t = 1; t < 5; ++t) EXPECT_NEAR(volumesMl[t], volumesMl[10 - t], 0.03 * edv);
+}
+
+TEST(Phantoms, CardiacLoadsAsTenTimePointsWithTriggerTimes) {
+  VOBJ_REQUIRE_DIR(phantoms() / "cardiac");
+  // The writer orders phases by TemporalPositionIdentifier; the time value is still the trigger time.
+  const auto v = vobj::io::load(phantoms() / "cardiac");
+  ASSERT_EQ(v.size(), 10u);
+  for (int t = 0; t < 10; ++t) {
+    const auto& m = v[std::size_t(t)].metadata;
+    EXPECT_EQ(m.timeIndex, t);
+    EXPECT_EQ(m.timeCount, 10);
+    ASSERT_TRUE(m.timeValueMs.has_value()) << "phase " << t;
+    EXPECT_DOUBLE_EQ(*m.timeValueMs, 100.0 * t);
+    EXPECT_EQ(v[std::size_t(t)].dims(), glm::ivec3(256, 256, 48));
+  }
 }
