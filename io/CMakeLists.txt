@@ -1,10 +1,21 @@
-# vobj::io: DICOM through DCMTK, NIfTI and JPEG 2000 through ITK. ITK headers stay in .cpp files.
+# vobj::io: DICOM through DCMTK, JPEG 2000 through ITK, NIfTI through nifticlib. ITK headers stay in
+# .cpp files.
 find_package(DCMTK REQUIRED)
-find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONIFTI ITKIOGDCM ITKIOMeta)
+# No ITKIONIFTI: its libITKniftiio exports nifticlib's symbol names with NIfTI-1-only structs and
+# would clash with libnifti2 in the same process (see io/src/nifti.cpp).
+find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIOGDCM ITKIOMeta)
 include(${ITK_USE_FILE})
+# nifticlib (libnifti2-dev, libznz-dev). Debian's NIFTIConfig.cmake names files it does not ship
+# (/usr/lib/libznz.so.3.0.0, the nifti_tool binaries), so the library is found directly.
+find_path(NIFTI_INCLUDE_DIR nifti2_io.h PATH_SUFFIXES nifti REQUIRED)
+find_library(NIFTI2_LIBRARY nifti2 REQUIRED)
+find_library(ZNZ_LIBRARY znz REQUIRED)
 file(GLOB VOBJ_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(vobj_io ${VOBJ_IO_SOURCES})
 add_library(vobj::io ALIAS vobj_io)
 target_include_directories(vobj_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(vobj_io PUBLIC vobj::core PRIVATE ${DCMTK_LIBRARIES} ${ITK_LIBRARIES} vobj::warnings)
+target_link_libraries(vobj_io PUBLIC vobj::core
+                      PRIVATE ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY} ${DCMTK_LIBRARIES} ${ITK_LIBRARIES} vobj::warnings)
+# BEFORE: nifti2_io.h includes <znzlib.h>, and ITK's include directory has its own znzlib.h.
+target_include_directories(vobj_io SYSTEM BEFORE PRIVATE ${NIFTI_INCLUDE_DIR})
 target_include_directories(vobj_io SYSTEM PRIVATE ${DCMTK_INCLUDE_DIRS})

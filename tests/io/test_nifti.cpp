@@ -1,12 +1,15 @@
 // NIfTI reader and writer: agreement with nibabel on real files, the qform/sform rule, scaling,
 // 4D time, round trips and bad input.
+#include <dlfcn.h>
 #include <gtest/gtest.h>
+#include <link.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -622,4 +625,173 @@ TEST(NiftiWrite, BadArguments) {
   EXPECT_THROW(writeNifti(std::span<const Volume>(), dir / "x.nii"), ArgumentError);
   writeAll(dir / "plain_file", {'x'});
   EXPECT_THROW(writeNifti(v, dir / "plain_file" / "y.nii"), IoError);  // parent is a file
+}
+
+// ---- nifticlib-specific behaviour ---------------------------------------------------------------
+
+TEST(NiftiRead, KeepsNanAndInfInFloatData) {
+  // nifticlib's nifti_read_buffer replaces non-finite floats by 0; nibabel keeps them, and so do we.
+  const fs::path dir = tempDir("nan_data");
+  Volume v({3, 2, 2}, VoxelType::Float32, dmat4(1.0));
+  for (std::size_t i = 0; i < 12; ++i) v.setStoredValue(i, double(i));
+  v.voxels<float>()[1] = std::nanf("");
+  v.voxels<float>()[2] = std::numeric_limits<float>::infinity();
+  for (int version : {1, 2}) {
+    const fs::path p = dir / ("v" + std::to_string(version) + ".nii.gz");
+    writeNifti(v, p, NiftiWriteOptions{version, 6});
+    const auto r = readNifti(p);
+    EXPECT_TRUE(std::isnan(r[0].voxels<float>()[1]));
+    EXPECT_EQ(r[0].voxels<float>()[2], std::numeric_limits<float>::infinity());
+    EXPECT_EQ(r[0].voxels<float>()[3], 3.0f);
+  }
+}
+
+TEST(NiftiWrite, HeaderBytesAreStandard) {
+  const fs::path dir = tempDir("header_bytes");
+  Volume v = rampVolume({5, 4, 3}, VoxelType::Int16, obliqueAffine());
+  // gzip member header: no modification time (bytes 4..7), so the output is reproducible.
+  writeNifti(v, dir / "a.nii.gz");
+  const std::vector<char> gz = readAll(dir / "a.nii.gz");
+  ASSERT_GT(gz.size(), 10u);
+  EXPECT_EQ(static_cast<unsigned char>(gz[0]), 0x1f);
+  EXPECT_EQ(static_cast<unsigned char>(gz[1]), 0x8b);
+  for (int i = 4; i < 8; ++i) EXPECT_EQ(gz[i], 0) << "gzip MTIME byte " << i;
+  // NIfTI-1: 348-byte header, "n+1", vox_offset 352 after the empty extension flag.
+  writeNifti(v, dir / "a1.nii");
+  const std::vector<char> b1 = readAll(dir / "a1.nii");
+  ASSERT_EQ(b1.size(), 352u + 5 * 4 * 3 * 2);
+  EXPECT_EQ(std::memcmp(b1.data() + 344, "n+1\0", 4), 0);
+  float vox1;
+  std::memcpy(&vox1, b1.data() + 108, 4);
+  EXPECT_EQ(vox1, 352.0f);
+  // NIfTI-2: 540-byte header, "n+2" with its 4 check bytes, vox_offset 544.
+  writeNifti(v, dir / "a2.nii", NiftiWriteOptions{2, 6});
+  const std::vector<char> b2 = readAll(dir / "a2.nii");
+  ASSERT_EQ(b2.size(), 544u + 5 * 4 * 3 * 2);
+  std::int32_t size2;
+  std::int64_t vox2;
+  std::memcpy(&size2, b2.data(), 4);
+  std::memcpy(&vox2, b2.data() + 168, 8);
+  EXPECT_EQ(size2, 540);
+  EXPECT_EQ(std::memcmp(b2.data() + 4, "n+2\0\r\n\032\n", 8), 0);
+  EXPECT_EQ(vox2, 544);
+  // A NIfTI-2 pair: "ni2" header (with the extension flag), voxels alone in the .img.
+  writeNifti(v, dir / "p2.hdr", NiftiWriteOptions{2, 6});
+  EXPECT_EQ(std::memcmp(readAll(dir / "p2.hdr").data() + 4, "ni2\0\r\n\032\n", 8), 0);
+  EXPECT_EQ(readAll(dir / "p2.img").size(), std::size_t(5 * 4 * 3 * 2));
+  // Too large for NIfTI-1 dims (int16): a typed error, not a silent switch to NIfTI-2.
+  Volume wide({40000, 1, 1}, VoxelType::UInt8, dmat4(1.0));
+  EXPECT_THROW(writeNifti(wide, dir / "wide.nii"), IoError);
+  writeNifti(wide, dir / "wide2.nii", NiftiWriteOptions{2, 6});
+  EXPECT_EQ(readNifti(dir / "wide2.nii")[0].dims(), glm::ivec3(40000, 1, 1));
+}
+
+TEST(NiftiBadInput, MoreHeaderChecks) {
+  const fs::path dir = tempDir("bad_more");
+  Volume v = rampVolume({8, 8, 4}, VoxelType::Int16, dmat4(1.0));
+  writeNifti(v, dir / "good.nii");
+  writeNifti(v, dir / "good2.nii", NiftiWriteOptions{2, 6});
+  writeNifti(v, dir / "good.nii.gz");
+  const std::vector<char> good = readAll(dir / "good.nii");
+  const std::vector<char> good2 = readAll(dir / "good2.nii");
+  {
+    std::vector<char> b = good;
+    patch<std::int16_t>(b, 72, 8);  // bitpix 8 for int16
+    writeAll(dir / "bitpix.nii", b);
+    expectIoError(dir / "bitpix.nii", "bitpix");
+  }
+  {
+    std::vector<char> b = good;
+    patch<float>(b, 108, 100.0f);  // nifticlib would read voxels from byte 348
+    writeAll(dir / "inside.nii", b);
+    expectIoError(dir / "inside.nii", "inside the header");
+  }
+  {
+    // vox_offset 0 in a single file: the voxels are read after the extension flag.
+    std::vector<char> b = good;
+    patch<float>(b, 108, 0.0f);
+    writeAll(dir / "zero_offset.nii", b);
+    const auto r = readNifti(dir / "zero_offset.nii");
+    EXPECT_TRUE(std::equal(v.rawBytes().begin(), v.rawBytes().end(), r[0].rawBytes().begin()));
+  }
+  {
+    std::vector<char> b = good2;
+    std::memcpy(b.data() + 8, "\0\0\0\0", 4);  // NIfTI-2 magic without its check bytes
+    writeAll(dir / "magic2.nii", b);
+    expectIoError(dir / "magic2.nii", "NIfTI-2 magic");
+  }
+  {
+    std::vector<char> b = good;
+    for (int i = 0; i < 12; ++i) patch<float>(b, 280 + 4 * i, 0.0f);  // sform of zeros
+    writeAll(dir / "singular.nii", b);
+    expectIoError(dir / "singular.nii", "orientation");
+  }
+  {
+    // gzip data under a .nii name: nifticlib decides compression by the name.
+    writeAll(dir / "gz_named.nii", readAll(dir / "good.nii.gz"));
+    expectIoError(dir / "gz_named.nii", "gzip");
+  }
+  {
+    std::vector<char> b = good2;
+    patch<std::int64_t>(b, 168, std::int64_t(1) << 40);  // vox_offset far past the end
+    writeAll(dir / "far.nii", b);
+    expectIoError(dir / "far.nii", "vox_offset");
+  }
+}
+
+TEST(NiftiBadInput, NifticlibPrintsNothing) {
+  // nifticlib reports on stderr only; every refusal must come as an IoError and nothing else.
+  const fs::path dir = tempDir("quiet");
+  Volume v = rampVolume({8, 8, 4}, VoxelType::Int16, dmat4(1.0));
+  writeNifti(v, dir / "good.nii");
+  std::vector<char> b = readAll(dir / "good.nii");
+  patch<std::int16_t>(b, 42, -5);
+  writeAll(dir / "negative.nii", b);
+  b = readAll(dir / "good.nii");
+  patch<std::int16_t>(b, 70, 999);
+  writeAll(dir / "datatype.nii", b);
+  b = readAll(dir / "good.nii");
+  b.resize(200);
+  writeAll(dir / "short.nii", b);
+  writeAll(dir / "plain_file", {'x'});
+  testing::internal::CaptureStderr();
+  for (const char* name : {"negative.nii", "datatype.nii", "short.nii", "absent.nii"})
+    EXPECT_THROW(readNifti(dir / name), IoError) << name;
+  EXPECT_THROW(writeNifti(v, dir / "plain_file" / "y.nii"), IoError);
+  EXPECT_THROW(writeNifti(Volume({40000, 1, 1}, VoxelType::UInt8, dmat4(1.0)), dir / "wide.nii"), IoError);
+  readNifti(dir / "good.nii");
+  if (fs::exists(sampleDir("public/nibabel")))
+    for (const auto& entry : fs::directory_iterator(sampleDir("public/nibabel"))) {
+      const std::string n = entry.path().filename().string();
+      if (n.find(".nii") == std::string::npos && n.find(".hdr") == std::string::npos) continue;
+      try {
+        readNifti(entry.path());
+      } catch (const IoError&) {
+      }
+    }
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
+}
+
+TEST(NiftiLib, OnlyNifticlibsNifti2InTheProcess) {
+  // ITK's libITKniftiio exports the same names (nifti_image_read, znzopen, ...) with NIfTI-1
+  // structs; if it were loaded, calls could bind to it and corrupt memory. io/CMakeLists.txt does
+  // not link ITKIONIFTI, and readNifti refuses when it is loaded anyway. Check where names bind.
+  bool itk = false;
+  dl_iterate_phdr(
+      [](dl_phdr_info* info, std::size_t, void* data) {
+        if (info->dlpi_name && std::strstr(info->dlpi_name, "libITKniftiio"))
+          *static_cast<bool*>(data) = true;
+        return 0;
+      },
+      &itk);
+  EXPECT_FALSE(itk) << "libITKniftiio is loaded";
+  for (const char* symbol : {"nifti_image_read", "nifti_image_free", "znzopen", "znzread"}) {
+    void* address = dlsym(RTLD_DEFAULT, symbol);
+    ASSERT_NE(address, nullptr) << symbol;
+    Dl_info info{};
+    ASSERT_NE(dladdr(address, &info), 0) << symbol;
+    const std::string lib = info.dli_fname ? info.dli_fname : "";
+    EXPECT_TRUE(lib.find("libnifti2") != std::string::npos || lib.find("libznz") != std::string::npos)
+        << symbol << " binds to " << lib;
+  }
 }
