@@ -29,13 +29,15 @@ const char* toString(VoxelType t) {
   return "?";
 }
 
-Volume::Volume(glm::ivec3 dims, VoxelType type, const dmat4& worldFromVoxel) : dims_(dims), type_(type) {
+Volume::Volume(glm::ivec3 dims, VoxelType type, const dmat4& worldFromVoxel, VoxelInit init)
+    : dims_(dims), type_(type) {
   if (dims.x <= 0 || dims.y <= 0 || dims.z <= 0)
     throw GeometryError("volume dimensions must be positive, got " + std::to_string(dims.x) + "x" +
                         std::to_string(dims.y) + "x" + std::to_string(dims.z));
   if (voxelCount() > maxVoxels) throw GeometryError("volume has too many voxels: " + std::to_string(voxelCount()));
   setWorldFromVoxel(worldFromVoxel);
-  bytes_.assign(std::size_t(voxelCount()) * voxelSize(type), std::byte{0});
+  bytes_.resize(std::size_t(voxelCount()) * voxelSize(type));
+  if (init == VoxelInit::Zero) std::memset(bytes_.data(), 0, bytes_.size());
 }
 
 void Volume::setWorldFromVoxel(const dmat4& m) {

@@ -439,7 +439,8 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
     else if (first.bitsStored <= 8) type = VoxelType::UInt8;
     else type = VoxelType::UInt16;
   }
-  Volume vol(plan.dims, type, plan.worldFromVoxel);
+  // Every voxel is written below (each slice decoded, or resampled), so no zero fill.
+  Volume vol(plan.dims, type, plan.worldFromVoxel, VoxelInit::Uninitialized);
   vol.metadata = plan.metadata;
   if (type != VoxelType::Float32) {
     vol.rescaleSlope = plan.slices.front().slope;

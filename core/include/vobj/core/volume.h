@@ -4,7 +4,9 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -14,6 +16,9 @@
 namespace vobj {
 
 enum class VoxelType : std::uint8_t { UInt8, Int16, UInt16, Float32 };
+// Whether a new Volume's voxels are zeroed. Loaders that write every voxel ask for Uninitialized:
+// zero-filling a 70 MB CT costs a serial pass (and all first-touch page faults) before decoding.
+enum class VoxelInit : std::uint8_t { Zero, Uninitialized };
 std::size_t voxelSize(VoxelType t);
 const char* toString(VoxelType t);
 
@@ -48,9 +53,10 @@ struct VolumeMetadata {
 // (oblique, anisotropic, sheared for gantry tilt).
 class Volume {
  public:
-  // Allocates zeroed voxels. Throws GeometryError for non-positive dimensions, more than
-  // maxVoxels voxels, or a non-invertible worldFromVoxel.
-  Volume(glm::ivec3 dims, VoxelType type, const dmat4& worldFromVoxel);
+  // Allocates zeroed voxels (or leaves them unset for VoxelInit::Uninitialized: the caller then
+  // writes every voxel). Throws GeometryError for non-positive dimensions, more than maxVoxels
+  // voxels, or a non-invertible worldFromVoxel.
+  Volume(glm::ivec3 dims, VoxelType type, const dmat4& worldFromVoxel, VoxelInit init = VoxelInit::Zero);
 
   static constexpr std::int64_t maxVoxels = std::int64_t(1) << 34;
 
@@ -101,11 +107,27 @@ class Volume {
 
  private:
   void checkType(VoxelType t) const;
+  // Default-initialising allocator: resize() leaves bytes unset unless the constructor zeroes them.
+  template <class T>
+  struct DefaultInitAllocator : std::allocator<T> {
+    template <class U>
+    struct rebind {
+      using other = DefaultInitAllocator<U>;
+    };
+    template <class U>
+    void construct(U* p) noexcept {
+      ::new (static_cast<void*>(p)) U;
+    }
+    template <class U, class... Args>
+    void construct(U* p, Args&&... args) {
+      ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+    }
+  };
   glm::ivec3 dims_;
   VoxelType type_;
   dmat4 worldFromVoxel_;
   dmat4 voxelFromWorld_;
-  std::vector<std::byte> bytes_;
+  std::vector<std::byte, DefaultInitAllocator<std::byte>> bytes_;
 };
 
 }  // namespace vobj
