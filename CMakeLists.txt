@@ -25,7 +25,9 @@ endif()
 # Warnings live in one INTERFACE target that every project target links privately.
 add_library(vobj_warnings INTERFACE)
 add_library(vobj::warnings ALIAS vobj_warnings)
+# -Wno-restrict: GCC 12 reports false overlaps inside std::string's operator+ at -O2 (GCC bug 105329).
 target_compile_options(vobj_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor
+                                               $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
                                                $<$<BOOL:${VOBJ_WARNINGS_AS_ERRORS}>:-Werror>)
 if(VOBJ_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

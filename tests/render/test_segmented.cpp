@@ -111,12 +111,6 @@ void expectMatchesReference(const Scene& scene, const std::string& what) {
     }
 }
 
-Scene withSize(Scene s, int w, int h) {
-  s.render.width = w;
-  s.render.height = h;
-  return s;
-}
-
 }  // namespace
 
 TEST(Segmented, OneObjectEveryVoxelType) {

@@ -29,8 +29,12 @@ TEST(Visibility, AlphaRangeTestIsConservative) {
       float hi = lo + std::exponential_distribution<float>(0.05f)(rng);
       bool any = false;
       for (int i = 0; i <= 64 && !any; ++i) any = table.lookup(lo + (hi - lo) * float(i) / 64.0f).a > 0.0f;
-      if (any) ASSERT_TRUE(test.visible(lo, hi)) << lo << " " << hi;
-      if (test.visible(lo, hi)) ASSERT_GT(table.maxAlpha(lo - 50.0f, hi + 50.0f), 0.0f);
+      if (any) {
+        ASSERT_TRUE(test.visible(lo, hi)) << lo << " " << hi;
+      }
+      if (test.visible(lo, hi)) {
+        ASSERT_GT(table.maxAlpha(lo - 50.0f, hi + 50.0f), 0.0f);
+      }
     }
     EXPECT_TRUE(test.visible(NAN, 1.0f) || table.fullyTransparent());
   }
