@@ -24,23 +24,9 @@ using namespace vobj;
 
 namespace {
 
-// Fallbacks when the test runs without the CTest environment (VOBJ_* unset): the source tree's
-// sample_data/out, ../shared/data beside the project, and the build's bin/ beside tests/.
-inline bool envSet(const char* name) {
-  const char* v = std::getenv(name);
-  return v && *v;
-}
-inline fs::path projectRoot() {
-  return fs::path(__FILE__).parent_path().parent_path().parent_path();
-}
-inline fs::path sampleDir(const std::string& sub) {
-  return envSet("VOBJ_SAMPLE_DATA_DIR") ? vobj::test::sampleData(sub)
-                                             : projectRoot() / "sample_data/out" / sub;
-}
-inline fs::path sharedDir(const std::string& sub) {
-  return envSet("VOBJ_SHARED_DATA_DIR") ? vobj::test::sharedData(sub)
-                                             : projectRoot().parent_path() / "shared/data" / sub;
-}
+// Data folders: tests/support/test_data.h (environment, else the folders CMake configured).
+inline fs::path sampleDir(const std::string& sub) { return vobj::test::sampleData(sub); }
+inline fs::path sharedDir(const std::string& sub) { return vobj::test::sharedData(sub); }
 
 struct Slice {
   std::vector<double> values;  // physical values, row-major
