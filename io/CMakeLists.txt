@@ -19,3 +19,9 @@ target_link_libraries(vobj_io PUBLIC vobj::core
 # BEFORE: nifti2_io.h includes <znzlib.h>, and ITK's include directory has its own znzlib.h.
 target_include_directories(vobj_io SYSTEM BEFORE PRIVATE ${NIFTI_INCLUDE_DIR})
 target_include_directories(vobj_io SYSTEM PRIVATE ${DCMTK_INCLUDE_DIRS})
+# GDCM (behind ITK's GDCMImageIO) prints warnings to the console on odd JPEG 2000 streams; its
+# trace switches live in gdcmCommon. Problems reach the user as typed errors and volume warnings.
+find_path(GDCM_TRACE_INCLUDE_DIR gdcmTrace.h PATH_SUFFIXES gdcm-3.0 REQUIRED)
+find_library(GDCM_COMMON_LIBRARY gdcmCommon REQUIRED)
+target_include_directories(vobj_io SYSTEM PRIVATE ${GDCM_TRACE_INCLUDE_DIR})
+target_link_libraries(vobj_io PRIVATE ${GDCM_COMMON_LIBRARY})

@@ -13,10 +13,7 @@
 #include <dcmtk/dcmjpls/djdecode.h>
 
 #include <itkGDCMImageIO.h>
-#if __has_include(<gdcmTrace.h>)
 #include <gdcmTrace.h>
-#define VOBJ_HAVE_GDCM_TRACE 1
-#endif
 
 #include <algorithm>
 #include <cmath>
@@ -41,10 +38,10 @@ void registerCodecs() {
     OFLog::configure(OFLogger::FATAL_LOG_LEVEL);
     // Elements stored with VR UN (private-tag-safe writers) are read with their dictionary VR.
     dcmEnableUnknownVRConversion.set(OFTrue);
-#ifdef VOBJ_HAVE_GDCM_TRACE
     gdcm::Trace::WarningOff();
     gdcm::Trace::DebugOff();
-#endif
+    gdcm::Trace::ErrorOff();  // GDCM's errors become DicomErrors naming the file
+    itk::Object::GlobalWarningDisplayOff();
     DcmRLEDecoderRegistration::registerCodecs();
     DJDecoderRegistration::registerCodecs();
     DJLSDecoderRegistration::registerCodecs();
