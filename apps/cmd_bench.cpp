@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -48,6 +49,13 @@ struct Opts {
 double msSince(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
 }
+// CPU time of the whole process (all threads): on the shared 2-core machine wall time includes
+// whatever other sessions run, CPU time mostly does not. Both are reported.
+double processCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
+}
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0.0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
@@ -79,7 +87,8 @@ std::shared_ptr<DataSource> loadCt(const Opts& o, std::string& what) {
         what = p.string();
         return std::make_shared<DataSource>("ct", std::make_shared<const Volume>(std::move(v.front())));
       } catch (const Error& e) {
-        std::fprintf(stderr, "bench: cannot load %s (%s), trying the next CT\n", p.string().c_str(), e.what());
+        std::fprintf(stderr, "bench: cannot load %s (%s), trying the next CT\n", p.string().c_str(),
+                     e.what());
       }
     }
   }
@@ -94,7 +103,8 @@ Scene overlapScene(const std::shared_ptr<DataSource>& ct, double overlap, const 
   Scene s;
   s.sources.push_back(ct);
   const Volume& v = ct->volume();
-  const dvec3 lo = transformPoint(v.worldFromVoxel(), dvec3(-0.5)), hi = transformPoint(v.worldFromVoxel(), dvec3(v.dims()) - 0.5);
+  const dvec3 lo = transformPoint(v.worldFromVoxel(), dvec3(-0.5)),
+              hi = transformPoint(v.worldFromVoxel(), dvec3(v.dims()) - 0.5);
   const dvec3 centre = 0.5 * (lo + hi), extent = glm::abs(hi - lo);
   const double shift = (1.0 - overlap) * extent.x;
   for (int i = 0; i < 2; ++i) {
@@ -136,15 +146,15 @@ int runOverlap(const Opts& o) {
   std::string what;
   const auto ct = loadCt(o, what);
   const int threads = o.threads > 0 ? o.threads : defaultThreadCount();
-  std::printf("overlap benchmark: %s (%dx%dx%d), %dx%d, step %.2f mm, %d threads, median of %d\n", what.c_str(),
-              ct->volume().dims().x, ct->volume().dims().y, ct->volume().dims().z, o.width, o.height, o.stepMm,
-              threads, o.runs);
-  json out = {{"benchmark", "overlap"}, {"data", what}, {"width", o.width}, {"height", o.height},
-              {"step_mm", o.stepMm}, {"threads", threads}, {"runs", o.runs}, {"cases", json::array()}};
+  std::printf("overlap benchmark: %s (%dx%dx%d), %dx%d, step %.2f mm, %d threads, median of %d\n",
+              what.c_str(), ct->volume().dims().x, ct->volume().dims().y, ct->volume().dims().z, o.width,
+              o.height, o.stepMm, threads, o.runs);
+  json out = {{"benchmark", "overlap"}, {"data", what},       {"width", o.width}, {"height", o.height},
+              {"step_mm", o.stepMm},    {"threads", threads}, {"runs", o.runs},   {"cases", json::array()}};
   ReferenceRenderer ref;
   SegmentedRenderer seg;
-  std::printf("%8s %12s %10s %10s %8s %10s %10s\n", "overlap", "multi/total", "ref ms", "seg ms", "speedup", "max diff",
-              "setup ms");
+  std::printf("%8s %12s %10s %10s %8s %10s %10s %8s %10s %10s\n", "overlap", "multi/total", "ref ms",
+              "seg ms", "speedup", "ref cpu", "seg cpu", "cpu x", "max diff", "setup ms");
   for (const double overlap : {0.0, 0.05, 0.10, 0.25, 0.50, 1.0}) {
     const Scene s = overlapScene(ct, overlap, o);
     // Warm-up: builds bricks, octrees and visibility once (reported as setup), warms caches.
@@ -157,31 +167,41 @@ int runOverlap(const Opts& o) {
     float diff = 0.0f;
     for (std::size_t i = 0; i < a.pixels.size(); ++i)
       for (int c = 0; c < 4; ++c) diff = std::max(diff, std::fabs(a.pixels[i][c] - b.pixels[i][c]));
-    std::vector<double> tr, ts;
+    std::vector<double> tr, ts, cr, cs;
     for (int r = 0; r < o.runs; ++r) {  // interleaved, so drift in machine load hits both
       auto t = std::chrono::steady_clock::now();
+      double c = processCpuMs();
       ref.render(s);
       tr.push_back(msSince(t));
+      cr.push_back(processCpuMs() - c);
       t = std::chrono::steady_clock::now();
+      c = processCpuMs();
       seg.render(s, &st);
       ts.push_back(msSince(t));
+      cs.push_back(processCpuMs() - c);
     }
     const double mono = counter(st, "mono_length"), multi = counter(st, "multi_length");
     const double ratio = multi / std::max(1.0, mono + multi);
-    const double rm = median(tr), sm = median(ts);
-    std::printf("%7.0f%% %12.3f %10.1f %10.1f %7.2fx %10.2g %10.1f\n", overlap * 100.0, ratio, rm, sm, rm / sm, diff,
-                setupMs);
-    std::printf("         samples ref %.1fM seg %.1fM (mono %.1fM multi %.1fM, contributing %.1fM); seg phases: "
-                "segmentation %.0f mono %.0f multi %.0f compositing %.1f ms\n",
-                rst.samples * 1e-6, st.samples * 1e-6, st.monoSamples * 1e-6, st.multiSamples * 1e-6,
-                counter(st, "contributing_samples") * 1e-6, phase(st, "segmentation"), phase(st, "mono"),
-                phase(st, "multi"), phase(st, "compositing"));
+    const double rm = median(tr), sm = median(ts), rc = median(cr), sc = median(cs);
+    std::printf("%7.0f%% %12.3f %10.1f %10.1f %7.2fx %10.1f %10.1f %7.2fx %10.2g %10.1f\n", overlap * 100.0,
+                ratio, rm, sm, rm / sm, rc, sc, rc / sc, diff, setupMs);
+    std::printf(
+        "         samples ref %.1fM seg %.1fM (mono %.1fM multi %.1fM, contributing %.1fM); seg phases: "
+        "segmentation %.0f mono %.0f multi %.0f compositing %.1f ms\n",
+        rst.samples * 1e-6, st.samples * 1e-6, st.monoSamples * 1e-6, st.multiSamples * 1e-6,
+        counter(st, "contributing_samples") * 1e-6, phase(st, "segmentation"), phase(st, "mono"),
+        phase(st, "multi"), phase(st, "compositing"));
     out["cases"].push_back({{"overlap", overlap},
                             {"reference_samples", rst.samples},
                             {"multi_length_ratio", ratio},
                             {"reference_ms", rm},
                             {"segmented_ms", sm},
                             {"speedup", rm / sm},
+                            {"reference_cpu_ms", rc},
+                            {"segmented_cpu_ms", sc},
+                            {"cpu_speedup", rc / sc},
+                            {"reference_cpu_runs_ms", cr},
+                            {"segmented_cpu_runs_ms", cs},
                             {"max_abs_diff", diff},
                             {"reference_runs_ms", tr},
                             {"segmented_runs_ms", ts},
@@ -203,29 +223,31 @@ int runLayout(const Opts& o) {
   std::string what;
   const auto ct = loadCt(o, what);
   const int threads = o.threads > 0 ? o.threads : defaultThreadCount();
-  std::printf("layout benchmark: %s, one object, %dx%d, step %.2f mm, %d threads, median of %d\n", what.c_str(), o.width,
-              o.height, o.stepMm, threads, o.runs);
+  std::printf("layout benchmark: %s, one object, %dx%d, step %.2f mm, %d threads, median of %d\n",
+              what.c_str(), o.width, o.height, o.stepMm, threads, o.runs);
   Scene s = overlapScene(ct, 1.0, o);
   s.objects.resize(1);
-  s.objects[0].worldFromObject = translation(-0.5 * (transformPoint(ct->volume().worldFromVoxel(), dvec3(-0.5)) +
-                                                     transformPoint(ct->volume().worldFromVoxel(), dvec3(ct->volume().dims()) - 0.5)));
+  s.objects[0].worldFromObject =
+      translation(-0.5 * (transformPoint(ct->volume().worldFromVoxel(), dvec3(-0.5)) +
+                          transformPoint(ct->volume().worldFromVoxel(), dvec3(ct->volume().dims()) - 0.5)));
   const Volume& v = ct->volume();
   const double radius = 0.5 * glm::length(dvec3(v.dims()) * v.spacing());
   const std::vector<std::pair<std::string, dvec3>> views = {
-      {"+x", {1, 0, 0}}, {"-x", {-1, 0, 0}}, {"+y", {0, 1, 0}}, {"-y", {0, -1, 0}},
+      {"+x", {1, 0, 0}},    {"-x", {-1, 0, 0}},    {"+y", {0, 1, 0}},   {"-y", {0, -1, 0}},
       {"+z", {0, 0.02, 1}}, {"-z", {0, 0.02, -1}}, {"diag", {1, 1, 1}}, {"-diag", {-1, 0.7, -0.4}}};
-  json out = {{"benchmark", "layout"}, {"data", what}, {"width", o.width}, {"height", o.height}, {"step_mm", o.stepMm},
-              {"threads", threads}, {"runs", o.runs}, {"cases", json::array()}};
+  json out = {{"benchmark", "layout"}, {"data", what},       {"width", o.width}, {"height", o.height},
+              {"step_mm", o.stepMm},   {"threads", threads}, {"runs", o.runs},   {"cases", json::array()}};
   struct Mode {
     std::string name;
     SegmentedOptions::Layout layout;
     SegmentedOptions::Traversal traversal;
   };
-  const std::vector<Mode> modes = {{"linear/per-ray", SegmentedOptions::Layout::Linear, SegmentedOptions::Traversal::PerRay},
-                                   {"bricked/per-ray", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::PerRay},
-                                   {"bricked/brick-wise", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise}};
-  std::printf("%-7s %6s %-19s %9s %12s %14s %14s\n", "view", "brick", "mode", "frame ms", "mono ms/core", "M samples/s/c",
-              "M shaded/s/c");
+  const std::vector<Mode> modes = {
+      {"linear/per-ray", SegmentedOptions::Layout::Linear, SegmentedOptions::Traversal::PerRay},
+      {"bricked/per-ray", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::PerRay},
+      {"bricked/brick-wise", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise}};
+  std::printf("%-7s %6s %-19s %9s %9s %12s %14s %14s\n", "view", "brick", "mode", "frame ms", "cpu ms",
+              "mono cpu ms", "M samples/s/c", "M shaded/s/c");
   for (const auto& [vname, dir] : views) {
     s.camera = synth::framingCamera(dvec3(0.0), radius, dir);
     if (std::abs(dir.z) > 0.9) s.camera.up = dvec3(0.0, -1.0, 0.0);
@@ -239,23 +261,32 @@ int runLayout(const Opts& o) {
         SegmentedRenderer r(so);
         RenderStats st;
         r.render(s, &st);  // warm-up and one-time builds
-        std::vector<double> frame, mono;
+        std::vector<double> frame, frameCpu, mono;
         for (int i = 0; i < o.runs; ++i) {
           const auto t = std::chrono::steady_clock::now();
+          const double c = processCpuMs();
           r.render(s, &st);
           frame.push_back(msSince(t));
+          frameCpu.push_back(processCpuMs() - c);
           mono.push_back(phase(st, "mono"));
         }
-        // phase "mono" is thread time summed over tiles / threads, so per core = samples / (ms * threads).
+        // phase "mono" is worker CPU time summed over tiles / threads, so per core = samples / (ms *
+        // threads).
         const double monoMs = median(mono) * threads;
         const double rate = double(st.monoSamples) / (monoMs * 1e3);
         const double shaded = counter(st, "contributing_samples") / (monoMs * 1e3);
-        std::printf("%-7s %6d %-19s %9.1f %12.1f %14.1f %14.1f\n", vname.c_str(), bsz, m.name.c_str(), median(frame), monoMs,
-                    rate, shaded);
-        out["cases"].push_back({{"view", vname}, {"brick_size", bsz}, {"mode", m.name}, {"frame_ms", median(frame)},
-                                {"mono_thread_ms", monoMs}, {"mono_samples", st.monoSamples},
+        std::printf("%-7s %6d %-19s %9.1f %9.1f %12.1f %14.1f %14.1f\n", vname.c_str(), bsz, m.name.c_str(),
+                    median(frame), median(frameCpu), monoMs, rate, shaded);
+        out["cases"].push_back({{"view", vname},
+                                {"brick_size", bsz},
+                                {"mode", m.name},
+                                {"frame_ms", median(frame)},
+                                {"frame_cpu_ms", median(frameCpu)},
+                                {"mono_thread_ms", monoMs},
+                                {"mono_samples", st.monoSamples},
                                 {"contributing_samples", counter(st, "contributing_samples")},
-                                {"msamples_per_s_per_core", rate}, {"mshaded_per_s_per_core", shaded}});
+                                {"msamples_per_s_per_core", rate},
+                                {"mshaded_per_s_per_core", shaded}});
         if (m.layout == SegmentedOptions::Layout::Linear && bsz != o.brickSizes.front()) {
           // linear layout does not depend on the brick size beyond skipping granularity; still measured.
         }
@@ -265,35 +296,36 @@ int runLayout(const Opts& o) {
   return 0;
 }
 
-vobj::cli::Registrar reg{"bench", "Render benchmarks: `bench overlap` (paper Fig. 7), `bench layout`", [](CLI::App& sub) {
-                           auto o = std::make_shared<Opts>();
-                           sub.require_subcommand(1);
-                           const auto common = [o](CLI::App* c) {
-                             c->add_option("--data", o->data, "folder of real studies (../shared/data)");
-                             c->add_option("--json", o->json, "write results as JSON");
-                             c->add_option("--width", o->width, "image width");
-                             c->add_option("--height", o->height, "image height");
-                             c->add_option("--runs", o->runs, "renders per case (median)");
-                             c->add_option("--threads", o->threads, "threads (0: default)");
-                             c->add_option("--step", o->stepMm, "sample step in mm");
-                             c->add_flag("--synthetic", o->synthetic, "use the synthetic torso CT");
-                           };
-                           CLI::App* overlap = sub.add_subcommand("overlap", "segmented vs reference at 0-100% overlap");
-                           CLI::App* layout = sub.add_subcommand("layout", "linear per-ray vs bricked brick-wise");
-                           common(overlap);
-                           common(layout);
-                           layout->add_option("--bricks", o->brickSizes, "brick sizes");
-                           return [o, overlap, layout] {
-                             try {
-                               if (overlap->parsed()) return runOverlap(*o);
-                               if (layout->parsed()) return runLayout(*o);
-                             } catch (const vobj::Error& e) {
-                               std::fprintf(stderr, "vobj bench: %s: %s\n", e.kind(), e.what());
-                               return 1;
-                             }
-                             return 2;
-                           };
-                         }};
+vobj::cli::Registrar reg{
+    "bench", "Render benchmarks: `bench overlap` (paper Fig. 7), `bench layout`", [](CLI::App& sub) {
+      auto o = std::make_shared<Opts>();
+      sub.require_subcommand(1);
+      const auto common = [o](CLI::App* c) {
+        c->add_option("--data", o->data, "folder of real studies (../shared/data)");
+        c->add_option("--json", o->json, "write results as JSON");
+        c->add_option("--width", o->width, "image width");
+        c->add_option("--height", o->height, "image height");
+        c->add_option("--runs", o->runs, "renders per case (median)");
+        c->add_option("--threads", o->threads, "threads (0: default)");
+        c->add_option("--step", o->stepMm, "sample step in mm");
+        c->add_flag("--synthetic", o->synthetic, "use the synthetic torso CT");
+      };
+      CLI::App* overlap = sub.add_subcommand("overlap", "segmented vs reference at 0-100% overlap");
+      CLI::App* layout = sub.add_subcommand("layout", "linear per-ray vs bricked brick-wise");
+      common(overlap);
+      common(layout);
+      layout->add_option("--bricks", o->brickSizes, "brick sizes");
+      return [o, overlap, layout] {
+        try {
+          if (overlap->parsed()) return runOverlap(*o);
+          if (layout->parsed()) return runLayout(*o);
+        } catch (const vobj::Error& e) {
+          std::fprintf(stderr, "vobj bench: %s: %s\n", e.kind(), e.what());
+          return 1;
+        }
+        return 2;
+      };
+    }};
 
 }  // namespace
 #endif

@@ -16,7 +16,8 @@ int log2Exact(int v) {
 }
 }  // namespace
 
-BrickedVolume::BrickedVolume(const Volume& v, int brickSize) : type_(v.type()), dims_(v.dims()), brickSize_(brickSize) {
+BrickedVolume::BrickedVolume(const Volume& v, int brickSize)
+    : type_(v.type()), dims_(v.dims()), brickSize_(brickSize) {
   brickShift_ = log2Exact(brickSize);
   if (brickShift_ < 1 || brickSize > 256)
     throw ArgumentError("brick size must be a power of two in [2, 256], got " + std::to_string(brickSize));
@@ -26,27 +27,34 @@ BrickedVolume::BrickedVolume(const Volume& v, int brickSize) : type_(v.type()), 
   offX_.resize(std::size_t(dims_.x));
   offY_.resize(std::size_t(dims_.y));
   offZ_.resize(std::size_t(dims_.z));
-  for (int i = 0; i < dims_.x; ++i) offX_[std::size_t(i)] = std::size_t(i >> brickShift_) * b3 + std::size_t(i & (b - 1));
+  for (int i = 0; i < dims_.x; ++i)
+    offX_[std::size_t(i)] = std::size_t(i >> brickShift_) * b3 + std::size_t(i & (b - 1));
   for (int j = 0; j < dims_.y; ++j)
-    offY_[std::size_t(j)] = std::size_t(j >> brickShift_) * std::size_t(bricks_.x) * b3 + std::size_t(j & (b - 1)) * b;
+    offY_[std::size_t(j)] =
+        std::size_t(j >> brickShift_) * std::size_t(bricks_.x) * b3 + std::size_t(j & (b - 1)) * b;
   for (int k = 0; k < dims_.z; ++k)
-    offZ_[std::size_t(k)] = std::size_t(k >> brickShift_) * std::size_t(bricks_.x) * std::size_t(bricks_.y) * b3 +
-                            std::size_t(k & (b - 1)) * std::size_t(b) * b;
+    offZ_[std::size_t(k)] =
+        std::size_t(k >> brickShift_) * std::size_t(bricks_.x) * std::size_t(bricks_.y) * b3 +
+        std::size_t(k & (b - 1)) * std::size_t(b) * b;
   const std::size_t es = voxelSize(type_);
   bytes_.resize(std::size_t(brickCount()) * b3 * es);
   const std::byte* src = v.rawBytes().data();
   std::byte* dst = bytes_.data();
-  // One brick per work item; padding of border bricks replicates the clamped edge voxels.
+  // One brick per work item, one row of voxels per copy; padding of border bricks replicates the
+  // clamped edge voxels.
   parallelFor(0, brickCount(), [&](std::int64_t bi) {
-    const int bx = int(bi % bricks_.x), by = int((bi / bricks_.x) % bricks_.y), bz = int(bi / (std::int64_t(bricks_.x) * bricks_.y));
+    const int bx = int(bi % bricks_.x), by = int((bi / bricks_.x) % bricks_.y),
+              bz = int(bi / (std::int64_t(bricks_.x) * bricks_.y));
+    const int i0 = bx * b, run = std::min(b, dims_.x - i0);
     for (int lz = 0; lz < b; ++lz)
-      for (int ly = 0; ly < b; ++ly)
-        for (int lx = 0; lx < b; ++lx) {
-          const int i = std::min(bx * b + lx, dims_.x - 1), j = std::min(by * b + ly, dims_.y - 1),
-                    k = std::min(bz * b + lz, dims_.z - 1);
-          const std::size_t to = std::size_t(bi) * b3 + std::size_t(lx) + std::size_t(b) * (std::size_t(ly) + std::size_t(b) * lz);
-          std::memcpy(dst + to * es, src + v.index(i, j, k) * es, es);
-        }
+      for (int ly = 0; ly < b; ++ly) {
+        const int j = std::min(by * b + ly, dims_.y - 1), k = std::min(bz * b + lz, dims_.z - 1);
+        std::byte* row =
+            dst + (std::size_t(bi) * b3 + std::size_t(b) * (std::size_t(ly) + std::size_t(b) * lz)) * es;
+        std::memcpy(row, src + v.index(i0, j, k) * es, std::size_t(run) * es);
+        for (int lx = run; lx < b; ++lx)
+          std::memcpy(row + std::size_t(lx) * es, row + std::size_t(run - 1) * es, es);
+      }
   });
 }
 

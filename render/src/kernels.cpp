@@ -11,7 +11,8 @@ RayGenerator::RayGenerator(const Camera& c, int width, int height)
   if (width <= 0 || height <= 0) throw ArgumentError("image size must be positive");
   const dvec3 f = c.target - c.position;
   const double fl = glm::length(f);
-  if (!std::isfinite(fl) || fl <= 0.0) throw GeometryError("camera position equals its target or is not finite");
+  if (!std::isfinite(fl) || fl <= 0.0)
+    throw GeometryError("camera position equals its target or is not finite");
   forward_ = f / fl;
   const dvec3 r = glm::cross(forward_, c.up);
   const double rl = glm::length(r);
@@ -20,10 +21,12 @@ RayGenerator::RayGenerator(const Camera& c, int width, int height)
   right_ = r / rl;
   up_ = glm::cross(right_, forward_);
   if (projection_ == Camera::Projection::Perspective) {
-    if (!(c.fovDegrees > 0.0 && c.fovDegrees < 180.0)) throw GeometryError("camera fov_degrees must be in (0, 180)");
+    if (!(c.fovDegrees > 0.0 && c.fovDegrees < 180.0))
+      throw GeometryError("camera fov_degrees must be in (0, 180)");
     halfHeight_ = std::tan(glm::radians(c.fovDegrees) * 0.5);
   } else {
-    if (!(c.heightMm > 0.0) || !std::isfinite(c.heightMm)) throw GeometryError("camera height_mm must be positive");
+    if (!(c.heightMm > 0.0) || !std::isfinite(c.heightMm))
+      throw GeometryError("camera height_mm must be positive");
     halfHeight_ = c.heightMm * 0.5;
   }
   halfWidth_ = halfHeight_ * double(width) / double(height);
@@ -48,6 +51,7 @@ std::vector<PreparedObject> prepareObjects(const Scene& scene) {
     p.index = int(i);
     p.volume = &obj.source->volume();
     p.labels = obj.source->labels();
+    if (p.labels) p.labelAccess = LabelAccessor(*p.labels);
     p.dims = p.volume->dims();
     const dmat4 worldFromVoxel = obj.worldFromVoxel();
     try {
@@ -76,7 +80,8 @@ std::vector<PreparedObject> prepareObjects(const Scene& scene) {
       p.regions.push_back({TransferTable(r.transfer, rs.stepMm, rs.opacityUnitMm), r.material});
     }
     p.fullyTransparent = true;
-    for (const PreparedRegion& r : p.regions) p.fullyTransparent = p.fullyTransparent && r.table.fullyTransparent();
+    for (const PreparedRegion& r : p.regions)
+      p.fullyTransparent = p.fullyTransparent && r.table.fullyTransparent();
     out.push_back(std::move(p));
   }
   return out;
@@ -120,11 +125,7 @@ ObjectRay intersect(const PreparedObject& obj, const Ray& ray, double stepMm) {
 }
 
 int labelAt(const Volume& labels, const glm::vec3& p) {
-  const glm::ivec3 n = labels.dims();
-  const int i = std::clamp(int(std::floor(p.x + 0.5f)), 0, n.x - 1);
-  const int j = std::clamp(int(std::floor(p.y + 0.5f)), 0, n.y - 1);
-  const int k = std::clamp(int(std::floor(p.z + 0.5f)), 0, n.z - 1);
-  return int(labels.storedValue(labels.index(i, j, k)));
+  return LabelAccessor(labels).at(p);
 }
 
 FrameLights FrameLights::from(const Scene& scene) {
@@ -134,7 +135,8 @@ FrameLights FrameLights::from(const Scene& scene) {
     x.headlight = l.type == Light::Type::Headlight;
     if (!x.headlight) {
       const double len = glm::length(l.direction);
-      if (!(len > 0.0) || !std::isfinite(len)) throw GeometryError("directional light needs a non-zero direction");
+      if (!(len > 0.0) || !std::isfinite(len))
+        throw GeometryError("directional light needs a non-zero direction");
       x.toLight = glm::vec3(-l.direction / len);
     }
     x.intensity = l.color * l.intensity;
@@ -145,23 +147,7 @@ FrameLights FrameLights::from(const Scene& scene) {
 
 glm::vec3 shade(const glm::vec3& rgb, const Material& m, const glm::vec3& g, const glm::vec3& toViewer,
                 const FrameLights& lights) {
-  const float len = glm::length(g);
-  glm::vec3 c = m.emissive + rgb * m.ambient;
-  if (!(len > 1e-6f)) {  // flat region: no orientation to shade
-    for (const auto& l : lights.lights) c += rgb * m.diffuse * l.intensity;
-    return c;
-  }
-  glm::vec3 n = g / len;
-  if (glm::dot(n, toViewer) < 0.0f) n = -n;
-  for (const auto& l : lights.lights) {
-    const glm::vec3 toLight = l.headlight ? toViewer : l.toLight;
-    const float ndl = std::max(0.0f, glm::dot(n, toLight));
-    const glm::vec3 h = glm::normalize(toLight + toViewer);
-    const float ndh = std::max(0.0f, glm::dot(n, h));
-    const float spec = ndh > 0.0f ? std::pow(ndh, m.shininess) : 0.0f;
-    c += (rgb * (m.diffuse * ndl) + glm::vec3(m.specular * spec)) * l.intensity;
-  }
-  return c;
+  return detail::shadeInline(rgb, m, g, toViewer, lights);
 }
 
 }  // namespace vobj::render

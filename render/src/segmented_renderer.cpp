@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <queue>
 #include <variant>
 
@@ -17,28 +18,47 @@ namespace vobj::render {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+double msSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
 
-using AnyAccessor = std::variant<std::monostate, BrickedAccessor<std::uint8_t>, BrickedAccessor<std::int16_t>,
-                                 BrickedAccessor<std::uint16_t>, BrickedAccessor<float>, LinearAccessor<std::uint8_t>,
-                                 LinearAccessor<std::int16_t>, LinearAccessor<std::uint16_t>, LinearAccessor<float>>;
+// Phase times are CPU time of the calling thread: on a shared machine a preempted worker does not
+// inflate the mono / multi times from which `vobj bench layout` derives samples per second per core.
+double threadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
+}
+
+using AnyAccessor =
+    std::variant<std::monostate, BrickedAccessor<std::uint8_t>, BrickedAccessor<std::int16_t>,
+                 BrickedAccessor<std::uint16_t>, BrickedAccessor<float>, LinearAccessor<std::uint8_t>,
+                 LinearAccessor<std::int16_t>, LinearAccessor<std::uint16_t>, LinearAccessor<float>>;
 
 AnyAccessor makeAccessor(const DataSource& src, const SegmentedOptions& o) {
   const Volume& v = src.volume();
   if (o.layout == SegmentedOptions::Layout::Linear) {
     switch (v.type()) {
-      case VoxelType::UInt8: return LinearAccessor<std::uint8_t>(v);
-      case VoxelType::Int16: return LinearAccessor<std::int16_t>(v);
-      case VoxelType::UInt16: return LinearAccessor<std::uint16_t>(v);
-      case VoxelType::Float32: return LinearAccessor<float>(v);
+      case VoxelType::UInt8:
+        return LinearAccessor<std::uint8_t>(v);
+      case VoxelType::Int16:
+        return LinearAccessor<std::int16_t>(v);
+      case VoxelType::UInt16:
+        return LinearAccessor<std::uint16_t>(v);
+      case VoxelType::Float32:
+        return LinearAccessor<float>(v);
     }
   }
   const BrickedVolume& b = BrickedVolume::of(src, o.brickSize);
   switch (v.type()) {
-    case VoxelType::UInt8: return BrickedAccessor<std::uint8_t>(b);
-    case VoxelType::Int16: return BrickedAccessor<std::int16_t>(b);
-    case VoxelType::UInt16: return BrickedAccessor<std::uint16_t>(b);
-    case VoxelType::Float32: return BrickedAccessor<float>(b);
+    case VoxelType::UInt8:
+      return BrickedAccessor<std::uint8_t>(b);
+    case VoxelType::Int16:
+      return BrickedAccessor<std::int16_t>(b);
+    case VoxelType::UInt16:
+      return BrickedAccessor<std::uint16_t>(b);
+    case VoxelType::Float32:
+      return BrickedAccessor<float>(b);
   }
   throw ArgumentError("unsupported voxel type");
 }
@@ -167,14 +187,16 @@ struct Tile {
       }
       ++st.bricksSkipped;
       const glm::ivec3 c0 = b << o.brickShift;
-      m.k = exitSample(r, f.stepMm, m.k, m.kEnd, c0, glm::min(c0 + glm::ivec3((1 << o.brickShift) - 1), n - 1), n);
+      m.k = exitSample(r, f.stepMm, m.k, m.kEnd, c0,
+                       glm::min(c0 + glm::ivec3((1 << o.brickShift) - 1), n - 1), n);
     }
     return false;
   }
 
   // Brick-wise mono renderer: every queued segment advances through brick b, then moves on.
   template <class Acc>
-  void monoBrick(const FrameObject& o, std::size_t a, const Acc& acc, const glm::ivec3& b, std::vector<std::uint32_t>& q) {
+  void monoBrick(const FrameObject& o, std::size_t a, const Acc& acc, const glm::ivec3& b,
+                 std::vector<std::uint32_t>& q) {
     const glm::ivec3 n = o.prep.dims;
     const bool skip = f.options.skipEmpty;
     for (const std::uint32_t idx : q) {
@@ -213,7 +235,8 @@ struct Tile {
         if (skip && !o.vis->brickVisible(b.x, b.y, b.z)) {
           ++st.bricksSkipped;
           const glm::ivec3 c0 = b << o.brickShift;
-          m.k = exitSample(r, f.stepMm, m.k, m.kEnd, c0, glm::min(c0 + glm::ivec3((1 << o.brickShift) - 1), n - 1), n);
+          m.k = exitSample(r, f.stepMm, m.k, m.kEnd, c0,
+                           glm::min(c0 + glm::ivec3((1 << o.brickShift) - 1), n - 1), n);
           continue;
         }
         last = b;
@@ -237,23 +260,23 @@ struct Tile {
           if constexpr (std::is_same_v<std::decay_t<decltype(acc)>, std::monostate>) {
             return;
           } else {
-          if (f.options.traversal == SegmentedOptions::Traversal::PerRay) {
-            for (MonoSeg& m : segs) monoRay(o, a, acc, m);
-            return;
-          }
-          const std::size_t nb = std::size_t(o.bricks.x) * o.bricks.y * o.bricks.z;
-          if (s.queues.size() < nb) s.queues.resize(nb);
-          if (s.queuedBrick.size() < nb) s.queuedBrick.resize(nb);
-          s.heap.clear();
-          for (MonoSeg& m : segs) place(o, a, m);
-          while (!s.heap.empty()) {
-            std::pop_heap(s.heap.begin(), s.heap.end(), std::greater<>());
-            const std::uint32_t bi = s.heap.back().second;
-            s.heap.pop_back();
-            // Segments leaving this brick go to bricks of larger key, never back here.
-            monoBrick(o, a, acc, s.queuedBrick[bi], s.queues[bi]);
-            s.queues[bi].clear();
-          }
+            if (f.options.traversal == SegmentedOptions::Traversal::PerRay) {
+              for (MonoSeg& m : segs) monoRay(o, a, acc, m);
+              return;
+            }
+            const std::size_t nb = std::size_t(o.bricks.x) * o.bricks.y * o.bricks.z;
+            if (s.queues.size() < nb) s.queues.resize(nb);
+            if (s.queuedBrick.size() < nb) s.queuedBrick.resize(nb);
+            s.heap.clear();
+            for (MonoSeg& m : segs) place(o, a, m);
+            while (!s.heap.empty()) {
+              std::pop_heap(s.heap.begin(), s.heap.end(), std::greater<>());
+              const std::uint32_t bi = s.heap.back().second;
+              s.heap.pop_back();
+              // Segments leaving this brick go to bricks of larger key, never back here.
+              monoBrick(o, a, acc, s.queuedBrick[bi], s.queues[bi]);
+              s.queues[bi].clear();
+            }
           }
         },
         o.acc);
@@ -359,7 +382,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
         const int x1 = std::min(x0 + ts, rs.width), y1 = std::min(y0 + ts, rs.height);
         const std::size_t pixels = std::size_t(x1 - x0) * std::size_t(y1 - y0);
         st.rays = pixels;
-        auto tp = Clock::now();
+        double tp = threadCpuMs();
 
         // Segmentation.
         s.objRays.resize(pixels * nObj);
@@ -410,7 +433,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
             st.multiLength += len;
           }
         }
-        st.segmentationMs += msSince(tp);
+        st.segmentationMs += threadCpuMs() - tp;
 
         // Waves: the w-th segment of every live ray, mono renderers then the multi renderer.
         if (s.mono.size() < nObj) s.mono.resize(nObj);
@@ -427,19 +450,20 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
             else
               s.multi.push_back(si);
           }
-          tp = Clock::now();
+          tp = threadCpuMs();
           for (std::size_t a = 0; a < nObj; ++a) tile.runMono(a);
-          st.monoMs += msSince(tp);
-          tp = Clock::now();
+          st.monoMs += threadCpuMs() - tp;
+          tp = threadCpuMs();
           tile.runMulti();
-          st.multiMs += msSince(tp);
+          st.multiMs += threadCpuMs() - tp;
         }
 
         // Final compositing: each segment started from the ray's accumulated colour (over
         // operator in depth order), so the ray's sum is the pixel.
-        tp = Clock::now();
-        for (std::uint32_t pixel = 0; pixel < pixels; ++pixel) img.at(s.pixelXY[pixel].x, s.pixelXY[pixel].y) = s.acc[pixel];
-        st.compositingMs += msSince(tp);
+        tp = threadCpuMs();
+        for (std::uint32_t pixel = 0; pixel < pixels; ++pixel)
+          img.at(s.pixelXY[pixel].x, s.pixelXY[pixel].y) = s.acc[pixel];
+        st.compositingMs += threadCpuMs() - tp;
       },
       rs.threads, 1);
   const double marchMs = msSince(t1);
@@ -479,12 +503,9 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
     stats->samples = sum.monoSamples + sum.multiSamples;
     stats->earlyTerminations = sum.earlyTerminations;
     const double th = double(std::max<std::int64_t>(1, std::min<std::int64_t>(threads, tiles)));
-    stats->phaseMs = {{"prepare", prepareMs},
-                      {"segmentation", sum.segmentationMs / th},
-                      {"mono", sum.monoMs / th},
-                      {"multi", sum.multiMs / th},
-                      {"compositing", sum.compositingMs / th},
-                      {"march", marchMs}};
+    stats->phaseMs = {
+        {"prepare", prepareMs},      {"segmentation", sum.segmentationMs / th}, {"mono", sum.monoMs / th},
+        {"multi", sum.multiMs / th}, {"compositing", sum.compositingMs / th},   {"march", marchMs}};
     stats->counters = {{"mono_segments", double(sum.monoSegments)},
                        {"multi_segments", double(sum.multiSegments)},
                        {"mono_length", double(sum.monoLength)},

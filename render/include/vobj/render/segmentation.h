@@ -18,15 +18,16 @@
 namespace vobj::render {
 
 // Cell of a sample position: the clamped floor trilinear() reads from.
-inline glm::ivec3 cellOf(const glm::vec3& p, const glm::ivec3& n) {
-  return {std::clamp(int(std::floor(p.x)), 0, n.x - 1), std::clamp(int(std::floor(p.y)), 0, n.y - 1),
-          std::clamp(int(std::floor(p.z)), 0, n.z - 1)};
+// (detail::floorInt is std::floor for every sampled position, without a libm call.)
+[[gnu::always_inline]] inline glm::ivec3 cellOf(const glm::vec3& p, const glm::ivec3& n) {
+  return {std::clamp(detail::floorInt(p.x), 0, n.x - 1), std::clamp(detail::floorInt(p.y), 0, n.y - 1),
+          std::clamp(detail::floorInt(p.z), 0, n.z - 1)};
 }
 
 // Smallest k' in (k, kEnd + 1] whose sample lies outside the cell box [c0, c1] (inclusive cells;
 // sample k is inside). Analytic slab estimate, then corrected on the actual sample positions.
-std::int64_t exitSample(const ObjectRay& r, double stepMm, std::int64_t k, std::int64_t kEnd, const glm::ivec3& c0,
-                        const glm::ivec3& c1, const glm::ivec3& dims);
+std::int64_t exitSample(const ObjectRay& r, double stepMm, std::int64_t k, std::int64_t kEnd,
+                        const glm::ivec3& c0, const glm::ivec3& c1, const glm::ivec3& dims);
 // Largest k' in [kBegin - 1, k) whose sample lies outside [c0, c1] (sample k inside).
 std::int64_t entrySampleBackward(const ObjectRay& r, double stepMm, std::int64_t k, std::int64_t kBegin,
                                  const glm::ivec3& c0, const glm::ivec3& c1, const glm::ivec3& dims);
@@ -37,8 +38,8 @@ bool visibleInterval(const ObjectRay& r, double stepMm, const ObjectVisibility& 
                      std::int64_t& kLast, std::uint64_t* nodesSkipped = nullptr);
 
 struct RaySegment {
-  std::int64_t kBegin = 0, kEnd = -1;  // inclusive sample indices
-  int object = -1;                     // mono: the object (frame index); multi: -1
+  std::int64_t kBegin = 0, kEnd = -1;              // inclusive sample indices
+  int object = -1;                                 // mono: the object (frame index); multi: -1
   std::uint32_t activeBegin = 0, activeCount = 0;  // multi: objects in `active` pool, ascending
   bool mono() const { return object >= 0; }
 };

@@ -60,8 +60,10 @@ class SegmentedRenderer : public Renderer {
   // bricks_skipped (bricks a mono segment jumped over), nodes_skipped (invisible octree nodes
   // jumped over by the segmentation), leaf_samples_skipped (grid samples inside a segment whose
   // leaf is invisible), contributing_samples (non-zero alpha: classified and
-  // shaded), visibility_builds, waves, tiles, threads; phaseMs prepare, segmentation,
-  // mono, multi, compositing (thread time summed over tiles, divided by the thread count).
+  // shaded), visibility_builds, waves, tiles, threads; phaseMs prepare, march (wall time),
+  // segmentation, mono, multi, compositing (CPU time of the worker threads summed over tiles,
+  // divided by the thread count, so time lost to other processes on a shared machine is not
+  // counted).
   Image render(const Scene& scene, RenderStats* stats = nullptr) override;
 
   const SegmentedOptions& options() const { return options_; }
