@@ -28,6 +28,9 @@ add_library(vobj::warnings ALIAS vobj_warnings)
 # -Wno-restrict: GCC 12 reports false overlaps inside std::string's operator+ at -O2 (GCC bug 105329).
 target_compile_options(vobj_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor
                                                $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
+                                               # GCC 12 with ASan reports std::regex/std::function
+                                               # members as maybe-uninitialized (false positive).
+                                               $<$<AND:$<CXX_COMPILER_ID:GNU>,$<BOOL:${VOBJ_SANITIZE}>>:-Wno-maybe-uninitialized>
                                                $<$<BOOL:${VOBJ_WARNINGS_AS_ERRORS}>:-Werror>)
 if(VOBJ_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
