@@ -363,13 +363,21 @@ namespace detail {
     for (const auto& l : lights.lights) c += rgb * m.diffuse * l.intensity;
     return c;
   }
-  glm::vec3 n = g / len;
-  if (glm::dot(n, toViewer) < 0.0f) n = -n;
+  // One division for the normal; a headlight's half vector normalize(2 * toViewer) is toViewer
+  // (a unit vector) up to rounding, so its N.L and N.H are the N.V the two-sided flip computes.
+  glm::vec3 n = g * (1.0f / len);
+  float ndv = glm::dot(n, toViewer);
+  if (ndv < 0.0f) {
+    n = -n;
+    ndv = -ndv;
+  }
+  ndv = std::max(0.0f, ndv);  // NaN (non-finite gradient) -> 0, as std::max(0, N.L) did
   for (const auto& l : lights.lights) {
-    const glm::vec3 toLight = l.headlight ? toViewer : l.toLight;
-    const float ndl = std::max(0.0f, glm::dot(n, toLight));
-    const glm::vec3 h = glm::normalize(toLight + toViewer);
-    const float ndh = std::max(0.0f, glm::dot(n, h));
+    float ndl = ndv, ndh = ndv;
+    if (!l.headlight) {
+      ndl = std::max(0.0f, glm::dot(n, l.toLight));
+      ndh = std::max(0.0f, glm::dot(n, glm::normalize(l.toLight + toViewer)));
+    }
     const float spec = ndh > 0.0f ? specularPower(ndh, m.shininess) : 0.0f;
     c += (rgb * (m.diffuse * ndl) + glm::vec3(m.specular * spec)) * l.intensity;
   }
