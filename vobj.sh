@@ -32,6 +32,7 @@ case "$cmd" in
     build
     sample
     cmake "$build" >/dev/null  # re-configure: some tests are added only when the phantoms exist
+    export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/lsan.supp}  # dev preset (ASan)
     cd "$build"
     QT_QPA_PLATFORM=offscreen ctest --output-on-failure -j "$(nproc)" --timeout 900 "$@"
     ;;
