@@ -2,9 +2,15 @@
 // reference (the paper's Figure 7) and bricked brick-wise traversal against linear per-ray
 // traversal. Ratios measured in one run, medians of several renders; never asserted in tests.
 // Numbers and commands: docs/performance.md, section "render".
+// `vobj bench accuracy`: both renderers at several steps against the reference renderer at a very
+// fine step (the yardstick; float, not double: its own error is measured against half that step).
+// Numbers and command: docs/performance.md, section "accuracy".
 #if defined(VOBJ_HAVE_RENDER)
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -22,6 +28,9 @@
 #include "vobj/render/reference_renderer.h"
 #define VOBJ_BENCH_WITH_REFERENCE 1
 #endif
+#include "vobj/render/image_io.h"
+#include "vobj/render/renderer.h"
+#include "vobj/render/scene_file.h"
 #include "vobj/render/segmented_renderer.h"
 #include "vobj/render/synthetic.h"
 #if defined(VOBJ_HAVE_IO) && __has_include("vobj/io/load.h")
@@ -44,6 +53,12 @@ struct Opts {
   double stepMm = 1.0;
   bool synthetic = false;
   std::vector<int> brickSizes{8, 16, 32};
+  // accuracy
+  std::string scene;                  // scene file; "" = synthetic torso
+  std::string steps = "0.25,0.5,1,2";  // mm
+  double fineStepMm = 0.05;
+  bool fineCheck = true;  // also render the yardstick at fineStep / 2 and report the difference
+  int accWidth = 0, accHeight = 0;     // 0: the scene's (synthetic: 256 x 256)
 };
 
 double msSince(std::chrono::steady_clock::time_point t) {
@@ -296,8 +311,191 @@ int runLayout(const Opts& o) {
   return 0;
 }
 
+
+// ---------------------------------------------------------------------------------------------
+// bench accuracy
+
+// Same resolver as `vobj render` (apps/cmd_render.cpp).
+SourceResolver benchResolver() {
+#ifdef VOBJ_BENCH_WITH_IO
+  return [](const SourceSpec& s) -> std::shared_ptr<const Volume> {
+    io::LoadRequest req;
+    req.seriesUid = s.seriesUid;
+    req.timeIndex = s.timeIndex;
+    std::vector<Volume> v = io::load(s.resolved, req);
+    if (v.empty()) throw IoError("no volume found", {s.resolved.string(), "", ""});
+    if (v.size() > 1)
+      throw IoError("series has " + std::to_string(v.size()) + " time points: choose one with \"time_index\"",
+                    {s.resolved.string(), "", ""});
+    return std::make_shared<const Volume>(std::move(v.front()));
+  };
+#else
+  return [](const SourceSpec& s) -> std::shared_ptr<const Volume> {
+    throw IoError("this build of vobj cannot read image files (built without io)", {s.resolved.string(), "", ""});
+  };
+#endif
+}
+
+std::vector<double> parseSteps(const std::string& text) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item.empty()) continue;
+    std::size_t used = 0;
+    double v = 0.0;
+    try {
+      v = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || !(v > 0.0) || !std::isfinite(v))
+      throw ArgumentError("--steps: not a positive number: '" + item + "'");
+    out.push_back(v);
+  }
+  if (out.empty()) throw ArgumentError("--steps: no steps given");
+  return out;
+}
+
+// Differences of two premultiplied float images over all four channels, accumulated in double.
+struct FloatDifference {
+  double rmse = 0.0;
+  double maxAbs = 0.0;
+  double psnr = 0.0;  // 20 log10(1 / rmse), peak 1 (premultiplied values are in [0, 1]); inf when equal
+};
+FloatDifference compareFloat(const Image& a, const Image& b) {
+  if (a.width != b.width || a.height != b.height) throw ArgumentError("image sizes differ");
+  double sum = 0.0, mx = 0.0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i)
+    for (int c = 0; c < 4; ++c) {
+      const double d = double(a.pixels[i][c]) - double(b.pixels[i][c]);
+      sum += d * d;
+      mx = std::max(mx, std::abs(d));
+    }
+  FloatDifference r;
+  r.rmse = std::sqrt(sum / std::max<double>(1.0, 4.0 * double(a.pixels.size())));
+  r.maxAbs = mx;
+  r.psnr = r.rmse > 0.0 ? 20.0 * std::log10(1.0 / r.rmse) : std::numeric_limits<double>::infinity();
+  return r;
+}
+json psnrJson(double p) { return std::isfinite(p) ? json(p) : json(nullptr); }
+
+int runAccuracy(const Opts& o) {
+  const std::vector<double> steps = parseSteps(o.steps);
+  if (!(o.fineStepMm > 0.0)) throw ArgumentError("--fine-step must be positive");
+  Scene scene;
+  std::string what;
+  if (!o.scene.empty()) {
+    scene = loadScene(o.scene, benchResolver()).scene;
+    what = o.scene;
+  } else {
+    scene = synth::torsoScene({96, 64, 80}, {4.0, 4.0, 4.0}, 256, 256);
+    what = "synthetic torsoScene 96x64x80 at 4 mm";
+  }
+  if (o.accWidth > 0) scene.render.width = o.accWidth;
+  if (o.accHeight > 0) scene.render.height = o.accHeight;
+  const int threads = o.threads > 0 ? o.threads : defaultThreadCount();
+  scene.render.threads = threads;
+  const auto ref = makeRenderer("reference");
+  const auto seg = makeRenderer("segmented");
+  std::printf("accuracy benchmark: %s, %dx%d, %d threads, median of %d; yardstick: reference at %.3g mm (float)\n",
+              what.c_str(), scene.render.width, scene.render.height, threads, o.runs, o.fineStepMm);
+  json out = {{"benchmark", "accuracy"},
+              {"data", what},
+              {"width", scene.render.width},
+              {"height", scene.render.height},
+              {"threads", threads},
+              {"runs", o.runs},
+              {"fine_step_mm", o.fineStepMm},
+              {"yardstick", "reference renderer, float32 arithmetic, at fine_step_mm"},
+              {"metrics", "premultiplied RGBA, all four channels, differences accumulated in double; "
+                          "PSNR = 20 log10(1 / RMSE) (peak 1); max_abs_8bit from compareImages on the "
+                          "8-bit composited images"},
+              {"cases", json::array()}};
+
+  Scene fine = scene;
+  fine.render.stepMm = o.fineStepMm;
+  RenderStats fst;
+  auto t0 = std::chrono::steady_clock::now();
+  const Image yard = ref->render(fine, &fst);
+  const double yardMs = msSince(t0);
+  const Rgba8Image yard8 = toRgba8(yard, scene.background);
+  std::printf("yardstick: %.1f M samples, %.0f ms\n", fst.samples * 1e-6, yardMs);
+  out["yardstick_samples"] = fst.samples;
+  out["yardstick_ms"] = yardMs;
+  if (o.fineCheck) {
+    Scene finer = scene;
+    finer.render.stepMm = 0.5 * o.fineStepMm;
+    RenderStats hst;
+    t0 = std::chrono::steady_clock::now();
+    const Image half = ref->render(finer, &hst);
+    const double halfMs = msSince(t0);
+    const FloatDifference d = compareFloat(half, yard);
+    std::printf(
+        "yardstick self-check: reference at %.3g mm vs %.3g mm: RMSE %.3g, max abs %.3g, PSNR %.1f dB "
+        "(%.1f M samples, %.0f ms)\n",
+        0.5 * o.fineStepMm, o.fineStepMm, d.rmse, d.maxAbs, d.psnr, hst.samples * 1e-6, halfMs);
+    out["yardstick_check"] = {{"step_mm", 0.5 * o.fineStepMm}, {"rmse", d.rmse},
+                              {"max_abs", d.maxAbs},           {"psnr_db", psnrJson(d.psnr)},
+                              {"samples", hst.samples},        {"ms", halfMs}};
+  }
+
+  std::printf("%-10s %8s %10s %10s %10s %11s %11s %9s %7s %12s\n", "renderer", "step mm", "median ms",
+              "cpu ms", "M samples", "RMSE", "max abs", "PSNR dB", "max 8b", "seg-ref max");
+  for (const double step : steps) {
+    Scene s = scene;
+    s.render.stepMm = step;
+    // Warm-up renders give the images (and the segmented renderer's one-time builds).
+    RenderStats rst, sst;
+    const Image ri = ref->render(s, &rst);
+    const Image si = seg->render(s, &sst);
+    const double segRef = compareFloat(si, ri).maxAbs;
+    std::vector<double> tr, ts, cr, cs;
+    for (int r = 0; r < o.runs; ++r) {  // interleaved, so drift in machine load hits both
+      auto t = std::chrono::steady_clock::now();
+      double c = processCpuMs();
+      ref->render(s);
+      tr.push_back(msSince(t));
+      cr.push_back(processCpuMs() - c);
+      t = std::chrono::steady_clock::now();
+      c = processCpuMs();
+      seg->render(s);
+      ts.push_back(msSince(t));
+      cs.push_back(processCpuMs() - c);
+    }
+    const struct {
+      const char* name;
+      const Image& img;
+      const RenderStats& st;
+      const std::vector<double>& wall;
+      const std::vector<double>& cpu;
+    } rows[] = {{"segmented", si, sst, ts, cs}, {"reference", ri, rst, tr, cr}};
+    for (const auto& row : rows) {
+      const FloatDifference d = compareFloat(row.img, yard);
+      const ImageDifference d8 = compareImages(toRgba8(row.img, scene.background), yard8);
+      std::printf("%-10s %8.3g %10.1f %10.1f %10.2f %11.3g %11.3g %9.1f %7d %12.3g\n", row.name, step,
+                  median(row.wall), median(row.cpu), row.st.samples * 1e-6, d.rmse, d.maxAbs, d.psnr, d8.maxAbs,
+                  segRef);
+      out["cases"].push_back({{"renderer", row.name},
+                              {"step_mm", step},
+                              {"median_ms", median(row.wall)},
+                              {"median_cpu_ms", median(row.cpu)},
+                              {"runs_ms", row.wall},
+                              {"samples", row.st.samples},
+                              {"rmse", d.rmse},
+                              {"max_abs", d.maxAbs},
+                              {"psnr_db", psnrJson(d.psnr)},
+                              {"max_abs_8bit", d8.maxAbs},
+                              {"rmse_8bit", d8.rmse},
+                              {"segmented_vs_reference_max_abs", segRef}});
+    }
+  }
+  writeJson(o, out);
+  return 0;
+}
+
 vobj::cli::Registrar reg{
-    "bench", "Render benchmarks: `bench overlap` (paper Fig. 7), `bench layout`", [](CLI::App& sub) {
+    "bench", "Render benchmarks: `bench overlap` (paper Fig. 7), `bench layout`, `bench accuracy`", [](CLI::App& sub) {
       auto o = std::make_shared<Opts>();
       sub.require_subcommand(1);
       const auto common = [o](CLI::App* c) {
@@ -315,10 +513,23 @@ vobj::cli::Registrar reg{
       common(overlap);
       common(layout);
       layout->add_option("--bricks", o->brickSizes, "brick sizes");
-      return [o, overlap, layout] {
+      CLI::App* accuracy =
+          sub.add_subcommand("accuracy", "both renderers at several steps vs the reference at a fine step");
+      accuracy->add_option("--scene", o->scene, "scene file (default: synthetic torso scene)");
+      accuracy->add_option("--steps", o->steps, "comma-separated sample steps in mm (0.25,0.5,1,2)");
+      accuracy->add_option("--fine-step", o->fineStepMm, "yardstick step in mm (0.05)");
+      accuracy->add_flag("!--no-fine-check", o->fineCheck,
+                         "skip rendering the yardstick again at half its step");
+      accuracy->add_option("--width", o->accWidth, "image width (default: the scene's; synthetic 256)");
+      accuracy->add_option("--height", o->accHeight, "image height (default: the scene's; synthetic 256)");
+      accuracy->add_option("--runs", o->runs, "timed renders per case (median)");
+      accuracy->add_option("--threads", o->threads, "threads (0: default)");
+      accuracy->add_option("--json", o->json, "write results as JSON");
+      return [o, overlap, layout, accuracy] {
         try {
           if (overlap->parsed()) return runOverlap(*o);
           if (layout->parsed()) return runLayout(*o);
+          if (accuracy->parsed()) return runAccuracy(*o);
         } catch (const vobj::Error& e) {
           std::fprintf(stderr, "vobj bench: %s: %s\n", e.kind(), e.what());
           return 1;
