@@ -1,6 +1,6 @@
 # The vobj command. Each sub-command lives in cmd_<name>.cpp and registers itself (command.h);
 # a command whose library is not built yet is left out.
-set(VOBJ_CMD_SOURCES main.cpp command.cpp)
+set(VOBJ_CMD_SOURCES main.cpp command.cpp scene_sources.cpp)
 file(GLOB VOBJ_CMD_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 add_executable(vobj ${VOBJ_CMD_SOURCES} ${VOBJ_CMD_FILES})
 target_link_libraries(vobj PRIVATE vobj::core CLI11::CLI11 nlohmann_json::nlohmann_json vobj::warnings)

@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "scene_sources.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 #if __has_include("vobj/render/reference_renderer.h")
@@ -315,26 +316,7 @@ int runLayout(const Opts& o) {
 // ---------------------------------------------------------------------------------------------
 // bench accuracy
 
-// Same resolver as `vobj render` (apps/cmd_render.cpp).
-SourceResolver benchResolver() {
-#ifdef VOBJ_BENCH_WITH_IO
-  return [](const SourceSpec& s) -> std::shared_ptr<const Volume> {
-    io::LoadRequest req;
-    req.seriesUid = s.seriesUid;
-    req.timeIndex = s.timeIndex;
-    std::vector<Volume> v = io::load(s.resolved, req);
-    if (v.empty()) throw IoError("no volume found", {s.resolved.string(), "", ""});
-    if (v.size() > 1)
-      throw IoError("series has " + std::to_string(v.size()) + " time points: choose one with \"time_index\"",
-                    {s.resolved.string(), "", ""});
-    return std::make_shared<const Volume>(std::move(v.front()));
-  };
-#else
-  return [](const SourceSpec& s) -> std::shared_ptr<const Volume> {
-    throw IoError("this build of vobj cannot read image files (built without io)", {s.resolved.string(), "", ""});
-  };
-#endif
-}
+SourceResolver benchResolver() { return vobj::cli::fileResolver(); }
 
 std::vector<double> parseSteps(const std::string& text) {
   std::vector<double> out;

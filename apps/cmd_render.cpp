@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "scene_sources.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 
@@ -34,27 +35,7 @@ struct Options {
   double stepMm = 0.0;
 };
 
-vobj::render::SourceResolver fileResolver() {
-#ifdef VOBJ_RENDER_WITH_IO
-  return [](const vobj::render::SourceSpec& s) -> std::shared_ptr<const vobj::Volume> {
-    vobj::io::LoadRequest req;
-    req.seriesUid = s.seriesUid;
-    req.timeIndex = s.timeIndex;
-    std::vector<vobj::Volume> v = vobj::io::load(s.resolved, req);
-    if (v.empty()) throw vobj::IoError("no volume found", {s.resolved.string(), "", ""});
-    if (v.size() > 1)
-      throw vobj::IoError(
-          "series has " + std::to_string(v.size()) + " time points: choose one with \"time_index\"",
-          {s.resolved.string(), "", ""});
-    return std::make_shared<const vobj::Volume>(std::move(v.front()));
-  };
-#else
-  return [](const vobj::render::SourceSpec& s) -> std::shared_ptr<const vobj::Volume> {
-    throw vobj::IoError("this build of vobj cannot read image files (built without io)",
-                        {s.resolved.string(), "", ""});
-  };
-#endif
-}
+using vobj::cli::fileResolver;
 
 std::string defaultRenderer() {
   for (const auto& n : vobj::render::rendererNames())
