@@ -3,6 +3,7 @@
 #ifdef VOBJ_HAVE_IO
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -10,11 +11,11 @@
 #include <memory>
 #include <string>
 
-#include "../tests/io/test_dicom_synth.h"
 #include "command.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 #include "vobj/io/dicom.h"
+#include "vobj/io/dicom_writer.h"
 #include "vobj/io/load.h"
 
 namespace {
@@ -49,16 +50,17 @@ int run(const Opts& o) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / "vobj_bench_scan";
   fs::remove_all(dir);
-  // 64x64 slices, 100 per series: realistic header sizes, small pixel payloads.
-  for (int i = 0; i < o.files; ++i) {
-    vobj::test::SynthSlice s;
-    s.rows = s.columns = 64;
-    s.seriesUid = "1.2.3.4." + std::to_string(i / 100);
-    s.sopUid = "1.2.3.4." + std::to_string(i / 100) + "." + std::to_string(i + 1);
-    s.position = "0\\0\\" + std::to_string(2.0 * (i % 100));
-    s.instanceNumber = i % 100 + 1;
-    vobj::test::writeFile(dir / ("s" + std::to_string(i / 100)) / ("i" + std::to_string(i) + ".dcm"),
-                          vobj::test::synthDicomBytes(s));
+  // 64x64 slices, 100 per series, complete CT headers from the DICOM writer: realistic header
+  // sizes, small pixel payloads.
+  const int perSeries = 100, seriesCount = (o.files + perSeries - 1) / perSeries;
+  for (int si = 0; si < seriesCount; ++si) {
+    const int slices = std::min(perSeries, o.files - si * perSeries);
+    vobj::Volume v({64, 64, slices}, vobj::VoxelType::Int16, vobj::scaling({1.0, 1.0, 2.0}));
+    vobj::io::DicomSeriesParams params;
+    params.uidSeed = "vobj-bench-scan-" + std::to_string(si);
+    params.seriesNumber = si + 1;
+    params.seriesDescription = "scan benchmark " + std::to_string(si);
+    vobj::io::writeDicomSeries(v, dir / ("s" + std::to_string(si)), params);
   }
   std::printf("threads: %d, load average at start: %s\n", vobj::defaultThreadCount(), loadAverage().c_str());
   double best = 1e30;
