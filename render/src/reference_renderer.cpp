@@ -20,17 +20,7 @@ using AnyAccessor = std::variant<LinearAccessor<std::uint8_t>, LinearAccessor<st
                                  LinearAccessor<std::uint16_t>, LinearAccessor<float>>;
 
 AnyAccessor makeAccessor(const Volume& v) {
-  switch (v.type()) {
-    case VoxelType::UInt8:
-      return LinearAccessor<std::uint8_t>(v);
-    case VoxelType::Int16:
-      return LinearAccessor<std::int16_t>(v);
-    case VoxelType::UInt16:
-      return LinearAccessor<std::uint16_t>(v);
-    case VoxelType::Float32:
-      return LinearAccessor<float>(v);
-  }
-  throw ArgumentError("unsupported voxel type");
+  return visitVoxelType(v.type(), [&](auto tag) -> AnyAccessor { return LinearAccessor<decltype(tag)>(v); });
 }
 
 struct Frame {
@@ -148,7 +138,8 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
         rs.threads, 1);
   };
   // Resolve voxel types once per frame: a scene of one voxel type gets a loop for that type.
-  const auto runTyped = [&]<class T>(std::type_identity<T>) {
+  const auto runTyped = [&](auto tag) {
+    using T = decltype(tag);
     std::vector<LinearAccessor<T>> acc;
     for (const AnyAccessor& a : f.accessors) acc.push_back(std::get<LinearAccessor<T>>(a));
     run([&](int a, const glm::vec3& p, const glm::vec3& toViewer, glm::vec4& out) {
@@ -158,20 +149,7 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
   if (f.objects.empty()) {
     // Nothing can contribute: every pixel stays transparent.
   } else if (uniform) {
-    switch (f.objects[0].volume->type()) {
-      case VoxelType::UInt8:
-        runTyped(std::type_identity<std::uint8_t>{});
-        break;
-      case VoxelType::Int16:
-        runTyped(std::type_identity<std::int16_t>{});
-        break;
-      case VoxelType::UInt16:
-        runTyped(std::type_identity<std::uint16_t>{});
-        break;
-      case VoxelType::Float32:
-        runTyped(std::type_identity<float>{});
-        break;
-    }
+    visitVoxelType(f.objects[0].volume->type(), runTyped);
   } else {
     run([&](int a, const glm::vec3& p, const glm::vec3& toViewer, glm::vec4& out) {
       return std::visit(

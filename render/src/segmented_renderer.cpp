@@ -37,30 +37,10 @@ using AnyAccessor =
 
 AnyAccessor makeAccessor(const DataSource& src, const SegmentedOptions& o) {
   const Volume& v = src.volume();
-  if (o.layout == SegmentedOptions::Layout::Linear) {
-    switch (v.type()) {
-      case VoxelType::UInt8:
-        return LinearAccessor<std::uint8_t>(v);
-      case VoxelType::Int16:
-        return LinearAccessor<std::int16_t>(v);
-      case VoxelType::UInt16:
-        return LinearAccessor<std::uint16_t>(v);
-      case VoxelType::Float32:
-        return LinearAccessor<float>(v);
-    }
-  }
+  if (o.layout == SegmentedOptions::Layout::Linear)
+    return visitVoxelType(v.type(), [&](auto tag) -> AnyAccessor { return LinearAccessor<decltype(tag)>(v); });
   const BrickedVolume& b = BrickedVolume::of(src, o.brickSize);
-  switch (v.type()) {
-    case VoxelType::UInt8:
-      return BrickedAccessor<std::uint8_t>(b);
-    case VoxelType::Int16:
-      return BrickedAccessor<std::int16_t>(b);
-    case VoxelType::UInt16:
-      return BrickedAccessor<std::uint16_t>(b);
-    case VoxelType::Float32:
-      return BrickedAccessor<float>(b);
-  }
-  throw ArgumentError("unsupported voxel type");
+  return visitVoxelType(v.type(), [&](auto tag) -> AnyAccessor { return BrickedAccessor<decltype(tag)>(b); });
 }
 
 struct FrameObject {

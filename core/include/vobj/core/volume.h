@@ -29,6 +29,19 @@ template <> constexpr VoxelType voxelTypeOf<std::int16_t>() { return VoxelType::
 template <> constexpr VoxelType voxelTypeOf<std::uint16_t>() { return VoxelType::UInt16; }
 template <> constexpr VoxelType voxelTypeOf<float>() { return VoxelType::Float32; }
 
+// Calls f(T{}) with T the C++ type of t (std::uint8_t, std::int16_t, std::uint16_t, float), so code
+// templated on the voxel type is dispatched in one place. Every branch must return the same type.
+template <class F>
+decltype(auto) visitVoxelType(VoxelType t, F&& f) {
+  switch (t) {
+    case VoxelType::UInt8: return f(std::uint8_t{});
+    case VoxelType::Int16: return f(std::int16_t{});
+    case VoxelType::UInt16: return f(std::uint16_t{});
+    case VoxelType::Float32: break;
+  }
+  return f(float{});
+}
+
 // What a loader knows about where a volume came from and what its values mean.
 struct VolumeMetadata {
   std::string modality;             // DICOM Modality: CT, PT, MR, ... ("" when unknown)
