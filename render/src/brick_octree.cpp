@@ -6,26 +6,11 @@
 
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
-
+#include "vobj/render/bricked_volume.h"
 namespace vobj::render {
 
 namespace {
 
-int log2Exact(int v) {
-  int s = 0;
-  while ((1 << s) < v) ++s;
-  return (1 << s) == v ? s : -1;
-}
-
-template <class F>
-void dispatchType(VoxelType t, F&& f) {
-  switch (t) {
-    case VoxelType::UInt8: f(std::uint8_t{}); return;
-    case VoxelType::Int16: f(std::int16_t{}); return;
-    case VoxelType::UInt16: f(std::uint16_t{}); return;
-    case VoxelType::Float32: f(float{}); return;
-  }
-}
 
 // Leaf ranges over voxels [c0, c0 + L] per axis (clamped): see the header for why.
 template <class T>
@@ -104,7 +89,7 @@ MinMaxOctree::MinMaxOctree(const Volume& volume, const Volume* labels, int brick
     if (hasLabels_) l.labels.resize(count);
     levels_.push_back(std::move(l));
   }
-  dispatchType(volume.type(), [&](auto t) { buildLeafValues<decltype(t)>(volume, levels_[0], leafSize); });
+  visitVoxelType(volume.type(), [&](auto t) { buildLeafValues<decltype(t)>(volume, levels_[0], leafSize); });
   if (labels) {
     switch (labels->type()) {
       case VoxelType::UInt8: buildLeafLabels<std::uint8_t>(*labels, levels_[0], leafSize); break;

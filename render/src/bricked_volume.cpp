@@ -8,14 +8,6 @@
 
 namespace vobj::render {
 
-namespace {
-int log2Exact(int v) {
-  int s = 0;
-  while ((1 << s) < v) ++s;
-  return (1 << s) == v ? s : -1;
-}
-}  // namespace
-
 BrickedVolume::BrickedVolume(const Volume& v, int brickSize)
     : type_(v.type()), dims_(v.dims()), brickSize_(brickSize) {
   brickShift_ = log2Exact(brickSize);

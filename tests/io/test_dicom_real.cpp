@@ -7,20 +7,17 @@
 #include <sstream>
 
 #include "test_data.h"
+#include "volume_checks.h"
 #include "vobj/core/error.h"
 #include "vobj/io/dicom.h"
 #include "vobj/io/load.h"
 
 using namespace vobj;
+using vobj::test::hasWarning;
 using vobj::test::sharedData;
 
 namespace {
 
-bool hasWarning(const VolumeMetadata& md, const std::string& word) {
-  for (const auto& w : md.warnings)
-    if (w.find(word) != std::string::npos) return true;
-  return false;
-}
 
 // Runs a python3 + pydicom snippet and returns its stdout ("" when python or pydicom is missing).
 std::string python(const std::string& code) {

@@ -4,12 +4,14 @@
 #include <cmath>
 
 #include "test_dicom_synth.h"
+#include "volume_checks.h"
 #include "vobj/core/error.h"
 #include "vobj/io/dicom.h"
 #include "vobj/io/load.h"
 #include "vobj/io/suv.h"
 
 using namespace vobj;
+using vobj::test::hasWarning;
 using vobj::test::freshDir;
 using vobj::test::SynthSlice;
 using vobj::test::synthDicomBytes;
@@ -17,11 +19,6 @@ using vobj::test::writeFile;
 
 namespace {
 
-bool hasWarning(const VolumeMetadata& md, const std::string& word) {
-  for (const auto& w : md.warnings)
-    if (w.find(word) != std::string::npos) return true;
-  return false;
-}
 
 // Slice k of a series: every pixel holds `value`, positioned at z.
 SynthSlice slice(int k, double z, std::uint16_t value) {

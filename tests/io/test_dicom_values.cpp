@@ -5,11 +5,13 @@
 #include <cstring>
 
 #include "test_dicom_synth.h"
+#include "volume_checks.h"
 #include "vobj/core/error.h"
 #include "vobj/io/dicom.h"
 #include "vobj/io/load.h"
 
 using namespace vobj;
+using vobj::test::hasWarning;
 using vobj::test::freshDir;
 using vobj::test::synthDicomBytes;
 using vobj::test::SynthSlice;
@@ -17,11 +19,6 @@ using vobj::test::writeFile;
 
 namespace {
 
-bool hasWarning(const VolumeMetadata& md, const std::string& word) {
-  for (const auto& w : md.warnings)
-    if (w.find(word) != std::string::npos) return true;
-  return false;
-}
 
 std::string allWarnings(const VolumeMetadata& md) {
   std::string s;

@@ -13,6 +13,7 @@
 // three loads and two adds, with no branch on the subset and no memory beyond 3 * n entries.
 // kernels.h's trilinear() gathers a cell's 8 voxels from 6 table entries, gradient() its 32
 // voxels from 12.
+#include <bit>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -24,6 +25,11 @@
 #include "vobj/render/scene.h"
 
 namespace vobj::render {
+
+// log2(v) when v is a positive power of two, else -1 (brick and octree leaf sizes).
+inline int log2Exact(int v) {
+  return v > 0 && std::has_single_bit(unsigned(v)) ? std::countr_zero(unsigned(v)) : -1;
+}
 
 class BrickedVolume {
  public:
