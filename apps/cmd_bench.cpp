@@ -54,6 +54,7 @@ struct Opts {
   double stepMm = 1.0;
   bool synthetic = false;
   std::vector<int> brickSizes{8, 16, 32};
+  std::vector<std::string> views, modes;  // layout: subsets by name (empty: all)
   // accuracy
   std::string scene;                  // scene file; "" = synthetic torso
   std::string steps = "0.25,0.5,1,2";  // mm
@@ -257,23 +258,31 @@ int runLayout(const Opts& o) {
     std::string name;
     SegmentedOptions::Layout layout;
     SegmentedOptions::Traversal traversal;
+    bool brickCache = false;
   };
   const std::vector<Mode> modes = {
       {"linear/per-ray", SegmentedOptions::Layout::Linear, SegmentedOptions::Traversal::PerRay},
       {"bricked/per-ray", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::PerRay},
-      {"bricked/brick-wise", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise}};
-  std::printf("%-7s %6s %-19s %9s %9s %12s %14s %14s\n", "view", "brick", "mode", "frame ms", "cpu ms",
+      {"bricked/brick-wise", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise},
+      {"bricked/brick-wise+cache", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise, true}};
+  std::printf("%-7s %6s %-25s %9s %9s %12s %14s %14s\n", "view", "brick", "mode", "frame ms", "cpu ms",
               "mono cpu ms", "M samples/s/c", "M shaded/s/c");
+  const auto wanted = [](const std::vector<std::string>& list, const std::string& name) {
+    return list.empty() || std::find(list.begin(), list.end(), name) != list.end();
+  };
   for (const auto& [vname, dir] : views) {
+    if (!wanted(o.views, vname)) continue;
     s.camera = synth::framingCamera(dvec3(0.0), radius, dir);
     if (std::abs(dir.z) > 0.9) s.camera.up = dvec3(0.0, -1.0, 0.0);
     for (const int bsz : o.brickSizes)
       for (const Mode& m : modes) {
+        if (!wanted(o.modes, m.name)) continue;
         SegmentedOptions so;
         so.brickSize = bsz;
         so.leafSize = std::min(4, bsz);
         so.layout = m.layout;
         so.traversal = m.traversal;
+        so.brickCache = m.brickCache;
         SegmentedRenderer r(so);
         RenderStats st;
         r.render(s, &st);  // warm-up and one-time builds
@@ -291,7 +300,7 @@ int runLayout(const Opts& o) {
         const double monoMs = median(mono) * threads;
         const double rate = double(st.monoSamples) / (monoMs * 1e3);
         const double shaded = counter(st, "contributing_samples") / (monoMs * 1e3);
-        std::printf("%-7s %6d %-19s %9.1f %9.1f %12.1f %14.1f %14.1f\n", vname.c_str(), bsz, m.name.c_str(),
+        std::printf("%-7s %6d %-25s %9.1f %9.1f %12.1f %14.1f %14.1f\n", vname.c_str(), bsz, m.name.c_str(),
                     median(frame), median(frameCpu), monoMs, rate, shaded);
         out["cases"].push_back({{"view", vname},
                                 {"brick_size", bsz},
@@ -301,6 +310,8 @@ int runLayout(const Opts& o) {
                                 {"mono_thread_ms", monoMs},
                                 {"mono_samples", st.monoSamples},
                                 {"contributing_samples", counter(st, "contributing_samples")},
+                                {"packet_steps", counter(st, "packet_steps")},
+                                {"leaf_samples_skipped", counter(st, "leaf_samples_skipped")},
                                 {"msamples_per_s_per_core", rate},
                                 {"mshaded_per_s_per_core", shaded}});
         if (m.layout == SegmentedOptions::Layout::Linear && bsz != o.brickSizes.front()) {
@@ -495,6 +506,10 @@ vobj::cli::Registrar reg{
       common(overlap);
       common(layout);
       layout->add_option("--bricks", o->brickSizes, "brick sizes");
+      layout->add_option("--views", o->views, "views to run (+x -x +y -y +z -z diag -diag; default all)");
+      layout->add_option("--modes", o->modes,
+                         "modes to run (linear/per-ray bricked/per-ray bricked/brick-wise "
+                         "bricked/brick-wise+cache; default all)");
       CLI::App* accuracy =
           sub.add_subcommand("accuracy", "both renderers at several steps vs the reference at a fine step");
       accuracy->add_option("--scene", o->scene, "scene file (default: synthetic torso scene)");

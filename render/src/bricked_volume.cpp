@@ -29,7 +29,13 @@ BrickedVolume::BrickedVolume(const Volume& v, int brickSize)
         std::size_t(k >> brickShift_) * std::size_t(bricks_.x) * std::size_t(bricks_.y) * b3 +
         std::size_t(k & (b - 1)) * std::size_t(b) * b;
   const std::size_t es = voxelSize(type_);
-  bytes_.resize(std::size_t(brickCount()) * b3 * es);
+  const std::size_t voxels = std::size_t(brickCount()) * b3;
+  if (voxels < (std::size_t(1) << 31)) {
+    offX32_.assign(offX_.begin(), offX_.end());
+    offY32_.assign(offY_.begin(), offY_.end());
+    offZ32_.assign(offZ_.begin(), offZ_.end());
+  }
+  bytes_.resize(voxels * es + 8);  // padding: see offX32()
   const std::byte* src = v.rawBytes().data();
   std::byte* dst = bytes_.data();
   // One brick per work item, one row of voxels per copy; padding of border bricks replicates the

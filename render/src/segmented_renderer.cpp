@@ -12,6 +12,8 @@
 #include "vobj/render/brick_octree.h"
 #include "vobj/render/bricked_volume.h"
 #include "vobj/render/segmentation.h"
+#include "brick_cache.h"
+#include "mono_packet.h"
 
 namespace vobj::render {
 
@@ -64,6 +66,9 @@ struct FrameObject {
     }
     return sign.x * x.x + sign.y * x.y + sign.z * x.z;
   }
+  // Packet kernel (mono_packet.h) for this object's brick-wise mono segments, when it qualifies.
+  bool packet = false;
+  detail::PacketObject packetObject;
   std::uint32_t brickIndex(const glm::ivec3& b) const {
     return std::uint32_t(b.x + bricks.x * (b.y + bricks.y * b.z));
   }
@@ -84,15 +89,13 @@ struct TileStats {
   std::uint64_t monoSegments = 0, multiSegments = 0, monoLength = 0, multiLength = 0;
   std::uint64_t bricksSkipped = 0, nodesSkipped = 0, leafSkipped = 0;
   std::uint64_t waves = 0, shaded = 0;
+  std::uint64_t cellSkipped = 0, cellsClassified = 0, cornersComputed = 0, packetBricks = 0, packetSteps = 0;
   double segmentationMs = 0, monoMs = 0, multiMs = 0, compositingMs = 0;
   std::vector<std::uint64_t> perObject;
   std::vector<SampleRecord> records;
 };
 
-struct MonoSeg {
-  std::uint32_t pixel;
-  std::int64_t k, kEnd;
-};
+using detail::MonoSeg;
 
 struct TileScratch {
   std::vector<ObjectRay> objRays;  // pixel * objects + object
@@ -109,6 +112,7 @@ struct TileScratch {
   std::vector<std::vector<std::uint32_t>> queues;
   std::vector<std::pair<std::int64_t, std::uint32_t>> heap;
   std::vector<glm::ivec3> queuedBrick;
+  detail::BrickCache cache;
 };
 
 struct Tile {
@@ -129,10 +133,15 @@ struct Tile {
   }
 
   // Samples object a at sample k of pixel's ray and composites it; true when it contributed.
-  template <class Acc>
-  bool sample(std::size_t a, const Acc& acc, std::uint32_t pixel, const glm::vec3& p, std::int64_t k) {
+  // Counts (and, in tests, records) one sample of object a.
+  void counted(std::size_t a, std::uint32_t pixel, std::int64_t k) {
     ++st.perObject[a];
     if (f.record) record(pixel, a, k);
+  }
+
+  template <class Acc>
+  bool sample(std::size_t a, const Acc& acc, std::uint32_t pixel, const glm::vec3& p, std::int64_t k) {
+    counted(a, pixel, k);
     glm::vec4 c;
     if (!sampleObject(f.objects[a].prep, acc, p, s.toViewer[pixel], f.lights, c)) return false;
     compositeOver(s.acc[pixel], c);
@@ -174,30 +183,107 @@ struct Tile {
   }
 
   // Brick-wise mono renderer: every queued segment advances through brick b, then moves on.
+  // Offset accessors reconstruct from the brick's corner cache and skip the samples of cells the
+  // cell invisibility cache finds transparent (brick_cache.h); both caches live for this call.
   template <class Acc>
   void monoBrick(const FrameObject& o, std::size_t a, const Acc& acc, const glm::ivec3& b,
                  std::vector<std::uint32_t>& q) {
+    if (o.packet && monoPacket(o, a, b, q)) return;
     const glm::ivec3 n = o.prep.dims;
     const bool skip = f.options.skipEmpty;
+    constexpr bool offsetAccessor = OffsetAccessor<Acc>;
+    const bool cached = offsetAccessor && f.options.brickCache && (1 << o.brickShift) <= detail::BrickCache::maxBrickSize;
+    detail::BrickCache& cache = s.cache;
+    if (cached) cache.begin(b, o.brickShift);
+    const std::uint64_t cells0 = cache.cellsClassified, corners0 = cache.cornersComputed;
     for (const std::uint32_t idx : q) {
       MonoSeg& m = s.mono[a][idx];
       const ObjectRay& r = objRay(m.pixel, a);
       while (true) {
         const glm::vec3 p = samplePosition(r, m.k, f.stepMm);
-        const glm::ivec3 c = cellOf(p, n);
+        const glm::vec3 fl(detail::floorF(p.x), detail::floorF(p.y), detail::floorF(p.z));
+        const glm::ivec3 fi(fl);
+        const glm::ivec3 c = glm::clamp(fi, glm::ivec3(0), n - 1);  // cellOf(p, n)
         if ((c >> o.brickShift) != b) {
           place(o, a, m);
           break;
         }
-        if (!skip || o.vis->leafVisible(c)) {
+        glm::ivec3 l;
+        if (skip && !o.vis->leafVisible(c)) {
+          ++st.leafSkipped;
+        } else if (cached && cache.local(fi, l)) {
+          const std::size_t ci = cache.cellIndex(l);
+          std::uint8_t state = cache.cellState[ci];
+          if (state == detail::BrickCache::Unknown) state = cache.classify(acc, *o.vis, l, ci, skip);
+          if (state == detail::BrickCache::Invisible) {
+            ++st.cellSkipped;
+          } else {
+            ++st.monoSamples;
+            counted(a, m.pixel, m.k);
+            const detail::v4f rec = cache.interpolate(l, p - fl);
+            glm::vec4 col;
+            if (classifyShade(
+                    o.prep, p, rec[0], [&] { return 0.5f * glm::vec3(rec[1], rec[2], rec[3]); },
+                    s.toViewer[m.pixel], f.lights, col)) {
+              compositeOver(s.acc[m.pixel], col);
+              ++st.shaded;
+              if (terminated(m.pixel)) break;
+            }
+          }
+        } else {
           ++st.monoSamples;
           if (sample(a, acc, m.pixel, p, m.k) && terminated(m.pixel)) break;
-        } else {
-          ++st.leafSkipped;
         }
         if (++m.k > m.kEnd) break;
       }
     }
+    st.cellsClassified += cache.cellsClassified - cells0;
+    st.cornersComputed += cache.cornersComputed - corners0;
+  }
+
+  // The packet kernel over brick b; false (nothing done) when a segment's sample indices do not
+  // fit its 32-bit lanes.
+  bool monoPacket(const FrameObject& o, std::size_t a, const glm::ivec3& b, std::vector<std::uint32_t>& q) {
+    for (const std::uint32_t idx : q) {
+      const MonoSeg& m = s.mono[a][idx];
+      if (m.k < 0 || m.kEnd >= std::int64_t(INT32_MAX) - 1) return false;
+    }
+    struct Ctx {
+      Tile* tile;
+      const FrameObject* o;
+      std::size_t a;
+    } ctx{this, &o, a};
+    detail::PacketHooks hooks;
+    hooks.ctx = &ctx;
+    hooks.leave = [](void* c, std::uint32_t seg) {
+      Ctx& x = *static_cast<Ctx*>(c);
+      x.tile->place(*x.o, x.a, x.tile->s.mono[x.a][seg]);
+    };
+    if (f.record)
+      hooks.record = [](void* c, std::uint32_t pixel, std::int64_t k) {
+        Ctx& x = *static_cast<Ctx*>(c);
+        x.tile->record(pixel, x.a, k);
+      };
+    detail::PacketRays rays;
+    rays.objRays = s.objRays.data();
+    rays.stride = nObj;
+    rays.object = a;
+    rays.acc = s.acc.data();
+    rays.toViewer = s.toViewer.data();
+    rays.done = s.done.data();
+    rays.segs = s.mono[a].data();
+    rays.stepMm = f.stepMm;
+    rays.earlyTermination = f.earlyTermination;
+    detail::PacketCounters c;
+    detail::monoPacketBrick(o.packetObject, rays, b, q.data(), q.size(), c, hooks);
+    st.perObject[a] += c.samples;
+    st.monoSamples += c.samples;
+    st.shaded += c.shaded;
+    st.leafSkipped += c.leafSkipped;
+    st.earlyTerminations += c.earlyTerminations;
+    ++st.packetBricks;
+    st.packetSteps += c.steps;
+    return true;
   }
 
   // Per-ray mono renderer (the layout benchmark's baseline): the same skipping, one ray at a time.
@@ -301,6 +387,10 @@ struct Tile {
 
 SegmentedRenderer::SegmentedRenderer(SegmentedOptions options) : options_(options) {}
 
+bool SegmentedRenderer::packetKernelAvailable() {
+  return detail::packetKernelAvailable();
+}
+
 Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
   const auto t0 = Clock::now();
   const RenderSettings& rs = scene.render;
@@ -339,7 +429,13 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
     }
     o.prep = std::move(p);
     f.objects.push_back(std::move(o));
+    FrameObject& fo = f.objects.back();
+    if (options_.simd && options_.layout == SegmentedOptions::Layout::Bricked &&
+        options_.traversal == SegmentedOptions::Traversal::BrickWise && detail::packetKernelAvailable())
+      fo.packet = detail::packetObject(fo.prep, BrickedVolume::of(src, options_.brickSize), *fo.vis,
+                                       options_.skipEmpty, f.lights, fo.packetObject);
   }
+  for (FrameObject& fo : f.objects) fo.packetObject.lights = &f.lights;
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
   const double prepareMs = msSince(t0);
 
@@ -469,6 +565,11 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
       sum.nodesSkipped += st.nodesSkipped;
       sum.leafSkipped += st.leafSkipped;
       sum.shaded += st.shaded;
+      sum.cellSkipped += st.cellSkipped;
+      sum.cellsClassified += st.cellsClassified;
+      sum.cornersComputed += st.cornersComputed;
+      sum.packetBricks += st.packetBricks;
+      sum.packetSteps += st.packetSteps;
       sum.waves = std::max(sum.waves, st.waves);
       sum.segmentationMs += st.segmentationMs;
       sum.monoMs += st.monoMs;
@@ -493,6 +594,11 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
                        {"bricks_skipped", double(sum.bricksSkipped)},
                        {"nodes_skipped", double(sum.nodesSkipped)},
                        {"leaf_samples_skipped", double(sum.leafSkipped)},
+                       {"cell_samples_skipped", double(sum.cellSkipped)},
+                       {"cells_classified", double(sum.cellsClassified)},
+                       {"corners_computed", double(sum.cornersComputed)},
+                       {"packet_brick_passes", double(sum.packetBricks)},
+                       {"packet_steps", double(sum.packetSteps)},
                        {"contributing_samples", double(sum.shaded)},
                        {"visibility_builds", double(cache_.buildCount() - buildsBefore)},
                        {"waves", double(sum.waves)},

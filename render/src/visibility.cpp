@@ -46,6 +46,29 @@ bool AlphaRangeTest::visible(float lo, float hi) const {
   return prefix_[std::size_t(ib) + 1] - prefix_[std::size_t(ia)] > 0;
 }
 
+namespace {
+
+// Physical range of stored values in [lo, hi]: trilinear interpolation of values in [lo, hi] may
+// round a few ulps outside, so pad, then map with the same float operations classifyShade() uses
+// (monotone, so bounds stay bounds).
+void physicalRange(float slope, float icpt, float lo, float hi, float& a, float& b) {
+  const float pad = (std::fabs(lo) + std::fabs(hi)) * 1e-6f + 1e-30f;
+  const float l = lo - pad, h = hi + pad;
+  a = l * slope + icpt;
+  b = h * slope + icpt;
+  if (a > b) std::swap(a, b);
+}
+
+}  // namespace
+
+bool ObjectVisibility::storedRangeVisible(float lo, float hi) const {
+  float a, b;
+  physicalRange(rescaleSlope, rescaleIntercept, lo, hi, a, b);
+  for (const AlphaRangeTest& t : regionTests)
+    if (t.visible(a, b)) return true;
+  return false;
+}
+
 ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& tree) {
   ObjectVisibility v;
   v.dims = tree.dims();
@@ -55,10 +78,20 @@ ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& 
   v.brickNodes = tree.bricks().nodes;
   v.visible.resize(std::size_t(tree.levelCount()));
   for (int l = 0; l < tree.levelCount(); ++l) v.visible[std::size_t(l)].assign(tree.level(l).count(), 0);
-  if (o.fullyTransparent) return v;
+  // Leaf bytes are followed by 4 zero bytes: SIMD kernels load 4 bytes at a leaf (leafBits()).
+  const auto padLeaves = [&v] { v.visible.front().resize(v.visible.front().size() + 4, 0); };
+  if (o.fullyTransparent) {
+    padLeaves();
+    return v;
+  }
 
   std::vector<AlphaRangeTest> tests;
   for (const PreparedRegion& r : o.regions) tests.emplace_back(r.table);
+  v.rescaleSlope = o.rescaleSlope;
+  v.rescaleIntercept = o.rescaleIntercept;
+  // Unlabelled objects classify with region 0 only (PreparedObject::regionAt is not consulted).
+  for (std::size_t r = 0; r < (o.labels ? tests.size() : std::size_t(1)); ++r)
+    if (tests[r].visible(-INFINITY, INFINITY)) v.regionTests.push_back(tests[r]);
   // Regions a label bit of the octree can select (regionAt()); bit 63 stands for every label >= 63.
   const bool labelled = o.labels != nullptr && tree.hasLabels();
   std::vector<std::vector<int>> regionsOfBit(64);
@@ -75,15 +108,7 @@ ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& 
     }
   }
   const float slope = o.rescaleSlope, icpt = o.rescaleIntercept;
-  const auto physical = [&](float lo, float hi, float& a, float& b) {
-    // Trilinear interpolation of values in [lo, hi] may round a few ulps outside: pad, then map
-    // with the same float operations sampleObject() uses (monotone, so bounds stay bounds).
-    const float pad = (std::fabs(lo) + std::fabs(hi)) * 1e-6f + 1e-30f;
-    const float l = lo - pad, h = hi + pad;
-    a = l * slope + icpt;
-    b = h * slope + icpt;
-    if (a > b) std::swap(a, b);
-  };
+  const auto physical = [&](float lo, float hi, float& a, float& b) { physicalRange(slope, icpt, lo, hi, a, b); };
   const MinMaxOctree::Level& leaves = tree.leaves();
   const int L = leaves.cellSize;
   std::vector<std::uint8_t>& out = v.visible.front();
@@ -145,6 +170,7 @@ ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& 
   }
   for (auto x : v.visible.front()) v.visibleLeaves += x;
   for (auto x : v.visible.back()) v.visibleBricks += x;
+  padLeaves();
   return v;
 }
 

@@ -97,18 +97,38 @@ void expectMatchesReference(const Scene& scene, const std::string& what) {
   ReferenceRenderer ref;
   EXPECT_LE(maxDiff(ref.render(scene), expected), 1e-6f) << "brute force differs from ReferenceRenderer";
 #endif
+  // Brick-wise mono segments have three sample kernels: the AVX2 packet kernel (default where the
+  // CPU has it), the scalar one, and the scalar one over the per-brick corner cache.
+  struct Variant {
+    SegmentedOptions::Traversal traversal;
+    bool simd, cache;
+  };
+  const Variant variants[] = {{SegmentedOptions::Traversal::BrickWise, true, false},
+                              {SegmentedOptions::Traversal::BrickWise, false, false},
+                              {SegmentedOptions::Traversal::BrickWise, false, true},
+                              {SegmentedOptions::Traversal::PerRay, false, false}};
   for (const int brick : {8, 16, 32})
-    for (const auto traversal : {SegmentedOptions::Traversal::BrickWise, SegmentedOptions::Traversal::PerRay}) {
+    for (const Variant& v : variants) {
       SegmentedOptions o;
       o.brickSize = brick;
       o.leafSize = brick == 8 ? 2 : 4;
       o.tileSize = brick == 16 ? 7 : 32;  // odd tiles too
-      o.traversal = traversal;
+      o.traversal = v.traversal;
+      o.simd = v.simd;
+      o.brickCache = v.cache;
       SegmentedRenderer seg(o);
       RenderStats st;
       const Image got = seg.render(scene, &st);
-      EXPECT_LE(maxDiff(got, expected), 1e-4f) << "brick " << brick << " traversal " << int(traversal);
+      EXPECT_LE(maxDiff(got, expected), 1e-4f)
+          << "brick " << brick << " traversal " << int(v.traversal) << " simd " << v.simd << " cache " << v.cache;
     }
+}
+
+double counterOf(const RenderStats& st, const std::string& name) {
+  for (const auto& [k, v] : st.counters)
+    if (k == name) return v;
+  ADD_FAILURE() << "no counter " << name;
+  return 0.0;
 }
 
 }  // namespace
@@ -116,6 +136,59 @@ void expectMatchesReference(const Scene& scene, const std::string& what) {
 TEST(Segmented, OneObjectEveryVoxelType) {
   for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32})
     expectMatchesReference(synth::singleObjectScene(t, 40, 40, 40), toString(t));
+}
+
+// The packet kernel repeats the scalar kernel's float operations in the same order without fused
+// multiply-adds, so on a baseline x86-64 build the two images are bit-identical; 1e-6 leaves room
+// for a build whose scalar code the compiler contracts into FMAs (-march=native).
+TEST(Segmented, PacketKernelGivesTheScalarKernelsImage) {
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
+  for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32}) {
+    SCOPED_TRACE(toString(t));
+    Scene s = synth::singleObjectScene(t, 40, 48, 40);
+    Light key;
+    key.type = Light::Type::Directional;
+    key.direction = dvec3(0.3, -1.0, -0.4);
+    key.color = glm::vec3(1.0f, 0.9f, 0.8f);
+    key.intensity = 0.7f;
+    s.lights.push_back(key);
+    s.objects[0].material.shininess = 12.0f;
+    s.objects[0].material.emissive = glm::vec3(0.01f, 0.0f, 0.02f);
+    s.objects[0].worldFromObject = rotation({1, 2, 0.5}, 27.0) * scaling({1.2, 0.9, 1.0});
+    s.objects[0].clipPlanes.push_back({dvec3(0.2, 1.0, 0.1), 3.0});
+    for (const float et : {1.0f, 0.6f})
+      for (const bool shading : {true, false}) {
+        s.render.earlyTermination = et;
+        s.objects[0].shading = shading;
+        SegmentedOptions o;
+        o.brickSize = 8;
+        o.leafSize = 2;
+        SegmentedRenderer packet(o);
+        o.simd = false;
+        SegmentedRenderer scalar(o);
+        RenderStats sp, ss;
+        const Image a = packet.render(s, &sp), b = scalar.render(s, &ss);
+        EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0) << "the packet kernel did not run";
+        EXPECT_EQ(counterOf(ss, "packet_brick_passes"), 0.0);
+        EXPECT_GT(maxAlpha(a), 0.05f);
+        EXPECT_LE(maxDiff(a, b), 1e-6f) << "early termination " << et << " shading " << shading;
+        EXPECT_EQ(sp.samples, ss.samples);
+        EXPECT_EQ(sp.earlyTerminations, ss.earlyTerminations);
+        EXPECT_EQ(counterOf(sp, "contributing_samples"), counterOf(ss, "contributing_samples"));
+      }
+  }
+}
+
+// Objects the packet kernel does not take (label regions, a non-integer shininess) run the scalar
+// kernel, with the same image as the reference.
+TEST(Segmented, PacketKernelDeclinesWhatItDoesNotImplement) {
+  Scene s = synth::singleObjectScene(VoxelType::Int16, 32, 32, 32);
+  s.objects[0].material.shininess = 7.5f;
+  expectMatchesReference(s, "shininess 7.5");
+  SegmentedRenderer seg;
+  RenderStats st;
+  seg.render(s, &st);
+  EXPECT_EQ(counterOf(st, "packet_brick_passes"), 0.0);
 }
 
 TEST(Segmented, TwoObjectsAtEveryOverlap) {
@@ -177,11 +250,14 @@ TEST(Segmented, SamplesAreTheReferencesMinusTransparentOnes) {
     if (b.contributes) contributing.insert({b.x, b.y, b.object, b.k});
   }
   ASSERT_GT(contributing.size(), 100u);
-  for (const auto traversal : {SegmentedOptions::Traversal::BrickWise, SegmentedOptions::Traversal::PerRay}) {
+  for (int variant = 0; variant < 4; ++variant) {
     SegmentedOptions o;
     o.brickSize = 8;
     o.leafSize = 2;
-    o.traversal = traversal;
+    o.traversal = variant == 3 ? SegmentedOptions::Traversal::PerRay : SegmentedOptions::Traversal::BrickWise;
+    o.simd = variant == 0;  // packet kernel where available
+    o.brickCache = variant == 2;
+    SCOPED_TRACE("variant " + std::to_string(variant));
     SegmentedRenderer seg(o);
     std::vector<SampleRecord> rec;
     seg.setSampleRecorder(&rec);

@@ -59,6 +59,12 @@ class BrickedVolume {
   const std::size_t* offX() const { return offX_.data(); }
   const std::size_t* offY() const { return offY_.data(); }
   const std::size_t* offZ() const { return offZ_.data(); }
+  // The same tables as 32-bit signed offsets (for SIMD gathers), or nullptr when the bricked grid
+  // has 2^31 voxels or more. The voxel storage is followed by 8 bytes of padding, so a 4-byte
+  // load at any voxel stays inside the allocation.
+  const std::int32_t* offX32() const { return offX32_.empty() ? nullptr : offX32_.data(); }
+  const std::int32_t* offY32() const { return offY32_.empty() ? nullptr : offY32_.data(); }
+  const std::int32_t* offZ32() const { return offZ32_.empty() ? nullptr : offZ32_.data(); }
 
  private:
   VoxelType type_;
@@ -66,6 +72,7 @@ class BrickedVolume {
   int brickSize_, brickShift_;
   glm::ivec3 bricks_;
   std::vector<std::size_t> offX_, offY_, offZ_;
+  std::vector<std::int32_t> offX32_, offY32_, offZ32_;
   std::vector<std::byte> bytes_;
 };
 
@@ -75,8 +82,9 @@ struct BrickedAccessor {
   const T* data = nullptr;
   const std::size_t *ox = nullptr, *oy = nullptr, *oz = nullptr;
   glm::ivec3 dims_{0};
+  const BrickedVolume* volume = nullptr;
   explicit BrickedAccessor(const BrickedVolume& b)
-      : data(b.data<T>()), ox(b.offX()), oy(b.offY()), oz(b.offZ()), dims_(b.dims()) {}
+      : data(b.data<T>()), ox(b.offX()), oy(b.offY()), oz(b.offZ()), dims_(b.dims()), volume(&b) {}
   glm::ivec3 dims() const { return dims_; }
   float fetch(int i, int j, int k) const { return float(data[ox[i] + oy[j] + oz[k]]); }
   // Offset accessor (kernels.h): trilinear(), gradient() and sampleObject() gather a cell's

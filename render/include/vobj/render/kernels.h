@@ -386,6 +386,29 @@ namespace detail {
 
 }  // namespace detail
 
+// Classification, shading and opacity correction of one reconstructed sample: `stored` is the
+// trilinear stored value at voxel position p, `halfGradient()` the voxel-space gradient (as
+// detail::gradient() returns it), called only when the sample is visible. Every reconstruction
+// path (sampleObject() below, the segmented renderer's brick cache) ends here, so they classify
+// and shade with one piece of code.
+template <class GradientFn>
+[[gnu::always_inline]] inline bool classifyShade(const PreparedObject& o, const glm::vec3& p, float stored,
+                                                 GradientFn&& halfGradient, const glm::vec3& toViewer,
+                                                 const FrameLights& lights, glm::vec4& out) {
+  const float value = stored * o.rescaleSlope + o.rescaleIntercept;
+  const PreparedRegion& region = o.labels ? o.regionAt(o.labelAccess.at(p)) : o.regions[0];
+  const glm::vec4 c = region.table.lookup(value);
+  if (!(c.a > 0.0f)) [[likely]]
+    return false;
+  glm::vec3 rgb(c);
+  if (o.shading) {
+    const glm::vec3 g = o.gradientToWorld * (halfGradient() * o.rescaleSlope);
+    rgb = detail::shadeInline(rgb, region.material, g, toViewer, lights);
+  }
+  out = glm::vec4(rgb * c.a, c.a);
+  return true;
+}
+
 // Classified, shaded, opacity-corrected contribution of one object at voxel position p:
 // premultiplied (rgb * alpha', alpha'). Returns false (and leaves out untouched) when alpha' == 0,
 // without computing a gradient.
@@ -399,19 +422,8 @@ template <class Accessor>
   // trilinear() and gradient(), so the same results).
   const detail::Addr<Accessor> ad{a};
   const detail::Cell cell = detail::cell(ad, p, a.dims());
-  const float stored = detail::value(ad, cell);
-  const float value = stored * o.rescaleSlope + o.rescaleIntercept;
-  const PreparedRegion& region = o.labels ? o.regionAt(o.labelAccess.at(p)) : o.regions[0];
-  const glm::vec4 c = region.table.lookup(value);
-  if (!(c.a > 0.0f)) [[likely]]
-    return false;
-  glm::vec3 rgb(c);
-  if (o.shading) {
-    const glm::vec3 g = o.gradientToWorld * (detail::gradient(ad, cell) * o.rescaleSlope);
-    rgb = detail::shadeInline(rgb, region.material, g, toViewer, lights);
-  }
-  out = glm::vec4(rgb * c.a, c.a);
-  return true;
+  return classifyShade(
+      o, p, detail::value(ad, cell), [&] { return detail::gradient(ad, cell); }, toViewer, lights, out);
 }
 
 // Eq. 1 of the paper, front to back, premultiplied: acc += (1 - acc.a) * s.

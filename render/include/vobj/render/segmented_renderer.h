@@ -38,6 +38,13 @@ struct SegmentedOptions {
   enum class Layout { Bricked, Linear };
   Layout layout = Layout::Bricked;  // voxel addressing of every sample
   bool skipEmpty = true;            // false: intervals are intersect()'s, every grid sample taken
+  // Brick-wise mono segments reconstruct from per-brick corner records and skip cells the cell
+  // invisibility cache finds transparent (render/src/brick_cache.h); false: every sample gathers
+  // its voxels like the reference. Same image either way.
+  bool brickCache = false;
+  // Brick-wise mono segments of qualifying objects run the 8-lane AVX2 packet kernel when the CPU
+  // has AVX2 (render/src/mono_packet.h; environment VOBJ_SIMD=0 turns it off). Same image.
+  bool simd = true;
 };
 
 // One sampleObject() call, recorded when a recorder is set (tests).
@@ -65,6 +72,9 @@ class SegmentedRenderer : public Renderer {
   // divided by the thread count, so time lost to other processes on a shared machine is not
   // counted).
   Image render(const Scene& scene, RenderStats* stats = nullptr) override;
+
+  // Whether brick-wise mono segments can use the AVX2 packet kernel on this CPU (SegmentedOptions::simd).
+  static bool packetKernelAvailable();
 
   const SegmentedOptions& options() const { return options_; }
   void setOptions(const SegmentedOptions& o) { options_ = o; }

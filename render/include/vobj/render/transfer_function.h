@@ -60,6 +60,9 @@ class TransferTable {
   float domainLo() const { return lo_; }
   float domainHi() const { return hi_; }
   int size() const { return size_; }
+  // The baked entries and the value-to-entry scale lookup() uses (SIMD kernels repeat lookup()).
+  const glm::vec4* entries() const { return entries_.data(); }
+  float scale() const { return scale_; }
 
  private:
   int entryIndex(float value) const;  // floor of the table coordinate, clamped to [0, size-1]

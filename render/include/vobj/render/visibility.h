@@ -44,6 +44,13 @@ struct ObjectVisibility {
   glm::ivec3 dims{0};
   glm::ivec3 leafNodes{0}, brickNodes{0};
   std::uint64_t visibleLeaves = 0, visibleBricks = 0;
+  // The cell test of the segmented renderer's brick cache (the cell invisibility cache of the
+  // paper's ref. [2]): can a sample whose trilinear stored value lies in [lo, hi] (the range of
+  // its cell's eight corner values) have non-zero opacity? Conservative: true when any region's
+  // table (labels are not resolved per cell) may be visible over the padded physical range.
+  bool storedRangeVisible(float lo, float hi) const;
+  std::vector<AlphaRangeTest> regionTests;  // one per region that is visible somewhere
+  float rescaleSlope = 1.0f, rescaleIntercept = 0.0f;
 
   const std::uint8_t* leafBits() const { return visible.front().data(); }
   const std::uint8_t* brickBits() const { return visible.back().data(); }

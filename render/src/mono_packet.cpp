@@ -1,0 +1,463 @@
+// Packet kernel of the brick-wise mono renderer (mono_packet.h). Only the functions between the
+// target pragmas use AVX2; everything included above them is compiled for the baseline target,
+// so no inline function of a shared header is ever emitted with AVX2 instructions.
+#include "mono_packet.h"
+
+#include <immintrin.h>
+
+#include <bit>
+#include <cstdlib>
+#include <cstring>
+
+namespace vobj::render::detail {
+
+bool packetKernelAvailable() {
+  static const bool ok = [] {
+    const char* env = std::getenv("VOBJ_SIMD");
+    if (env && std::strcmp(env, "0") == 0) return false;
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") != 0;
+#else
+    return false;
+#endif
+  }();
+  return ok;
+}
+
+bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
+                  bool skipEmpty, const FrameLights& lights, PacketObject& out) {
+  if (o.labels != nullptr || o.regions.empty()) return false;
+  if (bricked.offX32() == nullptr) return false;
+  const PreparedRegion& r = o.regions[0];
+  const float s = r.material.shininess;
+  if (!(s >= 0.0f && s <= 1024.0f) || s != float(int(s))) return false;
+  if (lights.lights.size() > 8) return false;
+  if (r.table.size() < 2) return false;
+  out.type = bricked.type();
+  out.voxels = bricked.data<std::byte>();
+  const int b3 = 1 << (3 * bricked.brickShift());
+  out.brickStride = {b3, bricked.bricks().x * b3, bricked.bricks().x * bricked.bricks().y * b3};
+  out.dims = bricked.dims();
+  out.leafBits = vis.leafBits();
+  out.leafShift = vis.leafShift;
+  out.leafNodes = vis.leafNodes;
+  out.skip = skipEmpty;
+  out.brickShift = bricked.brickShift();
+  out.slope = o.rescaleSlope;
+  out.icpt = o.rescaleIntercept;
+  out.table = r.table.entries();
+  out.tableSize = r.table.size();
+  out.tableLo = r.table.domainLo();
+  out.tableScale = r.table.scale();
+  out.material = r.material;
+  out.shading = o.shading;
+  out.gradientToWorld = o.gradientToWorld;
+  out.lights = &lights;
+  return true;
+}
+
+}  // namespace vobj::render::detail
+
+#if defined(__x86_64__)
+#pragma GCC push_options
+#pragma GCC target("avx2")
+
+namespace vobj::render::detail {
+namespace {
+
+using V = __m256;
+using I = __m256i;
+
+[[gnu::always_inline]] inline V add(V a, V b) { return _mm256_add_ps(a, b); }
+[[gnu::always_inline]] inline V sub(V a, V b) { return _mm256_sub_ps(a, b); }
+[[gnu::always_inline]] inline V mul(V a, V b) { return _mm256_mul_ps(a, b); }
+[[gnu::always_inline]] inline V set1(float x) { return _mm256_set1_ps(x); }
+// kernels.h's lerp(): a + (b - a) * f, no fused multiply-add.
+[[gnu::always_inline]] inline V lerp(V a, V b, V f) { return add(a, mul(sub(b, a), f)); }
+[[gnu::always_inline]] inline V sel(V mask, V a, V b) { return _mm256_blendv_ps(b, a, mask); }  // mask ? a : b
+[[gnu::always_inline]] inline I clampI(I v, I lo, I hi) { return _mm256_min_epi32(_mm256_max_epi32(v, lo), hi); }
+[[gnu::always_inline]] inline int bits(V m) { return _mm256_movemask_ps(m); }
+[[gnu::always_inline]] inline V asV(I m) { return _mm256_castsi256_ps(m); }
+// (a.x*b.x + a.y*b.y) + a.z*b.z, glm::dot's order.
+[[gnu::always_inline]] inline V dot3(V ax, V ay, V az, V bx, V by, V bz) {
+  return add(add(mul(ax, bx), mul(ay, by)), mul(az, bz));
+}
+
+// detail::floorF(): float(int(x)), minus one where that exceeds x.
+[[gnu::always_inline]] inline V floorV(V x) {
+  const V t = _mm256_cvtepi32_ps(_mm256_cvttps_epi32(x));
+  return sel(_mm256_cmp_ps(t, x, _CMP_GT_OQ), sub(t, set1(1.0f)), t);
+}
+
+// Gathers as eight scalar loads: on the AMD cores this was measured on, vpgatherdd ymm costs
+// about 4.3 ns per instruction against about 2 ns for eight loads and inserts (docs/performance.md).
+template <class E, int Scale>
+[[gnu::always_inline]] inline I gather32(const void* base, I idx) {
+  const char* b = static_cast<const char*>(base);
+  const __m128i lo = _mm256_castsi256_si128(idx), hi = _mm256_extracti128_si256(idx, 1);
+  const auto ld = [b](long i) {
+    std::int32_t v;
+    std::memcpy(&v, b + i * Scale, 4);
+    return v;
+  };
+  const long long q0 = _mm_cvtsi128_si64(lo), q1 = _mm_extract_epi64(lo, 1);
+  const long long q2 = _mm_cvtsi128_si64(hi), q3 = _mm_extract_epi64(hi, 1);
+  __m128i r0 = _mm_cvtsi32_si128(ld(std::int32_t(q0)));
+  r0 = _mm_insert_epi32(r0, ld(std::int32_t(q0 >> 32)), 1);
+  r0 = _mm_insert_epi32(r0, ld(std::int32_t(q1)), 2);
+  r0 = _mm_insert_epi32(r0, ld(std::int32_t(q1 >> 32)), 3);
+  __m128i r1 = _mm_cvtsi32_si128(ld(std::int32_t(q2)));
+  r1 = _mm_insert_epi32(r1, ld(std::int32_t(q2 >> 32)), 1);
+  r1 = _mm_insert_epi32(r1, ld(std::int32_t(q3)), 2);
+  r1 = _mm_insert_epi32(r1, ld(std::int32_t(q3 >> 32)), 3);
+  return _mm256_set_m128i(r1, r0);
+}
+[[gnu::always_inline]] inline V gatherPs(const float* base, I idx) {
+  return _mm256_castsi256_ps(gather32<float, 4>(base, idx));
+}
+
+template <class T>
+[[gnu::always_inline]] inline V gatherVoxel(const T* base, I addr) {
+  if constexpr (std::is_same_v<T, float>) {
+    return gatherPs(base, addr);
+  } else {
+    // 4-byte loads at 1- or 2-byte voxels (the storage is padded, BrickedVolume::offX32()).
+    const I raw = gather32<T, int(sizeof(T))>(base, addr);
+    I v;
+    if constexpr (std::is_same_v<T, std::int16_t>)
+      v = _mm256_srai_epi32(_mm256_slli_epi32(raw, 16), 16);
+    else if constexpr (std::is_same_v<T, std::uint16_t>)
+      v = _mm256_and_si256(raw, _mm256_set1_epi32(0xFFFF));
+    else
+      v = _mm256_and_si256(raw, _mm256_set1_epi32(0xFF));
+    return _mm256_cvtepi32_ps(v);
+  }
+}
+
+// One axis of BrickedVolume::address(): (i >> s) * stride + ((i & (B - 1)) << local).
+struct AxisOffset {
+  __m128i s, local;
+  I mask, stride;
+  [[gnu::always_inline]] I operator()(I i) const {
+    return _mm256_add_epi32(_mm256_mullo_epi32(_mm256_sra_epi32(i, s), stride),
+                            _mm256_sll_epi32(_mm256_and_si256(i, mask), local));
+  }
+};
+
+// Lane state, one segment per lane.
+struct alignas(32) Lanes {
+  float ox[8], oy[8], oz[8], dx[8], dy[8], dz[8];
+  float ar[8], ag[8], ab[8], aa[8];
+  float tx[8], ty[8], tz[8];
+  std::int32_t k[8], kEnd[8];
+  std::uint32_t seg[8], pixel[8];
+};
+
+template <class T>
+void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick, const std::uint32_t* queue,
+         std::size_t count, PacketCounters& counters, const PacketHooks& hooks) {
+  const T* base = static_cast<const T*>(o.voxels);
+  Lanes L;
+  std::memset(&L, 0, sizeof(L));
+  int active = 0;
+  std::size_t next = 0;
+  const auto fill = [&](int l) {
+    while (next < count) {
+      const std::uint32_t si = queue[next++];
+      const MonoSeg& m = rays.segs[si];
+      if (m.k > m.kEnd) continue;
+      const ObjectRay& r = rays.objRays[std::size_t(m.pixel) * rays.stride + rays.object];
+      L.ox[l] = r.origin.x;
+      L.oy[l] = r.origin.y;
+      L.oz[l] = r.origin.z;
+      L.dx[l] = r.direction.x;
+      L.dy[l] = r.direction.y;
+      L.dz[l] = r.direction.z;
+      const glm::vec4& a = rays.acc[m.pixel];
+      L.ar[l] = a.r;
+      L.ag[l] = a.g;
+      L.ab[l] = a.b;
+      L.aa[l] = a.a;
+      const glm::vec3& t = rays.toViewer[m.pixel];
+      L.tx[l] = t.x;
+      L.ty[l] = t.y;
+      L.tz[l] = t.z;
+      L.k[l] = std::int32_t(m.k);
+      L.kEnd[l] = std::int32_t(m.kEnd);
+      L.seg[l] = si;
+      L.pixel[l] = m.pixel;
+      active |= 1 << l;
+      return;
+    }
+    // No segment left: park the lane on a harmless state (sample 0 of a zero ray: cell 0).
+    L.ox[l] = L.oy[l] = L.oz[l] = L.dx[l] = L.dy[l] = L.dz[l] = 0.0f;
+    L.k[l] = 0;
+    L.kEnd[l] = -1;
+  };
+  const auto release = [&](int l) {
+    glm::vec4& a = rays.acc[L.pixel[l]];
+    a = glm::vec4(L.ar[l], L.ag[l], L.ab[l], L.aa[l]);
+    active &= ~(1 << l);
+  };
+  for (int l = 0; l < 8; ++l) fill(l);
+
+  const I n1 = _mm256_set1_epi32(0);
+  const I nx = _mm256_set1_epi32(o.dims.x - 1), ny = _mm256_set1_epi32(o.dims.y - 1),
+          nz = _mm256_set1_epi32(o.dims.z - 1);
+  const I loX = _mm256_set1_epi32(-2), hiX = _mm256_set1_epi32(o.dims.x + 1), hiY = _mm256_set1_epi32(o.dims.y + 1),
+          hiZ = _mm256_set1_epi32(o.dims.z + 1);
+  const I one = _mm256_set1_epi32(1), two = _mm256_set1_epi32(2);
+  const __m128i bshift = _mm_cvtsi32_si128(o.brickShift), lshift = _mm_cvtsi32_si128(o.leafShift);
+  const I bx = _mm256_set1_epi32(brick.x), by = _mm256_set1_epi32(brick.y), bz = _mm256_set1_epi32(brick.z);
+  const I lnx = _mm256_set1_epi32(o.leafNodes.x), lny = _mm256_set1_epi32(o.leafNodes.y);
+  const I bmask = _mm256_set1_epi32((1 << o.brickShift) - 1);
+  const AxisOffset offX{bshift, _mm_cvtsi32_si128(0), bmask, _mm256_set1_epi32(o.brickStride.x)};
+  const AxisOffset offY{bshift, bshift, bmask, _mm256_set1_epi32(o.brickStride.y)};
+  const AxisOffset offZ{bshift, _mm_cvtsi32_si128(2 * o.brickShift), bmask, _mm256_set1_epi32(o.brickStride.z)};
+  const __m256d step = _mm256_set1_pd(rays.stepMm);
+  const V zero = _mm256_setzero_ps(), onef = set1(1.0f);
+  const V slope = set1(o.slope), icpt = set1(o.icpt);
+  const V tLo = set1(o.tableLo), tScale = set1(o.tableScale), tLast = set1(float(o.tableSize - 1));
+  const I tMax = _mm256_set1_epi32(o.tableSize - 2);
+  const float* table = reinterpret_cast<const float*>(o.table);
+  const V et = set1(rays.earlyTermination);
+  const Material& mat = o.material;
+  const unsigned shin = unsigned(mat.shininess);
+  const glm::mat3& M = o.gradientToWorld;
+  const std::vector<FrameLights::L>& lights = o.lights->lights;
+
+  while (active) {
+    ++counters.steps;
+    const I k = _mm256_load_si256(reinterpret_cast<const I*>(L.k));
+    const __m256d klo = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(k)), step);
+    const __m256d khi = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(k, 1)), step);
+    const V t = _mm256_set_m128(_mm256_cvtpd_ps(khi), _mm256_cvtpd_ps(klo));
+    // samplePosition(): origin + direction * t.
+    const V px = add(_mm256_load_ps(L.ox), mul(_mm256_load_ps(L.dx), t));
+    const V py = add(_mm256_load_ps(L.oy), mul(_mm256_load_ps(L.dy), t));
+    const V pz = add(_mm256_load_ps(L.oz), mul(_mm256_load_ps(L.dz), t));
+    const V flx = floorV(px), fly = floorV(py), flz = floorV(pz);
+    const I ix = clampI(_mm256_cvttps_epi32(flx), loX, hiX), iy = clampI(_mm256_cvttps_epi32(fly), loX, hiY),
+            iz = clampI(_mm256_cvttps_epi32(flz), loX, hiZ);
+    // Axis indices: m = cl(i - 1), a = cl(i) (the cell, cellOf()), b = cl(i + 1), c = cl(i + 2).
+    const I ax = clampI(ix, n1, nx), ay = clampI(iy, n1, ny), az = clampI(iz, n1, nz);
+    const I inB = _mm256_and_si256(
+        _mm256_and_si256(_mm256_cmpeq_epi32(_mm256_sra_epi32(ax, bshift), bx),
+                         _mm256_cmpeq_epi32(_mm256_sra_epi32(ay, bshift), by)),
+        _mm256_cmpeq_epi32(_mm256_sra_epi32(az, bshift), bz));
+    const int inBrick = bits(asV(inB)) & active;
+    // Lanes whose segment left the brick: on to the next visible brick (place()).
+    for (int left = active & ~inBrick; left; left &= left - 1) {
+      const int l = std::countr_zero(unsigned(left));
+      rays.segs[L.seg[l]].k = L.k[l];
+      release(l);
+      hooks.leave(hooks.ctx, L.seg[l]);
+    }
+    int work = inBrick;
+    if (o.skip) {
+      const I leaf = _mm256_add_epi32(
+          _mm256_sra_epi32(ax, lshift),
+          _mm256_mullo_epi32(lnx, _mm256_add_epi32(_mm256_sra_epi32(ay, lshift),
+                                                   _mm256_mullo_epi32(lny, _mm256_sra_epi32(az, lshift)))));
+      const I lb = _mm256_and_si256(
+          gather32<std::uint8_t, 1>(o.leafBits, leaf), _mm256_set1_epi32(0xFF));
+      const int visible = ~bits(asV(_mm256_cmpeq_epi32(lb, n1)));
+      work &= visible;
+      counters.leafSkipped += unsigned(std::popcount(unsigned(inBrick & ~work)));
+    }
+    int term = 0;
+    if (work) {
+      counters.samples += unsigned(std::popcount(unsigned(work)));
+      if (hooks.record)
+        for (int w = work; w; w &= w - 1) {
+          const int l = std::countr_zero(unsigned(w));
+          hooks.record(hooks.ctx, L.pixel[l], L.k[l]);
+        }
+      const V fx = sub(px, flx), fy = sub(py, fly), fz = sub(pz, flz);
+      const I x0 = offX(ax), x1 = offX(clampI(_mm256_add_epi32(ix, one), n1, nx));
+      const I y0 = offY(ay), y1 = offY(clampI(_mm256_add_epi32(iy, one), n1, ny));
+      const I z0 = offZ(az), z1 = offZ(clampI(_mm256_add_epi32(iz, one), n1, nz));
+      const I y0z0 = _mm256_add_epi32(y0, z0), y1z0 = _mm256_add_epi32(y1, z0);
+      const I y0z1 = _mm256_add_epi32(y0, z1), y1z1 = _mm256_add_epi32(y1, z1);
+      const auto at = [&](I a, I b) { return gatherVoxel(base, _mm256_add_epi32(a, b)); };
+      const V c000 = at(x0, y0z0), c100 = at(x1, y0z0), c010 = at(x0, y1z0), c110 = at(x1, y1z0);
+      const V c001 = at(x0, y0z1), c101 = at(x1, y0z1), c011 = at(x0, y1z1), c111 = at(x1, y1z1);
+      // detail::value().
+      const V c00 = lerp(c000, c100, fx), c10 = lerp(c010, c110, fx);
+      const V c01 = lerp(c001, c101, fx), c11 = lerp(c011, c111, fx);
+      const V stored = lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+      // classifyShade(): physical value, TransferTable::lookup().
+      const V value = add(mul(stored, slope), icpt);
+      V x = mul(sub(value, tLo), tScale);
+      x = _mm256_and_ps(_mm256_cmp_ps(x, zero, _CMP_GT_OQ), x);
+      x = sel(_mm256_cmp_ps(x, tLast, _CMP_LT_OQ), x, tLast);
+      const I ti = _mm256_min_epi32(_mm256_cvttps_epi32(x), tMax);
+      const V tf = sub(x, _mm256_cvtepi32_ps(ti));
+      const I e0 = _mm256_slli_epi32(ti, 2);
+      const V aA = gatherPs(table + 3, e0), bA = gatherPs(table + 7, e0);
+      const V alpha = lerp(aA, bA, tf);
+      const int contrib = work & bits(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
+      if (contrib) {
+        V r = lerp(gatherPs(table + 0, e0), gatherPs(table + 4, e0), tf);
+        V g = lerp(gatherPs(table + 1, e0), gatherPs(table + 5, e0), tf);
+        V b = lerp(gatherPs(table + 2, e0), gatherPs(table + 6, e0), tf);
+        if (o.shading) {
+          // detail::gradient(): the 24 further voxels.
+          const I xm = offX(clampI(_mm256_sub_epi32(ix, one), n1, nx));
+          const I x2 = offX(clampI(_mm256_add_epi32(ix, two), n1, nx));
+          const I ym = offY(clampI(_mm256_sub_epi32(iy, one), n1, ny));
+          const I y2 = offY(clampI(_mm256_add_epi32(iy, two), n1, ny));
+          const I zm = offZ(clampI(_mm256_sub_epi32(iz, one), n1, nz));
+          const I z2 = offZ(clampI(_mm256_add_epi32(iz, two), n1, nz));
+          const V dx00 = lerp(sub(c100, at(xm, y0z0)), sub(at(x2, y0z0), c000), fx);
+          const V dx10 = lerp(sub(c110, at(xm, y1z0)), sub(at(x2, y1z0), c010), fx);
+          const V dx01 = lerp(sub(c101, at(xm, y0z1)), sub(at(x2, y0z1), c001), fx);
+          const V dx11 = lerp(sub(c111, at(xm, y1z1)), sub(at(x2, y1z1), c011), fx);
+          const V gx = lerp(lerp(dx00, dx10, fy), lerp(dx01, dx11, fy), fz);
+          const I x0z0 = _mm256_add_epi32(x0, z0), x1z0 = _mm256_add_epi32(x1, z0);
+          const I x0z1 = _mm256_add_epi32(x0, z1), x1z1 = _mm256_add_epi32(x1, z1);
+          const V dy00 = lerp(sub(c010, at(x0z0, ym)), sub(c110, at(x1z0, ym)), fx);
+          const V dy10 = lerp(sub(at(x0z0, y2), c000), sub(at(x1z0, y2), c100), fx);
+          const V dy01 = lerp(sub(c011, at(x0z1, ym)), sub(c111, at(x1z1, ym)), fx);
+          const V dy11 = lerp(sub(at(x0z1, y2), c001), sub(at(x1z1, y2), c101), fx);
+          const V gy = lerp(lerp(dy00, dy10, fy), lerp(dy01, dy11, fy), fz);
+          const I x0y0 = _mm256_add_epi32(x0, y0), x1y0 = _mm256_add_epi32(x1, y0);
+          const I x0y1 = _mm256_add_epi32(x0, y1), x1y1 = _mm256_add_epi32(x1, y1);
+          const V dz00 = lerp(sub(c001, at(x0y0, zm)), sub(c101, at(x1y0, zm)), fx);
+          const V dz10 = lerp(sub(c011, at(x0y1, zm)), sub(c111, at(x1y1, zm)), fx);
+          const V dz01 = lerp(sub(at(x0y0, z2), c000), sub(at(x1y0, z2), c100), fx);
+          const V dz11 = lerp(sub(at(x0y1, z2), c010), sub(at(x1y1, z2), c110), fx);
+          const V gz = lerp(lerp(dz00, dz10, fy), lerp(dz01, dz11, fy), fz);
+          // 0.5 * gradient * slope, then gradientToWorld (glm mat3 * vec3).
+          const V half = set1(0.5f);
+          const V hx = mul(mul(half, gx), slope), hy = mul(mul(half, gy), slope), hz = mul(mul(half, gz), slope);
+          const V wx = add(add(mul(set1(M[0][0]), hx), mul(set1(M[1][0]), hy)), mul(set1(M[2][0]), hz));
+          const V wy = add(add(mul(set1(M[0][1]), hx), mul(set1(M[1][1]), hy)), mul(set1(M[2][1]), hz));
+          const V wz = add(add(mul(set1(M[0][2]), hx), mul(set1(M[1][2]), hy)), mul(set1(M[2][2]), hz));
+          // detail::shadeInline().
+          const V len = _mm256_sqrt_ps(dot3(wx, wy, wz, wx, wy, wz));
+          const V amb = set1(mat.ambient), dif = set1(mat.diffuse), spc = set1(mat.specular);
+          const V cr = add(set1(mat.emissive.r), mul(r, amb)), cg = add(set1(mat.emissive.g), mul(g, amb)),
+                  cb = add(set1(mat.emissive.b), mul(b, amb));
+          const V lit = _mm256_cmp_ps(len, set1(1e-6f), _CMP_GT_OQ);
+          V fr = cr, fg = cg, fb = cb;  // flat: fully lit diffuse, no highlight
+          V sr = cr, sg = cg, sb = cb;  // oriented
+          const V tvx = _mm256_load_ps(L.tx), tvy = _mm256_load_ps(L.ty), tvz = _mm256_load_ps(L.tz);
+          const V inv = _mm256_div_ps(onef, len);
+          V nxv = mul(wx, inv), nyv = mul(wy, inv), nzv = mul(wz, inv);
+          V ndv = dot3(nxv, nyv, nzv, tvx, tvy, tvz);
+          const V flip = _mm256_cmp_ps(ndv, zero, _CMP_LT_OQ);
+          const V sign = _mm256_and_ps(flip, set1(-0.0f));
+          nxv = _mm256_xor_ps(nxv, sign);
+          nyv = _mm256_xor_ps(nyv, sign);
+          nzv = _mm256_xor_ps(nzv, sign);
+          ndv = _mm256_xor_ps(ndv, sign);
+          ndv = _mm256_max_ps(ndv, zero);  // std::max(0, ndv): NaN -> 0
+          for (const FrameLights::L& li : lights) {
+            const V ir = set1(li.intensity.r), ig = set1(li.intensity.g), ib = set1(li.intensity.b);
+            const V rd = mul(r, dif), gd = mul(g, dif), bd = mul(b, dif);
+            fr = add(fr, mul(rd, ir));
+            fg = add(fg, mul(gd, ig));
+            fb = add(fb, mul(bd, ib));
+            V ndl = ndv, ndh = ndv;
+            if (!li.headlight) {
+              const V lx = set1(li.toLight.x), ly = set1(li.toLight.y), lz = set1(li.toLight.z);
+              ndl = _mm256_max_ps(dot3(nxv, nyv, nzv, lx, ly, lz), zero);
+              V hxv = add(lx, tvx), hyv = add(ly, tvy), hzv = add(lz, tvz);
+              const V is = _mm256_div_ps(onef, _mm256_sqrt_ps(dot3(hxv, hyv, hzv, hxv, hyv, hzv)));
+              hxv = mul(hxv, is);
+              hyv = mul(hyv, is);
+              hzv = mul(hzv, is);
+              ndh = _mm256_max_ps(dot3(nxv, nyv, nzv, hxv, hyv, hzv), zero);
+            }
+            // detail::specularPower() for an integer exponent, lane-wise.
+            V pw = onef, pb = ndh, dead = zero;
+            for (unsigned e = shin;;) {
+              if (e & 1u) pw = mul(pw, pb);
+              e >>= 1u;
+              if (e == 0u) break;
+              dead = _mm256_or_ps(dead, _mm256_cmp_ps(pb, set1(1e-18f), _CMP_LT_OQ));
+              pb = _mm256_andnot_ps(dead, mul(pb, pb));
+            }
+            pw = _mm256_andnot_ps(dead, pw);
+            const V spec = _mm256_and_ps(_mm256_cmp_ps(ndh, zero, _CMP_GT_OQ), pw);
+            const V dn = mul(dif, ndl), ss = mul(spc, spec);
+            sr = add(sr, mul(add(mul(r, dn), ss), ir));
+            sg = add(sg, mul(add(mul(g, dn), ss), ig));
+            sb = add(sb, mul(add(mul(b, dn), ss), ib));
+          }
+          r = sel(lit, sr, fr);
+          g = sel(lit, sg, fg);
+          b = sel(lit, sb, fb);
+        }
+        // out = (rgb * a, a); compositeOver(): acc += (1 - acc.a) * out.
+        const V cm = asV(_mm256_cmpgt_epi32(_mm256_and_si256(_mm256_set1_epi32(contrib),
+                                                             _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128)),
+                                            n1));
+        const V aa = _mm256_load_ps(L.aa);
+        const V w = sub(onef, aa);
+        _mm256_store_ps(L.ar, sel(cm, add(_mm256_load_ps(L.ar), mul(w, mul(r, alpha))), _mm256_load_ps(L.ar)));
+        _mm256_store_ps(L.ag, sel(cm, add(_mm256_load_ps(L.ag), mul(w, mul(g, alpha))), _mm256_load_ps(L.ag)));
+        _mm256_store_ps(L.ab, sel(cm, add(_mm256_load_ps(L.ab), mul(w, mul(b, alpha))), _mm256_load_ps(L.ab)));
+        const V na = sel(cm, add(aa, mul(w, alpha)), aa);
+        _mm256_store_ps(L.aa, na);
+        counters.shaded += unsigned(std::popcount(unsigned(contrib)));
+        term = contrib & bits(_mm256_cmp_ps(na, et, _CMP_GE_OQ));
+        for (int d = term; d; d &= d - 1) {
+          const int l = std::countr_zero(unsigned(d));
+          rays.done[L.pixel[l]] = 1;
+          ++counters.earlyTerminations;
+          release(l);
+          fill(l);
+        }
+      }
+    }
+    // Advance the lanes still in the brick; finished segments make room for queued ones.
+    const int advance = inBrick & ~term;
+    const I adv = _mm256_cmpgt_epi32(
+        _mm256_and_si256(_mm256_set1_epi32(advance), _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128)), n1);
+    const I k1 = _mm256_sub_epi32(k, adv);  // adv lanes are -1
+    _mm256_store_si256(reinterpret_cast<I*>(L.k), _mm256_blendv_epi8(
+        _mm256_load_si256(reinterpret_cast<const I*>(L.k)), k1, adv));
+    const int ended =
+        advance & bits(asV(_mm256_cmpgt_epi32(k1, _mm256_load_si256(reinterpret_cast<const I*>(L.kEnd)))));
+    for (int d = ended; d; d &= d - 1) {
+      const int l = std::countr_zero(unsigned(d));
+      rays.segs[L.seg[l]].k = L.k[l];
+      release(l);
+      fill(l);
+    }
+    for (int d = active ^ 0xFF, fresh = 0; d && next < count; d &= d - 1) {
+      (void)fresh;
+      fill(std::countr_zero(unsigned(d)));
+    }
+  }
+}
+
+}  // namespace
+
+void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
+                     const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
+                     const PacketHooks& hooks) {
+  switch (o.type) {
+    case VoxelType::UInt8:
+      return run<std::uint8_t>(o, rays, brick, queue, count, counters, hooks);
+    case VoxelType::Int16:
+      return run<std::int16_t>(o, rays, brick, queue, count, counters, hooks);
+    case VoxelType::UInt16:
+      return run<std::uint16_t>(o, rays, brick, queue, count, counters, hooks);
+    case VoxelType::Float32:
+      return run<float>(o, rays, brick, queue, count, counters, hooks);
+  }
+}
+
+}  // namespace vobj::render::detail
+
+#pragma GCC pop_options
+#else
+namespace vobj::render::detail {
+void monoPacketBrick(const PacketObject&, const PacketRays&, const glm::ivec3&, const std::uint32_t*, std::size_t,
+                     PacketCounters&, const PacketHooks&) {}
+}  // namespace vobj::render::detail
+#endif

@@ -1,0 +1,92 @@
+#pragma once
+// Packet kernel of the segmented renderer's brick-wise mono renderer (internal header).
+//
+// The segments queued at one brick are marched eight at a time, one segment per SIMD lane (AVX2):
+// every lane computes its sample position, cell, leaf visibility, the 8 + 32 voxel gather of the
+// trilinear value and gradient, the transfer table lookup, Blinn-Phong shading and Eq. 1
+// compositing with the very operations of kernels.h's scalar sampleObject() / classifyShade() /
+// shadeInline() / compositeOver(), in the same order and without FMA contraction, so each lane
+// produces the scalar code's bits. A lane whose segment leaves the brick, ends or terminates is
+// refilled with the next queued segment, so lanes stay busy while the brick is in cache.
+//
+// Used when the CPU has AVX2 (checked once at run time) and the object qualifies
+// (packetSupports); everything else runs the scalar path.
+#include <cstddef>
+#include <cstdint>
+
+#include <glm/glm.hpp>
+
+#include "vobj/render/bricked_volume.h"
+#include "vobj/render/kernels.h"
+#include "vobj/render/visibility.h"
+
+namespace vobj::render::detail {
+
+struct MonoSeg {
+  std::uint32_t pixel;
+  std::int64_t k, kEnd;
+};
+
+// What the kernel reads of one object (built by packetObject()).
+struct PacketObject {
+  VoxelType type = VoxelType::Int16;
+  const void* voxels = nullptr;
+  // BrickedVolume::address() as arithmetic: off_a(i) = (i >> brickShift) * brickStride[a] +
+  // ((i & (B - 1)) << (a * brickShift)), a = x, y, z (the offX32() tables, without the loads).
+  glm::ivec3 brickStride{0};
+  glm::ivec3 dims{0};
+  const std::uint8_t* leafBits = nullptr;  // padded (ObjectVisibility)
+  int leafShift = 0;
+  glm::ivec3 leafNodes{0};
+  bool skip = true;
+  int brickShift = 0;
+  float slope = 1.0f, icpt = 0.0f;
+  const glm::vec4* table = nullptr;
+  int tableSize = 0;
+  float tableLo = 0.0f, tableScale = 0.0f;
+  Material material;
+  bool shading = true;
+  glm::mat3 gradientToWorld{1.0f};
+  const FrameLights* lights = nullptr;
+};
+
+// The rays of a tile as the segmented renderer keeps them.
+struct PacketRays {
+  const ObjectRay* objRays = nullptr;  // objRays[pixel * stride + object]
+  std::size_t stride = 1, object = 0;
+  glm::vec4* acc = nullptr;
+  const glm::vec3* toViewer = nullptr;
+  std::uint8_t* done = nullptr;
+  MonoSeg* segs = nullptr;
+  double stepMm = 1.0;
+  float earlyTermination = 1.0f;
+};
+
+struct PacketCounters {
+  std::uint64_t samples = 0, shaded = 0, leafSkipped = 0, earlyTerminations = 0;
+  std::uint64_t steps = 0;  // 8-lane iterations
+};
+
+// Callbacks into the renderer: a segment left the brick (queue it at its next visible brick);
+// a sample was taken (tests' sample recorder; may be null).
+struct PacketHooks {
+  void* ctx = nullptr;
+  void (*leave)(void* ctx, std::uint32_t seg) = nullptr;
+  void (*record)(void* ctx, std::uint32_t pixel, std::int64_t k) = nullptr;
+};
+
+// True when this CPU can run the packet kernel (AVX2), and VOBJ_SIMD is not "0".
+bool packetKernelAvailable();
+
+// Fills `out` for object `o` over `bricked` storage when the kernel handles it: no label volume,
+// integer shininess in [0, 1024], at most 8 lights, 32-bit offsets, sample indices that fit in
+// 31 bits. False: use the scalar path.
+bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
+                  bool skipEmpty, const FrameLights& lights, PacketObject& out);
+
+// Advances the segments queue[0 .. count) (indices into rays.segs) through brick `brick`.
+void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
+                     const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
+                     const PacketHooks& hooks);
+
+}  // namespace vobj::render::detail
