@@ -117,6 +117,26 @@ template <class E, int Scale>
   return _mm256_castsi256_ps(gather32<float, 4>(base, idx));
 }
 
+// 8x8 transpose: afterwards r[c][l] is the former r[l][c].
+[[gnu::always_inline]] inline void transpose8(V* r) {
+  const V t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+  const V t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+  const V t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+  const V t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+  const V u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xEE);
+  const V u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xEE);
+  const V u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xEE);
+  const V u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xEE);
+  r[0] = _mm256_permute2f128_ps(u0, u4, 0x20);
+  r[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
+  r[2] = _mm256_permute2f128_ps(u2, u6, 0x20);
+  r[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
+  r[4] = _mm256_permute2f128_ps(u0, u4, 0x31);
+  r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
+  r[6] = _mm256_permute2f128_ps(u2, u6, 0x31);
+  r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
+}
+
 template <class T>
 [[gnu::always_inline]] inline V gatherVoxel(const T* base, I addr) {
   if constexpr (std::is_same_v<T, float>) {
@@ -294,14 +314,18 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
       x = sel(_mm256_cmp_ps(x, tLast, _CMP_LT_OQ), x, tLast);
       const I ti = _mm256_min_epi32(_mm256_cvttps_epi32(x), tMax);
       const V tf = sub(x, _mm256_cvtepi32_ps(ti));
-      const I e0 = _mm256_slli_epi32(ti, 2);
-      const V aA = gatherPs(table + 3, e0), bA = gatherPs(table + 7, e0);
-      const V alpha = lerp(aA, bA, tf);
+      // Entries ti and ti + 1 of every lane: one 32-byte load per lane, transposed.
+      alignas(32) std::int32_t tis[8];
+      _mm256_store_si256(reinterpret_cast<I*>(tis), ti);
+      V e[8];
+      for (int l = 0; l < 8; ++l) e[l] = _mm256_loadu_ps(table + 4 * tis[l]);
+      transpose8(e);  // e[c]: component c of entry ti (c < 4) and of entry ti + 1 (c >= 4)
+      const V alpha = lerp(e[3], e[7], tf);
       const int contrib = work & bits(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
       if (contrib) {
-        V r = lerp(gatherPs(table + 0, e0), gatherPs(table + 4, e0), tf);
-        V g = lerp(gatherPs(table + 1, e0), gatherPs(table + 5, e0), tf);
-        V b = lerp(gatherPs(table + 2, e0), gatherPs(table + 6, e0), tf);
+        V r = lerp(e[0], e[4], tf);
+        V g = lerp(e[1], e[5], tf);
+        V b = lerp(e[2], e[6], tf);
         if (o.shading) {
           // detail::gradient(): the 24 further voxels.
           const I xm = offX(clampI(_mm256_sub_epi32(ix, one), n1, nx));
@@ -373,10 +397,10 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
             }
             // detail::specularPower() for an integer exponent, lane-wise.
             V pw = onef, pb = ndh, dead = zero;
-            for (unsigned e = shin;;) {
-              if (e & 1u) pw = mul(pw, pb);
-              e >>= 1u;
-              if (e == 0u) break;
+            for (unsigned ex = shin;;) {
+              if (ex & 1u) pw = mul(pw, pb);
+              ex >>= 1u;
+              if (ex == 0u) break;
               dead = _mm256_or_ps(dead, _mm256_cmp_ps(pb, set1(1e-18f), _CMP_LT_OQ));
               pb = _mm256_andnot_ps(dead, mul(pb, pb));
             }
