@@ -55,6 +55,7 @@ struct Opts {
   bool synthetic = false;
   std::vector<int> brickSizes{8, 16, 32};
   std::vector<std::string> views, modes;  // layout: subsets by name (empty: all)
+  bool scalar = false;                    // overlap: segmented renderer without the packet kernel
   // accuracy
   std::string scene;                  // scene file; "" = synthetic torso
   std::string steps = "0.25,0.5,1,2";  // mm
@@ -169,7 +170,12 @@ int runOverlap(const Opts& o) {
   json out = {{"benchmark", "overlap"}, {"data", what},       {"width", o.width}, {"height", o.height},
               {"step_mm", o.stepMm},    {"threads", threads}, {"runs", o.runs},   {"cases", json::array()}};
   ReferenceRenderer ref;
-  SegmentedRenderer seg;
+  SegmentedOptions so;
+  so.simd = !o.scalar;
+  SegmentedRenderer seg(so);
+  const std::string kernel = so.simd && SegmentedRenderer::packetKernelAvailable() ? "avx2-packet" : "scalar";
+  out["segmented_mono_kernel"] = kernel;
+  std::printf("segmented renderer's mono kernel: %s\n", kernel.c_str());
   std::printf("%8s %12s %10s %10s %8s %10s %10s %8s %10s %10s\n", "overlap", "multi/total", "ref ms",
               "seg ms", "speedup", "ref cpu", "seg cpu", "cpu x", "max diff", "setup ms");
   for (const double overlap : {0.0, 0.05, 0.10, 0.25, 0.50, 1.0}) {
@@ -259,12 +265,15 @@ int runLayout(const Opts& o) {
     SegmentedOptions::Layout layout;
     SegmentedOptions::Traversal traversal;
     bool brickCache = false;
+    bool simd = false;
   };
   const std::vector<Mode> modes = {
       {"linear/per-ray", SegmentedOptions::Layout::Linear, SegmentedOptions::Traversal::PerRay},
       {"bricked/per-ray", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::PerRay},
       {"bricked/brick-wise", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise},
-      {"bricked/brick-wise+cache", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise, true}};
+      {"bricked/brick-wise+cache", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise, true},
+      {"bricked/brick-wise+simd", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise, false,
+       true}};
   std::printf("%-7s %6s %-25s %9s %9s %12s %14s %14s\n", "view", "brick", "mode", "frame ms", "cpu ms",
               "mono cpu ms", "M samples/s/c", "M shaded/s/c");
   const auto wanted = [](const std::vector<std::string>& list, const std::string& name) {
@@ -283,6 +292,8 @@ int runLayout(const Opts& o) {
         so.layout = m.layout;
         so.traversal = m.traversal;
         so.brickCache = m.brickCache;
+        so.simd = m.simd;
+        if (m.simd && !SegmentedRenderer::packetKernelAvailable()) continue;  // no AVX2 here
         SegmentedRenderer r(so);
         RenderStats st;
         r.render(s, &st);  // warm-up and one-time builds
@@ -504,12 +515,13 @@ vobj::cli::Registrar reg{
       CLI::App* overlap = sub.add_subcommand("overlap", "segmented vs reference at 0-100% overlap");
       CLI::App* layout = sub.add_subcommand("layout", "linear per-ray vs bricked brick-wise");
       common(overlap);
+      overlap->add_flag("--scalar", o->scalar, "segmented renderer without the AVX2 packet kernel");
       common(layout);
       layout->add_option("--bricks", o->brickSizes, "brick sizes");
       layout->add_option("--views", o->views, "views to run (+x -x +y -y +z -z diag -diag; default all)");
       layout->add_option("--modes", o->modes,
                          "modes to run (linear/per-ray bricked/per-ray bricked/brick-wise "
-                         "bricked/brick-wise+cache; default all)");
+                         "bricked/brick-wise+cache bricked/brick-wise+simd; default all)");
       CLI::App* accuracy =
           sub.add_subcommand("accuracy", "both renderers at several steps vs the reference at a fine step");
       accuracy->add_option("--scene", o->scene, "scene file (default: synthetic torso scene)");

@@ -301,8 +301,32 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
       const I y0z0 = _mm256_add_epi32(y0, z0), y1z0 = _mm256_add_epi32(y1, z0);
       const I y0z1 = _mm256_add_epi32(y0, z1), y1z1 = _mm256_add_epi32(y1, z1);
       const auto at = [&](I a, I b) { return gatherVoxel(base, _mm256_add_epi32(a, b)); };
-      const V c000 = at(x0, y0z0), c100 = at(x1, y0z0), c010 = at(x0, y1z0), c110 = at(x1, y1z0);
-      const V c001 = at(x0, y0z1), c101 = at(x1, y0z1), c011 = at(x0, y1z1), c111 = at(x1, y1z1);
+      // Voxels (i, i + 1) of a row. With 16-bit voxels one 4-byte load reads both where voxel
+      // i + 1 follows voxel i in memory (not across a brick border or the clamped volume edge);
+      // only when some working lane is not so does the row take a second load, blended in there.
+      const I adj = _mm256_cmpeq_epi32(_mm256_add_epi32(x0, one), x1);
+      const bool allAdjacent = ((bits(asV(adj)) | ~work) & 0xFF) == 0xFF;
+      const auto pair = [&](I yz, V& v0, V& v1) {
+        if constexpr (sizeof(T) == 2) {
+          const I p = gather32<T, 2>(base, _mm256_add_epi32(x0, yz));
+          if constexpr (std::is_same_v<T, std::int16_t>) {
+            v0 = _mm256_cvtepi32_ps(_mm256_srai_epi32(_mm256_slli_epi32(p, 16), 16));
+            v1 = _mm256_cvtepi32_ps(_mm256_srai_epi32(p, 16));
+          } else {
+            v0 = _mm256_cvtepi32_ps(_mm256_and_si256(p, _mm256_set1_epi32(0xFFFF)));
+            v1 = _mm256_cvtepi32_ps(_mm256_srli_epi32(p, 16));
+          }
+          if (!allAdjacent) v1 = sel(asV(adj), v1, at(x1, yz));
+        } else {
+          v0 = at(x0, yz);
+          v1 = at(x1, yz);
+        }
+      };
+      V c000, c100, c010, c110, c001, c101, c011, c111;
+      pair(y0z0, c000, c100);
+      pair(y1z0, c010, c110);
+      pair(y0z1, c001, c101);
+      pair(y1z1, c011, c111);
       // detail::value().
       const V c00 = lerp(c000, c100, fx), c10 = lerp(c010, c110, fx);
       const V c01 = lerp(c001, c101, fx), c11 = lerp(c011, c111, fx);
@@ -339,19 +363,25 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
           const V dx01 = lerp(sub(c101, at(xm, y0z1)), sub(at(x2, y0z1), c001), fx);
           const V dx11 = lerp(sub(c111, at(xm, y1z1)), sub(at(x2, y1z1), c011), fx);
           const V gx = lerp(lerp(dx00, dx10, fy), lerp(dx01, dx11, fy), fz);
-          const I x0z0 = _mm256_add_epi32(x0, z0), x1z0 = _mm256_add_epi32(x1, z0);
-          const I x0z1 = _mm256_add_epi32(x0, z1), x1z1 = _mm256_add_epi32(x1, z1);
-          const V dy00 = lerp(sub(c010, at(x0z0, ym)), sub(c110, at(x1z0, ym)), fx);
-          const V dy10 = lerp(sub(at(x0z0, y2), c000), sub(at(x1z0, y2), c100), fx);
-          const V dy01 = lerp(sub(c011, at(x0z1, ym)), sub(c111, at(x1z1, ym)), fx);
-          const V dy11 = lerp(sub(at(x0z1, y2), c001), sub(at(x1z1, y2), c101), fx);
+          // Rows one voxel off in y or z: (i, i + 1) pairs.
+          V a0[8], a1[8];
+          pair(_mm256_add_epi32(ym, z0), a0[0], a1[0]);
+          pair(_mm256_add_epi32(y2, z0), a0[1], a1[1]);
+          pair(_mm256_add_epi32(ym, z1), a0[2], a1[2]);
+          pair(_mm256_add_epi32(y2, z1), a0[3], a1[3]);
+          pair(_mm256_add_epi32(y0, zm), a0[4], a1[4]);
+          pair(_mm256_add_epi32(y1, zm), a0[5], a1[5]);
+          pair(_mm256_add_epi32(y0, z2), a0[6], a1[6]);
+          pair(_mm256_add_epi32(y1, z2), a0[7], a1[7]);
+          const V dy00 = lerp(sub(c010, a0[0]), sub(c110, a1[0]), fx);
+          const V dy10 = lerp(sub(a0[1], c000), sub(a1[1], c100), fx);
+          const V dy01 = lerp(sub(c011, a0[2]), sub(c111, a1[2]), fx);
+          const V dy11 = lerp(sub(a0[3], c001), sub(a1[3], c101), fx);
           const V gy = lerp(lerp(dy00, dy10, fy), lerp(dy01, dy11, fy), fz);
-          const I x0y0 = _mm256_add_epi32(x0, y0), x1y0 = _mm256_add_epi32(x1, y0);
-          const I x0y1 = _mm256_add_epi32(x0, y1), x1y1 = _mm256_add_epi32(x1, y1);
-          const V dz00 = lerp(sub(c001, at(x0y0, zm)), sub(c101, at(x1y0, zm)), fx);
-          const V dz10 = lerp(sub(c011, at(x0y1, zm)), sub(c111, at(x1y1, zm)), fx);
-          const V dz01 = lerp(sub(at(x0y0, z2), c000), sub(at(x1y0, z2), c100), fx);
-          const V dz11 = lerp(sub(at(x0y1, z2), c010), sub(at(x1y1, z2), c110), fx);
+          const V dz00 = lerp(sub(c001, a0[4]), sub(c101, a1[4]), fx);
+          const V dz10 = lerp(sub(c011, a0[5]), sub(c111, a1[5]), fx);
+          const V dz01 = lerp(sub(a0[6], c000), sub(a1[6], c100), fx);
+          const V dz11 = lerp(sub(a0[7], c010), sub(a1[7], c110), fx);
           const V gz = lerp(lerp(dz00, dz10, fy), lerp(dz01, dz11, fy), fz);
           // 0.5 * gradient * slope, then gradientToWorld (glm mat3 * vec3).
           const V half = set1(0.5f);
