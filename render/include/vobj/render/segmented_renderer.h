@@ -28,9 +28,9 @@
 namespace vobj::render {
 
 struct SegmentedOptions {
-  // Bricks of brickSize^3 voxels; 16 was fastest or within noise in 5 of 8 views of `vobj bench
-  // layout` on this machine (docs/performance.md, section render).
-  int brickSize = 16;
+  // Bricks of brickSize^3 voxels. 32: with the packet kernel the fastest of 8, 16, 32 in all 8
+  // views of `vobj bench layout` on this machine, 5-15% ahead of 16 (docs/performance.md, render).
+  int brickSize = 32;
   int leafSize = 4;   // octree leaves of leafSize^3 cells
   int tileSize = 32;  // screen tile edge in pixels
   enum class Traversal { BrickWise, PerRay };
