@@ -56,6 +56,7 @@ struct Opts {
   std::vector<int> brickSizes{8, 16, 32};
   std::vector<std::string> views, modes;  // layout: subsets by name (empty: all)
   bool scalar = false;                    // overlap: segmented renderer without the packet kernel
+  int brick = 0;                          // overlap: segmented brick size (0: the default)
   // accuracy
   std::string scene;                  // scene file; "" = synthetic torso
   std::string steps = "0.25,0.5,1,2";  // mm
@@ -172,10 +173,12 @@ int runOverlap(const Opts& o) {
   ReferenceRenderer ref;
   SegmentedOptions so;
   so.simd = !o.scalar;
+  if (o.brick > 0) so.brickSize = o.brick;
+  out["segmented_brick_size"] = so.brickSize;
   SegmentedRenderer seg(so);
   const std::string kernel = so.simd && SegmentedRenderer::packetKernelAvailable() ? "avx2-packet" : "scalar";
   out["segmented_mono_kernel"] = kernel;
-  std::printf("segmented renderer's mono kernel: %s\n", kernel.c_str());
+  std::printf("segmented renderer's mono kernel: %s, bricks of %d^3\n", kernel.c_str(), so.brickSize);
   std::printf("%8s %12s %10s %10s %8s %10s %10s %8s %10s %10s\n", "overlap", "multi/total", "ref ms",
               "seg ms", "speedup", "ref cpu", "seg cpu", "cpu x", "max diff", "setup ms");
   for (const double overlap : {0.0, 0.05, 0.10, 0.25, 0.50, 1.0}) {
@@ -516,6 +519,7 @@ vobj::cli::Registrar reg{
       CLI::App* layout = sub.add_subcommand("layout", "linear per-ray vs bricked brick-wise");
       common(overlap);
       overlap->add_flag("--scalar", o->scalar, "segmented renderer without the AVX2 packet kernel");
+      overlap->add_option("--brick", o->brick, "segmented renderer's brick size (default: the renderer's)");
       common(layout);
       layout->add_option("--bricks", o->brickSizes, "brick sizes");
       layout->add_option("--views", o->views, "views to run (+x -x +y -y +z -z diag -diag; default all)");
