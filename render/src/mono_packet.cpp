@@ -27,13 +27,36 @@ bool packetKernelAvailable() {
 
 bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
                   bool skipEmpty, const FrameLights& lights, PacketObject& out) {
-  if (o.labels != nullptr || o.regions.empty()) return false;
+  if (o.regions.empty() || o.regions.size() > 65535) return false;
   if (bricked.offX32() == nullptr) return false;
-  const PreparedRegion& r = o.regions[0];
-  const float s = r.material.shininess;
-  if (!(s >= 0.0f && s <= 1024.0f) || s != float(int(s))) return false;
   if (lights.lights.size() > 8) return false;
-  if (r.table.size() < 2) return false;
+  out.regions.clear();
+  for (const PreparedRegion& r : o.regions) {
+    const float s = r.material.shininess;
+    if (!(s >= 0.0f && s <= 1024.0f) || s != float(int(s))) return false;
+    PacketObject::Region pr;
+    pr.table = r.table.entries();
+    pr.tableSize = r.table.size();
+    pr.tableLo = r.table.domainLo();
+    pr.tableScale = r.table.scale();
+    pr.material = r.material;
+    if (pr.tableSize < 2) {  // an empty table: lookup() gives 0; a two-entry zero table does too
+      static const glm::vec4 transparent[2] = {glm::vec4(0.0f), glm::vec4(0.0f)};
+      pr.table = transparent;
+      pr.tableSize = 2;
+      pr.tableLo = 0.0f;
+      pr.tableScale = 0.0f;
+    }
+    out.regions.push_back(pr);
+  }
+  out.labelled = o.labels != nullptr;
+  if (out.labelled) {
+    const glm::ivec3 d = o.labelAccess.dims;
+    if (double(d.x) * d.y * d.z >= double(1u << 31)) return false;
+    out.labels = o.labelAccess;
+    out.regionOfLabel = o.regionOfLabel.data();
+    out.regionOfLabelSize = int(std::min<std::size_t>(o.regionOfLabel.size(), std::size_t(1) << 30));
+  }
   out.type = bricked.type();
   out.voxels = bricked.data<std::byte>();
   const int b3 = 1 << (3 * bricked.brickShift());
@@ -46,11 +69,6 @@ bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const O
   out.brickShift = bricked.brickShift();
   out.slope = o.rescaleSlope;
   out.icpt = o.rescaleIntercept;
-  out.table = r.table.entries();
-  out.tableSize = r.table.size();
-  out.tableLo = r.table.domainLo();
-  out.tableScale = r.table.scale();
-  out.material = r.material;
   out.shading = o.shading;
   out.gradientToWorld = o.gradientToWorld;
   out.lights = &lights;
@@ -113,6 +131,23 @@ template <class E, int Scale>
   r1 = _mm_insert_epi32(r1, ld(std::int32_t(q3 >> 32)), 3);
   return _mm256_set_m128i(r1, r0);
 }
+// Eight loads of exactly one E each (sign- or zero-extended to 32 bits): for storage without
+// padding (label volumes).
+template <class E>
+[[gnu::always_inline]] inline I gatherExact(const void* base, I idx) {
+  const E* b = static_cast<const E*>(base);
+  alignas(32) std::int32_t ii[8];
+  _mm256_store_si256(reinterpret_cast<I*>(ii), idx);
+  std::int32_t v[8];
+  for (int l = 0; l < 8; ++l) {
+    if constexpr (std::is_same_v<E, float>)
+      v[l] = std::bit_cast<std::int32_t>(b[ii[l]]);
+    else
+      v[l] = std::int32_t(b[ii[l]]);
+  }
+  return _mm256_setr_epi32(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]);
+}
+
 [[gnu::always_inline]] inline V gatherPs(const float* base, I idx) {
   return _mm256_castsi256_ps(gather32<float, 4>(base, idx));
 }
@@ -238,12 +273,12 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
   const __m256d step = _mm256_set1_pd(rays.stepMm);
   const V zero = _mm256_setzero_ps(), onef = set1(1.0f);
   const V slope = set1(o.slope), icpt = set1(o.icpt);
-  const V tLo = set1(o.tableLo), tScale = set1(o.tableScale), tLast = set1(float(o.tableSize - 1));
-  const I tMax = _mm256_set1_epi32(o.tableSize - 2);
-  const float* table = reinterpret_cast<const float*>(o.table);
   const V et = set1(rays.earlyTermination);
-  const Material& mat = o.material;
-  const unsigned shin = unsigned(mat.shininess);
+  // Label volume: nearest voxel of p (LabelAccessor::at()).
+  const LabelAccessor& la = o.labels;
+  const I lmx = _mm256_set1_epi32(la.dims.x - 1), lmy = _mm256_set1_epi32(la.dims.y - 1),
+          lmz = _mm256_set1_epi32(la.dims.z - 1);
+  const I lsy = _mm256_set1_epi32(int(la.strideY)), lsz = _mm256_set1_epi32(int(la.strideZ));
   const glm::mat3& M = o.gradientToWorld;
   const std::vector<FrameLights::L>& lights = o.lights->lights;
 
@@ -295,6 +330,92 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
           hooks.record(hooks.ctx, L.pixel[l], L.k[l]);
         }
       const V fx = sub(px, flx), fy = sub(py, fly), fz = sub(pz, flz);
+      // Region of every lane (PreparedObject::regionAt(labelAccess.at(p))), and its table and
+      // material as lane vectors; one broadcast when all working lanes share a region.
+      alignas(32) std::int32_t reg[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+      bool uniform = true;
+      if (o.labelled) {
+        const V h = set1(0.5f);
+        const I qx = clampI(_mm256_cvttps_epi32(floorV(add(px, h))), n1, lmx);
+        const I qy = clampI(_mm256_cvttps_epi32(floorV(add(py, h))), n1, lmy);
+        const I qz = clampI(_mm256_cvttps_epi32(floorV(add(pz, h))), n1, lmz);
+        const I li = _mm256_add_epi32(qx, _mm256_add_epi32(_mm256_mullo_epi32(qy, lsy), _mm256_mullo_epi32(qz, lsz)));
+        I lab;
+        switch (la.type) {
+          case VoxelType::UInt8:
+            lab = gatherExact<std::uint8_t>(la.data, li);
+            break;
+          case VoxelType::Int16:
+            lab = gatherExact<std::int16_t>(la.data, li);
+            break;
+          case VoxelType::UInt16:
+            lab = gatherExact<std::uint16_t>(la.data, li);
+            break;
+          default:
+            lab = _mm256_cvttps_epi32(_mm256_castsi256_ps(gatherExact<float>(la.data, li)));
+            break;
+        }
+        alignas(32) std::int32_t labs[8];
+        _mm256_store_si256(reinterpret_cast<I*>(labs), lab);
+        int first = -1;
+        for (int l = 0; l < 8; ++l) {
+          const int lv = labs[l];
+          reg[l] = lv >= 0 && lv < o.regionOfLabelSize ? o.regionOfLabel[lv] : 0;
+          if ((work >> l) & 1) {
+            if (first < 0) first = reg[l];
+            uniform &= reg[l] == first;
+          }
+        }
+        if (uniform && first > 0)
+          for (int l = 0; l < 8; ++l) reg[l] = first;
+      }
+      const PacketObject::Region& r0 = o.regions[std::size_t(reg[std::countr_zero(unsigned(work))])];
+      V tLo, tScale, tLast, amb, dif, spc, emr, emg, emb;
+      I tMax, shinV = n1;
+      const float* tables[8];
+      if (uniform) {
+        tLo = set1(r0.tableLo);
+        tScale = set1(r0.tableScale);
+        tLast = set1(float(r0.tableSize - 1));
+        tMax = _mm256_set1_epi32(r0.tableSize - 2);
+        amb = set1(r0.material.ambient);
+        dif = set1(r0.material.diffuse);
+        spc = set1(r0.material.specular);
+        emr = set1(r0.material.emissive.r);
+        emg = set1(r0.material.emissive.g);
+        emb = set1(r0.material.emissive.b);
+        for (int l = 0; l < 8; ++l) tables[l] = reinterpret_cast<const float*>(r0.table);
+      } else {
+        alignas(32) float f[9][8];
+        alignas(32) std::int32_t n[2][8];
+        for (int l = 0; l < 8; ++l) {
+          const PacketObject::Region& rg = o.regions[std::size_t(reg[l])];
+          f[0][l] = rg.tableLo;
+          f[1][l] = rg.tableScale;
+          f[2][l] = float(rg.tableSize - 1);
+          f[3][l] = rg.material.ambient;
+          f[4][l] = rg.material.diffuse;
+          f[5][l] = rg.material.specular;
+          f[6][l] = rg.material.emissive.r;
+          f[7][l] = rg.material.emissive.g;
+          f[8][l] = rg.material.emissive.b;
+          n[0][l] = rg.tableSize - 2;
+          n[1][l] = int(rg.material.shininess);
+          tables[l] = reinterpret_cast<const float*>(rg.table);
+        }
+        tLo = _mm256_load_ps(f[0]);
+        tScale = _mm256_load_ps(f[1]);
+        tLast = _mm256_load_ps(f[2]);
+        amb = _mm256_load_ps(f[3]);
+        dif = _mm256_load_ps(f[4]);
+        spc = _mm256_load_ps(f[5]);
+        emr = _mm256_load_ps(f[6]);
+        emg = _mm256_load_ps(f[7]);
+        emb = _mm256_load_ps(f[8]);
+        tMax = _mm256_load_si256(reinterpret_cast<const I*>(n[0]));
+        shinV = _mm256_load_si256(reinterpret_cast<const I*>(n[1]));
+      }
+      const unsigned shin = unsigned(r0.material.shininess);
       const I x0 = offX(ax), x1 = offX(clampI(_mm256_add_epi32(ix, one), n1, nx));
       const I y0 = offY(ay), y1 = offY(clampI(_mm256_add_epi32(iy, one), n1, ny));
       const I z0 = offZ(az), z1 = offZ(clampI(_mm256_add_epi32(iz, one), n1, nz));
@@ -342,7 +463,7 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
       alignas(32) std::int32_t tis[8];
       _mm256_store_si256(reinterpret_cast<I*>(tis), ti);
       V e[8];
-      for (int l = 0; l < 8; ++l) e[l] = _mm256_loadu_ps(table + 4 * tis[l]);
+      for (int l = 0; l < 8; ++l) e[l] = _mm256_loadu_ps(tables[l] + 4 * tis[l]);
       transpose8(e);  // e[c]: component c of entry ti (c < 4) and of entry ti + 1 (c >= 4)
       const V alpha = lerp(e[3], e[7], tf);
       const int contrib = work & bits(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
@@ -391,9 +512,7 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
           const V wz = add(add(mul(set1(M[0][2]), hx), mul(set1(M[1][2]), hy)), mul(set1(M[2][2]), hz));
           // detail::shadeInline().
           const V len = _mm256_sqrt_ps(dot3(wx, wy, wz, wx, wy, wz));
-          const V amb = set1(mat.ambient), dif = set1(mat.diffuse), spc = set1(mat.specular);
-          const V cr = add(set1(mat.emissive.r), mul(r, amb)), cg = add(set1(mat.emissive.g), mul(g, amb)),
-                  cb = add(set1(mat.emissive.b), mul(b, amb));
+          const V cr = add(emr, mul(r, amb)), cg = add(emg, mul(g, amb)), cb = add(emb, mul(b, amb));
           const V lit = _mm256_cmp_ps(len, set1(1e-6f), _CMP_GT_OQ);
           V fr = cr, fg = cg, fb = cb;  // flat: fully lit diffuse, no highlight
           V sr = cr, sg = cg, sb = cb;  // oriented
@@ -426,15 +545,34 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
               ndh = _mm256_max_ps(dot3(nxv, nyv, nzv, hxv, hyv, hzv), zero);
             }
             // detail::specularPower() for an integer exponent, lane-wise.
-            V pw = onef, pb = ndh, dead = zero;
-            for (unsigned ex = shin;;) {
-              if (ex & 1u) pw = mul(pw, pb);
-              ex >>= 1u;
-              if (ex == 0u) break;
-              dead = _mm256_or_ps(dead, _mm256_cmp_ps(pb, set1(1e-18f), _CMP_LT_OQ));
-              pb = _mm256_andnot_ps(dead, mul(pb, pb));
+            V pw = onef, pb = ndh;
+            if (uniform) {
+              V dead = zero;
+              for (unsigned ex = shin;;) {
+                if (ex & 1u) pw = mul(pw, pb);
+                ex >>= 1u;
+                if (ex == 0u) break;
+                dead = _mm256_or_ps(dead, _mm256_cmp_ps(pb, set1(1e-18f), _CMP_LT_OQ));
+                pb = _mm256_andnot_ps(dead, mul(pb, pb));
+              }
+              pw = _mm256_andnot_ps(dead, pw);
+            } else {
+              // Exponents differ per lane: a lane's result is fixed when its loop would return.
+              I ev = shinV;
+              V fin = zero, res = zero;
+              while (true) {
+                pw = sel(asV(_mm256_cmpeq_epi32(_mm256_and_si256(ev, one), one)), mul(pw, pb), pw);
+                ev = _mm256_srli_epi32(ev, 1);
+                const V endNow = _mm256_andnot_ps(fin, asV(_mm256_cmpeq_epi32(ev, n1)));
+                res = sel(endNow, pw, res);
+                fin = _mm256_or_ps(fin, endNow);
+                if (bits(fin) == 0xFF) break;
+                fin = _mm256_or_ps(fin, _mm256_cmp_ps(pb, set1(1e-18f), _CMP_LT_OQ));  // returns 0
+                if (bits(fin) == 0xFF) break;
+                pb = mul(pb, pb);
+              }
+              pw = res;
             }
-            pw = _mm256_andnot_ps(dead, pw);
             const V spec = _mm256_and_ps(_mm256_cmp_ps(ndh, zero, _CMP_GT_OQ), pw);
             const V dn = mul(dif, ndl), ss = mul(spc, spec);
             sr = add(sr, mul(add(mul(r, dn), ss), ir));

@@ -13,6 +13,7 @@
 // (packetSupports); everything else runs the scalar path.
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 #include <glm/glm.hpp>
 
@@ -41,10 +42,19 @@ struct PacketObject {
   bool skip = true;
   int brickShift = 0;
   float slope = 1.0f, icpt = 0.0f;
-  const glm::vec4* table = nullptr;
-  int tableSize = 0;
-  float tableLo = 0.0f, tableScale = 0.0f;
-  Material material;
+  // PreparedObject::regions: the baked table and the material of each.
+  struct Region {
+    const glm::vec4* table = nullptr;
+    int tableSize = 0;
+    float tableLo = 0.0f, tableScale = 0.0f;
+    Material material;
+  };
+  std::vector<Region> regions;
+  // Label volume (PreparedObject::labelAccess) and PreparedObject::regionOfLabel, when labelled.
+  bool labelled = false;
+  LabelAccessor labels;
+  const std::uint16_t* regionOfLabel = nullptr;
+  int regionOfLabelSize = 0;
   bool shading = true;
   glm::mat3 gradientToWorld{1.0f};
   const FrameLights* lights = nullptr;
@@ -78,9 +88,9 @@ struct PacketHooks {
 // True when this CPU can run the packet kernel (AVX2), and VOBJ_SIMD is not "0".
 bool packetKernelAvailable();
 
-// Fills `out` for object `o` over `bricked` storage when the kernel handles it: no label volume,
-// integer shininess in [0, 1024], at most 8 lights, 32-bit offsets, sample indices that fit in
-// 31 bits. False: use the scalar path.
+// Fills `out` for object `o` over `bricked` storage when the kernel handles it: integer
+// shininess in [0, 1024] in every region, at most 8 lights, 32-bit offsets (voxels and labels),
+// sample indices that fit in 31 bits. False: use the scalar path.
 bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
                   bool skipEmpty, const FrameLights& lights, PacketObject& out);
 

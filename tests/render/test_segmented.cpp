@@ -179,8 +179,42 @@ TEST(Segmented, PacketKernelGivesTheScalarKernelsImage) {
   }
 }
 
-// Objects the packet kernel does not take (label regions, a non-integer shininess) run the scalar
-// kernel, with the same image as the reference.
+// Label regions with their own tables and materials (shininess differing per lane, 0 included):
+// the packet kernel's per-lane regions give the scalar kernel's image.
+TEST(Segmented, PacketKernelWithLabelRegions) {
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
+  Scene s = synth::torsoScene({48, 32, 40}, {8.0, 8.0, 8.0}, 48, 40);
+  ASSERT_GE(s.objects[0].regions.size(), 4u);
+  const float shininess[] = {8.0f, 64.0f, 0.0f, 5.0f, 1.0f, 17.0f, 32.0f, 3.0f};
+  for (std::size_t r = 0; r < s.objects[0].regions.size(); ++r) {
+    Material& m = s.objects[0].regions[r].material;
+    m.shininess = shininess[r % 8];
+    m.ambient = 0.2f + 0.05f * float(r);
+    m.emissive = glm::vec3(0.01f * float(r), 0.0f, 0.005f);
+  }
+  s.objects[0].worldFromObject = rotation({0, 0, 1}, 20.0) * scaling(dvec3(0.9));
+  Light key;
+  key.type = Light::Type::Directional;
+  key.direction = dvec3(-0.2, -1.0, -0.5);
+  s.lights.push_back(key);
+  for (const int brick : {8, 16}) {
+    SegmentedOptions o;
+    o.brickSize = brick;
+    o.leafSize = 2;
+    SegmentedRenderer packet(o);
+    o.simd = false;
+    SegmentedRenderer scalar(o);
+    RenderStats sp, ss;
+    const Image a = packet.render(s, &sp), b = scalar.render(s, &ss);
+    EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0) << "the packet kernel did not run";
+    EXPECT_GT(maxAlpha(a), 0.05f);
+    EXPECT_LE(maxDiff(a, b), 1e-6f) << "brick " << brick;
+    EXPECT_EQ(counterOf(sp, "contributing_samples"), counterOf(ss, "contributing_samples"));
+  }
+}
+
+// Objects the packet kernel does not take (a non-integer shininess) run the scalar kernel, with
+// the same image as the reference.
 TEST(Segmented, PacketKernelDeclinesWhatItDoesNotImplement) {
   Scene s = synth::singleObjectScene(VoxelType::Int16, 32, 32, 32);
   s.objects[0].material.shininess = 7.5f;
