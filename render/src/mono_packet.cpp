@@ -209,10 +209,353 @@ struct alignas(32) Lanes {
   std::uint32_t seg[8], pixel[8];
 };
 
+// One object's constants and the evaluation of 8 lanes' samples of it: reconstruction,
+// classification and shading, as sampleObject() / classifyShade() / shadeInline() do per sample.
+template <class T>
+struct ObjectKernel {
+  const PacketObject& o;
+  const T* base;
+  I n1, nx, ny, nz, loX, hiX, hiY, hiZ, one, two, bmask, lnx, lny, lmx, lmy, lmz, lsy, lsz;
+  __m128i bshift, lshift;
+  AxisOffset offX, offY, offZ;
+  V zero, onef, slope, icpt;
+  explicit ObjectKernel(const PacketObject& obj) : o(obj), base(static_cast<const T*>(obj.voxels)) {
+    n1 = _mm256_setzero_si256();
+    nx = _mm256_set1_epi32(o.dims.x - 1);
+    ny = _mm256_set1_epi32(o.dims.y - 1);
+    nz = _mm256_set1_epi32(o.dims.z - 1);
+    loX = _mm256_set1_epi32(-2);
+    hiX = _mm256_set1_epi32(o.dims.x + 1);
+    hiY = _mm256_set1_epi32(o.dims.y + 1);
+    hiZ = _mm256_set1_epi32(o.dims.z + 1);
+    one = _mm256_set1_epi32(1);
+    two = _mm256_set1_epi32(2);
+    bshift = _mm_cvtsi32_si128(o.brickShift);
+    lshift = _mm_cvtsi32_si128(o.leafShift);
+    bmask = _mm256_set1_epi32((1 << o.brickShift) - 1);
+    offX = {bshift, _mm_cvtsi32_si128(0), bmask, _mm256_set1_epi32(o.brickStride.x)};
+    offY = {bshift, bshift, bmask, _mm256_set1_epi32(o.brickStride.y)};
+    offZ = {bshift, _mm_cvtsi32_si128(2 * o.brickShift), bmask, _mm256_set1_epi32(o.brickStride.z)};
+    lnx = _mm256_set1_epi32(o.leafNodes.x);
+    lny = _mm256_set1_epi32(o.leafNodes.y);
+    // Label volume: nearest voxel of p (LabelAccessor::at()).
+    lmx = _mm256_set1_epi32(o.labels.dims.x - 1);
+    lmy = _mm256_set1_epi32(o.labels.dims.y - 1);
+    lmz = _mm256_set1_epi32(o.labels.dims.z - 1);
+    lsy = _mm256_set1_epi32(int(o.labels.strideY));
+    lsz = _mm256_set1_epi32(int(o.labels.strideZ));
+    zero = _mm256_setzero_ps();
+    onef = set1(1.0f);
+    slope = set1(o.slope);
+    icpt = set1(o.icpt);
+  }
+
+  // Floors, limited and clamped indices of positions p (detail::axis(), cellOf()).
+  struct Pos {
+    V px, py, pz, flx, fly, flz;
+    I ix, iy, iz, ax, ay, az;
+  };
+  [[gnu::always_inline]] Pos position(V px, V py, V pz) const {
+    Pos q;
+    q.px = px;
+    q.py = py;
+    q.pz = pz;
+    q.flx = floorV(px);
+    q.fly = floorV(py);
+    q.flz = floorV(pz);
+    q.ix = clampI(_mm256_cvttps_epi32(q.flx), loX, hiX);
+    q.iy = clampI(_mm256_cvttps_epi32(q.fly), loX, hiY);
+    q.iz = clampI(_mm256_cvttps_epi32(q.flz), loX, hiZ);
+    // Axis indices: m = cl(i - 1), a = cl(i) (the cell, cellOf()), b = cl(i + 1), c = cl(i + 2).
+    q.ax = clampI(q.ix, n1, nx);
+    q.ay = clampI(q.iy, n1, ny);
+    q.az = clampI(q.iz, n1, nz);
+    return q;
+  }
+
+  // Lanes of `mask` whose cell's octree leaf is visible (all of them without empty-space skipping).
+  [[gnu::always_inline]] int leafVisible(const Pos& q, int mask) const {
+    if (!o.skip) return mask;
+    const I leaf = _mm256_add_epi32(
+        _mm256_sra_epi32(q.ax, lshift),
+        _mm256_mullo_epi32(lnx, _mm256_add_epi32(_mm256_sra_epi32(q.ay, lshift),
+                                                 _mm256_mullo_epi32(lny, _mm256_sra_epi32(q.az, lshift)))));
+    const I lb = _mm256_and_si256(gather32<std::uint8_t, 1>(o.leafBits, leaf), _mm256_set1_epi32(0xFF));
+    return mask & ~bits(asV(_mm256_cmpeq_epi32(lb, _mm256_setzero_si256())));
+  }
+
+  // Lanes of `work` with non-zero alpha; for them r, g, b (shaded) and alphaOut (opacity).
+  [[gnu::always_inline]] int shade(const Pos& q, int work, V tvx, V tvy, V tvz, V& r, V& g, V& b,
+                                   V& alphaOut) const {
+    const V px = q.px, py = q.py, pz = q.pz, flx = q.flx, fly = q.fly, flz = q.flz;
+    const I ix = q.ix, iy = q.iy, iz = q.iz, ax = q.ax, ay = q.ay, az = q.az;
+    const LabelAccessor& la = o.labels;
+    const glm::mat3& M = o.gradientToWorld;
+    const std::vector<FrameLights::L>& lights = o.lights->lights;
+
+    const V fx = sub(px, flx), fy = sub(py, fly), fz = sub(pz, flz);
+    // Region of every lane (PreparedObject::regionAt(labelAccess.at(p))), and its table and
+    // material as lane vectors; one broadcast when all working lanes share a region.
+    alignas(32) std::int32_t reg[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    bool uniform = true;
+    if (o.labelled) {
+      const V h = set1(0.5f);
+      const I qx = clampI(_mm256_cvttps_epi32(floorV(add(px, h))), n1, lmx);
+      const I qy = clampI(_mm256_cvttps_epi32(floorV(add(py, h))), n1, lmy);
+      const I qz = clampI(_mm256_cvttps_epi32(floorV(add(pz, h))), n1, lmz);
+      const I li = _mm256_add_epi32(qx, _mm256_add_epi32(_mm256_mullo_epi32(qy, lsy), _mm256_mullo_epi32(qz, lsz)));
+      I lab;
+      switch (la.type) {
+        case VoxelType::UInt8:
+          lab = gatherExact<std::uint8_t>(la.data, li);
+          break;
+        case VoxelType::Int16:
+          lab = gatherExact<std::int16_t>(la.data, li);
+          break;
+        case VoxelType::UInt16:
+          lab = gatherExact<std::uint16_t>(la.data, li);
+          break;
+        default:
+          lab = _mm256_cvttps_epi32(_mm256_castsi256_ps(gatherExact<float>(la.data, li)));
+          break;
+      }
+      alignas(32) std::int32_t labs[8];
+      _mm256_store_si256(reinterpret_cast<I*>(labs), lab);
+      int first = -1;
+      for (int l = 0; l < 8; ++l) {
+        const int lv = labs[l];
+        reg[l] = lv >= 0 && lv < o.regionOfLabelSize ? o.regionOfLabel[lv] : 0;
+        if ((work >> l) & 1) {
+          if (first < 0) first = reg[l];
+          uniform &= reg[l] == first;
+        }
+      }
+      if (uniform && first > 0)
+        for (int l = 0; l < 8; ++l) reg[l] = first;
+    }
+    const PacketObject::Region& r0 = o.regions[std::size_t(reg[std::countr_zero(unsigned(work))])];
+    V tLo, tScale, tLast, amb, dif, spc, emr, emg, emb;
+    I tMax, shinV = n1;
+    const float* tables[8];
+    if (uniform) {
+      tLo = set1(r0.tableLo);
+      tScale = set1(r0.tableScale);
+      tLast = set1(float(r0.tableSize - 1));
+      tMax = _mm256_set1_epi32(r0.tableSize - 2);
+      amb = set1(r0.material.ambient);
+      dif = set1(r0.material.diffuse);
+      spc = set1(r0.material.specular);
+      emr = set1(r0.material.emissive.r);
+      emg = set1(r0.material.emissive.g);
+      emb = set1(r0.material.emissive.b);
+      for (int l = 0; l < 8; ++l) tables[l] = reinterpret_cast<const float*>(r0.table);
+    } else {
+      alignas(32) float f[9][8];
+      alignas(32) std::int32_t n[2][8];
+      for (int l = 0; l < 8; ++l) {
+        const PacketObject::Region& rg = o.regions[std::size_t(reg[l])];
+        f[0][l] = rg.tableLo;
+        f[1][l] = rg.tableScale;
+        f[2][l] = float(rg.tableSize - 1);
+        f[3][l] = rg.material.ambient;
+        f[4][l] = rg.material.diffuse;
+        f[5][l] = rg.material.specular;
+        f[6][l] = rg.material.emissive.r;
+        f[7][l] = rg.material.emissive.g;
+        f[8][l] = rg.material.emissive.b;
+        n[0][l] = rg.tableSize - 2;
+        n[1][l] = int(rg.material.shininess);
+        tables[l] = reinterpret_cast<const float*>(rg.table);
+      }
+      tLo = _mm256_load_ps(f[0]);
+      tScale = _mm256_load_ps(f[1]);
+      tLast = _mm256_load_ps(f[2]);
+      amb = _mm256_load_ps(f[3]);
+      dif = _mm256_load_ps(f[4]);
+      spc = _mm256_load_ps(f[5]);
+      emr = _mm256_load_ps(f[6]);
+      emg = _mm256_load_ps(f[7]);
+      emb = _mm256_load_ps(f[8]);
+      tMax = _mm256_load_si256(reinterpret_cast<const I*>(n[0]));
+      shinV = _mm256_load_si256(reinterpret_cast<const I*>(n[1]));
+    }
+    const unsigned shin = unsigned(r0.material.shininess);
+    const I x0 = offX(ax), x1 = offX(clampI(_mm256_add_epi32(ix, one), n1, nx));
+    const I y0 = offY(ay), y1 = offY(clampI(_mm256_add_epi32(iy, one), n1, ny));
+    const I z0 = offZ(az), z1 = offZ(clampI(_mm256_add_epi32(iz, one), n1, nz));
+    const I y0z0 = _mm256_add_epi32(y0, z0), y1z0 = _mm256_add_epi32(y1, z0);
+    const I y0z1 = _mm256_add_epi32(y0, z1), y1z1 = _mm256_add_epi32(y1, z1);
+    const auto at = [&](I u, I v) __attribute__((always_inline)) { return gatherVoxel(base, _mm256_add_epi32(u, v)); };
+    // Voxels (i, i + 1) of a row. With 16-bit voxels one 4-byte load reads both where voxel
+    // i + 1 follows voxel i in memory (not across a brick border or the clamped volume edge);
+    // only when some working lane is not so does the row take a second load, blended in there.
+    const I adj = _mm256_cmpeq_epi32(_mm256_add_epi32(x0, one), x1);
+    const bool allAdjacent = ((bits(asV(adj)) | ~work) & 0xFF) == 0xFF;
+    const auto pair = [&](I yz, V& v0, V& v1) __attribute__((always_inline)) {
+      if constexpr (sizeof(T) == 2) {
+        const I p = gather32<T, 2>(base, _mm256_add_epi32(x0, yz));
+        if constexpr (std::is_same_v<T, std::int16_t>) {
+          v0 = _mm256_cvtepi32_ps(_mm256_srai_epi32(_mm256_slli_epi32(p, 16), 16));
+          v1 = _mm256_cvtepi32_ps(_mm256_srai_epi32(p, 16));
+        } else {
+          v0 = _mm256_cvtepi32_ps(_mm256_and_si256(p, _mm256_set1_epi32(0xFFFF)));
+          v1 = _mm256_cvtepi32_ps(_mm256_srli_epi32(p, 16));
+        }
+        if (!allAdjacent) v1 = sel(asV(adj), v1, at(x1, yz));
+      } else {
+        v0 = at(x0, yz);
+        v1 = at(x1, yz);
+      }
+    };
+    V c000, c100, c010, c110, c001, c101, c011, c111;
+    pair(y0z0, c000, c100);
+    pair(y1z0, c010, c110);
+    pair(y0z1, c001, c101);
+    pair(y1z1, c011, c111);
+    // detail::value().
+    const V c00 = lerp(c000, c100, fx), c10 = lerp(c010, c110, fx);
+    const V c01 = lerp(c001, c101, fx), c11 = lerp(c011, c111, fx);
+    const V stored = lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+    // classifyShade(): physical value, TransferTable::lookup().
+    const V value = add(mul(stored, slope), icpt);
+    V x = mul(sub(value, tLo), tScale);
+    x = _mm256_and_ps(_mm256_cmp_ps(x, zero, _CMP_GT_OQ), x);
+    x = sel(_mm256_cmp_ps(x, tLast, _CMP_LT_OQ), x, tLast);
+    const I ti = _mm256_min_epi32(_mm256_cvttps_epi32(x), tMax);
+    const V tf = sub(x, _mm256_cvtepi32_ps(ti));
+    // Entries ti and ti + 1 of every lane: one 32-byte load per lane, transposed.
+    alignas(32) std::int32_t tis[8];
+    _mm256_store_si256(reinterpret_cast<I*>(tis), ti);
+    V e[8];
+    for (int l = 0; l < 8; ++l) e[l] = _mm256_loadu_ps(tables[l] + 4 * tis[l]);
+    transpose8(e);  // e[c]: component c of entry ti (c < 4) and of entry ti + 1 (c >= 4)
+    const V alpha = lerp(e[3], e[7], tf);
+    const int contrib = work & bits(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
+    alphaOut = alpha;
+    if (contrib) {
+      r = lerp(e[0], e[4], tf);
+      g = lerp(e[1], e[5], tf);
+      b = lerp(e[2], e[6], tf);
+      if (o.shading) {
+        // detail::gradient(): the 24 further voxels.
+        const I xm = offX(clampI(_mm256_sub_epi32(ix, one), n1, nx));
+        const I x2 = offX(clampI(_mm256_add_epi32(ix, two), n1, nx));
+        const I ym = offY(clampI(_mm256_sub_epi32(iy, one), n1, ny));
+        const I y2 = offY(clampI(_mm256_add_epi32(iy, two), n1, ny));
+        const I zm = offZ(clampI(_mm256_sub_epi32(iz, one), n1, nz));
+        const I z2 = offZ(clampI(_mm256_add_epi32(iz, two), n1, nz));
+        const V dx00 = lerp(sub(c100, at(xm, y0z0)), sub(at(x2, y0z0), c000), fx);
+        const V dx10 = lerp(sub(c110, at(xm, y1z0)), sub(at(x2, y1z0), c010), fx);
+        const V dx01 = lerp(sub(c101, at(xm, y0z1)), sub(at(x2, y0z1), c001), fx);
+        const V dx11 = lerp(sub(c111, at(xm, y1z1)), sub(at(x2, y1z1), c011), fx);
+        const V gx = lerp(lerp(dx00, dx10, fy), lerp(dx01, dx11, fy), fz);
+        // Rows one voxel off in y or z: (i, i + 1) pairs.
+        V a0[8], a1[8];
+        pair(_mm256_add_epi32(ym, z0), a0[0], a1[0]);
+        pair(_mm256_add_epi32(y2, z0), a0[1], a1[1]);
+        pair(_mm256_add_epi32(ym, z1), a0[2], a1[2]);
+        pair(_mm256_add_epi32(y2, z1), a0[3], a1[3]);
+        pair(_mm256_add_epi32(y0, zm), a0[4], a1[4]);
+        pair(_mm256_add_epi32(y1, zm), a0[5], a1[5]);
+        pair(_mm256_add_epi32(y0, z2), a0[6], a1[6]);
+        pair(_mm256_add_epi32(y1, z2), a0[7], a1[7]);
+        const V dy00 = lerp(sub(c010, a0[0]), sub(c110, a1[0]), fx);
+        const V dy10 = lerp(sub(a0[1], c000), sub(a1[1], c100), fx);
+        const V dy01 = lerp(sub(c011, a0[2]), sub(c111, a1[2]), fx);
+        const V dy11 = lerp(sub(a0[3], c001), sub(a1[3], c101), fx);
+        const V gy = lerp(lerp(dy00, dy10, fy), lerp(dy01, dy11, fy), fz);
+        const V dz00 = lerp(sub(c001, a0[4]), sub(c101, a1[4]), fx);
+        const V dz10 = lerp(sub(c011, a0[5]), sub(c111, a1[5]), fx);
+        const V dz01 = lerp(sub(a0[6], c000), sub(a1[6], c100), fx);
+        const V dz11 = lerp(sub(a0[7], c010), sub(a1[7], c110), fx);
+        const V gz = lerp(lerp(dz00, dz10, fy), lerp(dz01, dz11, fy), fz);
+        // 0.5 * gradient * slope, then gradientToWorld (glm mat3 * vec3).
+        const V half = set1(0.5f);
+        const V hx = mul(mul(half, gx), slope), hy = mul(mul(half, gy), slope), hz = mul(mul(half, gz), slope);
+        const V wx = add(add(mul(set1(M[0][0]), hx), mul(set1(M[1][0]), hy)), mul(set1(M[2][0]), hz));
+        const V wy = add(add(mul(set1(M[0][1]), hx), mul(set1(M[1][1]), hy)), mul(set1(M[2][1]), hz));
+        const V wz = add(add(mul(set1(M[0][2]), hx), mul(set1(M[1][2]), hy)), mul(set1(M[2][2]), hz));
+        // detail::shadeInline().
+        const V len = _mm256_sqrt_ps(dot3(wx, wy, wz, wx, wy, wz));
+        const V cr = add(emr, mul(r, amb)), cg = add(emg, mul(g, amb)), cb = add(emb, mul(b, amb));
+        const V lit = _mm256_cmp_ps(len, set1(1e-6f), _CMP_GT_OQ);
+        V fr = cr, fg = cg, fb = cb;  // flat: fully lit diffuse, no highlight
+        V sr = cr, sg = cg, sb = cb;  // oriented
+                  const V inv = _mm256_div_ps(onef, len);
+        V nxv = mul(wx, inv), nyv = mul(wy, inv), nzv = mul(wz, inv);
+        V ndv = dot3(nxv, nyv, nzv, tvx, tvy, tvz);
+        const V flip = _mm256_cmp_ps(ndv, zero, _CMP_LT_OQ);
+        const V sign = _mm256_and_ps(flip, set1(-0.0f));
+        nxv = _mm256_xor_ps(nxv, sign);
+        nyv = _mm256_xor_ps(nyv, sign);
+        nzv = _mm256_xor_ps(nzv, sign);
+        ndv = _mm256_xor_ps(ndv, sign);
+        ndv = _mm256_max_ps(ndv, zero);  // std::max(0, ndv): NaN -> 0
+        for (const FrameLights::L& li : lights) {
+          const V ir = set1(li.intensity.r), ig = set1(li.intensity.g), ib = set1(li.intensity.b);
+          const V rd = mul(r, dif), gd = mul(g, dif), bd = mul(b, dif);
+          fr = add(fr, mul(rd, ir));
+          fg = add(fg, mul(gd, ig));
+          fb = add(fb, mul(bd, ib));
+          V ndl = ndv, ndh = ndv;
+          if (!li.headlight) {
+            const V lx = set1(li.toLight.x), ly = set1(li.toLight.y), lz = set1(li.toLight.z);
+            ndl = _mm256_max_ps(dot3(nxv, nyv, nzv, lx, ly, lz), zero);
+            V hxv = add(lx, tvx), hyv = add(ly, tvy), hzv = add(lz, tvz);
+            const V is = _mm256_div_ps(onef, _mm256_sqrt_ps(dot3(hxv, hyv, hzv, hxv, hyv, hzv)));
+            hxv = mul(hxv, is);
+            hyv = mul(hyv, is);
+            hzv = mul(hzv, is);
+            ndh = _mm256_max_ps(dot3(nxv, nyv, nzv, hxv, hyv, hzv), zero);
+          }
+          // detail::specularPower() for an integer exponent, lane-wise.
+          V pw = onef, pb = ndh;
+          if (uniform) {
+            V dead = zero;
+            for (unsigned ex = shin;;) {
+              if (ex & 1u) pw = mul(pw, pb);
+              ex >>= 1u;
+              if (ex == 0u) break;
+              dead = _mm256_or_ps(dead, _mm256_cmp_ps(pb, set1(1e-18f), _CMP_LT_OQ));
+              pb = _mm256_andnot_ps(dead, mul(pb, pb));
+            }
+            pw = _mm256_andnot_ps(dead, pw);
+          } else {
+            // Exponents differ per lane: a lane's result is fixed when its loop would return.
+            I ev = shinV;
+            V fin = zero, res = zero;
+            while (true) {
+              pw = sel(asV(_mm256_cmpeq_epi32(_mm256_and_si256(ev, one), one)), mul(pw, pb), pw);
+              ev = _mm256_srli_epi32(ev, 1);
+              const V endNow = _mm256_andnot_ps(fin, asV(_mm256_cmpeq_epi32(ev, n1)));
+              res = sel(endNow, pw, res);
+              fin = _mm256_or_ps(fin, endNow);
+              if (bits(fin) == 0xFF) break;
+              fin = _mm256_or_ps(fin, _mm256_cmp_ps(pb, set1(1e-18f), _CMP_LT_OQ));  // returns 0
+              if (bits(fin) == 0xFF) break;
+              pb = mul(pb, pb);
+            }
+            pw = res;
+          }
+          const V spec = _mm256_and_ps(_mm256_cmp_ps(ndh, zero, _CMP_GT_OQ), pw);
+          const V dn = mul(dif, ndl), ss = mul(spc, spec);
+          sr = add(sr, mul(add(mul(r, dn), ss), ir));
+          sg = add(sg, mul(add(mul(g, dn), ss), ig));
+          sb = add(sb, mul(add(mul(b, dn), ss), ib));
+        }
+        r = sel(lit, sr, fr);
+        g = sel(lit, sg, fg);
+        b = sel(lit, sb, fb);
+      }
+      }
+    return contrib;
+  }
+};
+
 template <class T>
 void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick, const std::uint32_t* queue,
          std::size_t count, PacketCounters& counters, const PacketHooks& hooks) {
-  const T* base = static_cast<const T*>(o.voxels);
+  const ObjectKernel<T> K(o);
   Lanes L;
   std::memset(&L, 0, sizeof(L));
   int active = 0;
@@ -258,29 +601,11 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
   for (int l = 0; l < 8; ++l) fill(l);
 
   const I n1 = _mm256_set1_epi32(0);
-  const I nx = _mm256_set1_epi32(o.dims.x - 1), ny = _mm256_set1_epi32(o.dims.y - 1),
-          nz = _mm256_set1_epi32(o.dims.z - 1);
-  const I loX = _mm256_set1_epi32(-2), hiX = _mm256_set1_epi32(o.dims.x + 1), hiY = _mm256_set1_epi32(o.dims.y + 1),
-          hiZ = _mm256_set1_epi32(o.dims.z + 1);
-  const I one = _mm256_set1_epi32(1), two = _mm256_set1_epi32(2);
-  const __m128i bshift = _mm_cvtsi32_si128(o.brickShift), lshift = _mm_cvtsi32_si128(o.leafShift);
+  const __m128i bshift = _mm_cvtsi32_si128(o.brickShift);
   const I bx = _mm256_set1_epi32(brick.x), by = _mm256_set1_epi32(brick.y), bz = _mm256_set1_epi32(brick.z);
-  const I lnx = _mm256_set1_epi32(o.leafNodes.x), lny = _mm256_set1_epi32(o.leafNodes.y);
-  const I bmask = _mm256_set1_epi32((1 << o.brickShift) - 1);
-  const AxisOffset offX{bshift, _mm_cvtsi32_si128(0), bmask, _mm256_set1_epi32(o.brickStride.x)};
-  const AxisOffset offY{bshift, bshift, bmask, _mm256_set1_epi32(o.brickStride.y)};
-  const AxisOffset offZ{bshift, _mm_cvtsi32_si128(2 * o.brickShift), bmask, _mm256_set1_epi32(o.brickStride.z)};
   const __m256d step = _mm256_set1_pd(rays.stepMm);
-  const V zero = _mm256_setzero_ps(), onef = set1(1.0f);
-  const V slope = set1(o.slope), icpt = set1(o.icpt);
+  const V onef = set1(1.0f);
   const V et = set1(rays.earlyTermination);
-  // Label volume: nearest voxel of p (LabelAccessor::at()).
-  const LabelAccessor& la = o.labels;
-  const I lmx = _mm256_set1_epi32(la.dims.x - 1), lmy = _mm256_set1_epi32(la.dims.y - 1),
-          lmz = _mm256_set1_epi32(la.dims.z - 1);
-  const I lsy = _mm256_set1_epi32(int(la.strideY)), lsz = _mm256_set1_epi32(int(la.strideZ));
-  const glm::mat3& M = o.gradientToWorld;
-  const std::vector<FrameLights::L>& lights = o.lights->lights;
 
   while (active) {
     ++counters.steps;
@@ -292,11 +617,8 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
     const V px = add(_mm256_load_ps(L.ox), mul(_mm256_load_ps(L.dx), t));
     const V py = add(_mm256_load_ps(L.oy), mul(_mm256_load_ps(L.dy), t));
     const V pz = add(_mm256_load_ps(L.oz), mul(_mm256_load_ps(L.dz), t));
-    const V flx = floorV(px), fly = floorV(py), flz = floorV(pz);
-    const I ix = clampI(_mm256_cvttps_epi32(flx), loX, hiX), iy = clampI(_mm256_cvttps_epi32(fly), loX, hiY),
-            iz = clampI(_mm256_cvttps_epi32(flz), loX, hiZ);
-    // Axis indices: m = cl(i - 1), a = cl(i) (the cell, cellOf()), b = cl(i + 1), c = cl(i + 2).
-    const I ax = clampI(ix, n1, nx), ay = clampI(iy, n1, ny), az = clampI(iz, n1, nz);
+    const typename ObjectKernel<T>::Pos q = K.position(px, py, pz);
+    const I ax = q.ax, ay = q.ay, az = q.az;
     const I inB = _mm256_and_si256(
         _mm256_and_si256(_mm256_cmpeq_epi32(_mm256_sra_epi32(ax, bshift), bx),
                          _mm256_cmpeq_epi32(_mm256_sra_epi32(ay, bshift), by)),
@@ -309,18 +631,8 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
       release(l);
       hooks.leave(hooks.ctx, L.seg[l]);
     }
-    int work = inBrick;
-    if (o.skip) {
-      const I leaf = _mm256_add_epi32(
-          _mm256_sra_epi32(ax, lshift),
-          _mm256_mullo_epi32(lnx, _mm256_add_epi32(_mm256_sra_epi32(ay, lshift),
-                                                   _mm256_mullo_epi32(lny, _mm256_sra_epi32(az, lshift)))));
-      const I lb = _mm256_and_si256(
-          gather32<std::uint8_t, 1>(o.leafBits, leaf), _mm256_set1_epi32(0xFF));
-      const int visible = ~bits(asV(_mm256_cmpeq_epi32(lb, n1)));
-      work &= visible;
-      counters.leafSkipped += unsigned(std::popcount(unsigned(inBrick & ~work)));
-    }
+    const int work = K.leafVisible(q, inBrick);
+    counters.leafSkipped += unsigned(std::popcount(unsigned(inBrick & ~work)));
     int term = 0;
     if (work) {
       counters.samples += unsigned(std::popcount(unsigned(work)));
@@ -329,260 +641,10 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
           const int l = std::countr_zero(unsigned(w));
           hooks.record(hooks.ctx, L.pixel[l], L.k[l]);
         }
-      const V fx = sub(px, flx), fy = sub(py, fly), fz = sub(pz, flz);
-      // Region of every lane (PreparedObject::regionAt(labelAccess.at(p))), and its table and
-      // material as lane vectors; one broadcast when all working lanes share a region.
-      alignas(32) std::int32_t reg[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-      bool uniform = true;
-      if (o.labelled) {
-        const V h = set1(0.5f);
-        const I qx = clampI(_mm256_cvttps_epi32(floorV(add(px, h))), n1, lmx);
-        const I qy = clampI(_mm256_cvttps_epi32(floorV(add(py, h))), n1, lmy);
-        const I qz = clampI(_mm256_cvttps_epi32(floorV(add(pz, h))), n1, lmz);
-        const I li = _mm256_add_epi32(qx, _mm256_add_epi32(_mm256_mullo_epi32(qy, lsy), _mm256_mullo_epi32(qz, lsz)));
-        I lab;
-        switch (la.type) {
-          case VoxelType::UInt8:
-            lab = gatherExact<std::uint8_t>(la.data, li);
-            break;
-          case VoxelType::Int16:
-            lab = gatherExact<std::int16_t>(la.data, li);
-            break;
-          case VoxelType::UInt16:
-            lab = gatherExact<std::uint16_t>(la.data, li);
-            break;
-          default:
-            lab = _mm256_cvttps_epi32(_mm256_castsi256_ps(gatherExact<float>(la.data, li)));
-            break;
-        }
-        alignas(32) std::int32_t labs[8];
-        _mm256_store_si256(reinterpret_cast<I*>(labs), lab);
-        int first = -1;
-        for (int l = 0; l < 8; ++l) {
-          const int lv = labs[l];
-          reg[l] = lv >= 0 && lv < o.regionOfLabelSize ? o.regionOfLabel[lv] : 0;
-          if ((work >> l) & 1) {
-            if (first < 0) first = reg[l];
-            uniform &= reg[l] == first;
-          }
-        }
-        if (uniform && first > 0)
-          for (int l = 0; l < 8; ++l) reg[l] = first;
-      }
-      const PacketObject::Region& r0 = o.regions[std::size_t(reg[std::countr_zero(unsigned(work))])];
-      V tLo, tScale, tLast, amb, dif, spc, emr, emg, emb;
-      I tMax, shinV = n1;
-      const float* tables[8];
-      if (uniform) {
-        tLo = set1(r0.tableLo);
-        tScale = set1(r0.tableScale);
-        tLast = set1(float(r0.tableSize - 1));
-        tMax = _mm256_set1_epi32(r0.tableSize - 2);
-        amb = set1(r0.material.ambient);
-        dif = set1(r0.material.diffuse);
-        spc = set1(r0.material.specular);
-        emr = set1(r0.material.emissive.r);
-        emg = set1(r0.material.emissive.g);
-        emb = set1(r0.material.emissive.b);
-        for (int l = 0; l < 8; ++l) tables[l] = reinterpret_cast<const float*>(r0.table);
-      } else {
-        alignas(32) float f[9][8];
-        alignas(32) std::int32_t n[2][8];
-        for (int l = 0; l < 8; ++l) {
-          const PacketObject::Region& rg = o.regions[std::size_t(reg[l])];
-          f[0][l] = rg.tableLo;
-          f[1][l] = rg.tableScale;
-          f[2][l] = float(rg.tableSize - 1);
-          f[3][l] = rg.material.ambient;
-          f[4][l] = rg.material.diffuse;
-          f[5][l] = rg.material.specular;
-          f[6][l] = rg.material.emissive.r;
-          f[7][l] = rg.material.emissive.g;
-          f[8][l] = rg.material.emissive.b;
-          n[0][l] = rg.tableSize - 2;
-          n[1][l] = int(rg.material.shininess);
-          tables[l] = reinterpret_cast<const float*>(rg.table);
-        }
-        tLo = _mm256_load_ps(f[0]);
-        tScale = _mm256_load_ps(f[1]);
-        tLast = _mm256_load_ps(f[2]);
-        amb = _mm256_load_ps(f[3]);
-        dif = _mm256_load_ps(f[4]);
-        spc = _mm256_load_ps(f[5]);
-        emr = _mm256_load_ps(f[6]);
-        emg = _mm256_load_ps(f[7]);
-        emb = _mm256_load_ps(f[8]);
-        tMax = _mm256_load_si256(reinterpret_cast<const I*>(n[0]));
-        shinV = _mm256_load_si256(reinterpret_cast<const I*>(n[1]));
-      }
-      const unsigned shin = unsigned(r0.material.shininess);
-      const I x0 = offX(ax), x1 = offX(clampI(_mm256_add_epi32(ix, one), n1, nx));
-      const I y0 = offY(ay), y1 = offY(clampI(_mm256_add_epi32(iy, one), n1, ny));
-      const I z0 = offZ(az), z1 = offZ(clampI(_mm256_add_epi32(iz, one), n1, nz));
-      const I y0z0 = _mm256_add_epi32(y0, z0), y1z0 = _mm256_add_epi32(y1, z0);
-      const I y0z1 = _mm256_add_epi32(y0, z1), y1z1 = _mm256_add_epi32(y1, z1);
-      const auto at = [&](I a, I b) { return gatherVoxel(base, _mm256_add_epi32(a, b)); };
-      // Voxels (i, i + 1) of a row. With 16-bit voxels one 4-byte load reads both where voxel
-      // i + 1 follows voxel i in memory (not across a brick border or the clamped volume edge);
-      // only when some working lane is not so does the row take a second load, blended in there.
-      const I adj = _mm256_cmpeq_epi32(_mm256_add_epi32(x0, one), x1);
-      const bool allAdjacent = ((bits(asV(adj)) | ~work) & 0xFF) == 0xFF;
-      const auto pair = [&](I yz, V& v0, V& v1) {
-        if constexpr (sizeof(T) == 2) {
-          const I p = gather32<T, 2>(base, _mm256_add_epi32(x0, yz));
-          if constexpr (std::is_same_v<T, std::int16_t>) {
-            v0 = _mm256_cvtepi32_ps(_mm256_srai_epi32(_mm256_slli_epi32(p, 16), 16));
-            v1 = _mm256_cvtepi32_ps(_mm256_srai_epi32(p, 16));
-          } else {
-            v0 = _mm256_cvtepi32_ps(_mm256_and_si256(p, _mm256_set1_epi32(0xFFFF)));
-            v1 = _mm256_cvtepi32_ps(_mm256_srli_epi32(p, 16));
-          }
-          if (!allAdjacent) v1 = sel(asV(adj), v1, at(x1, yz));
-        } else {
-          v0 = at(x0, yz);
-          v1 = at(x1, yz);
-        }
-      };
-      V c000, c100, c010, c110, c001, c101, c011, c111;
-      pair(y0z0, c000, c100);
-      pair(y1z0, c010, c110);
-      pair(y0z1, c001, c101);
-      pair(y1z1, c011, c111);
-      // detail::value().
-      const V c00 = lerp(c000, c100, fx), c10 = lerp(c010, c110, fx);
-      const V c01 = lerp(c001, c101, fx), c11 = lerp(c011, c111, fx);
-      const V stored = lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
-      // classifyShade(): physical value, TransferTable::lookup().
-      const V value = add(mul(stored, slope), icpt);
-      V x = mul(sub(value, tLo), tScale);
-      x = _mm256_and_ps(_mm256_cmp_ps(x, zero, _CMP_GT_OQ), x);
-      x = sel(_mm256_cmp_ps(x, tLast, _CMP_LT_OQ), x, tLast);
-      const I ti = _mm256_min_epi32(_mm256_cvttps_epi32(x), tMax);
-      const V tf = sub(x, _mm256_cvtepi32_ps(ti));
-      // Entries ti and ti + 1 of every lane: one 32-byte load per lane, transposed.
-      alignas(32) std::int32_t tis[8];
-      _mm256_store_si256(reinterpret_cast<I*>(tis), ti);
-      V e[8];
-      for (int l = 0; l < 8; ++l) e[l] = _mm256_loadu_ps(tables[l] + 4 * tis[l]);
-      transpose8(e);  // e[c]: component c of entry ti (c < 4) and of entry ti + 1 (c >= 4)
-      const V alpha = lerp(e[3], e[7], tf);
-      const int contrib = work & bits(_mm256_cmp_ps(alpha, zero, _CMP_GT_OQ));
+      V r, g, b, alpha;
+      const int contrib = K.shade(q, work, _mm256_load_ps(L.tx), _mm256_load_ps(L.ty), _mm256_load_ps(L.tz), r, g,
+                                  b, alpha);
       if (contrib) {
-        V r = lerp(e[0], e[4], tf);
-        V g = lerp(e[1], e[5], tf);
-        V b = lerp(e[2], e[6], tf);
-        if (o.shading) {
-          // detail::gradient(): the 24 further voxels.
-          const I xm = offX(clampI(_mm256_sub_epi32(ix, one), n1, nx));
-          const I x2 = offX(clampI(_mm256_add_epi32(ix, two), n1, nx));
-          const I ym = offY(clampI(_mm256_sub_epi32(iy, one), n1, ny));
-          const I y2 = offY(clampI(_mm256_add_epi32(iy, two), n1, ny));
-          const I zm = offZ(clampI(_mm256_sub_epi32(iz, one), n1, nz));
-          const I z2 = offZ(clampI(_mm256_add_epi32(iz, two), n1, nz));
-          const V dx00 = lerp(sub(c100, at(xm, y0z0)), sub(at(x2, y0z0), c000), fx);
-          const V dx10 = lerp(sub(c110, at(xm, y1z0)), sub(at(x2, y1z0), c010), fx);
-          const V dx01 = lerp(sub(c101, at(xm, y0z1)), sub(at(x2, y0z1), c001), fx);
-          const V dx11 = lerp(sub(c111, at(xm, y1z1)), sub(at(x2, y1z1), c011), fx);
-          const V gx = lerp(lerp(dx00, dx10, fy), lerp(dx01, dx11, fy), fz);
-          // Rows one voxel off in y or z: (i, i + 1) pairs.
-          V a0[8], a1[8];
-          pair(_mm256_add_epi32(ym, z0), a0[0], a1[0]);
-          pair(_mm256_add_epi32(y2, z0), a0[1], a1[1]);
-          pair(_mm256_add_epi32(ym, z1), a0[2], a1[2]);
-          pair(_mm256_add_epi32(y2, z1), a0[3], a1[3]);
-          pair(_mm256_add_epi32(y0, zm), a0[4], a1[4]);
-          pair(_mm256_add_epi32(y1, zm), a0[5], a1[5]);
-          pair(_mm256_add_epi32(y0, z2), a0[6], a1[6]);
-          pair(_mm256_add_epi32(y1, z2), a0[7], a1[7]);
-          const V dy00 = lerp(sub(c010, a0[0]), sub(c110, a1[0]), fx);
-          const V dy10 = lerp(sub(a0[1], c000), sub(a1[1], c100), fx);
-          const V dy01 = lerp(sub(c011, a0[2]), sub(c111, a1[2]), fx);
-          const V dy11 = lerp(sub(a0[3], c001), sub(a1[3], c101), fx);
-          const V gy = lerp(lerp(dy00, dy10, fy), lerp(dy01, dy11, fy), fz);
-          const V dz00 = lerp(sub(c001, a0[4]), sub(c101, a1[4]), fx);
-          const V dz10 = lerp(sub(c011, a0[5]), sub(c111, a1[5]), fx);
-          const V dz01 = lerp(sub(a0[6], c000), sub(a1[6], c100), fx);
-          const V dz11 = lerp(sub(a0[7], c010), sub(a1[7], c110), fx);
-          const V gz = lerp(lerp(dz00, dz10, fy), lerp(dz01, dz11, fy), fz);
-          // 0.5 * gradient * slope, then gradientToWorld (glm mat3 * vec3).
-          const V half = set1(0.5f);
-          const V hx = mul(mul(half, gx), slope), hy = mul(mul(half, gy), slope), hz = mul(mul(half, gz), slope);
-          const V wx = add(add(mul(set1(M[0][0]), hx), mul(set1(M[1][0]), hy)), mul(set1(M[2][0]), hz));
-          const V wy = add(add(mul(set1(M[0][1]), hx), mul(set1(M[1][1]), hy)), mul(set1(M[2][1]), hz));
-          const V wz = add(add(mul(set1(M[0][2]), hx), mul(set1(M[1][2]), hy)), mul(set1(M[2][2]), hz));
-          // detail::shadeInline().
-          const V len = _mm256_sqrt_ps(dot3(wx, wy, wz, wx, wy, wz));
-          const V cr = add(emr, mul(r, amb)), cg = add(emg, mul(g, amb)), cb = add(emb, mul(b, amb));
-          const V lit = _mm256_cmp_ps(len, set1(1e-6f), _CMP_GT_OQ);
-          V fr = cr, fg = cg, fb = cb;  // flat: fully lit diffuse, no highlight
-          V sr = cr, sg = cg, sb = cb;  // oriented
-          const V tvx = _mm256_load_ps(L.tx), tvy = _mm256_load_ps(L.ty), tvz = _mm256_load_ps(L.tz);
-          const V inv = _mm256_div_ps(onef, len);
-          V nxv = mul(wx, inv), nyv = mul(wy, inv), nzv = mul(wz, inv);
-          V ndv = dot3(nxv, nyv, nzv, tvx, tvy, tvz);
-          const V flip = _mm256_cmp_ps(ndv, zero, _CMP_LT_OQ);
-          const V sign = _mm256_and_ps(flip, set1(-0.0f));
-          nxv = _mm256_xor_ps(nxv, sign);
-          nyv = _mm256_xor_ps(nyv, sign);
-          nzv = _mm256_xor_ps(nzv, sign);
-          ndv = _mm256_xor_ps(ndv, sign);
-          ndv = _mm256_max_ps(ndv, zero);  // std::max(0, ndv): NaN -> 0
-          for (const FrameLights::L& li : lights) {
-            const V ir = set1(li.intensity.r), ig = set1(li.intensity.g), ib = set1(li.intensity.b);
-            const V rd = mul(r, dif), gd = mul(g, dif), bd = mul(b, dif);
-            fr = add(fr, mul(rd, ir));
-            fg = add(fg, mul(gd, ig));
-            fb = add(fb, mul(bd, ib));
-            V ndl = ndv, ndh = ndv;
-            if (!li.headlight) {
-              const V lx = set1(li.toLight.x), ly = set1(li.toLight.y), lz = set1(li.toLight.z);
-              ndl = _mm256_max_ps(dot3(nxv, nyv, nzv, lx, ly, lz), zero);
-              V hxv = add(lx, tvx), hyv = add(ly, tvy), hzv = add(lz, tvz);
-              const V is = _mm256_div_ps(onef, _mm256_sqrt_ps(dot3(hxv, hyv, hzv, hxv, hyv, hzv)));
-              hxv = mul(hxv, is);
-              hyv = mul(hyv, is);
-              hzv = mul(hzv, is);
-              ndh = _mm256_max_ps(dot3(nxv, nyv, nzv, hxv, hyv, hzv), zero);
-            }
-            // detail::specularPower() for an integer exponent, lane-wise.
-            V pw = onef, pb = ndh;
-            if (uniform) {
-              V dead = zero;
-              for (unsigned ex = shin;;) {
-                if (ex & 1u) pw = mul(pw, pb);
-                ex >>= 1u;
-                if (ex == 0u) break;
-                dead = _mm256_or_ps(dead, _mm256_cmp_ps(pb, set1(1e-18f), _CMP_LT_OQ));
-                pb = _mm256_andnot_ps(dead, mul(pb, pb));
-              }
-              pw = _mm256_andnot_ps(dead, pw);
-            } else {
-              // Exponents differ per lane: a lane's result is fixed when its loop would return.
-              I ev = shinV;
-              V fin = zero, res = zero;
-              while (true) {
-                pw = sel(asV(_mm256_cmpeq_epi32(_mm256_and_si256(ev, one), one)), mul(pw, pb), pw);
-                ev = _mm256_srli_epi32(ev, 1);
-                const V endNow = _mm256_andnot_ps(fin, asV(_mm256_cmpeq_epi32(ev, n1)));
-                res = sel(endNow, pw, res);
-                fin = _mm256_or_ps(fin, endNow);
-                if (bits(fin) == 0xFF) break;
-                fin = _mm256_or_ps(fin, _mm256_cmp_ps(pb, set1(1e-18f), _CMP_LT_OQ));  // returns 0
-                if (bits(fin) == 0xFF) break;
-                pb = mul(pb, pb);
-              }
-              pw = res;
-            }
-            const V spec = _mm256_and_ps(_mm256_cmp_ps(ndh, zero, _CMP_GT_OQ), pw);
-            const V dn = mul(dif, ndl), ss = mul(spc, spec);
-            sr = add(sr, mul(add(mul(r, dn), ss), ir));
-            sg = add(sg, mul(add(mul(g, dn), ss), ig));
-            sb = add(sb, mul(add(mul(b, dn), ss), ib));
-          }
-          r = sel(lit, sr, fr);
-          g = sel(lit, sg, fg);
-          b = sel(lit, sb, fb);
-        }
         // out = (rgb * a, a); compositeOver(): acc += (1 - acc.a) * out.
         const V cm = asV(_mm256_cmpgt_epi32(_mm256_and_si256(_mm256_set1_epi32(contrib),
                                                              _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128)),
@@ -627,7 +689,145 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
   }
 }
 
+// One object's step of the multi kernel: positions from the lanes' rays for this object, leaf
+// test, shading; returns the contributing lanes (worked: the lanes sampled).
+struct MultiLanes {
+  float ox[8][8], oy[8][8], oz[8][8], dx[8][8], dy[8][8], dz[8][8];  // [object][lane]
+};
+template <class T>
+int multiObjectStep(const PacketObject& o, const MultiLanes& ml, int j, V t, int active, V tvx, V tvy, V tvz,
+                    V& r, V& g, V& b, V& alpha, int& worked) {
+  const ObjectKernel<T> K(o);
+  const V px = add(_mm256_load_ps(ml.ox[j]), mul(_mm256_load_ps(ml.dx[j]), t));
+  const V py = add(_mm256_load_ps(ml.oy[j]), mul(_mm256_load_ps(ml.dy[j]), t));
+  const V pz = add(_mm256_load_ps(ml.oz[j]), mul(_mm256_load_ps(ml.dz[j]), t));
+  const typename ObjectKernel<T>::Pos q = K.position(px, py, pz);
+  worked = K.leafVisible(q, active);
+  if (!worked) return 0;
+  return K.shade(q, worked, tvx, tvy, tvz, r, g, b, alpha);
+}
+using MultiStepFn = int (*)(const PacketObject&, const MultiLanes&, int, V, int, V, V, V, V&, V&, V&, V&, int&);
+
 }  // namespace
+
+void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
+                 const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
+                 const PacketHooks& hooks) {
+  MultiStepFn fns[8];
+  for (int j = 0; j < objectCount; ++j) {
+    switch (objects[j]->type) {
+      case VoxelType::UInt8:
+        fns[j] = &multiObjectStep<std::uint8_t>;
+        break;
+      case VoxelType::Int16:
+        fns[j] = &multiObjectStep<std::int16_t>;
+        break;
+      case VoxelType::UInt16:
+        fns[j] = &multiObjectStep<std::uint16_t>;
+        break;
+      case VoxelType::Float32:
+        fns[j] = &multiObjectStep<float>;
+        break;
+    }
+  }
+  Lanes L;
+  MultiLanes ml;
+  std::memset(&L, 0, sizeof(L));
+  std::memset(&ml, 0, sizeof(ml));
+  int active = 0;
+  std::size_t next = 0;
+  const auto fill = [&](int l) {
+    if (next < count) {
+      const MultiSeg& m = segs[next];
+      L.seg[l] = std::uint32_t(next++);
+      for (int j = 0; j < objectCount; ++j) {
+        const ObjectRay& r = rays.objRays[std::size_t(m.pixel) * rays.stride + objectIndex[j]];
+        ml.ox[j][l] = r.origin.x;
+        ml.oy[j][l] = r.origin.y;
+        ml.oz[j][l] = r.origin.z;
+        ml.dx[j][l] = r.direction.x;
+        ml.dy[j][l] = r.direction.y;
+        ml.dz[j][l] = r.direction.z;
+      }
+      const glm::vec4& a = rays.acc[m.pixel];
+      L.ar[l] = a.r;
+      L.ag[l] = a.g;
+      L.ab[l] = a.b;
+      L.aa[l] = a.a;
+      const glm::vec3& t = rays.toViewer[m.pixel];
+      L.tx[l] = t.x;
+      L.ty[l] = t.y;
+      L.tz[l] = t.z;
+      L.k[l] = std::int32_t(m.kBegin);
+      L.kEnd[l] = std::int32_t(m.kEnd);
+      L.pixel[l] = m.pixel;
+      active |= 1 << l;
+      return;
+    }
+    for (int j = 0; j < objectCount; ++j) ml.ox[j][l] = ml.oy[j][l] = ml.oz[j][l] = ml.dx[j][l] = ml.dy[j][l] = ml.dz[j][l] = 0.0f;
+    L.k[l] = 0;
+    L.kEnd[l] = -1;
+  };
+  const auto release = [&](int l) {
+    rays.acc[L.pixel[l]] = glm::vec4(L.ar[l], L.ag[l], L.ab[l], L.aa[l]);
+    active &= ~(1 << l);
+  };
+  for (int l = 0; l < 8; ++l) fill(l);
+  const I n1 = _mm256_setzero_si256();
+  const I laneBits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+  const __m256d step = _mm256_set1_pd(rays.stepMm);
+  const V onef = set1(1.0f);
+  const V et = set1(rays.earlyTermination);
+  while (active) {
+    const I k = _mm256_load_si256(reinterpret_cast<const I*>(L.k));
+    const __m256d klo = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(k)), step);
+    const __m256d khi = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(k, 1)), step);
+    const V t = _mm256_set_m128(_mm256_cvtpd_ps(khi), _mm256_cvtpd_ps(klo));
+    const V tvx = _mm256_load_ps(L.tx), tvy = _mm256_load_ps(L.ty), tvz = _mm256_load_ps(L.tz);
+    int any = 0;
+    for (int j = 0; j < objectCount; ++j) {
+      V r, g, b, alpha;
+      int worked = 0;
+      const int contrib = fns[j](*objects[j], ml, j, t, active, tvx, tvy, tvz, r, g, b, alpha, worked);
+      counters[j].leafSkipped += unsigned(std::popcount(unsigned(active & ~worked)));
+      counters[j].samples += unsigned(std::popcount(unsigned(worked)));
+      if (hooks.recordObject)
+        for (int w = worked; w; w &= w - 1) {
+          const int l = std::countr_zero(unsigned(w));
+          hooks.recordObject(hooks.ctx, L.pixel[l], objectIndex[j], L.k[l]);
+        }
+      if (!contrib) continue;
+      any |= contrib;
+      counters[j].shaded += unsigned(std::popcount(unsigned(contrib)));
+      const V cm = asV(_mm256_cmpgt_epi32(_mm256_and_si256(_mm256_set1_epi32(contrib), laneBits), n1));
+      const V aa = _mm256_load_ps(L.aa);
+      const V w = sub(onef, aa);
+      _mm256_store_ps(L.ar, sel(cm, add(_mm256_load_ps(L.ar), mul(w, mul(r, alpha))), _mm256_load_ps(L.ar)));
+      _mm256_store_ps(L.ag, sel(cm, add(_mm256_load_ps(L.ag), mul(w, mul(g, alpha))), _mm256_load_ps(L.ag)));
+      _mm256_store_ps(L.ab, sel(cm, add(_mm256_load_ps(L.ab), mul(w, mul(b, alpha))), _mm256_load_ps(L.ab)));
+      _mm256_store_ps(L.aa, sel(cm, add(aa, mul(w, alpha)), aa));
+    }
+    // Early ray termination after every object at the sample, on rays that got a contribution.
+    const int term = any & bits(_mm256_cmp_ps(_mm256_load_ps(L.aa), et, _CMP_GE_OQ));
+    for (int d = term; d; d &= d - 1) {
+      const int l = std::countr_zero(unsigned(d));
+      rays.done[L.pixel[l]] = 1;
+      ++counters[0].earlyTerminations;
+      release(l);
+      fill(l);
+    }
+    const int advance = active & ~term;
+    const I adv = _mm256_cmpgt_epi32(_mm256_and_si256(_mm256_set1_epi32(advance), laneBits), n1);
+    const I k1 = _mm256_sub_epi32(_mm256_load_si256(reinterpret_cast<const I*>(L.k)), adv);
+    _mm256_store_si256(reinterpret_cast<I*>(L.k), k1);
+    const int ended = advance & bits(asV(_mm256_cmpgt_epi32(k1, _mm256_load_si256(reinterpret_cast<const I*>(L.kEnd)))));
+    for (int d = ended; d; d &= d - 1) {
+      const int l = std::countr_zero(unsigned(d));
+      release(l);
+      fill(l);
+    }
+  }
+}
 
 void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
                      const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
@@ -651,5 +851,7 @@ void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::i
 namespace vobj::render::detail {
 void monoPacketBrick(const PacketObject&, const PacketRays&, const glm::ivec3&, const std::uint32_t*, std::size_t,
                      PacketCounters&, const PacketHooks&) {}
+void multiPacket(const PacketObject* const*, const std::size_t*, int, const PacketRays&, const MultiSeg*, std::size_t,
+                 PacketCounters*, const PacketHooks&) {}
 }  // namespace vobj::render::detail
 #endif

@@ -83,6 +83,7 @@ struct PacketHooks {
   void* ctx = nullptr;
   void (*leave)(void* ctx, std::uint32_t seg) = nullptr;
   void (*record)(void* ctx, std::uint32_t pixel, std::int64_t k) = nullptr;
+  void (*recordObject)(void* ctx, std::uint32_t pixel, std::size_t object, std::int64_t k) = nullptr;
 };
 
 // True when this CPU can run the packet kernel (AVX2), and VOBJ_SIMD is not "0".
@@ -93,6 +94,19 @@ bool packetKernelAvailable();
 // sample indices that fit in 31 bits. False: use the scalar path.
 bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
                   bool skipEmpty, const FrameLights& lights, PacketObject& out);
+
+// Multi-object segments sharing one list of active objects (scene order): lanes are segments;
+// at every sample each active object is sampled and composited in order, then the ray's
+// termination is tested, as the scalar multi renderer does. objects[j] is the PacketObject of
+// rays' object index objectIndex[j]; at most 8 objects. counters[j] receives object j's counts
+// (earlyTerminations on counters[0]); hooks.recordObject, when set, gets every sample taken.
+struct MultiSeg {
+  std::uint32_t pixel;
+  std::int64_t kBegin, kEnd;
+};
+void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
+                 const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
+                 const PacketHooks& hooks);
 
 // Advances the segments queue[0 .. count) (indices into rays.segs) through brick `brick`.
 void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,

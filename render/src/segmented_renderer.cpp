@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <map>
 #include <queue>
 #include <variant>
 
@@ -89,7 +90,7 @@ struct TileStats {
   std::uint64_t monoSegments = 0, multiSegments = 0, monoLength = 0, multiLength = 0;
   std::uint64_t bricksSkipped = 0, nodesSkipped = 0, leafSkipped = 0;
   std::uint64_t waves = 0, shaded = 0;
-  std::uint64_t cellSkipped = 0, cellsClassified = 0, cornersComputed = 0, packetBricks = 0, packetSteps = 0;
+  std::uint64_t cellSkipped = 0, cellsClassified = 0, cornersComputed = 0, packetBricks = 0, packetSteps = 0, packetMultiGroups = 0;
   double segmentationMs = 0, monoMs = 0, multiMs = 0, compositingMs = 0;
   std::vector<std::uint64_t> perObject;
   std::vector<SampleRecord> records;
@@ -348,9 +349,72 @@ struct Tile {
         o.acc);
   }
 
+  // Multi segments whose active objects all qualify for the packet kernel run it, grouped by their
+  // list of active objects; true for the segments it took (the rest run the scalar loop below).
+  void runMultiPacket(std::vector<std::uint8_t>& taken) {
+    taken.assign(s.multi.size(), 0);
+    if (!f.options.simd || !detail::packetKernelAvailable()) return;
+    std::map<std::vector<std::uint16_t>, std::vector<std::size_t>> groups;  // active list -> s.multi positions
+    for (std::size_t i = 0; i < s.multi.size(); ++i) {
+      const RaySegment& seg = s.segs[s.multi[i]];
+      if (seg.activeCount > 8 || seg.kBegin < 0 || seg.kEnd >= std::int64_t(INT32_MAX) - 1) continue;
+      const std::uint16_t* active = s.pool.data() + seg.activeBegin;
+      bool ok = true;
+      for (std::uint32_t j = 0; j < seg.activeCount; ++j) ok &= f.objects[active[j]].packet;
+      if (!ok) continue;
+      groups[std::vector<std::uint16_t>(active, active + seg.activeCount)].push_back(i);
+      taken[i] = 1;
+    }
+    for (const auto& [list, members] : groups) {
+      const detail::PacketObject* objs[8];
+      std::size_t index[8];
+      detail::PacketCounters counters[8];
+      for (std::size_t j = 0; j < list.size(); ++j) {
+        objs[j] = &f.objects[list[j]].packetObject;
+        index[j] = list[j];
+      }
+      std::vector<detail::MultiSeg> segs;
+      segs.reserve(members.size());
+      for (const std::size_t i : members) {
+        const RaySegment& seg = s.segs[s.multi[i]];
+        segs.push_back({segPixel[s.multi[i]], seg.kBegin, seg.kEnd});
+      }
+      struct Ctx {
+        Tile* tile;
+      } ctx{this};
+      detail::PacketHooks hooks;
+      hooks.ctx = &ctx;
+      if (f.record)
+        hooks.recordObject = [](void* c, std::uint32_t pixel, std::size_t object, std::int64_t k) {
+          static_cast<Ctx*>(c)->tile->record(pixel, object, k);
+        };
+      detail::PacketRays rays;
+      rays.objRays = s.objRays.data();
+      rays.stride = nObj;
+      rays.acc = s.acc.data();
+      rays.toViewer = s.toViewer.data();
+      rays.done = s.done.data();
+      rays.stepMm = f.stepMm;
+      rays.earlyTermination = f.earlyTermination;
+      detail::multiPacket(objs, index, int(list.size()), rays, segs.data(), segs.size(), counters, hooks);
+      for (std::size_t j = 0; j < list.size(); ++j) {
+        st.perObject[list[j]] += counters[j].samples;
+        st.multiSamples += counters[j].samples;
+        st.shaded += counters[j].shaded;
+        st.leafSkipped += counters[j].leafSkipped;
+        st.earlyTerminations += counters[j].earlyTerminations;
+      }
+      ++st.packetMultiGroups;
+    }
+  }
+
   void runMulti() {
     const bool skip = f.options.skipEmpty;
-    for (const std::uint32_t si : s.multi) {
+    thread_local std::vector<std::uint8_t> taken;
+    runMultiPacket(taken);
+    for (std::size_t mi = 0; mi < s.multi.size(); ++mi) {
+      if (taken[mi]) continue;
+      const std::uint32_t si = s.multi[mi];
       const RaySegment& seg = s.segs[si];
       // Pixel of the segment: stored in the high bits of the lookup below.
       const std::uint32_t pixel = segPixel[si];
@@ -570,6 +634,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
       sum.cornersComputed += st.cornersComputed;
       sum.packetBricks += st.packetBricks;
       sum.packetSteps += st.packetSteps;
+      sum.packetMultiGroups += st.packetMultiGroups;
       sum.waves = std::max(sum.waves, st.waves);
       sum.segmentationMs += st.segmentationMs;
       sum.monoMs += st.monoMs;
@@ -599,6 +664,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
                        {"corners_computed", double(sum.cornersComputed)},
                        {"packet_brick_passes", double(sum.packetBricks)},
                        {"packet_steps", double(sum.packetSteps)},
+                       {"packet_multi_groups", double(sum.packetMultiGroups)},
                        {"contributing_samples", double(sum.shaded)},
                        {"visibility_builds", double(cache_.buildCount() - buildsBefore)},
                        {"waves", double(sum.waves)},

@@ -213,6 +213,38 @@ TEST(Segmented, PacketKernelWithLabelRegions) {
   }
 }
 
+// Multi-object segments: the packet kernel samples every active object of 8 rays per step and
+// composites them in scene order, giving the scalar multi renderer's image.
+TEST(Segmented, PacketKernelForMultiObjectSegments) {
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
+  Scene pair = synth::overlappingPair(0.6, VoxelType::Int16, 36, 48, 40);
+  Scene three = synth::manyObjects(3, VoxelType::Float32, 32, 48, 48);
+  Light key;
+  key.type = Light::Type::Directional;
+  key.direction = dvec3(0.5, -1.0, -0.3);
+  for (Scene* s : {&pair, &three}) {
+    s->lights.push_back(key);
+    for (const float et : {1.0f, 0.7f}) {
+      s->render.earlyTermination = et;
+      SegmentedOptions o;
+      o.brickSize = 8;
+      o.leafSize = 2;
+      SegmentedRenderer packet(o);
+      o.simd = false;
+      SegmentedRenderer scalar(o);
+      RenderStats sp, ss;
+      const Image a = packet.render(*s, &sp), b = scalar.render(*s, &ss);
+      EXPECT_GT(counterOf(sp, "packet_multi_groups"), 0.0) << "no multi segment ran the packet kernel";
+      EXPECT_GT(sp.multiSamples, 0u);
+      EXPECT_EQ(sp.multiSamples, ss.multiSamples);
+      EXPECT_EQ(sp.samplesPerObject, ss.samplesPerObject);
+      EXPECT_EQ(sp.earlyTerminations, ss.earlyTerminations);
+      EXPECT_GT(maxAlpha(a), 0.05f);
+      EXPECT_LE(maxDiff(a, b), 1e-6f) << s->objects.size() << " objects, early termination " << et;
+    }
+  }
+}
+
 // Objects the packet kernel does not take (a non-integer shininess) run the scalar kernel, with
 // the same image as the reference.
 TEST(Segmented, PacketKernelDeclinesWhatItDoesNotImplement) {
