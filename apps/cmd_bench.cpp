@@ -177,8 +177,8 @@ int runOverlap(const Opts& o) {
   out["segmented_brick_size"] = so.brickSize;
   SegmentedRenderer seg(so);
   const std::string kernel = so.simd && SegmentedRenderer::packetKernelAvailable() ? "avx2-packet" : "scalar";
-  out["segmented_mono_kernel"] = kernel;
-  std::printf("segmented renderer's mono kernel: %s, bricks of %d^3\n", kernel.c_str(), so.brickSize);
+  out["segmented_kernel"] = kernel;
+  std::printf("segmented renderer's kernels (mono and multi segments): %s, bricks of %d^3\n", kernel.c_str(), so.brickSize);
   std::printf("%8s %12s %10s %10s %8s %10s %10s %8s %10s %10s\n", "overlap", "multi/total", "ref ms",
               "seg ms", "speedup", "ref cpu", "seg cpu", "cpu x", "max diff", "setup ms");
   for (const double overlap : {0.0, 0.05, 0.10, 0.25, 0.50, 1.0}) {
