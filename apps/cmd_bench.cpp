@@ -57,6 +57,7 @@ struct Opts {
   std::vector<std::string> views, modes;  // layout: subsets by name (empty: all)
   bool scalar = false;                    // overlap: segmented renderer without the packet kernel
   int brick = 0;                          // overlap: segmented brick size (0: the default)
+  int tile = 0;                           // overlap, layout: screen tile edge (0: the default)
   // accuracy
   std::string scene;                  // scene file; "" = synthetic torso
   std::string steps = "0.25,0.5,1,2";  // mm
@@ -174,6 +175,8 @@ int runOverlap(const Opts& o) {
   SegmentedOptions so;
   so.simd = !o.scalar;
   if (o.brick > 0) so.brickSize = o.brick;
+  if (o.tile > 0) so.tileSize = o.tile;
+  out["segmented_tile_size"] = so.tileSize;
   out["segmented_brick_size"] = so.brickSize;
   SegmentedRenderer seg(so);
   const std::string kernel = so.simd && SegmentedRenderer::packetKernelAvailable() ? "avx2-packet" : "scalar";
@@ -296,6 +299,7 @@ int runLayout(const Opts& o) {
         so.traversal = m.traversal;
         so.brickCache = m.brickCache;
         so.simd = m.simd;
+        if (o.tile > 0) so.tileSize = o.tile;
         if (m.simd && !SegmentedRenderer::packetKernelAvailable()) continue;  // no AVX2 here
         SegmentedRenderer r(so);
         RenderStats st;
@@ -514,6 +518,7 @@ vobj::cli::Registrar reg{
         c->add_option("--threads", o->threads, "threads (0: default)");
         c->add_option("--step", o->stepMm, "sample step in mm");
         c->add_flag("--synthetic", o->synthetic, "use the synthetic torso CT");
+        c->add_option("--tile", o->tile, "segmented renderer's screen tile edge in pixels (default: the renderer's)");
       };
       CLI::App* overlap = sub.add_subcommand("overlap", "segmented vs reference at 0-100% overlap");
       CLI::App* layout = sub.add_subcommand("layout", "linear per-ray vs bricked brick-wise");
