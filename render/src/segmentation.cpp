@@ -55,12 +55,15 @@ std::int64_t entrySampleBackward(const ObjectRay& r, double stepMm, std::int64_t
 namespace {
 
 // Level and node of the largest invisible node holding cell c, or level -1 when c's leaf is visible.
+// Invisibility is closed downwards (a node is visible when any child is), so a visible leaf means
+// no invisible ancestor: tested first, it ends the walk in one lookup.
 inline int invisibleLevel(const ObjectVisibility& vis, const glm::ivec3& c, glm::ivec3& c0, glm::ivec3& c1) {
+  if (vis.leafVisible(c)) return -1;
   for (int l = int(vis.visible.size()) - 1; l >= 0; --l) {
     const int shift = vis.leafShift + l;
     const glm::ivec3 node = c >> shift;
-    const glm::ivec3 nn = (vis.dims + glm::ivec3((1 << shift) - 1)) >> shift;
-    const std::size_t idx = std::size_t(node.x) + std::size_t(nn.x) * (std::size_t(node.y) + std::size_t(nn.y) * std::size_t(node.z));
+    const glm::ivec2 st = vis.levelStrides[std::size_t(l)];
+    const std::size_t idx = std::size_t(node.x) + std::size_t(st.x) * std::size_t(node.y) + std::size_t(st.y) * std::size_t(node.z);
     if (!vis.visible[std::size_t(l)][idx]) {
       c0 = node << shift;
       c1 = glm::min(c0 + glm::ivec3((1 << shift) - 1), vis.dims - 1);

@@ -50,6 +50,8 @@ struct ObjectVisibility {
   // table (labels are not resolved per cell) may be visible over the padded physical range.
   bool storedRangeVisible(float lo, float hi) const;
   std::vector<AlphaRangeTest> regionTests;  // one per region that is visible somewhere
+  // Per level: node grid x and x*y extents (index = x + nx * y + nxy * z), for the segmentation's walk.
+  std::vector<glm::ivec2> levelStrides;
   float rescaleSlope = 1.0f, rescaleIntercept = 0.0f;
 
   const std::uint8_t* leafBits() const { return visible.front().data(); }
