@@ -103,10 +103,14 @@ void BM_BuildBricks(benchmark::State& state) {
 constexpr int kGatherTable = 4096;
 alignas(64) std::int32_t gatherTable[kGatherTable];
 
-__attribute__((target("avx2"))) void gatherHw(benchmark::State& state) {
-  __m256i idx[8];
+__attribute__((target("avx2"))) void gatherIndices(__m256i* idx) {
   for (int j = 0; j < 8; ++j)
     idx[j] = _mm256_setr_epi32(j, 17 * j + 3, 300 + j, 901 - j, 2000 + 5 * j, 33 + j, 4000 - j, 77 + 9 * j);
+}
+
+__attribute__((target("avx2"))) void gatherHw(benchmark::State& state) {
+  __m256i idx[8];
+  gatherIndices(idx);
   __m256i acc = _mm256_setzero_si256();
   for (auto _ : state) {
     for (int j = 0; j < 8; ++j) {
@@ -119,8 +123,7 @@ __attribute__((target("avx2"))) void gatherHw(benchmark::State& state) {
 }
 __attribute__((target("avx2"))) void gatherEmulated(benchmark::State& state) {
   __m256i idx[8];
-  for (int j = 0; j < 8; ++j)
-    idx[j] = _mm256_setr_epi32(j, 17 * j + 3, 300 + j, 901 - j, 2000 + 5 * j, 33 + j, 4000 - j, 77 + 9 * j);
+  gatherIndices(idx);
   __m256i acc = _mm256_setzero_si256();
   for (auto _ : state) {
     for (int j = 0; j < 8; ++j) {

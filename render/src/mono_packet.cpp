@@ -207,6 +207,34 @@ struct alignas(32) Lanes {
   float tx[8], ty[8], tz[8];
   std::int32_t k[8], kEnd[8];
   std::uint32_t seg[8], pixel[8];
+
+  // Lane l takes the ray state of `pixel`: accumulated colour, direction to the viewer, samples.
+  void start(int l, const PacketRays& rays, std::uint32_t px, std::int64_t k0, std::int64_t k1) {
+    const glm::vec4& a = rays.acc[px];
+    ar[l] = a.r;
+    ag[l] = a.g;
+    ab[l] = a.b;
+    aa[l] = a.a;
+    const glm::vec3& t = rays.toViewer[px];
+    tx[l] = t.x;
+    ty[l] = t.y;
+    tz[l] = t.z;
+    k[l] = std::int32_t(k0);
+    kEnd[l] = std::int32_t(k1);
+    pixel[l] = px;
+  }
+  // Eq. 1 for the lanes in `contrib`: acc += (1 - acc.a) * (rgb * alpha, alpha) (compositeOver()).
+  [[gnu::always_inline]] void composite(int contrib, V r, V g, V b, V alpha) {
+    const V cm = asV(_mm256_cmpgt_epi32(
+        _mm256_and_si256(_mm256_set1_epi32(contrib), _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128)),
+        _mm256_setzero_si256()));
+    const V a0 = _mm256_load_ps(aa);
+    const V w = sub(set1(1.0f), a0);
+    _mm256_store_ps(ar, sel(cm, add(_mm256_load_ps(ar), mul(w, mul(r, alpha))), _mm256_load_ps(ar)));
+    _mm256_store_ps(ag, sel(cm, add(_mm256_load_ps(ag), mul(w, mul(g, alpha))), _mm256_load_ps(ag)));
+    _mm256_store_ps(ab, sel(cm, add(_mm256_load_ps(ab), mul(w, mul(b, alpha))), _mm256_load_ps(ab)));
+    _mm256_store_ps(aa, sel(cm, add(a0, mul(w, alpha)), a0));
+  }
 };
 
 // One object's constants and the evaluation of 8 lanes' samples of it: reconstruction,
@@ -572,19 +600,8 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
       L.dx[l] = r.direction.x;
       L.dy[l] = r.direction.y;
       L.dz[l] = r.direction.z;
-      const glm::vec4& a = rays.acc[m.pixel];
-      L.ar[l] = a.r;
-      L.ag[l] = a.g;
-      L.ab[l] = a.b;
-      L.aa[l] = a.a;
-      const glm::vec3& t = rays.toViewer[m.pixel];
-      L.tx[l] = t.x;
-      L.ty[l] = t.y;
-      L.tz[l] = t.z;
-      L.k[l] = std::int32_t(m.k);
-      L.kEnd[l] = std::int32_t(m.kEnd);
+      L.start(l, rays, m.pixel, m.k, m.kEnd);
       L.seg[l] = si;
-      L.pixel[l] = m.pixel;
       active |= 1 << l;
       return;
     }
@@ -604,7 +621,6 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
   const __m128i bshift = _mm_cvtsi32_si128(o.brickShift);
   const I bx = _mm256_set1_epi32(brick.x), by = _mm256_set1_epi32(brick.y), bz = _mm256_set1_epi32(brick.z);
   const __m256d step = _mm256_set1_pd(rays.stepMm);
-  const V onef = set1(1.0f);
   const V et = set1(rays.earlyTermination);
 
   while (active) {
@@ -645,19 +661,9 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
       const int contrib = K.shade(q, work, _mm256_load_ps(L.tx), _mm256_load_ps(L.ty), _mm256_load_ps(L.tz), r, g,
                                   b, alpha);
       if (contrib) {
-        // out = (rgb * a, a); compositeOver(): acc += (1 - acc.a) * out.
-        const V cm = asV(_mm256_cmpgt_epi32(_mm256_and_si256(_mm256_set1_epi32(contrib),
-                                                             _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128)),
-                                            n1));
-        const V aa = _mm256_load_ps(L.aa);
-        const V w = sub(onef, aa);
-        _mm256_store_ps(L.ar, sel(cm, add(_mm256_load_ps(L.ar), mul(w, mul(r, alpha))), _mm256_load_ps(L.ar)));
-        _mm256_store_ps(L.ag, sel(cm, add(_mm256_load_ps(L.ag), mul(w, mul(g, alpha))), _mm256_load_ps(L.ag)));
-        _mm256_store_ps(L.ab, sel(cm, add(_mm256_load_ps(L.ab), mul(w, mul(b, alpha))), _mm256_load_ps(L.ab)));
-        const V na = sel(cm, add(aa, mul(w, alpha)), aa);
-        _mm256_store_ps(L.aa, na);
+        L.composite(contrib, r, g, b, alpha);
         counters.shaded += unsigned(std::popcount(unsigned(contrib)));
-        term = contrib & bits(_mm256_cmp_ps(na, et, _CMP_GE_OQ));
+        term = contrib & bits(_mm256_cmp_ps(_mm256_load_ps(L.aa), et, _CMP_GE_OQ));
         for (int d = term; d; d &= d - 1) {
           const int l = std::countr_zero(unsigned(d));
           rays.done[L.pixel[l]] = 1;
@@ -749,18 +755,7 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
         ml.dy[j][l] = r.direction.y;
         ml.dz[j][l] = r.direction.z;
       }
-      const glm::vec4& a = rays.acc[m.pixel];
-      L.ar[l] = a.r;
-      L.ag[l] = a.g;
-      L.ab[l] = a.b;
-      L.aa[l] = a.a;
-      const glm::vec3& t = rays.toViewer[m.pixel];
-      L.tx[l] = t.x;
-      L.ty[l] = t.y;
-      L.tz[l] = t.z;
-      L.k[l] = std::int32_t(m.kBegin);
-      L.kEnd[l] = std::int32_t(m.kEnd);
-      L.pixel[l] = m.pixel;
+      L.start(l, rays, m.pixel, m.kBegin, m.kEnd);
       active |= 1 << l;
       return;
     }
@@ -776,7 +771,6 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
   const I n1 = _mm256_setzero_si256();
   const I laneBits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
   const __m256d step = _mm256_set1_pd(rays.stepMm);
-  const V onef = set1(1.0f);
   const V et = set1(rays.earlyTermination);
   while (active) {
     const I k = _mm256_load_si256(reinterpret_cast<const I*>(L.k));
@@ -799,13 +793,7 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
       if (!contrib) continue;
       any |= contrib;
       counters[j].shaded += unsigned(std::popcount(unsigned(contrib)));
-      const V cm = asV(_mm256_cmpgt_epi32(_mm256_and_si256(_mm256_set1_epi32(contrib), laneBits), n1));
-      const V aa = _mm256_load_ps(L.aa);
-      const V w = sub(onef, aa);
-      _mm256_store_ps(L.ar, sel(cm, add(_mm256_load_ps(L.ar), mul(w, mul(r, alpha))), _mm256_load_ps(L.ar)));
-      _mm256_store_ps(L.ag, sel(cm, add(_mm256_load_ps(L.ag), mul(w, mul(g, alpha))), _mm256_load_ps(L.ag)));
-      _mm256_store_ps(L.ab, sel(cm, add(_mm256_load_ps(L.ab), mul(w, mul(b, alpha))), _mm256_load_ps(L.ab)));
-      _mm256_store_ps(L.aa, sel(cm, add(aa, mul(w, alpha)), aa));
+      L.composite(contrib, r, g, b, alpha);
     }
     // Early ray termination after every object at the sample, on rays that got a contribution.
     const int term = any & bits(_mm256_cmp_ps(_mm256_load_ps(L.aa), et, _CMP_GE_OQ));

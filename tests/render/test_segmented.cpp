@@ -138,6 +138,31 @@ TEST(Segmented, OneObjectEveryVoxelType) {
     expectMatchesReference(synth::singleObjectScene(t, 40, 40, 40), toString(t));
 }
 
+// One render with the packet kernels and one without (same options otherwise), with their stats.
+struct PacketAndScalar {
+  Image packet, scalar;
+  RenderStats sp, ss;
+};
+PacketAndScalar renderBoth(const Scene& s, int brick = 8, int leaf = 2) {
+  SegmentedOptions o;
+  o.brickSize = brick;
+  o.leafSize = leaf;
+  SegmentedRenderer packet(o);
+  o.simd = false;
+  SegmentedRenderer scalar(o);
+  PacketAndScalar r;
+  r.packet = packet.render(s, &r.sp);
+  r.scalar = scalar.render(s, &r.ss);
+  return r;
+}
+
+Light directionalLight(const dvec3& direction) {
+  Light l;
+  l.type = Light::Type::Directional;
+  l.direction = direction;
+  return l;
+}
+
 // The packet kernel repeats the scalar kernel's float operations in the same order without fused
 // multiply-adds, so on a baseline x86-64 build the two images are bit-identical; 1e-6 leaves room
 // for a build whose scalar code the compiler contracts into FMAs (-march=native).
@@ -146,9 +171,7 @@ TEST(Segmented, PacketKernelGivesTheScalarKernelsImage) {
   for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32}) {
     SCOPED_TRACE(toString(t));
     Scene s = synth::singleObjectScene(t, 40, 48, 40);
-    Light key;
-    key.type = Light::Type::Directional;
-    key.direction = dvec3(0.3, -1.0, -0.4);
+    Light key = directionalLight(dvec3(0.3, -1.0, -0.4));
     key.color = glm::vec3(1.0f, 0.9f, 0.8f);
     key.intensity = 0.7f;
     s.lights.push_back(key);
@@ -160,14 +183,7 @@ TEST(Segmented, PacketKernelGivesTheScalarKernelsImage) {
       for (const bool shading : {true, false}) {
         s.render.earlyTermination = et;
         s.objects[0].shading = shading;
-        SegmentedOptions o;
-        o.brickSize = 8;
-        o.leafSize = 2;
-        SegmentedRenderer packet(o);
-        o.simd = false;
-        SegmentedRenderer scalar(o);
-        RenderStats sp, ss;
-        const Image a = packet.render(s, &sp), b = scalar.render(s, &ss);
+        const auto [a, b, sp, ss] = renderBoth(s);
         EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0) << "the packet kernel did not run";
         EXPECT_EQ(counterOf(ss, "packet_brick_passes"), 0.0);
         EXPECT_GT(maxAlpha(a), 0.05f);
@@ -193,19 +209,9 @@ TEST(Segmented, PacketKernelWithLabelRegions) {
     m.emissive = glm::vec3(0.01f * float(r), 0.0f, 0.005f);
   }
   s.objects[0].worldFromObject = rotation({0, 0, 1}, 20.0) * scaling(dvec3(0.9));
-  Light key;
-  key.type = Light::Type::Directional;
-  key.direction = dvec3(-0.2, -1.0, -0.5);
-  s.lights.push_back(key);
+  s.lights.push_back(directionalLight(dvec3(-0.2, -1.0, -0.5)));
   for (const int brick : {8, 16}) {
-    SegmentedOptions o;
-    o.brickSize = brick;
-    o.leafSize = 2;
-    SegmentedRenderer packet(o);
-    o.simd = false;
-    SegmentedRenderer scalar(o);
-    RenderStats sp, ss;
-    const Image a = packet.render(s, &sp), b = scalar.render(s, &ss);
+    const auto [a, b, sp, ss] = renderBoth(s, brick);
     EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0) << "the packet kernel did not run";
     EXPECT_GT(maxAlpha(a), 0.05f);
     EXPECT_LE(maxDiff(a, b), 1e-6f) << "brick " << brick;
@@ -219,21 +225,11 @@ TEST(Segmented, PacketKernelForMultiObjectSegments) {
   if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
   Scene pair = synth::overlappingPair(0.6, VoxelType::Int16, 36, 48, 40);
   Scene three = synth::manyObjects(3, VoxelType::Float32, 32, 48, 48);
-  Light key;
-  key.type = Light::Type::Directional;
-  key.direction = dvec3(0.5, -1.0, -0.3);
   for (Scene* s : {&pair, &three}) {
-    s->lights.push_back(key);
+    s->lights.push_back(directionalLight(dvec3(0.5, -1.0, -0.3)));
     for (const float et : {1.0f, 0.7f}) {
       s->render.earlyTermination = et;
-      SegmentedOptions o;
-      o.brickSize = 8;
-      o.leafSize = 2;
-      SegmentedRenderer packet(o);
-      o.simd = false;
-      SegmentedRenderer scalar(o);
-      RenderStats sp, ss;
-      const Image a = packet.render(*s, &sp), b = scalar.render(*s, &ss);
+      const auto [a, b, sp, ss] = renderBoth(*s);
       EXPECT_GT(counterOf(sp, "packet_multi_groups"), 0.0) << "no multi segment ran the packet kernel";
       EXPECT_GT(sp.multiSamples, 0u);
       EXPECT_EQ(sp.multiSamples, ss.multiSamples);
