@@ -62,6 +62,20 @@ TEST(Bricked, ExactValuesEveryTypeOddSizesAndBorders) {
     }
 }
 
+// What the packet kernels rely on: 32-bit offset tables equal to the 64-bit ones, and at least
+// 8 bytes of storage after the last brick (4- and 8-byte loads at any voxel stay inside).
+TEST(Bricked, ThirtyTwoBitOffsetsAndPadding) {
+  for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::Float32}) {
+    const Volume v = noiseVolume({37, 19, 5}, t);
+    const BrickedVolume b(v, 8);
+    ASSERT_NE(b.offX32(), nullptr);
+    for (int i = 0; i < 37; ++i) EXPECT_EQ(std::size_t(b.offX32()[i]), b.offX()[i]);
+    for (int j = 0; j < 19; ++j) EXPECT_EQ(std::size_t(b.offY32()[j]), b.offY()[j]);
+    for (int k = 0; k < 5; ++k) EXPECT_EQ(std::size_t(b.offZ32()[k]), b.offZ()[k]);
+    EXPECT_GE(b.byteSize(), std::size_t(b.brickCount()) * 512u * voxelSize(t) + 8u);
+  }
+}
+
 TEST(Bricked, RejectsBadBrickSizes) {
   const Volume v = noiseVolume({8, 8, 8}, VoxelType::UInt8);
   EXPECT_THROW(BrickedVolume(v, 12), ArgumentError);

@@ -241,6 +241,34 @@ TEST(Segmented, PacketKernelForMultiObjectSegments) {
   }
 }
 
+// Odd grid sizes (1 voxel thick, not a multiple of the brick): clamped borders, bricks cut by the
+// volume edge, voxel pairs that are not adjacent in memory. Every voxel type.
+TEST(Segmented, PacketKernelOnOddGrids) {
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
+  for (const glm::ivec3 dims : {glm::ivec3(37, 19, 5), glm::ivec3(1, 9, 7), glm::ivec3(2, 40, 3), glm::ivec3(17, 17, 17)})
+    for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32}) {
+      SCOPED_TRACE(testing::Message() << dims.x << "x" << dims.y << "x" << dims.z << " " << toString(t));
+      Scene s = synth::singleObjectScene(t, 8, 40, 32);
+      s.sources[0] = synth::makeSource("noise", synth::makeVolume(dims, dvec3(1.0), t, [](const dvec3& w) {
+                                         return 100.0 + 90.0 * synth::hashNoise(int(std::lround(w.x * 3)),
+                                                                                int(std::lround(w.y * 5)),
+                                                                                int(std::lround(w.z * 7)), 5);
+                                       }));
+      s.objects[0].source = s.sources[0];
+      s.objects[0].transfer = synth::rampTransfer(90.0f, 180.0f, glm::vec3(0.9f, 0.7f, 0.5f), 0.5f);
+      s.objects[0].worldFromObject = rotation({0.3, 1.0, 0.2}, 35.0);
+      s.camera = synth::framingCamera(dvec3(0.0), 0.6 * glm::length(dvec3(dims)));
+      s.render.stepMm = 0.3;
+      for (const int brick : {4, 8}) {
+        const auto [a, b, sp, ss] = renderBoth(s, brick, 2);
+        EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0);
+        EXPECT_GT(maxAlpha(a), 0.05f);
+        EXPECT_LE(maxDiff(a, b), 1e-6f) << "brick " << brick;
+        EXPECT_EQ(sp.samples, ss.samples);
+      }
+    }
+}
+
 // Objects the packet kernel does not take (a non-integer shininess) run the scalar kernel, with
 // the same image as the reference.
 TEST(Segmented, PacketKernelDeclinesWhatItDoesNotImplement) {
