@@ -1,5 +1,6 @@
 #pragma once
-// Packet kernel of the segmented renderer's brick-wise mono renderer (internal header).
+// Packet kernels of the segmented renderer (internal header): the brick-wise mono renderer
+// (monoPacketBrick) and the multi-object renderer (multiPacket).
 //
 // The segments queued at one brick are marched eight at a time, one segment per SIMD lane (AVX2):
 // every lane computes its sample position, cell, leaf visibility, the 8 + 32 voxel gather of the
@@ -10,7 +11,7 @@
 // refilled with the next queued segment, so lanes stay busy while the brick is in cache.
 //
 // Used when the CPU has AVX2 (checked once at run time) and the object qualifies
-// (packetSupports); everything else runs the scalar path.
+// (packetObject()); everything else runs the scalar path.
 #include <cstddef>
 #include <cstdint>
 #include <vector>

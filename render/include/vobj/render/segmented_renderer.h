@@ -13,6 +13,10 @@
 // rays that terminated skip their remaining segments: the image equals the reference's to float
 // round-off for any earlyTermination threshold, not just within 1 - threshold.
 //
+// Kernels: on CPUs with AVX2, mono and multi segments of qualifying objects advance 8 rays per
+// step (render/src/mono_packet.h), with the scalar kernels' float operations lane by lane, so
+// the image is the same bits either way (SegmentedOptions::simd, VOBJ_SIMD=0).
+//
 // Work: vobj::parallelFor over screen tiles; inside a tile the waves, mono renderers (one per
 // object) and the multi renderer run in turn. Every pixel is computed by one thread in a fixed
 // order, so the image is bit-identical for any thread count.
