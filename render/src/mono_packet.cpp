@@ -1,6 +1,7 @@
-// Packet kernel of the brick-wise mono renderer (mono_packet.h). Only the functions between the
-// target pragmas use AVX2; everything included above them is compiled for the baseline target,
-// so no inline function of a shared header is ever emitted with AVX2 instructions.
+// Packet kernels of the segmented renderer for mono and multi segments (mono_packet.h). Only the
+// functions between the target pragmas use AVX2; everything included above them is compiled for
+// the baseline target, so no inline function of a shared header is ever emitted with AVX2
+// instructions.
 #include "mono_packet.h"
 
 #include <immintrin.h>
