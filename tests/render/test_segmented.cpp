@@ -266,6 +266,17 @@ TEST(Segmented, PacketKernelOnOddGrids) {
         EXPECT_LE(maxDiff(a, b), 1e-6f) << "brick " << brick;
         EXPECT_EQ(sp.samples, ss.samples);
       }
+      // A negative rescale slope (physical = -0.5 stored + 150): values and gradients flip.
+      Volume rescaled = s.sources[0]->volume();
+      rescaled.rescaleSlope = -0.5;
+      rescaled.rescaleIntercept = 150.0;
+      s.sources[0] = synth::makeSource("rescaled", std::move(rescaled));
+      s.objects[0].source = s.sources[0];
+      s.objects[0].transfer = synth::rampTransfer(70.0f, 110.0f, glm::vec3(0.5f, 0.8f, 0.9f), 0.5f);
+      const auto [a, b, sp, ss] = renderBoth(s, 8, 2);
+      EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0);
+      EXPECT_GT(maxAlpha(a), 0.05f) << "rescaled";
+      EXPECT_LE(maxDiff(a, b), 1e-6f) << "rescaled";
     }
 }
 
