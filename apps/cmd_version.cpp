@@ -6,6 +6,9 @@
 
 #include "command.h"
 #include "vobj/core/parallel.h"
+#ifdef VOBJ_HAVE_RENDER
+#include "vobj/render/segmented_renderer.h"
+#endif
 
 namespace {
 vobj::cli::Registrar reg{"about", "Print version, build options and thread count", [](CLI::App&) {
@@ -18,7 +21,10 @@ vobj::cli::Registrar reg{"about", "Print version, build options and thread count
                              std::printf("io: yes\n");
 #endif
 #ifdef VOBJ_HAVE_RENDER
-                             std::printf("render: yes\n");
+                             std::printf("render: yes; segmented renderer kernels: %s\n",
+                                         vobj::render::SegmentedRenderer::packetKernelAvailable()
+                                             ? "AVX2 packets (VOBJ_SIMD=0 for scalar)"
+                                             : "scalar");
 #endif
                              return 0;
                            };
