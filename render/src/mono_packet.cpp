@@ -9,6 +9,7 @@
 #include <bit>
 #include <cstdlib>
 #include <cstring>
+#include <variant>
 
 namespace vobj::render::detail {
 
@@ -359,8 +360,6 @@ struct ObjectKernel {
           uniform &= reg[l] == first;
         }
       }
-      if (uniform && first > 0)
-        for (int l = 0; l < 8; ++l) reg[l] = first;
     }
     const PacketObject::Region& r0 = o.regions[std::size_t(reg[std::countr_zero(unsigned(work))])];
     V tLo, tScale, tLast, amb, dif, spc, emr, emg, emb;
@@ -701,10 +700,13 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
 struct MultiLanes {
   float ox[8][8], oy[8][8], oz[8][8], dx[8][8], dy[8][8], dz[8][8];  // [object][lane]
 };
+// One object's step of the multi kernel: positions from the lanes' rays for this object, leaf
+// test, shading; returns the contributing lanes (worked: the lanes sampled). `kernel` is the
+// object's ObjectKernel<T>, built once per multiPacket() call.
 template <class T>
-int multiObjectStep(const PacketObject& o, const MultiLanes& ml, int j, V t, int active, V tvx, V tvy, V tvz,
-                    V& r, V& g, V& b, V& alpha, int& worked) {
-  const ObjectKernel<T> K(o);
+int multiObjectStep(const void* kernel, const MultiLanes& ml, int j, V t, int active, V tvx, V tvy, V tvz, V& r,
+                    V& g, V& b, V& alpha, int& worked) {
+  const ObjectKernel<T>& K = *static_cast<const ObjectKernel<T>*>(kernel);
   const V px = add(_mm256_load_ps(ml.ox[j]), mul(_mm256_load_ps(ml.dx[j]), t));
   const V py = add(_mm256_load_ps(ml.oy[j]), mul(_mm256_load_ps(ml.dy[j]), t));
   const V pz = add(_mm256_load_ps(ml.oz[j]), mul(_mm256_load_ps(ml.dz[j]), t));
@@ -713,30 +715,24 @@ int multiObjectStep(const PacketObject& o, const MultiLanes& ml, int j, V t, int
   if (!worked) return 0;
   return K.shade(q, worked, tvx, tvy, tvz, r, g, b, alpha);
 }
-using MultiStepFn = int (*)(const PacketObject&, const MultiLanes&, int, V, int, V, V, V, V&, V&, V&, V&, int&);
+using MultiStepFn = int (*)(const void*, const MultiLanes&, int, V, int, V, V, V, V&, V&, V&, V&, int&);
+using AnyKernel = std::variant<std::monostate, ObjectKernel<std::uint8_t>, ObjectKernel<std::int16_t>,
+                               ObjectKernel<std::uint16_t>, ObjectKernel<float>>;
 
 }  // namespace
 
 void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
                  const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
                  const PacketHooks& hooks) {
+  AnyKernel kernels[8];
+  const void* kernel[8];
   MultiStepFn fns[8];
-  for (int j = 0; j < objectCount; ++j) {
-    switch (objects[j]->type) {
-      case VoxelType::UInt8:
-        fns[j] = &multiObjectStep<std::uint8_t>;
-        break;
-      case VoxelType::Int16:
-        fns[j] = &multiObjectStep<std::int16_t>;
-        break;
-      case VoxelType::UInt16:
-        fns[j] = &multiObjectStep<std::uint16_t>;
-        break;
-      case VoxelType::Float32:
-        fns[j] = &multiObjectStep<float>;
-        break;
-    }
-  }
+  for (int j = 0; j < objectCount; ++j)
+    visitVoxelType(objects[j]->type, [&](auto tag) {
+      using T = decltype(tag);
+      kernel[j] = &kernels[j].template emplace<ObjectKernel<T>>(*objects[j]);
+      fns[j] = &multiObjectStep<T>;
+    });
   Lanes L;
   MultiLanes ml;
   std::memset(&L, 0, sizeof(L));
@@ -783,7 +779,7 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
     for (int j = 0; j < objectCount; ++j) {
       V r, g, b, alpha;
       int worked = 0;
-      const int contrib = fns[j](*objects[j], ml, j, t, active, tvx, tvy, tvz, r, g, b, alpha, worked);
+      const int contrib = fns[j](kernel[j], ml, j, t, active, tvx, tvy, tvz, r, g, b, alpha, worked);
       counters[j].leafSkipped += unsigned(std::popcount(unsigned(active & ~worked)));
       counters[j].samples += unsigned(std::popcount(unsigned(worked)));
       if (hooks.recordObject)
@@ -821,16 +817,7 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
 void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
                      const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
                      const PacketHooks& hooks) {
-  switch (o.type) {
-    case VoxelType::UInt8:
-      return run<std::uint8_t>(o, rays, brick, queue, count, counters, hooks);
-    case VoxelType::Int16:
-      return run<std::int16_t>(o, rays, brick, queue, count, counters, hooks);
-    case VoxelType::UInt16:
-      return run<std::uint16_t>(o, rays, brick, queue, count, counters, hooks);
-    case VoxelType::Float32:
-      return run<float>(o, rays, brick, queue, count, counters, hooks);
-  }
+  visitVoxelType(o.type, [&](auto tag) { run<decltype(tag)>(o, rays, brick, queue, count, counters, hooks); });
 }
 
 }  // namespace vobj::render::detail

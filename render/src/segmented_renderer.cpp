@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
-#include <map>
 #include <queue>
 #include <variant>
 
@@ -183,9 +182,10 @@ struct Tile {
     return false;
   }
 
-  // Brick-wise mono renderer: every queued segment advances through brick b, then moves on.
-  // Offset accessors reconstruct from the brick's corner cache and skip the samples of cells the
-  // cell invisibility cache finds transparent (brick_cache.h); both caches live for this call.
+  // Brick-wise mono renderer: every queued segment advances through brick b, then moves on. Objects
+  // the packet kernel takes run it; otherwise, with SegmentedOptions::brickCache, offset accessors
+  // reconstruct from the brick's corner cache and skip the samples of cells the cell invisibility
+  // cache finds transparent (brick_cache.h); both caches live for this call.
   template <class Acc>
   void monoBrick(const FrameObject& o, std::size_t a, const Acc& acc, const glm::ivec3& b,
                  std::vector<std::uint32_t>& q) {
@@ -242,13 +242,29 @@ struct Tile {
     st.cornersComputed += cache.cornersComputed - corners0;
   }
 
+  // Whether sample indices [k0, k1] fit the packet kernels' 32-bit lanes.
+  static bool fitsLanes(std::int64_t k0, std::int64_t k1) { return k0 >= 0 && k1 < std::int64_t(INT32_MAX) - 1; }
+
+  // The tile's rays as the packet kernels see them (object: the mono kernel's object index).
+  detail::PacketRays packetRays(std::size_t object) {
+    detail::PacketRays rays;
+    rays.objRays = s.objRays.data();
+    rays.stride = nObj;
+    rays.object = object;
+    rays.acc = s.acc.data();
+    rays.toViewer = s.toViewer.data();
+    rays.done = s.done.data();
+    rays.segs = s.mono[object].data();
+    rays.stepMm = f.stepMm;
+    rays.earlyTermination = f.earlyTermination;
+    return rays;
+  }
+
   // The packet kernel over brick b; false (nothing done) when a segment's sample indices do not
   // fit its 32-bit lanes.
   bool monoPacket(const FrameObject& o, std::size_t a, const glm::ivec3& b, std::vector<std::uint32_t>& q) {
-    for (const std::uint32_t idx : q) {
-      const MonoSeg& m = s.mono[a][idx];
-      if (m.k < 0 || m.kEnd >= std::int64_t(INT32_MAX) - 1) return false;
-    }
+    for (const std::uint32_t idx : q)
+      if (!fitsLanes(s.mono[a][idx].k, s.mono[a][idx].kEnd)) return false;
     struct Ctx {
       Tile* tile;
       const FrameObject* o;
@@ -265,18 +281,8 @@ struct Tile {
         Ctx& x = *static_cast<Ctx*>(c);
         x.tile->record(pixel, x.a, k);
       };
-    detail::PacketRays rays;
-    rays.objRays = s.objRays.data();
-    rays.stride = nObj;
-    rays.object = a;
-    rays.acc = s.acc.data();
-    rays.toViewer = s.toViewer.data();
-    rays.done = s.done.data();
-    rays.segs = s.mono[a].data();
-    rays.stepMm = f.stepMm;
-    rays.earlyTermination = f.earlyTermination;
     detail::PacketCounters c;
-    detail::monoPacketBrick(o.packetObject, rays, b, q.data(), q.size(), c, hooks);
+    detail::monoPacketBrick(o.packetObject, packetRays(a), b, q.data(), q.size(), c, hooks);
     st.perObject[a] += c.samples;
     st.monoSamples += c.samples;
     st.shaded += c.shaded;
@@ -350,34 +356,37 @@ struct Tile {
   }
 
   // Multi segments whose active objects all qualify for the packet kernel run it, grouped by their
-  // list of active objects; true for the segments it took (the rest run the scalar loop below).
-  void runMultiPacket(std::vector<std::uint8_t>& taken) {
+  // list of active objects (a span of s.pool); taken[i] marks the segments s.multi[i] it ran (the
+  // rest run the scalar loop below).
+  struct MultiGroup {
+    const std::uint16_t* active;
+    std::uint32_t count;
+    std::vector<detail::MultiSeg> segs;
+  };
+  void runMultiPacket(std::vector<std::uint8_t>& taken, std::vector<MultiGroup>& groups) {
     taken.assign(s.multi.size(), 0);
-    if (!f.options.simd || !detail::packetKernelAvailable()) return;
-    std::map<std::vector<std::uint16_t>, std::vector<std::size_t>> groups;  // active list -> s.multi positions
+    groups.clear();
     for (std::size_t i = 0; i < s.multi.size(); ++i) {
       const RaySegment& seg = s.segs[s.multi[i]];
-      if (seg.activeCount > 8 || seg.kBegin < 0 || seg.kEnd >= std::int64_t(INT32_MAX) - 1) continue;
+      if (seg.activeCount > 8 || !fitsLanes(seg.kBegin, seg.kEnd)) continue;
       const std::uint16_t* active = s.pool.data() + seg.activeBegin;
       bool ok = true;
       for (std::uint32_t j = 0; j < seg.activeCount; ++j) ok &= f.objects[active[j]].packet;
       if (!ok) continue;
-      groups[std::vector<std::uint16_t>(active, active + seg.activeCount)].push_back(i);
+      auto g = std::find_if(groups.begin(), groups.end(), [&](const MultiGroup& x) {
+        return x.count == seg.activeCount && std::equal(active, active + seg.activeCount, x.active);
+      });
+      if (g == groups.end()) g = groups.insert(groups.end(), MultiGroup{active, seg.activeCount, {}});
+      g->segs.push_back({segPixel[s.multi[i]], seg.kBegin, seg.kEnd});
       taken[i] = 1;
     }
-    for (const auto& [list, members] : groups) {
+    for (const MultiGroup& g : groups) {
       const detail::PacketObject* objs[8];
       std::size_t index[8];
       detail::PacketCounters counters[8];
-      for (std::size_t j = 0; j < list.size(); ++j) {
-        objs[j] = &f.objects[list[j]].packetObject;
-        index[j] = list[j];
-      }
-      std::vector<detail::MultiSeg> segs;
-      segs.reserve(members.size());
-      for (const std::size_t i : members) {
-        const RaySegment& seg = s.segs[s.multi[i]];
-        segs.push_back({segPixel[s.multi[i]], seg.kBegin, seg.kEnd});
+      for (std::uint32_t j = 0; j < g.count; ++j) {
+        objs[j] = &f.objects[g.active[j]].packetObject;
+        index[j] = g.active[j];
       }
       struct Ctx {
         Tile* tile;
@@ -388,17 +397,9 @@ struct Tile {
         hooks.recordObject = [](void* c, std::uint32_t pixel, std::size_t object, std::int64_t k) {
           static_cast<Ctx*>(c)->tile->record(pixel, object, k);
         };
-      detail::PacketRays rays;
-      rays.objRays = s.objRays.data();
-      rays.stride = nObj;
-      rays.acc = s.acc.data();
-      rays.toViewer = s.toViewer.data();
-      rays.done = s.done.data();
-      rays.stepMm = f.stepMm;
-      rays.earlyTermination = f.earlyTermination;
-      detail::multiPacket(objs, index, int(list.size()), rays, segs.data(), segs.size(), counters, hooks);
-      for (std::size_t j = 0; j < list.size(); ++j) {
-        st.perObject[list[j]] += counters[j].samples;
+      detail::multiPacket(objs, index, int(g.count), packetRays(0), g.segs.data(), g.segs.size(), counters, hooks);
+      for (std::uint32_t j = 0; j < g.count; ++j) {
+        st.perObject[g.active[j]] += counters[j].samples;
         st.multiSamples += counters[j].samples;
         st.shaded += counters[j].shaded;
         st.leafSkipped += counters[j].leafSkipped;
@@ -411,12 +412,12 @@ struct Tile {
   void runMulti() {
     const bool skip = f.options.skipEmpty;
     thread_local std::vector<std::uint8_t> taken;
-    runMultiPacket(taken);
+    thread_local std::vector<MultiGroup> groups;
+    runMultiPacket(taken, groups);
     for (std::size_t mi = 0; mi < s.multi.size(); ++mi) {
       if (taken[mi]) continue;
       const std::uint32_t si = s.multi[mi];
       const RaySegment& seg = s.segs[si];
-      // Pixel of the segment: stored in the high bits of the lookup below.
       const std::uint32_t pixel = segPixel[si];
       const std::uint16_t* active = s.pool.data() + seg.activeBegin;
       for (std::int64_t k = seg.kBegin; k <= seg.kEnd; ++k) {
@@ -499,7 +500,6 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
       fo.packet = detail::packetObject(fo.prep, BrickedVolume::of(src, options_.brickSize), *fo.vis,
                                        options_.skipEmpty, f.lights, fo.packetObject);
   }
-  for (FrameObject& fo : f.objects) fo.packetObject.lights = &f.lights;
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
   const double prepareMs = msSince(t0);
 
