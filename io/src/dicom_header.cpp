@@ -336,13 +336,6 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
       out.frames.push_back(f);
     }
   }
-  if (out.pixelPaddingValue && !out.frames.empty()) {
-    const auto& f0 = out.frames.front();
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "(0028,0120) PixelPaddingValue %g (stored; %g physical): voxels outside the field of view hold it",
-                  *out.pixelPaddingValue, *out.pixelPaddingValue * f0.rescaleSlope + f0.rescaleIntercept);
-    out.warnings.push_back(buf);
-  }
   return out;
 }
 

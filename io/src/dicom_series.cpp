@@ -180,6 +180,14 @@ DicomVolumePlan buildPlan(const DicomScan& scan, std::vector<FrameRef> frames, s
     for (int fi : files)
       for (const auto& w : scan.files[std::size_t(fi)].warnings) addUnique(warnings, w);
   }
+  // Padding: one warning per volume, in the first slice's physical units.
+  if (first.pixelPaddingValue) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "(0028,0120) PixelPaddingValue %g (stored; %g physical): voxels outside the field of view hold it",
+                  *first.pixelPaddingValue, *first.pixelPaddingValue * f0.rescaleSlope + f0.rescaleIntercept);
+    addUnique(warnings, buf);
+  }
   for (const auto& w : warnings) addUnique(md.warnings, w);
   return plan;
 }

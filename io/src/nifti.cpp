@@ -476,7 +476,7 @@ std::vector<Volume> readNifti(const fs::path& path) {
   for (std::int64_t t = 0; t < n[3]; ++t) {
     std::optional<Volume> v;
     try {
-      v.emplace(glm::ivec3(int(n[0]), int(n[1]), int(n[2])), type, worldFromVoxel);
+      v.emplace(glm::ivec3(int(n[0]), int(n[1]), int(n[2])), type, worldFromVoxel, VoxelInit::Uninitialized);  // every byte read below
     } catch (const GeometryError& e) {
       fail(path, std::string("orientation cannot be used: ") + e.what());
     }

@@ -117,8 +117,7 @@ TEST(DicomValues, PixelPaddingValueIsReportedSigned) {
     s.intercept = "-1024";
     s.pixels.assign(12, std::uint16_t(std::int16_t(-2000)));
     s.pixels[5] = 1064;  // 40 HU
-    const std::int16_t pad = -2000;
-    s.extra[tag(0x0028, 0x0120)] = {vr, std::string(reinterpret_cast<const char*>(&pad), 2)};
+    s.extra[tag(0x0028, 0x0120)] = {vr, vobj::test::synth::us(std::uint16_t(std::int16_t(-2000)))};
     writeFile(dir / "pad.dcm", synthDicomBytes(s));
     const Volume v = io::loadOne(dir / "pad.dcm");
     EXPECT_TRUE(hasWarning(v.metadata, "PixelPaddingValue -2000 (stored; -3024 physical)"))
@@ -176,9 +175,8 @@ TEST(DicomValues, PlanarConfigurationOfColourImages) {
     s.pixels.resize(6);
     std::memcpy(s.pixels.data(), bytes, 12);
     s.pixelWords = 6;
-    const std::uint16_t three = 3, pc = std::uint16_t(planar);
-    s.extra[tag(0x0028, 0x0002)] = {"US", std::string(reinterpret_cast<const char*>(&three), 2)};
-    s.extra[tag(0x0028, 0x0006)] = {"US", std::string(reinterpret_cast<const char*>(&pc), 2)};
+    s.extra[tag(0x0028, 0x0002)] = {"US", vobj::test::synth::us(3)};
+    s.extra[tag(0x0028, 0x0006)] = {"US", vobj::test::synth::us(std::uint16_t(planar))};
     writeFile(dir / "rgb.dcm", synthDicomBytes(s));
     const Volume v = io::loadOne(dir / "rgb.dcm");
     ASSERT_EQ(v.dims(), glm::ivec3(2, 2, 1));

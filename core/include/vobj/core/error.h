@@ -3,6 +3,7 @@
 // problem: the file, the DICOM tag, the JSON pointer. Invariants of our own code use VOBJ_CHECK.
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace vobj {
 
