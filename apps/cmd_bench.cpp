@@ -332,9 +332,6 @@ int runLayout(const Opts& o) {
                                 {"leaf_samples_skipped", counter(st, "leaf_samples_skipped")},
                                 {"msamples_per_s_per_core", rate},
                                 {"mshaded_per_s_per_core", shaded}});
-        if (m.layout == SegmentedOptions::Layout::Linear && bsz != o.brickSizes.front()) {
-          // linear layout does not depend on the brick size beyond skipping granularity; still measured.
-        }
       }
   }
   writeJson(o, out);
@@ -344,8 +341,6 @@ int runLayout(const Opts& o) {
 
 // ---------------------------------------------------------------------------------------------
 // bench accuracy
-
-SourceResolver benchResolver() { return vobj::cli::fileResolver(); }
 
 std::vector<double> parseSteps(const std::string& text) {
   std::vector<double> out;
@@ -397,7 +392,7 @@ int runAccuracy(const Opts& o) {
   Scene scene;
   std::string what;
   if (!o.scene.empty()) {
-    scene = loadScene(o.scene, benchResolver()).scene;
+    scene = loadScene(o.scene, vobj::cli::fileResolver()).scene;
     what = o.scene;
   } else {
     scene = synth::torsoScene({96, 64, 80}, {4.0, 4.0, 4.0}, 256, 256);
@@ -543,15 +538,11 @@ vobj::cli::Registrar reg{
       accuracy->add_option("--runs", o->runs, "timed renders per case (median)");
       accuracy->add_option("--threads", o->threads, "threads (0: default)");
       accuracy->add_option("--json", o->json, "write results as JSON");
+      // Typed errors reach main(): "vobj: <kind>: ...", exit 2.
       return [o, overlap, layout, accuracy] {
-        try {
-          if (overlap->parsed()) return runOverlap(*o);
-          if (layout->parsed()) return runLayout(*o);
-          if (accuracy->parsed()) return runAccuracy(*o);
-        } catch (const vobj::Error& e) {
-          std::fprintf(stderr, "vobj bench: %s: %s\n", e.kind(), e.what());
-          return 1;
-        }
+        if (overlap->parsed()) return runOverlap(*o);
+        if (layout->parsed()) return runLayout(*o);
+        if (accuracy->parsed()) return runAccuracy(*o);
         return 2;
       };
     }};

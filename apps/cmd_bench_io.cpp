@@ -109,14 +109,7 @@ vobj::cli::Registrar reg{"bench-io", "Benchmark DICOM header scanning and ACRIN 
                            sub.add_option("--files", opts->files, "Generated files to scan (default 2000)");
                            sub.add_option("--data", opts->data, "Folder of real studies (default ../shared/data)");
                            sub.add_option("--repeats", opts->repeats, "Best of this many runs (default 3)");
-                           return [opts] {
-                             try {
-                               return run(*opts);
-                             } catch (const vobj::Error& e) {
-                               std::fprintf(stderr, "vobj bench-io: %s\n", e.what());
-                               return 2;
-                             }
-                           };
+                           return [opts] { return run(*opts); };  // typed errors: main(), exit 2
                          }};
 
 }  // namespace

@@ -17,10 +17,6 @@
 #include "vobj/render/image_io.h"
 #include "vobj/render/renderer.h"
 #include "vobj/render/scene_file.h"
-#if defined(VOBJ_HAVE_IO) && __has_include("vobj/io/load.h")
-#include "vobj/io/load.h"
-#define VOBJ_RENDER_WITH_IO 1
-#endif
 
 namespace {
 

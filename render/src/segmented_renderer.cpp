@@ -85,7 +85,7 @@ struct Frame {
 };
 
 struct TileStats {
-  std::uint64_t rays = 0, monoSamples = 0, multiSamples = 0, earlyTerminations = 0;
+  std::uint64_t monoSamples = 0, multiSamples = 0, earlyTerminations = 0;
   std::uint64_t monoSegments = 0, multiSegments = 0, monoLength = 0, multiLength = 0;
   std::uint64_t bricksSkipped = 0, nodesSkipped = 0, leafSkipped = 0;
   std::uint64_t waves = 0, shaded = 0;
@@ -521,7 +521,6 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
         const int x0 = int(t % tilesX) * ts, y0 = int(t / tilesX) * ts;
         const int x1 = std::min(x0 + ts, rs.width), y1 = std::min(y0 + ts, rs.height);
         const std::size_t pixels = std::size_t(x1 - x0) * std::size_t(y1 - y0);
-        st.rays = pixels;
         double tp = threadCpuMs();
 
         // Segmentation.
@@ -617,7 +616,6 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
     stats->samplesPerObject.assign(scene.objects.size(), 0);
     TileStats sum;
     for (const TileStats& st : tileStats) {
-      sum.rays += st.rays;
       sum.monoSamples += st.monoSamples;
       sum.multiSamples += st.multiSamples;
       sum.earlyTerminations += st.earlyTerminations;
