@@ -157,6 +157,27 @@ void writeJson(const Opts& o, const json& j) {
   std::printf("wrote %s\n", o.json.c_str());
 }
 
+// Differences of two premultiplied float images over all four channels, accumulated in double.
+struct FloatDifference {
+  double rmse = 0.0;
+  double maxAbs = 0.0;
+  double psnr = 0.0;  // 20 log10(1 / rmse), peak 1 (premultiplied values are in [0, 1]); inf when equal
+};
+FloatDifference compareFloat(const Image& a, const Image& b) {
+  if (a.width != b.width || a.height != b.height) throw ArgumentError("image sizes differ");
+  double sum = 0.0, mx = 0.0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i)
+    for (int c = 0; c < 4; ++c) {
+      const double d = double(a.pixels[i][c]) - double(b.pixels[i][c]);
+      sum += d * d;
+      mx = std::max(mx, std::abs(d));
+    }
+  FloatDifference r;
+  r.rmse = std::sqrt(sum / std::max<double>(1.0, 4.0 * double(a.pixels.size())));
+  r.maxAbs = mx;
+  r.psnr = r.rmse > 0.0 ? 20.0 * std::log10(1.0 / r.rmse) : std::numeric_limits<double>::infinity();
+  return r;
+}
 int runOverlap(const Opts& o) {
 #ifndef VOBJ_BENCH_WITH_REFERENCE
   (void)o;
@@ -193,9 +214,7 @@ int runOverlap(const Opts& o) {
     const double setupMs = msSince(tw);
     RenderStats rst;
     const Image b = ref.render(s, &rst);
-    float diff = 0.0f;
-    for (std::size_t i = 0; i < a.pixels.size(); ++i)
-      for (int c = 0; c < 4; ++c) diff = std::max(diff, std::fabs(a.pixels[i][c] - b.pixels[i][c]));
+    const double diff = compareFloat(a, b).maxAbs;
     std::vector<double> tr, ts, cr, cs;
     for (int r = 0; r < o.runs; ++r) {  // interleaved, so drift in machine load hits both
       auto t = std::chrono::steady_clock::now();
@@ -363,27 +382,6 @@ std::vector<double> parseSteps(const std::string& text) {
   return out;
 }
 
-// Differences of two premultiplied float images over all four channels, accumulated in double.
-struct FloatDifference {
-  double rmse = 0.0;
-  double maxAbs = 0.0;
-  double psnr = 0.0;  // 20 log10(1 / rmse), peak 1 (premultiplied values are in [0, 1]); inf when equal
-};
-FloatDifference compareFloat(const Image& a, const Image& b) {
-  if (a.width != b.width || a.height != b.height) throw ArgumentError("image sizes differ");
-  double sum = 0.0, mx = 0.0;
-  for (std::size_t i = 0; i < a.pixels.size(); ++i)
-    for (int c = 0; c < 4; ++c) {
-      const double d = double(a.pixels[i][c]) - double(b.pixels[i][c]);
-      sum += d * d;
-      mx = std::max(mx, std::abs(d));
-    }
-  FloatDifference r;
-  r.rmse = std::sqrt(sum / std::max<double>(1.0, 4.0 * double(a.pixels.size())));
-  r.maxAbs = mx;
-  r.psnr = r.rmse > 0.0 ? 20.0 * std::log10(1.0 / r.rmse) : std::numeric_limits<double>::infinity();
-  return r;
-}
 json psnrJson(double p) { return std::isfinite(p) ? json(p) : json(nullptr); }
 
 int runAccuracy(const Opts& o) {

@@ -7,10 +7,10 @@
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 #include "vobj/render/bricked_volume.h"
+
 namespace vobj::render {
 
 namespace {
-
 
 // Leaf ranges over voxels [c0, c0 + L] per axis (clamped): see the header for why.
 template <class T>

@@ -78,11 +78,8 @@ ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& 
   v.brickNodes = tree.bricks().nodes;
   v.visible.resize(std::size_t(tree.levelCount()));
   for (int l = 0; l < tree.levelCount(); ++l) v.visible[std::size_t(l)].assign(tree.level(l).count(), 0);
-  for (int l = 0; l < tree.levelCount(); ++l) {
-    const int shift = v.leafShift + l;
-    const glm::ivec3 nn = (v.dims + glm::ivec3((1 << shift) - 1)) >> shift;
-    v.levelStrides.emplace_back(nn.x, nn.x * nn.y);
-  }
+  for (int l = 0; l < tree.levelCount(); ++l)
+    v.levelStrides.emplace_back(tree.level(l).nodes.x, tree.level(l).nodes.x * tree.level(l).nodes.y);
   // Leaf bytes are followed by 4 zero bytes: SIMD kernels load 4 bytes at a leaf (leafBits()).
   const auto padLeaves = [&v] { v.visible.front().resize(v.visible.front().size() + 4, 0); };
   if (o.fullyTransparent) {
