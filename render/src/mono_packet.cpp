@@ -27,8 +27,8 @@ bool packetKernelAvailable() {
   return ok;
 }
 
-bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
-                  bool skipEmpty, const FrameLights& lights, PacketObject& out) {
+bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const GradientRecords* records,
+                  const ObjectVisibility& vis, bool skipEmpty, const FrameLights& lights, PacketObject& out) {
   if (o.regions.empty() || o.regions.size() > 65535) return false;
   if (bricked.offX32() == nullptr) return false;
   if (lights.lights.size() > 8) return false;
@@ -69,6 +69,8 @@ bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const O
   out.leafNodes = vis.leafNodes;
   out.skip = skipEmpty;
   out.brickShift = bricked.brickShift();
+  out.records = records && records->available() ? records->data() : nullptr;
+  out.recordsUnsigned = records && records->unsignedValue();
   out.slope = o.rescaleSlope;
   out.icpt = o.rescaleIntercept;
   out.shading = o.shading;
@@ -88,6 +90,10 @@ namespace {
 
 using V = __m256;
 using I = __m256i;
+
+// prefetch(): how many steps ahead of a lane's sample its voxels are prefetched (6: the fastest
+// of 1, 2, 3, 4, 6, 10 in `vobj bench layout`, docs/performance.md).
+constexpr int kPrefetchSteps = 6;
 
 [[gnu::always_inline]] inline V add(V a, V b) { return _mm256_add_ps(a, b); }
 [[gnu::always_inline]] inline V sub(V a, V b) { return _mm256_sub_ps(a, b); }
@@ -174,6 +180,40 @@ template <class E>
   r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
 }
 
+// One row of a cell's corner records (GradientRecords) for 8 lanes: the records of voxels x0 and
+// x1 of the row at addresses a0 and a1 (x1 = x0 + 1 in memory for every lane when `adjacent`:
+// one 16-byte load per lane). Out: P[0] = (v, Dx) of x0, P[1] = (Dy, Dz) of x0, P[2], P[3] the
+// same of x1; in each, the low 128 bits hold the first channel of lanes 0..7 as int16, the high
+// 128 bits the second.
+[[gnu::always_inline]] inline void recordRow(const std::int16_t* rec, I a0, I a1, bool adjacent, I* P) {
+  alignas(32) std::int32_t i0[8], i1[8];
+  _mm256_store_si256(reinterpret_cast<I*>(i0), a0);
+  const auto at = [rec](std::int32_t a) { return rec + 4 * std::ptrdiff_t(a); };
+  I y[4];
+  if (adjacent) {
+    for (int l = 0; l < 4; ++l)
+      y[l] = _mm256_loadu2_m128i(reinterpret_cast<const __m128i*>(at(i0[l + 4])),
+                                 reinterpret_cast<const __m128i*>(at(i0[l])));
+  } else {
+    _mm256_store_si256(reinterpret_cast<I*>(i1), a1);
+    const auto two = [&](int l) {
+      const __m128d lo = _mm_castsi128_pd(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(at(i0[l]))));
+      return _mm_castpd_si128(_mm_loadh_pd(lo, reinterpret_cast<const double*>(at(i1[l]))));
+    };
+    for (int l = 0; l < 4; ++l) y[l] = _mm256_set_m128i(two(l + 4), two(l));
+  }
+  // y[l]: lane l (low half) and lane l + 4 (high half), 8 int16 each: v, Dx, Dy, Dz of x0, of x1.
+  const I A = _mm256_unpacklo_epi16(y[0], y[1]), B = _mm256_unpackhi_epi16(y[0], y[1]);
+  const I C = _mm256_unpacklo_epi16(y[2], y[3]), D = _mm256_unpackhi_epi16(y[2], y[3]);
+  P[0] = _mm256_permute4x64_epi64(_mm256_unpacklo_epi32(A, C), 0xD8);
+  P[1] = _mm256_permute4x64_epi64(_mm256_unpackhi_epi32(A, C), 0xD8);
+  P[2] = _mm256_permute4x64_epi64(_mm256_unpacklo_epi32(B, D), 0xD8);
+  P[3] = _mm256_permute4x64_epi64(_mm256_unpackhi_epi32(B, D), 0xD8);
+}
+[[gnu::always_inline]] inline V lo16(I p) { return _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(_mm256_castsi256_si128(p))); }
+[[gnu::always_inline]] inline V lo16u(I p) { return _mm256_cvtepi32_ps(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(p))); }
+[[gnu::always_inline]] inline V hi16(I p) { return _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(_mm256_extracti128_si256(p, 1))); }
+
 template <class T>
 [[gnu::always_inline]] inline V gatherVoxel(const T* base, I addr) {
   if constexpr (std::is_same_v<T, float>) {
@@ -249,6 +289,8 @@ struct ObjectKernel {
   __m128i bshift, lshift;
   AxisOffset offX, offY, offZ;
   V zero, onef, slope, icpt;
+  std::ptrdiff_t rowOffset[12] = {};  // prefetch(): byte offsets of the rows from a cell's first voxel
+  mutable std::uint64_t recordSamples = 0;  // samples shade() reconstructed from the records
   explicit ObjectKernel(const PacketObject& obj) : o(obj), base(static_cast<const T*>(obj.voxels)) {
     n1 = _mm256_setzero_si256();
     nx = _mm256_set1_epi32(o.dims.x - 1);
@@ -278,6 +320,22 @@ struct ObjectKernel {
     onef = set1(1.0f);
     slope = set1(o.slope);
     icpt = set1(o.icpt);
+    const std::ptrdiff_t B = std::ptrdiff_t(1) << o.brickShift;
+    const std::ptrdiff_t ry = (o.records ? 8 : std::ptrdiff_t(sizeof(T))) * B, rz = ry * B;
+    if (o.records) {
+      rowOffset[0] = 0;
+      rowOffset[1] = ry;
+      rowOffset[2] = rz;
+      rowOffset[3] = ry + rz;
+    } else {
+      int n = 0;
+      for (int z = 0; z < 2; ++z)
+        for (int y = -1; y <= 2; ++y) rowOffset[n++] = y * ry + z * rz;
+      rowOffset[n++] = -rz;
+      rowOffset[n++] = ry - rz;
+      rowOffset[n++] = 2 * rz;
+      rowOffset[n++] = ry + 2 * rz;
+    }
   }
 
   // Floors, limited and clamped indices of positions p (detail::axis(), cellOf()).
@@ -312,6 +370,32 @@ struct ObjectKernel {
                                                  _mm256_mullo_epi32(lny, _mm256_sra_epi32(q.az, lshift)))));
     const I lb = _mm256_and_si256(gather32<std::uint8_t, 1>(o.leafBits, leaf), _mm256_set1_epi32(0xFF));
     return mask & ~bits(asV(_mm256_cmpeq_epi32(lb, _mm256_setzero_si256())));
+  }
+
+  // Prefetches what shade() will read for positions p: the four corner-record rows of the cell
+  // (records), else the twelve voxel rows of the value and the gradient (rows y - 1 .. y + 2 at
+  // z and z + 1, rows y and y + 1 at z - 1 and z + 2). Rows across a brick border are missed
+  // (a prefetch of a wrong line is harmless); positions outside the grid are clamped.
+  [[gnu::always_inline]] void prefetch(V px, V py, V pz) const {
+    const I a = _mm256_add_epi32(
+        offX(clampI(_mm256_cvttps_epi32(px), n1, nx)),
+        _mm256_add_epi32(offY(clampI(_mm256_cvttps_epi32(py), n1, ny)), offZ(clampI(_mm256_cvttps_epi32(pz), n1, nz))));
+    alignas(32) std::int32_t ai[8];
+    _mm256_store_si256(reinterpret_cast<I*>(ai), a);
+    if (o.records) {
+      // Integer address arithmetic: a row offset may point outside the allocation.
+      const std::uintptr_t rb = reinterpret_cast<std::uintptr_t>(o.records);
+      for (int l = 0; l < 8; ++l) {
+        const std::uintptr_t p = rb + 8 * std::uintptr_t(std::uint32_t(ai[l]));
+        for (int r = 0; r < 4; ++r) _mm_prefetch(reinterpret_cast<const char*>(p + std::uintptr_t(rowOffset[r])), _MM_HINT_T0);
+      }
+    } else {
+      const std::uintptr_t vb = reinterpret_cast<std::uintptr_t>(o.voxels);
+      for (int l = 0; l < 8; ++l) {
+        const std::uintptr_t p = vb + sizeof(T) * std::uintptr_t(std::uint32_t(ai[l]));
+        for (int r = 0; r < 12; ++r) _mm_prefetch(reinterpret_cast<const char*>(p + std::uintptr_t(rowOffset[r])), _MM_HINT_T0);
+      }
+    }
   }
 
   // Lanes of `work` with non-zero alpha; for them r, g, b (shaded) and alphaOut (opacity).
@@ -436,10 +520,36 @@ struct ObjectKernel {
       }
     };
     V c000, c100, c010, c110, c001, c101, c011, c111;
-    pair(y0z0, c000, c100);
-    pair(y1z0, c010, c110);
-    pair(y0z1, c001, c101);
-    pair(y1z1, c011, c111);
+    // Gradient records where every working lane's cell has all its corners inside the grid
+    // (0 <= i <= dims - 2 per axis): there the records hold exactly the differences below.
+    const I m1 = _mm256_set1_epi32(-1);
+    const I inner = _mm256_and_si256(
+        _mm256_and_si256(_mm256_and_si256(_mm256_cmpgt_epi32(ix, m1), _mm256_cmpgt_epi32(nx, ix)),
+                         _mm256_and_si256(_mm256_cmpgt_epi32(iy, m1), _mm256_cmpgt_epi32(ny, iy))),
+        _mm256_and_si256(_mm256_cmpgt_epi32(iz, m1), _mm256_cmpgt_epi32(nz, iz)));
+    const bool useRecords = o.records != nullptr && ((bits(asV(inner)) | ~work) & 0xFF) == 0xFF;
+    I R[4][4];  // rows y0z0, y1z0, y0z1, y1z1 (recordRow())
+    if (useRecords) {
+      recordSamples += unsigned(std::popcount(unsigned(work)));
+      recordRow(o.records, _mm256_add_epi32(x0, y0z0), _mm256_add_epi32(x1, y0z0), allAdjacent, R[0]);
+      recordRow(o.records, _mm256_add_epi32(x0, y1z0), _mm256_add_epi32(x1, y1z0), allAdjacent, R[1]);
+      recordRow(o.records, _mm256_add_epi32(x0, y0z1), _mm256_add_epi32(x1, y0z1), allAdjacent, R[2]);
+      recordRow(o.records, _mm256_add_epi32(x0, y1z1), _mm256_add_epi32(x1, y1z1), allAdjacent, R[3]);
+      const auto val = [&](I p) __attribute__((always_inline)) { return o.recordsUnsigned ? lo16u(p) : lo16(p); };
+      c000 = val(R[0][0]);
+      c100 = val(R[0][2]);
+      c010 = val(R[1][0]);
+      c110 = val(R[1][2]);
+      c001 = val(R[2][0]);
+      c101 = val(R[2][2]);
+      c011 = val(R[3][0]);
+      c111 = val(R[3][2]);
+    } else {
+      pair(y0z0, c000, c100);
+      pair(y1z0, c010, c110);
+      pair(y0z1, c001, c101);
+      pair(y1z1, c011, c111);
+    }
     // detail::value().
     const V c00 = lerp(c000, c100, fx), c10 = lerp(c010, c110, fx);
     const V c01 = lerp(c001, c101, fx), c11 = lerp(c011, c111, fx);
@@ -465,38 +575,57 @@ struct ObjectKernel {
       g = lerp(e[1], e[5], tf);
       b = lerp(e[2], e[6], tf);
       if (o.shading) {
-        // detail::gradient(): the 24 further voxels.
-        const I xm = offX(clampI(_mm256_sub_epi32(ix, one), n1, nx));
-        const I x2 = offX(clampI(_mm256_add_epi32(ix, two), n1, nx));
-        const I ym = offY(clampI(_mm256_sub_epi32(iy, one), n1, ny));
-        const I y2 = offY(clampI(_mm256_add_epi32(iy, two), n1, ny));
-        const I zm = offZ(clampI(_mm256_sub_epi32(iz, one), n1, nz));
-        const I z2 = offZ(clampI(_mm256_add_epi32(iz, two), n1, nz));
-        const V dx00 = lerp(sub(c100, at(xm, y0z0)), sub(at(x2, y0z0), c000), fx);
-        const V dx10 = lerp(sub(c110, at(xm, y1z0)), sub(at(x2, y1z0), c010), fx);
-        const V dx01 = lerp(sub(c101, at(xm, y0z1)), sub(at(x2, y0z1), c001), fx);
-        const V dx11 = lerp(sub(c111, at(xm, y1z1)), sub(at(x2, y1z1), c011), fx);
-        const V gx = lerp(lerp(dx00, dx10, fy), lerp(dx01, dx11, fy), fz);
-        // Rows one voxel off in y or z: (i, i + 1) pairs.
-        V a0[8], a1[8];
-        pair(_mm256_add_epi32(ym, z0), a0[0], a1[0]);
-        pair(_mm256_add_epi32(y2, z0), a0[1], a1[1]);
-        pair(_mm256_add_epi32(ym, z1), a0[2], a1[2]);
-        pair(_mm256_add_epi32(y2, z1), a0[3], a1[3]);
-        pair(_mm256_add_epi32(y0, zm), a0[4], a1[4]);
-        pair(_mm256_add_epi32(y1, zm), a0[5], a1[5]);
-        pair(_mm256_add_epi32(y0, z2), a0[6], a1[6]);
-        pair(_mm256_add_epi32(y1, z2), a0[7], a1[7]);
-        const V dy00 = lerp(sub(c010, a0[0]), sub(c110, a1[0]), fx);
-        const V dy10 = lerp(sub(a0[1], c000), sub(a1[1], c100), fx);
-        const V dy01 = lerp(sub(c011, a0[2]), sub(c111, a1[2]), fx);
-        const V dy11 = lerp(sub(a0[3], c001), sub(a1[3], c101), fx);
-        const V gy = lerp(lerp(dy00, dy10, fy), lerp(dy01, dy11, fy), fz);
-        const V dz00 = lerp(sub(c001, a0[4]), sub(c101, a1[4]), fx);
-        const V dz10 = lerp(sub(c011, a0[5]), sub(c111, a1[5]), fx);
-        const V dz01 = lerp(sub(a0[6], c000), sub(a1[6], c100), fx);
-        const V dz11 = lerp(sub(a0[7], c010), sub(a1[7], c110), fx);
-        const V gz = lerp(lerp(dz00, dz10, fy), lerp(dz01, dz11, fy), fz);
+        V gx, gy, gz;
+        if (useRecords) {
+          // The corners' voxel central differences, interpolated as below.
+          const auto d = [&](int row, int ch) __attribute__((always_inline)) {
+            return ch == 0 ? hi16(R[row][0]) : ch == 1 ? lo16(R[row][1]) : hi16(R[row][1]);
+          };
+          const auto d1 = [&](int row, int ch) __attribute__((always_inline)) {
+            return ch == 0 ? hi16(R[row][2]) : ch == 1 ? lo16(R[row][3]) : hi16(R[row][3]);
+          };
+          const auto axis = [&](int ch) __attribute__((always_inline)) {
+            const V e00 = lerp(d(0, ch), d1(0, ch), fx), e10 = lerp(d(1, ch), d1(1, ch), fx);
+            const V e01 = lerp(d(2, ch), d1(2, ch), fx), e11 = lerp(d(3, ch), d1(3, ch), fx);
+            return lerp(lerp(e00, e10, fy), lerp(e01, e11, fy), fz);
+          };
+          gx = axis(0);
+          gy = axis(1);
+          gz = axis(2);
+        } else {
+          // detail::gradient(): the 24 further voxels.
+          const I xm = offX(clampI(_mm256_sub_epi32(ix, one), n1, nx));
+          const I x2 = offX(clampI(_mm256_add_epi32(ix, two), n1, nx));
+          const I ym = offY(clampI(_mm256_sub_epi32(iy, one), n1, ny));
+          const I y2 = offY(clampI(_mm256_add_epi32(iy, two), n1, ny));
+          const I zm = offZ(clampI(_mm256_sub_epi32(iz, one), n1, nz));
+          const I z2 = offZ(clampI(_mm256_add_epi32(iz, two), n1, nz));
+          const V dx00 = lerp(sub(c100, at(xm, y0z0)), sub(at(x2, y0z0), c000), fx);
+          const V dx10 = lerp(sub(c110, at(xm, y1z0)), sub(at(x2, y1z0), c010), fx);
+          const V dx01 = lerp(sub(c101, at(xm, y0z1)), sub(at(x2, y0z1), c001), fx);
+          const V dx11 = lerp(sub(c111, at(xm, y1z1)), sub(at(x2, y1z1), c011), fx);
+          gx = lerp(lerp(dx00, dx10, fy), lerp(dx01, dx11, fy), fz);
+          // Rows one voxel off in y or z: (i, i + 1) pairs.
+          V a0[8], a1[8];
+          pair(_mm256_add_epi32(ym, z0), a0[0], a1[0]);
+          pair(_mm256_add_epi32(y2, z0), a0[1], a1[1]);
+          pair(_mm256_add_epi32(ym, z1), a0[2], a1[2]);
+          pair(_mm256_add_epi32(y2, z1), a0[3], a1[3]);
+          pair(_mm256_add_epi32(y0, zm), a0[4], a1[4]);
+          pair(_mm256_add_epi32(y1, zm), a0[5], a1[5]);
+          pair(_mm256_add_epi32(y0, z2), a0[6], a1[6]);
+          pair(_mm256_add_epi32(y1, z2), a0[7], a1[7]);
+          const V dy00 = lerp(sub(c010, a0[0]), sub(c110, a1[0]), fx);
+          const V dy10 = lerp(sub(a0[1], c000), sub(a1[1], c100), fx);
+          const V dy01 = lerp(sub(c011, a0[2]), sub(c111, a1[2]), fx);
+          const V dy11 = lerp(sub(a0[3], c001), sub(a1[3], c101), fx);
+          gy = lerp(lerp(dy00, dy10, fy), lerp(dy01, dy11, fy), fz);
+          const V dz00 = lerp(sub(c001, a0[4]), sub(c101, a1[4]), fx);
+          const V dz10 = lerp(sub(c011, a0[5]), sub(c111, a1[5]), fx);
+          const V dz01 = lerp(sub(a0[6], c000), sub(a1[6], c100), fx);
+          const V dz11 = lerp(sub(a0[7], c010), sub(a1[7], c110), fx);
+          gz = lerp(lerp(dz00, dz10, fy), lerp(dz01, dz11, fy), fz);
+        }
         // 0.5 * gradient * slope, then gradientToWorld (glm mat3 * vec3).
         const V half = set1(0.5f);
         const V hx = mul(mul(half, gx), slope), hy = mul(mul(half, gy), slope), hz = mul(mul(half, gz), slope);
@@ -622,6 +751,13 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
   const I bx = _mm256_set1_epi32(brick.x), by = _mm256_set1_epi32(brick.y), bz = _mm256_set1_epi32(brick.z);
   const __m256d step = _mm256_set1_pd(rays.stepMm);
   const V et = set1(rays.earlyTermination);
+  const I ahead = _mm256_set1_epi32(kPrefetchSteps);
+  const auto stepsAhead = [&](I k) __attribute__((always_inline)) {
+    const I kn = _mm256_add_epi32(k, ahead);
+    const __m256d lo = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(kn)), step);
+    const __m256d hi = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(kn, 1)), step);
+    return _mm256_set_m128(_mm256_cvtpd_ps(hi), _mm256_cvtpd_ps(lo));
+  };
 
   while (active) {
     ++counters.steps;
@@ -647,6 +783,11 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
       release(l);
       hooks.leave(hooks.ctx, L.seg[l]);
     }
+    // Software prefetch of the voxels of every lane's sample kPrefetchSteps ahead: the brick's
+    // rows are in L2 at best, and a step's loads depend on a long chain of arithmetic.
+    K.prefetch(add(_mm256_load_ps(L.ox), mul(_mm256_load_ps(L.dx), stepsAhead(k))),
+               add(_mm256_load_ps(L.oy), mul(_mm256_load_ps(L.dy), stepsAhead(k))),
+               add(_mm256_load_ps(L.oz), mul(_mm256_load_ps(L.dz), stepsAhead(k))));
     const int work = K.leafVisible(q, inBrick);
     counters.leafSkipped += unsigned(std::popcount(unsigned(inBrick & ~work)));
     int term = 0;
@@ -693,6 +834,7 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
       fill(std::countr_zero(unsigned(d)));
     }
   }
+  counters.recordSamples += K.recordSamples;
 }
 
 // One object's step of the multi kernel: positions from the lanes' rays for this object, leaf
@@ -812,6 +954,10 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
       fill(l);
     }
   }
+  for (int j = 0; j < objectCount; ++j)
+    visitVoxelType(objects[j]->type, [&](auto tag) {
+      counters[j].recordSamples += static_cast<const ObjectKernel<decltype(tag)>*>(kernel[j])->recordSamples;
+    });
 }
 
 void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,

@@ -19,6 +19,7 @@
 #include <glm/glm.hpp>
 
 #include "vobj/render/bricked_volume.h"
+#include "vobj/render/gradient_records.h"
 #include "vobj/render/kernels.h"
 #include "vobj/render/visibility.h"
 
@@ -43,6 +44,9 @@ struct PacketObject {
   bool skip = true;
   int brickShift = 0;
   float slope = 1.0f, icpt = 0.0f;
+  // GradientRecords::data() (null: every cell gathers its 32 voxels); v unsigned for UInt16.
+  const std::int16_t* records = nullptr;
+  bool recordsUnsigned = false;
   // PreparedObject::regions: the baked table and the material of each.
   struct Region {
     const glm::vec4* table = nullptr;
@@ -76,6 +80,7 @@ struct PacketRays {
 struct PacketCounters {
   std::uint64_t samples = 0, shaded = 0, leafSkipped = 0, earlyTerminations = 0;
   std::uint64_t steps = 0;  // 8-lane iterations
+  std::uint64_t recordSamples = 0;  // samples reconstructed from GradientRecords
 };
 
 // Callbacks into the renderer: a segment left the brick (queue it at its next visible brick);
@@ -93,8 +98,9 @@ bool packetKernelAvailable();
 // Fills `out` for object `o` over `bricked` storage when the kernel handles it: integer
 // shininess in [0, 1024] in every region, at most 8 lights, 32-bit offsets (voxels and labels),
 // sample indices that fit in 31 bits. False: use the scalar path.
-bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
-                  bool skipEmpty, const FrameLights& lights, PacketObject& out);
+// `records` (may be null) are the source's GradientRecords, used where available.
+bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const GradientRecords* records,
+                  const ObjectVisibility& vis, bool skipEmpty, const FrameLights& lights, PacketObject& out);
 
 // Multi-object segments sharing one list of active objects (scene order): lanes are segments;
 // at every sample each active object is sampled and composited in order, then the ray's

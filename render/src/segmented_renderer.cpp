@@ -89,7 +89,7 @@ struct TileStats {
   std::uint64_t monoSegments = 0, multiSegments = 0, monoLength = 0, multiLength = 0;
   std::uint64_t bricksSkipped = 0, nodesSkipped = 0, leafSkipped = 0;
   std::uint64_t waves = 0, shaded = 0;
-  std::uint64_t cellSkipped = 0, cellsClassified = 0, cornersComputed = 0, packetBricks = 0, packetSteps = 0, packetMultiGroups = 0;
+  std::uint64_t cellSkipped = 0, cellsClassified = 0, cornersComputed = 0, packetBricks = 0, packetSteps = 0, packetMultiGroups = 0, recordSamples = 0;
   double segmentationMs = 0, monoMs = 0, multiMs = 0, compositingMs = 0;
   std::vector<std::uint64_t> perObject;
   std::vector<SampleRecord> records;
@@ -290,6 +290,7 @@ struct Tile {
     st.earlyTerminations += c.earlyTerminations;
     ++st.packetBricks;
     st.packetSteps += c.steps;
+    st.recordSamples += c.recordSamples;
     return true;
   }
 
@@ -404,6 +405,7 @@ struct Tile {
         st.shaded += counters[j].shaded;
         st.leafSkipped += counters[j].leafSkipped;
         st.earlyTerminations += counters[j].earlyTerminations;
+        st.recordSamples += counters[j].recordSamples;
       }
       ++st.packetMultiGroups;
     }
@@ -497,8 +499,10 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
     FrameObject& fo = f.objects.back();
     if (options_.simd && options_.layout == SegmentedOptions::Layout::Bricked &&
         options_.traversal == SegmentedOptions::Traversal::BrickWise && detail::packetKernelAvailable())
-      fo.packet = detail::packetObject(fo.prep, BrickedVolume::of(src, options_.brickSize), *fo.vis,
-                                       options_.skipEmpty, f.lights, fo.packetObject);
+      fo.packet = detail::packetObject(
+          fo.prep, BrickedVolume::of(src, options_.brickSize),
+          options_.gradientRecords ? &GradientRecords::of(src, options_.brickSize) : nullptr, *fo.vis,
+          options_.skipEmpty, f.lights, fo.packetObject);
   }
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
   const double prepareMs = msSince(t0);
@@ -633,6 +637,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
       sum.packetBricks += st.packetBricks;
       sum.packetSteps += st.packetSteps;
       sum.packetMultiGroups += st.packetMultiGroups;
+      sum.recordSamples += st.recordSamples;
       sum.waves = std::max(sum.waves, st.waves);
       sum.segmentationMs += st.segmentationMs;
       sum.monoMs += st.monoMs;
@@ -663,6 +668,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
                        {"packet_brick_passes", double(sum.packetBricks)},
                        {"packet_steps", double(sum.packetSteps)},
                        {"packet_multi_groups", double(sum.packetMultiGroups)},
+                       {"packet_record_samples", double(sum.recordSamples)},
                        {"contributing_samples", double(sum.shaded)},
                        {"visibility_builds", double(cache_.buildCount() - buildsBefore)},
                        {"waves", double(sum.waves)},

@@ -6,6 +6,7 @@
 #include "vobj/core/error.h"
 #include "vobj/render/brick_octree.h"
 #include "vobj/render/bricked_volume.h"
+#include "vobj/render/gradient_records.h"
 #include "vobj/render/kernels.h"
 #include "vobj/render/synthetic.h"
 
@@ -74,6 +75,67 @@ TEST(Bricked, ThirtyTwoBitOffsetsAndPadding) {
     for (int k = 0; k < 5; ++k) EXPECT_EQ(std::size_t(b.offZ32()[k]), b.offZ()[k]);
     EXPECT_GE(b.byteSize(), std::size_t(b.brickCount()) * 512u * voxelSize(t) + 8u);
   }
+}
+
+// Gradient records of a ramp v = 100 + 3i + 5j + 7k: the value and its voxel central differences,
+// 2 * (3, 5, 7) inside, one-sided (3, 5, 7) on the faces (the clamped neighbour is the voxel
+// itself), 0 along an axis one voxel thick; stored at the voxel's bricked address.
+TEST(Bricked, GradientRecordsHoldValuesAndCentralDifferences) {
+  for (const glm::ivec3 dims : {glm::ivec3(37, 19, 5), glm::ivec3(1, 9, 7), glm::ivec3(16, 17, 33)})
+    for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16})
+      for (const int brick : {8, 32}) {
+        SCOPED_TRACE(testing::Message() << dims.x << "x" << dims.y << "x" << dims.z << " " << toString(t) << " brick " << brick);
+        Volume v(dims, t, dmat4(1.0));
+        for (int k = 0; k < dims.z; ++k)
+          for (int j = 0; j < dims.y; ++j)
+            for (int i = 0; i < dims.x; ++i) v.setStoredValue(v.index(i, j, k), (t == VoxelType::UInt8 ? 0 : 100) + i + 2 * j + 3 * k);
+        const BrickedVolume b(v, brick);
+        const GradientRecords r(v, b);
+        ASSERT_TRUE(r.available()) << r.reason();
+        EXPECT_EQ(r.unsignedValue(), t == VoxelType::UInt16);
+        EXPECT_GE(r.byteSize(), std::size_t(b.brickCount()) * std::size_t(brick * brick * brick) * 8u + 16u);
+        const auto diff = [](int i, int n, int slope) { return n == 1 ? 0 : (i == 0 || i == n - 1) ? slope : 2 * slope; };
+        for (int k = 0; k < dims.z; ++k)
+          for (int j = 0; j < dims.y; ++j)
+            for (int i = 0; i < dims.x; ++i) {
+              const std::int16_t* rec = r.data() + 4 * b.address(i, j, k);
+              ASSERT_EQ(rec[0], std::int16_t(v.storedValue(v.index(i, j, k)))) << i << " " << j << " " << k;
+              ASSERT_EQ(rec[1], diff(i, dims.x, 1)) << i << " " << j << " " << k;
+              ASSERT_EQ(rec[2], diff(j, dims.y, 2)) << i << " " << j << " " << k;
+              ASSERT_EQ(rec[3], diff(k, dims.z, 3)) << i << " " << j << " " << k;
+            }
+      }
+}
+
+// Unsigned 16-bit values above 32767 keep their 16 bits (read back unsigned); float voxels and
+// central differences beyond 16 bits make the records unavailable (the kernel then gathers).
+TEST(Bricked, GradientRecordsOnlyWhereExact) {
+  Volume high({6, 5, 4}, VoxelType::UInt16, dmat4(1.0));
+  for (std::int64_t n = 0; n < high.voxelCount(); ++n) high.setStoredValue(std::size_t(n), 60000.0 + double(n));
+  const GradientRecords hr(high, BrickedVolume(high, 8));
+  ASSERT_TRUE(hr.available());
+  EXPECT_TRUE(hr.unsignedValue());
+  const BrickedVolume hb(high, 8);
+  EXPECT_EQ(std::uint16_t(hr.data()[4 * hb.address(5, 4, 3)]), std::uint16_t(high.storedValue(high.index(5, 4, 3))));
+
+  const Volume f = noiseVolume({8, 8, 8}, VoxelType::Float32);
+  const GradientRecords fr(f, BrickedVolume(f, 8));
+  EXPECT_FALSE(fr.available());
+  EXPECT_EQ(fr.data(), nullptr);
+  EXPECT_FALSE(fr.reason().empty());
+
+  Volume steep({8, 8, 8}, VoxelType::Int16, dmat4(1.0));
+  for (int k = 0; k < 8; ++k)
+    for (int j = 0; j < 8; ++j)
+      for (int i = 0; i < 8; ++i) steep.setStoredValue(steep.index(i, j, k), i < 4 ? -20000.0 : 20000.0);
+  const GradientRecords sr(steep, BrickedVolume(steep, 8));
+  EXPECT_FALSE(sr.available()) << "a difference of 40000 does not fit 16 bits";
+  EXPECT_FALSE(sr.reason().empty());
+
+  auto src = synth::makeSource("n", noiseVolume({20, 20, 20}, VoxelType::Int16));
+  const std::uint64_t before = src->derivedBuildCount();
+  EXPECT_EQ(&GradientRecords::of(*src, 8), &GradientRecords::of(*src, 8));
+  EXPECT_EQ(src->derivedBuildCount(), before + 2);  // the bricked volume and the records, once
 }
 
 TEST(Bricked, RejectsBadBrickSizes) {

@@ -143,16 +143,26 @@ struct PacketAndScalar {
   Image packet, scalar;
   RenderStats sp, ss;
 };
+// The packet render reads gradient records where the source has them; a third render without
+// them must give the same bits and counts.
 PacketAndScalar renderBoth(const Scene& s, int brick = 8, int leaf = 2) {
   SegmentedOptions o;
   o.brickSize = brick;
   o.leafSize = leaf;
   SegmentedRenderer packet(o);
+  o.gradientRecords = false;
+  SegmentedRenderer gathering(o);
   o.simd = false;
   SegmentedRenderer scalar(o);
   PacketAndScalar r;
   r.packet = packet.render(s, &r.sp);
   r.scalar = scalar.render(s, &r.ss);
+  RenderStats sg;
+  const Image g = gathering.render(s, &sg);
+  EXPECT_EQ(maxDiff(r.packet, g), 0.0f) << "gradient records changed the image";
+  EXPECT_EQ(r.sp.samples, sg.samples);
+  EXPECT_EQ(counterOf(sg, "packet_record_samples"), 0.0);
+  EXPECT_EQ(counterOf(r.ss, "packet_record_samples"), 0.0);
   return r;
 }
 
@@ -186,6 +196,10 @@ TEST(Segmented, PacketKernelGivesTheScalarKernelsImage) {
         const auto [a, b, sp, ss] = renderBoth(s);
         EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0) << "the packet kernel did not run";
         EXPECT_EQ(counterOf(ss, "packet_brick_passes"), 0.0);
+        if (t == VoxelType::Float32)
+          EXPECT_EQ(counterOf(sp, "packet_record_samples"), 0.0) << "float sources have no records";
+        else
+          EXPECT_GT(counterOf(sp, "packet_record_samples"), 0.5 * double(sp.monoSamples)) << "records unused";
         EXPECT_GT(maxAlpha(a), 0.05f);
         EXPECT_LE(maxDiff(a, b), 1e-6f) << "early termination " << et << " shading " << shading;
         EXPECT_EQ(sp.samples, ss.samples);
@@ -278,6 +292,47 @@ TEST(Segmented, PacketKernelOnOddGrids) {
       EXPECT_GT(maxAlpha(a), 0.05f) << "rescaled";
       EXPECT_LE(maxDiff(a, b), 1e-6f) << "rescaled";
     }
+}
+
+// Gradient records for unsigned 16-bit values above 32767 (read back unsigned) and in multi
+// segments; a source whose central differences exceed 16 bits has none, and the kernel gathers.
+TEST(Segmented, PacketKernelWithAndWithoutGradientRecords) {
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
+  Scene s = synth::singleObjectScene(VoxelType::UInt16, 36, 40, 40);
+  Volume high = s.sources[0]->volume();
+  for (std::int64_t n = 0; n < high.voxelCount(); ++n)
+    high.setStoredValue(std::size_t(n), high.storedValue(std::size_t(n)) * 20.0 + 40000.0);
+  high.rescaleSlope = 0.05;
+  high.rescaleIntercept = -2000.0;  // the physical values of the original volume again
+  s.sources[0] = synth::makeSource("high", std::move(high));
+  s.objects[0].source = s.sources[0];
+  s.objects[0].worldFromObject = rotation({1, 0.5, 0.2}, 31.0);
+  s.lights.push_back(directionalLight(dvec3(0.2, -1.0, -0.6)));
+  {
+    const auto [a, b, sp, ss] = renderBoth(s);
+    EXPECT_GT(maxAlpha(a), 0.05f);
+    EXPECT_LE(maxDiff(a, b), 1e-6f) << "values above 32767";
+    EXPECT_GT(counterOf(sp, "packet_record_samples"), 0.5 * double(sp.monoSamples));
+  }
+  Scene pair = synth::overlappingPair(0.6, VoxelType::Int16, 36, 48, 40);
+  {
+    const auto [a, b, sp, ss] = renderBoth(pair);
+    EXPECT_GT(sp.multiSamples, 0u);
+    EXPECT_GT(counterOf(sp, "packet_record_samples"), double(sp.monoSamples)) << "multi segments read no records";
+    EXPECT_LE(maxDiff(a, b), 1e-6f) << "pair";
+  }
+  // Steps of +-20000 between neighbours: central differences of 40000, no records.
+  Volume steep = pair.sources[0]->volume();
+  for (std::int64_t n = 0; n < steep.voxelCount(); ++n)
+    steep.setStoredValue(std::size_t(n), (n / 3) % 2 ? 20000.0 : -20000.0);
+  pair.sources[0] = synth::makeSource("steep", std::move(steep));
+  for (auto& o : pair.objects) o.source = pair.sources[0];
+  for (auto& o : pair.objects) o.transfer = synth::rampTransfer(-1000.0f, 1000.0f, glm::vec3(0.8f), 0.3f);
+  const auto [a, b, sp, ss] = renderBoth(pair);
+  EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0);
+  EXPECT_EQ(counterOf(sp, "packet_record_samples"), 0.0);
+  EXPECT_GT(maxAlpha(a), 0.05f);
+  EXPECT_LE(maxDiff(a, b), 1e-6f) << "steep";
 }
 
 // Objects the packet kernel does not take (a non-integer shininess) run the scalar kernel, with

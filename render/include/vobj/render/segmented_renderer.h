@@ -49,6 +49,10 @@ struct SegmentedOptions {
   // Brick-wise mono segments of qualifying objects run the 8-lane AVX2 packet kernel when the CPU
   // has AVX2 (render/src/mono_packet.h; environment VOBJ_SIMD=0 turns it off). Same image.
   bool simd = true;
+  // The packet kernel reads interior cells' values and gradients from per-voxel gradient records
+  // (render/gradient_records.h: 8 bytes per voxel, built once per source) where the source has
+  // them (8/16-bit voxels whose central differences fit 16 bits). Same image.
+  bool gradientRecords = true;
 };
 
 // One sampleObject() call, recorded when a recorder is set (tests).
@@ -71,7 +75,8 @@ class SegmentedRenderer : public Renderer {
   // bricks_skipped (bricks a mono segment jumped over), nodes_skipped (invisible octree nodes
   // jumped over by the segmentation), leaf_samples_skipped (grid samples inside a segment whose
   // leaf is invisible), contributing_samples (non-zero alpha: classified and
-  // shaded), visibility_builds, waves, tiles, threads; phaseMs prepare, march (wall time),
+  // shaded), packet_brick_passes, packet_steps, packet_multi_groups, packet_record_samples
+  // (packet-kernel samples read from GradientRecords), visibility_builds, waves, tiles, threads; phaseMs prepare, march (wall time),
   // segmentation, mono, multi, compositing (CPU time of the worker threads summed over tiles,
   // divided by the thread count, so time lost to other processes on a shared machine is not
   // counted).
