@@ -498,11 +498,13 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
     f.objects.push_back(std::move(o));
     FrameObject& fo = f.objects.back();
     if (options_.simd && options_.layout == SegmentedOptions::Layout::Bricked &&
-        options_.traversal == SegmentedOptions::Traversal::BrickWise && detail::packetKernelAvailable())
-      fo.packet = detail::packetObject(
-          fo.prep, BrickedVolume::of(src, options_.brickSize),
-          options_.gradientRecords ? &GradientRecords::of(src, options_.brickSize) : nullptr, *fo.vis,
-          options_.skipEmpty, f.lights, fo.packetObject);
+        options_.traversal == SegmentedOptions::Traversal::BrickWise && detail::packetKernelAvailable()) {
+      const BrickedVolume& bv = BrickedVolume::of(src, options_.brickSize);
+      const std::size_t recordBytes = std::size_t(bv.brickCount()) << (3 * bv.brickShift() + 3);
+      const bool records = options_.gradientRecords && recordBytes <= options_.gradientRecordsMaxBytes;
+      fo.packet = detail::packetObject(fo.prep, bv, records ? &GradientRecords::of(src, options_.brickSize) : nullptr,
+                                       *fo.vis, options_.skipEmpty, f.lights, fo.packetObject);
+    }
   }
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
   const double prepareMs = msSince(t0);

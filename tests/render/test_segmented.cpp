@@ -331,6 +331,16 @@ TEST(Segmented, PacketKernelWithAndWithoutGradientRecords) {
   const auto [a, b, sp, ss] = renderBoth(pair);
   EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0);
   EXPECT_EQ(counterOf(sp, "packet_record_samples"), 0.0);
+  // A records budget below the source's records: none built, none read.
+  {
+    SegmentedOptions o;
+    o.gradientRecordsMaxBytes = 1024;
+    SegmentedRenderer capped(o);
+    RenderStats st;
+    capped.render(s, &st);
+    EXPECT_GT(counterOf(st, "packet_brick_passes"), 0.0);
+    EXPECT_EQ(counterOf(st, "packet_record_samples"), 0.0);
+  }
   EXPECT_GT(maxAlpha(a), 0.05f);
   EXPECT_LE(maxDiff(a, b), 1e-6f) << "steep";
 }
