@@ -116,6 +116,13 @@ constexpr int kPrefetchSteps = 6;
   return sel(_mm256_cmp_ps(t, x, _CMP_GT_OQ), sub(t, set1(1.0f)), t);
 }
 
+// samplePosition()'s t = float(double(k) * step) for 8 sample indices.
+[[gnu::always_inline]] inline V sampleT(I k, __m256d step) {
+  const __m256d lo = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(k)), step);
+  const __m256d hi = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(k, 1)), step);
+  return _mm256_set_m128(_mm256_cvtpd_ps(hi), _mm256_cvtpd_ps(lo));
+}
+
 // Gathers as eight scalar loads: on the AMD cores this was measured on, vpgatherdd ymm costs
 // about 4.3 ns per instruction against about 2 ns for eight loads and inserts (docs/performance.md).
 template <class E, int Scale>
@@ -752,19 +759,12 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
   const __m256d step = _mm256_set1_pd(rays.stepMm);
   const V et = set1(rays.earlyTermination);
   const I ahead = _mm256_set1_epi32(kPrefetchSteps);
-  const auto stepsAhead = [&](I k) __attribute__((always_inline)) {
-    const I kn = _mm256_add_epi32(k, ahead);
-    const __m256d lo = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(kn)), step);
-    const __m256d hi = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(kn, 1)), step);
-    return _mm256_set_m128(_mm256_cvtpd_ps(hi), _mm256_cvtpd_ps(lo));
-  };
+  const auto stepsAhead = [&](I k) __attribute__((always_inline)) { return sampleT(_mm256_add_epi32(k, ahead), step); };
 
   while (active) {
     ++counters.steps;
     const I k = _mm256_load_si256(reinterpret_cast<const I*>(L.k));
-    const __m256d klo = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(k)), step);
-    const __m256d khi = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(k, 1)), step);
-    const V t = _mm256_set_m128(_mm256_cvtpd_ps(khi), _mm256_cvtpd_ps(klo));
+    const V t = sampleT(k, step);
     // samplePosition(): origin + direction * t.
     const V px = add(_mm256_load_ps(L.ox), mul(_mm256_load_ps(L.dx), t));
     const V py = add(_mm256_load_ps(L.oy), mul(_mm256_load_ps(L.dy), t));
@@ -913,9 +913,7 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
   const V et = set1(rays.earlyTermination);
   while (active) {
     const I k = _mm256_load_si256(reinterpret_cast<const I*>(L.k));
-    const __m256d klo = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(k)), step);
-    const __m256d khi = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(k, 1)), step);
-    const V t = _mm256_set_m128(_mm256_cvtpd_ps(khi), _mm256_cvtpd_ps(klo));
+    const V t = sampleT(k, step);
     const V tvx = _mm256_load_ps(L.tx), tvy = _mm256_load_ps(L.ty), tvz = _mm256_load_ps(L.tz);
     int any = 0;
     for (int j = 0; j < objectCount; ++j) {
