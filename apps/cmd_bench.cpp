@@ -200,7 +200,7 @@ int runOverlap(const Opts& o) {
   out["segmented_tile_size"] = so.tileSize;
   out["segmented_brick_size"] = so.brickSize;
   SegmentedRenderer seg(so);
-  const std::string kernel = so.simd && SegmentedRenderer::packetKernelAvailable() ? "avx2-packet" : "scalar";
+  const std::string kernel = so.simd ? SegmentedRenderer::packetKernelName() : "scalar";
   out["segmented_kernel"] = kernel;
   std::printf("segmented renderer's kernels (mono and multi segments): %s, bricks of %d^3\n", kernel.c_str(), so.brickSize);
   std::printf("%8s %12s %10s %10s %8s %10s %10s %8s %10s %10s\n", "overlap", "multi/total", "ref ms",
@@ -516,7 +516,7 @@ vobj::cli::Registrar reg{
       CLI::App* overlap = sub.add_subcommand("overlap", "segmented vs reference at 0-100% overlap");
       CLI::App* layout = sub.add_subcommand("layout", "linear per-ray vs bricked brick-wise");
       common(overlap);
-      overlap->add_flag("--scalar", o->scalar, "segmented renderer without the AVX2 packet kernel");
+      overlap->add_flag("--scalar", o->scalar, "segmented renderer without the packet kernels (AVX2/AVX-512)");
       overlap->add_option("--brick", o->brick, "segmented renderer's brick size (default: the renderer's)");
       common(layout);
       layout->add_option("--bricks", o->brickSizes, "brick sizes");

@@ -21,10 +21,13 @@ vobj::cli::Registrar reg{"about", "Print version, build options and thread count
                              std::printf("io: yes\n");
 #endif
 #ifdef VOBJ_HAVE_RENDER
-                             std::printf("render: yes; segmented renderer kernels: %s\n",
-                                         vobj::render::SegmentedRenderer::packetKernelAvailable()
-                                             ? "AVX2 packets (VOBJ_SIMD=0 for scalar)"
-                                             : "scalar");
+                             {
+                               const int lanes = vobj::render::SegmentedRenderer::packetLanesAvailable();
+                               std::printf("render: yes; segmented renderer kernels: %s\n",
+                                           lanes == 16 ? "AVX-512 packets, 16 lanes (VOBJ_SIMD=avx2 for AVX2, 0 for scalar)"
+                                           : lanes == 8 ? "AVX2 packets, 8 lanes (VOBJ_SIMD=0 for scalar)"
+                                                        : "scalar");
+                             }
 #endif
                              return 0;
                            };

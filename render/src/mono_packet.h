@@ -2,7 +2,8 @@
 // Packet kernels of the segmented renderer (internal header): the brick-wise mono renderer
 // (monoPacketBrick) and the multi-object renderer (multiPacket).
 //
-// The segments queued at one brick are marched eight at a time, one segment per SIMD lane (AVX2):
+// The segments queued at one brick are marched 8 (AVX2) or 16 (AVX-512) at a time, one segment
+// per SIMD lane:
 // every lane computes its sample position, cell, leaf visibility, the 8 + 32 voxel gather of the
 // trilinear value and gradient, the transfer table lookup, Blinn-Phong shading and Eq. 1
 // compositing with the very operations of kernels.h's scalar sampleObject() / classifyShade() /
@@ -10,8 +11,9 @@
 // produces the scalar code's bits. A lane whose segment leaves the brick, ends or terminates is
 // refilled with the next queued segment, so lanes stay busy while the brick is in cache.
 //
-// Used when the CPU has AVX2 (checked once at run time) and the object qualifies
-// (packetObject()); everything else runs the scalar path.
+// Used when the CPU has AVX2 or AVX-512 F/BW/DQ/VL (checked once at run time) and the object
+// qualifies (packetObject()); everything else runs the scalar path. The kernels are written once
+// (packet_kernel.inc) and compiled per instruction set (packet_avx2.cpp, packet_avx512.cpp).
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -32,6 +34,7 @@ struct MonoSeg {
 
 // What the kernel reads of one object (built by packetObject()).
 struct PacketObject {
+  int lanes = 8;  // 8: the AVX2 kernels, 16: the AVX-512 ones
   VoxelType type = VoxelType::Int16;
   const void* voxels = nullptr;
   // BrickedVolume::address() as arithmetic: off_a(i) = (i >> brickShift) * brickStride[a] +
@@ -79,7 +82,7 @@ struct PacketRays {
 
 struct PacketCounters {
   std::uint64_t samples = 0, shaded = 0, leafSkipped = 0, earlyTerminations = 0;
-  std::uint64_t steps = 0;  // 8-lane iterations
+  std::uint64_t steps = 0;  // iterations of all lanes
   std::uint64_t recordSamples = 0;  // samples reconstructed from GradientRecords
 };
 
@@ -92,15 +95,22 @@ struct PacketHooks {
   void (*recordObject)(void* ctx, std::uint32_t pixel, std::size_t object, std::int64_t k) = nullptr;
 };
 
-// True when this CPU can run the packet kernel (AVX2), and VOBJ_SIMD is not "0".
+// Lanes of the widest packet kernel this CPU runs: 16 (AVX-512 F, BW, DQ, VL), 8 (AVX2), 0
+// (none). Environment VOBJ_SIMD=0: 0; VOBJ_SIMD=avx2: at most 8.
+int packetLanesAvailable();
+// True when packetLanesAvailable() > 0.
 bool packetKernelAvailable();
+// The lanes to run for a request (0: the widest available; 8: AVX2 where available).
+int packetLanes(int requested);
 
 // Fills `out` for object `o` over `bricked` storage when the kernel handles it: integer
 // shininess in [0, 1024] in every region, at most 8 lights, 32-bit offsets (voxels and labels),
 // sample indices that fit in 31 bits. False: use the scalar path.
 // `records` (may be null) are the source's GradientRecords, used where available.
+// `lanes` (8 or 16) selects the kernels (packetLanes()).
 bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const GradientRecords* records,
-                  const ObjectVisibility& vis, bool skipEmpty, const FrameLights& lights, PacketObject& out);
+                  const ObjectVisibility& vis, bool skipEmpty, const FrameLights& lights, int lanes,
+                  PacketObject& out);
 
 // Multi-object segments sharing one list of active objects (scene order): lanes are segments;
 // at every sample each active object is sampled and composited in order, then the ray's
@@ -119,5 +129,23 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
 void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
                      const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
                      const PacketHooks& hooks);
+
+// The kernels of each instruction set (the dispatchers above call them by PacketObject::lanes).
+namespace avx2 {
+void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
+                     const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
+                     const PacketHooks& hooks);
+void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
+                 const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
+                 const PacketHooks& hooks);
+}  // namespace avx2
+namespace avx512 {
+void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
+                     const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
+                     const PacketHooks& hooks);
+void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
+                 const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
+                 const PacketHooks& hooks);
+}  // namespace avx512
 
 }  // namespace vobj::render::detail

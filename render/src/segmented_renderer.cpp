@@ -454,6 +454,13 @@ struct Tile {
 
 SegmentedRenderer::SegmentedRenderer(SegmentedOptions options) : options_(options) {}
 
+int SegmentedRenderer::packetLanesAvailable() { return detail::packetLanesAvailable(); }
+
+std::string SegmentedRenderer::packetKernelName() {
+  const int lanes = detail::packetLanesAvailable();
+  return lanes == 16 ? "avx512-packet" : lanes == 8 ? "avx2-packet" : "scalar";
+}
+
 bool SegmentedRenderer::packetKernelAvailable() {
   return detail::packetKernelAvailable();
 }
@@ -503,10 +510,14 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
       const std::size_t recordBytes = std::size_t(bv.brickCount()) << (3 * bv.brickShift() + 3);
       const bool records = options_.gradientRecords && recordBytes <= options_.gradientRecordsMaxBytes;
       fo.packet = detail::packetObject(fo.prep, bv, records ? &GradientRecords::of(src, options_.brickSize) : nullptr,
-                                       *fo.vis, options_.skipEmpty, f.lights, fo.packetObject);
+                                       *fo.vis, options_.skipEmpty, f.lights, detail::packetLanes(options_.simdLanes),
+                                       fo.packetObject);
     }
   }
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
+  int packetLanes = 0;  // lanes of the packet kernels this frame runs (0: scalar only)
+  for (const FrameObject& fo : f.objects)
+    if (fo.packet) packetLanes = std::max(packetLanes, fo.packetObject.lanes);
   const double prepareMs = msSince(t0);
 
   Image img(rs.width, rs.height);
@@ -671,6 +682,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
                        {"packet_steps", double(sum.packetSteps)},
                        {"packet_multi_groups", double(sum.packetMultiGroups)},
                        {"packet_record_samples", double(sum.recordSamples)},
+                       {"packet_lanes", double(packetLanes)},
                        {"contributing_samples", double(sum.shaded)},
                        {"visibility_builds", double(cache_.buildCount() - buildsBefore)},
                        {"waves", double(sum.waves)},

@@ -97,13 +97,15 @@ void expectMatchesReference(const Scene& scene, const std::string& what) {
   ReferenceRenderer ref;
   EXPECT_LE(maxDiff(ref.render(scene), expected), 1e-6f) << "brute force differs from ReferenceRenderer";
 #endif
-  // Brick-wise mono segments have three sample kernels: the AVX2 packet kernel (default where the
-  // CPU has it), the scalar one, and the scalar one over the per-brick corner cache.
+  // Brick-wise mono segments have three sample kernels: the packet kernel (AVX-512 or AVX2, the
+  // default where the CPU has it), the scalar one, and the scalar one over the per-brick corner cache.
   struct Variant {
     SegmentedOptions::Traversal traversal;
     bool simd, cache;
+    int lanes = 0;
   };
   const Variant variants[] = {{SegmentedOptions::Traversal::BrickWise, true, false},
+                              {SegmentedOptions::Traversal::BrickWise, true, false, 8},
                               {SegmentedOptions::Traversal::BrickWise, false, false},
                               {SegmentedOptions::Traversal::BrickWise, false, true},
                               {SegmentedOptions::Traversal::PerRay, false, false}};
@@ -116,11 +118,14 @@ void expectMatchesReference(const Scene& scene, const std::string& what) {
       o.traversal = v.traversal;
       o.simd = v.simd;
       o.brickCache = v.cache;
+      o.simdLanes = v.lanes;
+      if (v.lanes == 8 && SegmentedRenderer::packetLanesAvailable() != 16) continue;  // the first variant is AVX2
       SegmentedRenderer seg(o);
       RenderStats st;
       const Image got = seg.render(scene, &st);
       EXPECT_LE(maxDiff(got, expected), 1e-4f)
-          << "brick " << brick << " traversal " << int(v.traversal) << " simd " << v.simd << " cache " << v.cache;
+          << "brick " << brick << " traversal " << int(v.traversal) << " simd " << v.simd << " lanes " << v.lanes
+          << " cache " << v.cache;
     }
 }
 
@@ -163,6 +168,28 @@ PacketAndScalar renderBoth(const Scene& s, int brick = 8, int leaf = 2) {
   EXPECT_EQ(r.sp.samples, sg.samples);
   EXPECT_EQ(counterOf(sg, "packet_record_samples"), 0.0);
   EXPECT_EQ(counterOf(r.ss, "packet_record_samples"), 0.0);
+  EXPECT_EQ(counterOf(r.ss, "packet_lanes"), 0.0);
+  if (counterOf(r.sp, "packet_brick_passes") > 0.0) {
+    EXPECT_EQ(counterOf(r.sp, "packet_lanes"), double(SegmentedRenderer::packetLanesAvailable()));
+  }
+  // Where the CPU has AVX-512, the 16-lane kernels ran above; the 8-lane AVX2 ones must give the
+  // same bits and counts (the same operations in the same order, lane by lane).
+  if (SegmentedRenderer::packetLanesAvailable() == 16) {
+    SegmentedOptions o8;
+    o8.brickSize = brick;
+    o8.leafSize = leaf;
+    o8.simdLanes = 8;
+    SegmentedRenderer avx2(o8);
+    RenderStats s8;
+    const Image i8 = avx2.render(s, &s8);
+    EXPECT_EQ(maxDiff(r.packet, i8), 0.0f) << "AVX-512 and AVX2 kernels differ";
+    EXPECT_EQ(r.sp.samples, s8.samples);
+    EXPECT_EQ(r.sp.earlyTerminations, s8.earlyTerminations);
+    // (Record samples may differ: a packet reads records only when all its lanes' cells are inner.)
+    if (counterOf(s8, "packet_brick_passes") > 0.0) {
+      EXPECT_EQ(counterOf(s8, "packet_lanes"), 8.0);
+    }
+  }
   return r;
 }
 

@@ -46,9 +46,12 @@ struct SegmentedOptions {
   // invisibility cache finds transparent (render/src/brick_cache.h); false: every sample gathers
   // its voxels like the reference. Same image either way.
   bool brickCache = false;
-  // Brick-wise mono segments of qualifying objects run the 8-lane AVX2 packet kernel when the CPU
-  // has AVX2 (render/src/mono_packet.h; environment VOBJ_SIMD=0 turns it off). Same image.
+  // Brick-wise mono segments and multi segments of qualifying objects run the packet kernels
+  // when the CPU has AVX2 (8 lanes) or AVX-512 (16 lanes) (render/src/mono_packet.h; environment
+  // VOBJ_SIMD=0 turns them off, VOBJ_SIMD=avx2 limits them to AVX2). Same image.
   bool simd = true;
+  int simdLanes = 0;  // 0: the widest kernel this CPU runs; 8: the AVX2 one
+
   // The packet kernel reads interior cells' values and gradients from per-voxel gradient records
   // (render/gradient_records.h: 8 bytes per voxel, built once per source) where the source has
   // them (8/16-bit voxels whose central differences fit 16 bits). Same image. A source whose
@@ -78,7 +81,8 @@ class SegmentedRenderer : public Renderer {
   // jumped over by the segmentation), leaf_samples_skipped (grid samples inside a segment whose
   // leaf is invisible), contributing_samples (non-zero alpha: classified and
   // shaded), packet_brick_passes, packet_steps, packet_multi_groups, packet_record_samples
-  // (packet-kernel samples read from GradientRecords), visibility_builds, waves, tiles, threads; phaseMs prepare, march (wall time),
+  // (packet-kernel samples read from GradientRecords), packet_lanes (8 AVX2, 16 AVX-512, 0
+  // none), visibility_builds, waves, tiles, threads; phaseMs prepare, march (wall time),
   // segmentation, mono, multi, compositing (CPU time of the worker threads summed over tiles,
   // divided by the thread count, so time lost to other processes on a shared machine is not
   // counted).
@@ -86,6 +90,10 @@ class SegmentedRenderer : public Renderer {
 
   // Whether brick-wise mono segments can use the AVX2 packet kernel on this CPU (SegmentedOptions::simd).
   static bool packetKernelAvailable();
+  // Lanes of the widest packet kernel this CPU runs (16 AVX-512, 8 AVX2, 0 none) and its name
+  // ("avx512-packet", "avx2-packet", "scalar").
+  static int packetLanesAvailable();
+  static std::string packetKernelName();
 
   const SegmentedOptions& options() const { return options_; }
   void setOptions(const SegmentedOptions& o) { options_ = o; }

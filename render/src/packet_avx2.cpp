@@ -1,0 +1,188 @@
+// The packet kernels for AVX2: 8 lanes (packet_kernel.inc over the backend below). Only the
+// functions between the target pragmas use AVX2; everything included above them is compiled for
+// the baseline target, so no inline function of a shared header is ever emitted with AVX2
+// instructions. Compiled with -ffp-contract=off (render/CMakeLists.txt).
+#include <immintrin.h>
+
+#include <bit>
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
+#include <variant>
+
+#include "mono_packet.h"
+
+#if defined(__x86_64__)
+#pragma GCC push_options
+#pragma GCC target("avx2")
+
+namespace vobj::render::detail::avx2 {
+namespace {
+
+constexpr int N = 8;
+constexpr int kAll = 0xFF;
+using V = __m256;
+using I = __m256i;
+using VM = __m256;  // lane masks: all-ones or all-zero float lanes
+
+[[gnu::always_inline]] inline V add(V a, V b) { return _mm256_add_ps(a, b); }
+[[gnu::always_inline]] inline V sub(V a, V b) { return _mm256_sub_ps(a, b); }
+[[gnu::always_inline]] inline V mul(V a, V b) { return _mm256_mul_ps(a, b); }
+[[gnu::always_inline]] inline V div(V a, V b) { return _mm256_div_ps(a, b); }
+[[gnu::always_inline]] inline V sqrtV(V a) { return _mm256_sqrt_ps(a); }
+[[gnu::always_inline]] inline V maxV(V a, V b) { return _mm256_max_ps(a, b); }
+[[gnu::always_inline]] inline V set1(float x) { return _mm256_set1_ps(x); }
+[[gnu::always_inline]] inline V zeroV() { return _mm256_setzero_ps(); }
+[[gnu::always_inline]] inline V loadV(const float* p) { return _mm256_load_ps(p); }
+[[gnu::always_inline]] inline void storeV(float* p, V v) { _mm256_store_ps(p, v); }
+[[gnu::always_inline]] inline V asFloat(I v) { return _mm256_castsi256_ps(v); }
+[[gnu::always_inline]] inline VM cmpgt(V a, V b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
+[[gnu::always_inline]] inline VM cmplt(V a, V b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
+[[gnu::always_inline]] inline VM cmpge(V a, V b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
+[[gnu::always_inline]] inline V sel(VM m, V a, V b) { return _mm256_blendv_ps(b, a, m); }  // m ? a : b
+[[gnu::always_inline]] inline V zeroUnless(VM m, V a) { return _mm256_and_ps(m, a); }      // m ? a : 0
+[[gnu::always_inline]] inline V zeroIf(VM m, V a) { return _mm256_andnot_ps(m, a); }       // m ? 0 : a
+[[gnu::always_inline]] inline V negIf(VM m, V a) { return _mm256_xor_ps(a, _mm256_and_ps(m, set1(-0.0f))); }
+[[gnu::always_inline]] inline VM mor(VM a, VM b) { return _mm256_or_ps(a, b); }
+[[gnu::always_inline]] inline VM mand(VM a, VM b) { return _mm256_and_ps(a, b); }
+[[gnu::always_inline]] inline VM mandnot(VM a, VM b) { return _mm256_andnot_ps(a, b); }  // ~a & b
+[[gnu::always_inline]] inline int bits(VM m) { return _mm256_movemask_ps(m); }
+[[gnu::always_inline]] inline VM fromBits(int b) {
+  return _mm256_castsi256_ps(_mm256_cmpgt_epi32(
+      _mm256_and_si256(_mm256_set1_epi32(b), _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128)), _mm256_setzero_si256()));
+}
+[[gnu::always_inline]] inline I set1i(int x) { return _mm256_set1_epi32(x); }
+[[gnu::always_inline]] inline I loadI(const std::int32_t* p) { return _mm256_load_si256(reinterpret_cast<const I*>(p)); }
+[[gnu::always_inline]] inline void storeI(std::int32_t* p, I v) { _mm256_store_si256(reinterpret_cast<I*>(p), v); }
+[[gnu::always_inline]] inline I iadd(I a, I b) { return _mm256_add_epi32(a, b); }
+[[gnu::always_inline]] inline I isub(I a, I b) { return _mm256_sub_epi32(a, b); }
+[[gnu::always_inline]] inline I imul(I a, I b) { return _mm256_mullo_epi32(a, b); }
+[[gnu::always_inline]] inline I imin(I a, I b) { return _mm256_min_epi32(a, b); }
+[[gnu::always_inline]] inline I imax(I a, I b) { return _mm256_max_epi32(a, b); }
+[[gnu::always_inline]] inline I iand(I a, I b) { return _mm256_and_si256(a, b); }
+[[gnu::always_inline]] inline I sraV(I a, __m128i s) { return _mm256_sra_epi32(a, s); }
+[[gnu::always_inline]] inline I sllV(I a, __m128i s) { return _mm256_sll_epi32(a, s); }
+template <int S>
+[[gnu::always_inline]] inline I srai(I a) { return _mm256_srai_epi32(a, S); }
+template <int S>
+[[gnu::always_inline]] inline I slli(I a) { return _mm256_slli_epi32(a, S); }
+template <int S>
+[[gnu::always_inline]] inline I srli(I a) { return _mm256_srli_epi32(a, S); }
+[[gnu::always_inline]] inline VM icmpeq(I a, I b) { return _mm256_castsi256_ps(_mm256_cmpeq_epi32(a, b)); }
+[[gnu::always_inline]] inline VM icmpgt(I a, I b) { return _mm256_castsi256_ps(_mm256_cmpgt_epi32(a, b)); }
+[[gnu::always_inline]] inline I isel(VM m, I a, I b) { return _mm256_blendv_epi8(b, a, _mm256_castps_si256(m)); }
+[[gnu::always_inline]] inline I cvtt(V a) { return _mm256_cvttps_epi32(a); }
+[[gnu::always_inline]] inline V cvt(I a) { return _mm256_cvtepi32_ps(a); }
+
+// samplePosition()'s t = float(double(k) * step) for 8 sample indices.
+[[gnu::always_inline]] inline V sampleT(I k, double stepMm) {
+  const __m256d step = _mm256_set1_pd(stepMm);
+  const __m256d lo = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_castsi256_si128(k)), step);
+  const __m256d hi = _mm256_mul_pd(_mm256_cvtepi32_pd(_mm256_extracti128_si256(k, 1)), step);
+  return _mm256_set_m128(_mm256_cvtpd_ps(hi), _mm256_cvtpd_ps(lo));
+}
+
+// 32-bit loads at base + Scale * idx as eight scalar loads: on the AMD cores this was measured
+// on, vpgatherdd ymm costs about 4.3 ns per instruction against about 2 ns for eight loads and
+// inserts (docs/performance.md).
+template <int Scale>
+[[gnu::always_inline]] inline I gather32(const void* base, I idx) {
+  const char* b = static_cast<const char*>(base);
+  const __m128i lo = _mm256_castsi256_si128(idx), hi = _mm256_extracti128_si256(idx, 1);
+  const auto ld = [b](long i) {
+    std::int32_t v;
+    std::memcpy(&v, b + i * Scale, 4);
+    return v;
+  };
+  const long long q0 = _mm_cvtsi128_si64(lo), q1 = _mm_extract_epi64(lo, 1);
+  const long long q2 = _mm_cvtsi128_si64(hi), q3 = _mm_extract_epi64(hi, 1);
+  __m128i r0 = _mm_cvtsi32_si128(ld(std::int32_t(q0)));
+  r0 = _mm_insert_epi32(r0, ld(std::int32_t(q0 >> 32)), 1);
+  r0 = _mm_insert_epi32(r0, ld(std::int32_t(q1)), 2);
+  r0 = _mm_insert_epi32(r0, ld(std::int32_t(q1 >> 32)), 3);
+  __m128i r1 = _mm_cvtsi32_si128(ld(std::int32_t(q2)));
+  r1 = _mm_insert_epi32(r1, ld(std::int32_t(q2 >> 32)), 1);
+  r1 = _mm_insert_epi32(r1, ld(std::int32_t(q3)), 2);
+  r1 = _mm_insert_epi32(r1, ld(std::int32_t(q3 >> 32)), 3);
+  return _mm256_set_m128i(r1, r0);
+}
+
+// 8x8 transpose: afterwards r[c][l] is the former r[l][c].
+[[gnu::always_inline]] inline void transpose8(V* r) {
+  const V t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+  const V t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+  const V t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+  const V t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+  const V u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xEE);
+  const V u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xEE);
+  const V u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xEE);
+  const V u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xEE);
+  r[0] = _mm256_permute2f128_ps(u0, u4, 0x20);
+  r[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
+  r[2] = _mm256_permute2f128_ps(u2, u6, 0x20);
+  r[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
+  r[4] = _mm256_permute2f128_ps(u0, u4, 0x31);
+  r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
+  r[6] = _mm256_permute2f128_ps(u2, u6, 0x31);
+  r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
+}
+
+// Transfer-table entries ti and ti + 1 of every lane (one 32-byte load per lane, transposed):
+// e[c] is component c of entry ti (c < 4) and of entry ti + 1 (c >= 4).
+[[gnu::always_inline]] inline void tableEntries(const float* const* tables, I ti, V* e) {
+  alignas(32) std::int32_t tis[8];
+  storeI(tis, ti);
+  for (int l = 0; l < 8; ++l) e[l] = _mm256_loadu_ps(tables[l] + 4 * tis[l]);
+  transpose8(e);
+}
+
+// One row of a cell's corner records (GradientRecords) for 8 lanes: the records of voxels x0 and
+// x1 of the row at addresses a0 and a1 (x1 = x0 + 1 in memory for every lane when `adjacent`:
+// one 16-byte load per lane). Out: P[0] = (v, Dx) of x0, P[1] = (Dy, Dz) of x0, P[2], P[3] the
+// same of x1; in each, the low half holds the first channel of lanes 0..7 as int16, the high
+// half the second.
+[[gnu::always_inline]] inline void recordRow(const std::int16_t* rec, I a0, I a1, bool adjacent, I* P) {
+  alignas(32) std::int32_t i0[8], i1[8];
+  storeI(i0, a0);
+  const auto at = [rec](std::int32_t a) { return reinterpret_cast<const __m128i*>(rec + 4 * std::ptrdiff_t(a)); };
+  I y[4];
+  if (adjacent) {
+    for (int l = 0; l < 4; ++l) y[l] = _mm256_loadu2_m128i(at(i0[l + 4]), at(i0[l]));
+  } else {
+    storeI(i1, a1);
+    const auto two = [&](int l) {
+      const __m128d lo = _mm_castsi128_pd(_mm_loadl_epi64(at(i0[l])));
+      return _mm_castpd_si128(_mm_loadh_pd(lo, reinterpret_cast<const double*>(at(i1[l]))));
+    };
+    for (int l = 0; l < 4; ++l) y[l] = _mm256_set_m128i(two(l + 4), two(l));
+  }
+  // y[l]: lane l (low half) and lane l + 4 (high half), 8 int16 each: v, Dx, Dy, Dz of x0, of x1.
+  const I A = _mm256_unpacklo_epi16(y[0], y[1]), B = _mm256_unpackhi_epi16(y[0], y[1]);
+  const I C = _mm256_unpacklo_epi16(y[2], y[3]), D = _mm256_unpackhi_epi16(y[2], y[3]);
+  P[0] = _mm256_permute4x64_epi64(_mm256_unpacklo_epi32(A, C), 0xD8);
+  P[1] = _mm256_permute4x64_epi64(_mm256_unpackhi_epi32(A, C), 0xD8);
+  P[2] = _mm256_permute4x64_epi64(_mm256_unpacklo_epi32(B, D), 0xD8);
+  P[3] = _mm256_permute4x64_epi64(_mm256_unpackhi_epi32(B, D), 0xD8);
+}
+[[gnu::always_inline]] inline V lo16(I p) { return cvt(_mm256_cvtepi16_epi32(_mm256_castsi256_si128(p))); }
+[[gnu::always_inline]] inline V lo16u(I p) { return cvt(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(p))); }
+[[gnu::always_inline]] inline V hi16(I p) { return cvt(_mm256_cvtepi16_epi32(_mm256_extracti128_si256(p, 1))); }
+
+#include "packet_kernel.inc"
+
+}  // namespace
+
+void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick, const std::uint32_t* queue,
+                     std::size_t count, PacketCounters& counters, const PacketHooks& hooks) {
+  monoPacketBrickImpl(o, rays, brick, queue, count, counters, hooks);
+}
+void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
+                 const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
+                 const PacketHooks& hooks) {
+  multiPacketImpl(objects, objectIndex, objectCount, rays, segs, count, counters, hooks);
+}
+
+}  // namespace vobj::render::detail::avx2
+
+#pragma GCC pop_options
+#endif

@@ -1,0 +1,185 @@
+// The packet kernels for AVX-512 (F, BW, DQ, VL): 16 lanes (packet_kernel.inc over the backend
+// below), with mask registers for lane masks and hardware gathers (one vpgatherdd per 16 loads:
+// about as fast as 16 scalar loads and inserts on the machine this was measured on, and 30 fewer
+// instructions). Used only where the CPU reports all four extensions (mono_packet.cpp). Compiled
+// with -ffp-contract=off (render/CMakeLists.txt): AVX-512 implies FMA, which must not fuse the
+// kernels' multiply-adds, so every lane keeps the scalar code's bits.
+
+// GCC 12's _mm512_undefined_*() (self-initialised on purpose) trips -Wuninitialized in every
+// intrinsic that takes an undefined pass-through; the pragma must precede the header.
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <immintrin.h>
+
+#include <bit>
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
+#include <variant>
+
+#include "mono_packet.h"
+
+#if defined(__x86_64__)
+#pragma GCC push_options
+#pragma GCC target("avx512f,avx512bw,avx512dq,avx512vl")
+
+namespace vobj::render::detail::avx512 {
+namespace {
+
+constexpr int N = 16;
+constexpr int kAll = 0xFFFF;
+using V = __m512;
+using I = __m512i;
+using VM = __mmask16;
+
+[[gnu::always_inline]] inline V add(V a, V b) { return _mm512_add_ps(a, b); }
+[[gnu::always_inline]] inline V sub(V a, V b) { return _mm512_sub_ps(a, b); }
+[[gnu::always_inline]] inline V mul(V a, V b) { return _mm512_mul_ps(a, b); }
+[[gnu::always_inline]] inline V div(V a, V b) { return _mm512_div_ps(a, b); }
+[[gnu::always_inline]] inline V sqrtV(V a) { return _mm512_sqrt_ps(a); }
+[[gnu::always_inline]] inline V maxV(V a, V b) { return _mm512_max_ps(a, b); }
+[[gnu::always_inline]] inline V set1(float x) { return _mm512_set1_ps(x); }
+[[gnu::always_inline]] inline V zeroV() { return _mm512_setzero_ps(); }
+[[gnu::always_inline]] inline V loadV(const float* p) { return _mm512_load_ps(p); }
+[[gnu::always_inline]] inline void storeV(float* p, V v) { _mm512_store_ps(p, v); }
+[[gnu::always_inline]] inline V asFloat(I v) { return _mm512_castsi512_ps(v); }
+[[gnu::always_inline]] inline VM cmpgt(V a, V b) { return _mm512_cmp_ps_mask(a, b, _CMP_GT_OQ); }
+[[gnu::always_inline]] inline VM cmplt(V a, V b) { return _mm512_cmp_ps_mask(a, b, _CMP_LT_OQ); }
+[[gnu::always_inline]] inline VM cmpge(V a, V b) { return _mm512_cmp_ps_mask(a, b, _CMP_GE_OQ); }
+[[gnu::always_inline]] inline V sel(VM m, V a, V b) { return _mm512_mask_blend_ps(m, b, a); }  // m ? a : b
+[[gnu::always_inline]] inline V zeroUnless(VM m, V a) { return _mm512_maskz_mov_ps(m, a); }    // m ? a : 0
+[[gnu::always_inline]] inline V zeroIf(VM m, V a) { return _mm512_maskz_mov_ps(VM(~m), a); }   // m ? 0 : a
+[[gnu::always_inline]] inline V negIf(VM m, V a) { return _mm512_mask_xor_ps(a, m, a, set1(-0.0f)); }
+[[gnu::always_inline]] inline VM mor(VM a, VM b) { return VM(a | b); }
+[[gnu::always_inline]] inline VM mand(VM a, VM b) { return VM(a & b); }
+[[gnu::always_inline]] inline VM mandnot(VM a, VM b) { return VM(~a & b); }  // ~a & b
+[[gnu::always_inline]] inline int bits(VM m) { return int(m); }
+[[gnu::always_inline]] inline VM fromBits(int b) { return VM(b); }
+[[gnu::always_inline]] inline I set1i(int x) { return _mm512_set1_epi32(x); }
+[[gnu::always_inline]] inline I loadI(const std::int32_t* p) { return _mm512_load_si512(p); }
+[[gnu::always_inline]] inline void storeI(std::int32_t* p, I v) { _mm512_store_si512(p, v); }
+[[gnu::always_inline]] inline I iadd(I a, I b) { return _mm512_add_epi32(a, b); }
+[[gnu::always_inline]] inline I isub(I a, I b) { return _mm512_sub_epi32(a, b); }
+[[gnu::always_inline]] inline I imul(I a, I b) { return _mm512_mullo_epi32(a, b); }
+[[gnu::always_inline]] inline I imin(I a, I b) { return _mm512_min_epi32(a, b); }
+[[gnu::always_inline]] inline I imax(I a, I b) { return _mm512_max_epi32(a, b); }
+[[gnu::always_inline]] inline I iand(I a, I b) { return _mm512_and_si512(a, b); }
+[[gnu::always_inline]] inline I sraV(I a, __m128i s) { return _mm512_sra_epi32(a, s); }
+[[gnu::always_inline]] inline I sllV(I a, __m128i s) { return _mm512_sll_epi32(a, s); }
+template <int S>
+[[gnu::always_inline]] inline I srai(I a) { return _mm512_srai_epi32(a, S); }
+template <int S>
+[[gnu::always_inline]] inline I slli(I a) { return _mm512_slli_epi32(a, S); }
+template <int S>
+[[gnu::always_inline]] inline I srli(I a) { return _mm512_srli_epi32(a, S); }
+[[gnu::always_inline]] inline VM icmpeq(I a, I b) { return _mm512_cmpeq_epi32_mask(a, b); }
+[[gnu::always_inline]] inline VM icmpgt(I a, I b) { return _mm512_cmpgt_epi32_mask(a, b); }
+[[gnu::always_inline]] inline I isel(VM m, I a, I b) { return _mm512_mask_blend_epi32(m, b, a); }
+[[gnu::always_inline]] inline I cvtt(V a) { return _mm512_cvttps_epi32(a); }
+[[gnu::always_inline]] inline V cvt(I a) { return _mm512_cvtepi32_ps(a); }
+
+// samplePosition()'s t = float(double(k) * step) for 16 sample indices.
+[[gnu::always_inline]] inline V sampleT(I k, double stepMm) {
+  const __m512d step = _mm512_set1_pd(stepMm);
+  const __m512d lo = _mm512_mul_pd(_mm512_cvtepi32_pd(_mm512_castsi512_si256(k)), step);
+  const __m512d hi = _mm512_mul_pd(_mm512_cvtepi32_pd(_mm512_extracti64x4_epi64(k, 1)), step);
+  return _mm512_insertf32x8(_mm512_castps256_ps512(_mm512_cvtpd_ps(lo)), _mm512_cvtpd_ps(hi), 1);
+}
+
+// 32-bit loads at base + Scale * idx (the storage is padded for them, BrickedVolume::offX32()).
+template <int Scale>
+[[gnu::always_inline]] inline I gather32(const void* base, I idx) {
+  return _mm512_i32gather_epi32(idx, base, Scale);
+}
+
+// 8x8 transpose of ymm rows: afterwards r[c][l] is the former r[l][c].
+[[gnu::always_inline]] inline void transpose8(__m256* r) {
+  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+  const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+  const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+  const __m256 u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xEE);
+  const __m256 u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xEE);
+  const __m256 u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xEE);
+  const __m256 u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xEE);
+  r[0] = _mm256_permute2f128_ps(u0, u4, 0x20);
+  r[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
+  r[2] = _mm256_permute2f128_ps(u2, u6, 0x20);
+  r[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
+  r[4] = _mm256_permute2f128_ps(u0, u4, 0x31);
+  r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
+  r[6] = _mm256_permute2f128_ps(u2, u6, 0x31);
+  r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
+}
+
+// Transfer-table entries ti and ti + 1 of every lane: one 32-byte load per lane, two 8x8
+// transposes (lanes 0..7, 8..15); e[c] is component c of entry ti (c < 4) and of ti + 1 (c >= 4).
+[[gnu::always_inline]] inline void tableEntries(const float* const* tables, I ti, V* e) {
+  alignas(64) std::int32_t tis[16];
+  storeI(tis, ti);
+  __m256 lo[8], hi[8];
+  for (int l = 0; l < 8; ++l) {
+    lo[l] = _mm256_loadu_ps(tables[l] + 4 * tis[l]);
+    hi[l] = _mm256_loadu_ps(tables[l + 8] + 4 * tis[l + 8]);
+  }
+  transpose8(lo);
+  transpose8(hi);
+  for (int c = 0; c < 8; ++c) e[c] = _mm512_insertf32x8(_mm512_castps256_ps512(lo[c]), hi[c], 1);
+}
+
+// One row of a cell's corner records (GradientRecords) for 16 lanes, as the AVX2 backend's
+// recordRow(): P[0] = (v, Dx) of x0, P[1] = (Dy, Dz) of x0, P[2], P[3] the same of x1; in each,
+// the low 256 bits hold the first channel of lanes 0..15 as int16, the high 256 bits the second.
+[[gnu::always_inline]] inline void recordRow(const std::int16_t* rec, I a0, I a1, bool adjacent, I* P) {
+  alignas(64) std::int32_t i0[16], i1[16];
+  storeI(i0, a0);
+  const auto at = [rec](std::int32_t a) { return reinterpret_cast<const __m128i*>(rec + 4 * std::ptrdiff_t(a)); };
+  __m128i q[16];
+  if (adjacent) {
+    for (int l = 0; l < 16; ++l) q[l] = _mm_loadu_si128(at(i0[l]));
+  } else {
+    storeI(i1, a1);
+    for (int l = 0; l < 16; ++l) {
+      const __m128d lo = _mm_castsi128_pd(_mm_loadl_epi64(at(i0[l])));
+      q[l] = _mm_castpd_si128(_mm_loadh_pd(lo, reinterpret_cast<const double*>(at(i1[l]))));
+    }
+  }
+  // y[l]: lanes l, l + 4, l + 8, l + 12 in its four 128-bit blocks.
+  I y[4];
+  for (int l = 0; l < 4; ++l) {
+    I v = _mm512_castsi128_si512(q[l]);
+    v = _mm512_inserti32x4(v, q[l + 4], 1);
+    v = _mm512_inserti32x4(v, q[l + 8], 2);
+    y[l] = _mm512_inserti32x4(v, q[l + 12], 3);
+  }
+  const I A = _mm512_unpacklo_epi16(y[0], y[1]), B = _mm512_unpackhi_epi16(y[0], y[1]);
+  const I C = _mm512_unpacklo_epi16(y[2], y[3]), D = _mm512_unpackhi_epi16(y[2], y[3]);
+  // Block k of unpack*_epi32: (first channel, second channel) of lanes 4k .. 4k + 3.
+  const I perm = _mm512_setr_epi64(0, 2, 4, 6, 1, 3, 5, 7);
+  P[0] = _mm512_permutexvar_epi64(perm, _mm512_unpacklo_epi32(A, C));
+  P[1] = _mm512_permutexvar_epi64(perm, _mm512_unpackhi_epi32(A, C));
+  P[2] = _mm512_permutexvar_epi64(perm, _mm512_unpacklo_epi32(B, D));
+  P[3] = _mm512_permutexvar_epi64(perm, _mm512_unpackhi_epi32(B, D));
+}
+[[gnu::always_inline]] inline V lo16(I p) { return cvt(_mm512_cvtepi16_epi32(_mm512_castsi512_si256(p))); }
+[[gnu::always_inline]] inline V lo16u(I p) { return cvt(_mm512_cvtepu16_epi32(_mm512_castsi512_si256(p))); }
+[[gnu::always_inline]] inline V hi16(I p) { return cvt(_mm512_cvtepi16_epi32(_mm512_extracti64x4_epi64(p, 1))); }
+
+#include "packet_kernel.inc"
+
+}  // namespace
+
+void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick, const std::uint32_t* queue,
+                     std::size_t count, PacketCounters& counters, const PacketHooks& hooks) {
+  monoPacketBrickImpl(o, rays, brick, queue, count, counters, hooks);
+}
+void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
+                 const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
+                 const PacketHooks& hooks) {
+  multiPacketImpl(objects, objectIndex, objectCount, rays, segs, count, counters, hooks);
+}
+
+}  // namespace vobj::render::detail::avx512
+
+#pragma GCC pop_options
+#endif
