@@ -291,6 +291,8 @@ int runLayout(const Opts& o) {
     SegmentedOptions::Traversal traversal;
     bool brickCache = false;
     bool simd = false;
+    bool records = true;
+    int lanes = 0;  // SegmentedOptions::simdLanes
   };
   const std::vector<Mode> modes = {
       {"linear/per-ray", SegmentedOptions::Layout::Linear, SegmentedOptions::Traversal::PerRay},
@@ -298,8 +300,12 @@ int runLayout(const Opts& o) {
       {"bricked/brick-wise", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise},
       {"bricked/brick-wise+cache", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise, true},
       {"bricked/brick-wise+simd", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise, false,
-       true}};
-  std::printf("%-7s %6s %-25s %9s %9s %12s %14s %14s\n", "view", "brick", "mode", "frame ms", "cpu ms",
+       true},
+      {"bricked/brick-wise+avx2", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise, false,
+       true, true, 8},
+      {"bricked/brick-wise+simd+gather", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise,
+       false, true, false}};
+  std::printf("%-7s %6s %-30s %9s %9s %12s %14s %14s\n", "view", "brick", "mode", "frame ms", "cpu ms",
               "mono cpu ms", "M samples/s/c", "M shaded/s/c");
   const auto wanted = [](const std::vector<std::string>& list, const std::string& name) {
     return list.empty() || std::find(list.begin(), list.end(), name) != list.end();
@@ -318,8 +324,11 @@ int runLayout(const Opts& o) {
         so.traversal = m.traversal;
         so.brickCache = m.brickCache;
         so.simd = m.simd;
+        so.gradientRecords = m.records;
+        so.simdLanes = m.lanes;
         if (o.tile > 0) so.tileSize = o.tile;
         if (m.simd && !SegmentedRenderer::packetKernelAvailable()) continue;  // no AVX2 here
+        if (m.lanes == 8 && SegmentedRenderer::packetLanesAvailable() != 16) continue;  // +simd is AVX2 already
         SegmentedRenderer r(so);
         RenderStats st;
         r.render(s, &st);  // warm-up and one-time builds
@@ -337,7 +346,7 @@ int runLayout(const Opts& o) {
         const double monoMs = median(mono) * threads;
         const double rate = double(st.monoSamples) / (monoMs * 1e3);
         const double shaded = counter(st, "contributing_samples") / (monoMs * 1e3);
-        std::printf("%-7s %6d %-25s %9.1f %9.1f %12.1f %14.1f %14.1f\n", vname.c_str(), bsz, m.name.c_str(),
+        std::printf("%-7s %6d %-30s %9.1f %9.1f %12.1f %14.1f %14.1f\n", vname.c_str(), bsz, m.name.c_str(),
                     median(frame), median(frameCpu), monoMs, rate, shaded);
         out["cases"].push_back({{"view", vname},
                                 {"brick_size", bsz},
@@ -348,6 +357,8 @@ int runLayout(const Opts& o) {
                                 {"mono_samples", st.monoSamples},
                                 {"contributing_samples", counter(st, "contributing_samples")},
                                 {"packet_steps", counter(st, "packet_steps")},
+                                {"packet_record_samples", counter(st, "packet_record_samples")},
+                                {"packet_lanes", counter(st, "packet_lanes")},
                                 {"leaf_samples_skipped", counter(st, "leaf_samples_skipped")},
                                 {"msamples_per_s_per_core", rate},
                                 {"mshaded_per_s_per_core", shaded}});
@@ -520,10 +531,14 @@ vobj::cli::Registrar reg{
       overlap->add_option("--brick", o->brick, "segmented renderer's brick size (default: the renderer's)");
       common(layout);
       layout->add_option("--bricks", o->brickSizes, "brick sizes");
-      layout->add_option("--views", o->views, "views to run (+x -x +y -y +z -z diag -diag; default all)");
+      layout->add_option("--views", o->views,
+                         "views to run (+x -x +y -y +z -z diag -diag; default all; write --views=-x for a view "
+                         "starting with '-')");
       layout->add_option("--modes", o->modes,
                          "modes to run (linear/per-ray bricked/per-ray bricked/brick-wise "
-                         "bricked/brick-wise+cache bricked/brick-wise+simd; default all)");
+                         "bricked/brick-wise+cache bricked/brick-wise+simd (the widest packet kernels, gradient "
+                         "records) bricked/brick-wise+avx2 (8 lanes, where +simd is AVX-512) "
+                         "bricked/brick-wise+simd+gather (no gradient records); default all)");
       CLI::App* accuracy =
           sub.add_subcommand("accuracy", "both renderers at several steps vs the reference at a fine step");
       accuracy->add_option("--scene", o->scene, "scene file (default: synthetic torso scene)");
