@@ -18,7 +18,11 @@ GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) 
   const glm::ivec3 d = v.dims();
   const int b = bricked.brickSize();
   const std::size_t b3 = std::size_t(b) * b * b;
-  records_.assign(std::size_t(bricked.brickCount()) * b3 * 4 + 8, 0);  // + 16 bytes of padding
+  // Uninitialised: the bricks are written in parallel, each record once (padding records of
+  // border bricks as zeros), so the pages are first touched by the threads that fill them.
+  count_ = std::size_t(bricked.brickCount()) * b3 * 4 + 8;  // + 16 bytes of padding
+  records_.reset(new std::int16_t[count_]);
+  std::fill(records_.get() + count_ - 8, records_.get() + count_, std::int16_t(0));
   std::atomic<bool> fits{true};
   visitVoxelType(v.type(), [&](auto tag) {
     using T = decltype(tag);
@@ -28,40 +32,50 @@ GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) 
       if (!fits.load(std::memory_order_relaxed)) return;
       const int bx = int(bi % nb.x), by = int((bi / nb.x) % nb.y), bz = int(bi / (std::int64_t(nb.x) * nb.y));
       bool ok = true;
+      constexpr std::int32_t lo = std::numeric_limits<std::int16_t>::min();
+      constexpr std::int32_t hi = std::numeric_limits<std::int16_t>::max();
+      const int i0 = bx * b, run = std::min(b, d.x - i0);
+      std::int16_t* const brickRecords = records_.get() + std::size_t(bi) * b3 * 4;
       for (int lz = 0; lz < b; ++lz) {
         const int k = bz * b + lz;
-        if (k >= d.z) break;
         const int km = std::max(k - 1, 0), kp = std::min(k + 1, d.z - 1);
         for (int ly = 0; ly < b; ++ly) {
           const int j = by * b + ly;
-          if (j >= d.y) break;
+          std::int16_t* r = brickRecords + 4 * std::size_t(b) * (std::size_t(ly) + std::size_t(b) * std::size_t(lz));
+          if (j >= d.y || k >= d.z) {  // padding row of a border brick: never read
+            std::fill(r, r + 4 * b, std::int16_t(0));
+            continue;
+          }
           const int jm = std::max(j - 1, 0), jp = std::min(j + 1, d.y - 1);
-          for (int lx = 0; lx < b; ++lx) {
-            const int i = bx * b + lx;
-            if (i >= d.x) break;
+          // The row (j, k) and its four neighbour rows in the linear volume; one brick row of
+          // records (consecutive in the bricked layout).
+          const T* row = src + v.index(0, j, k);
+          const T* rowYm = src + v.index(0, jm, k);
+          const T* rowYp = src + v.index(0, jp, k);
+          const T* rowZm = src + v.index(0, j, km);
+          const T* rowZp = src + v.index(0, j, kp);
+          for (int lx = 0; lx < run; ++lx, r += 4) {
+            const int i = i0 + lx;
             const int im = std::max(i - 1, 0), ip = std::min(i + 1, d.x - 1);
-            const auto at = [&](int x, int y, int z) { return std::int32_t(src[v.index(x, y, z)]); };
-            const std::int32_t val = at(i, j, k);
-            const std::int32_t dx = at(ip, j, k) - at(im, j, k);
-            const std::int32_t dy = at(i, jp, k) - at(i, jm, k);
-            const std::int32_t dz = at(i, j, kp) - at(i, j, km);
-            constexpr std::int32_t lo = std::numeric_limits<std::int16_t>::min();
-            constexpr std::int32_t hi = std::numeric_limits<std::int16_t>::max();
+            const std::int32_t val = std::int32_t(row[i]);
+            const std::int32_t dx = std::int32_t(row[ip]) - std::int32_t(row[im]);
+            const std::int32_t dy = std::int32_t(rowYp[i]) - std::int32_t(rowYm[i]);
+            const std::int32_t dz = std::int32_t(rowZp[i]) - std::int32_t(rowZm[i]);
             ok &= dx >= lo && dx <= hi && dy >= lo && dy <= hi && dz >= lo && dz <= hi;
-            std::int16_t* r = records_.data() + 4 * bricked.address(i, j, k);
             r[0] = std::int16_t(std::uint16_t(val));  // UInt16: the same 16 bits, read back unsigned
             r[1] = std::int16_t(dx);
             r[2] = std::int16_t(dy);
             r[3] = std::int16_t(dz);
           }
+          std::fill(r, r + 4 * (b - run), std::int16_t(0));  // padding voxels of the row
         }
       }
       if (!ok) fits.store(false, std::memory_order_relaxed);
     });
   });
   if (!fits) {
-    records_.clear();
-    records_.shrink_to_fit();
+    records_.reset();
+    count_ = 0;
     reason_ = "a central difference exceeds 16 bits";
   }
 }
