@@ -95,14 +95,19 @@ bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const G
   out.leafNodes = vis.leafNodes;
   out.skip = skipEmpty;
   out.brickShift = bricked.brickShift();
-  out.records = records && records->available() ? records->data() : nullptr;
-  out.recordsUnsigned = records && records->unsignedValue();
+  out.records = nullptr;
+  if (records) useRecords(out, *records);
   out.slope = o.rescaleSlope;
   out.icpt = o.rescaleIntercept;
   out.shading = o.shading;
   out.gradientToWorld = o.gradientToWorld;
   out.lights = &lights;
   return true;
+}
+
+void useRecords(PacketObject& out, const GradientRecords& records) {
+  out.records = records.data();  // null when not available
+  out.recordsUnsigned = records.unsignedValue();
 }
 
 }  // namespace vobj::render::detail

@@ -125,6 +125,9 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
                  const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
                  const PacketHooks& hooks);
 
+// Lets the kernels read `records` (when available) for out's object.
+void useRecords(PacketObject& out, const GradientRecords& records);
+
 // Advances the segments queue[0 .. count) (indices into rays.segs) through brick `brick`.
 void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
                      const std::uint32_t* queue, std::size_t count, PacketCounters& counters,

@@ -6,10 +6,12 @@
 // kernels' multiply-adds, so every lane keeps the scalar code's bits.
 
 // GCC 12's _mm512_undefined_*() (self-initialised on purpose) trips -Wuninitialized in every
-// intrinsic that takes an undefined pass-through; the pragma must precede the header.
+// intrinsic that takes an undefined pass-through; the warnings are off for the header only.
+#pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <immintrin.h>
+#pragma GCC diagnostic pop
 
 #include <bit>
 #include <cstdint>

@@ -30,7 +30,7 @@ constexpr int kPrefetchSteps = 6;
   return sel(cmpgt(t, x), sub(t, set1(1.0f)), t);
 }
 
-// Eight loads of exactly one E each (sign- or zero-extended to 32 bits): for storage without
+// N loads of exactly one E each (sign- or zero-extended to 32 bits): for storage without
 // padding (label volumes).
 template <class E>
 [[gnu::always_inline]] inline I gatherExact(const void* base, I idx) {

@@ -507,11 +507,12 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
     if (options_.simd && options_.layout == SegmentedOptions::Layout::Bricked &&
         options_.traversal == SegmentedOptions::Traversal::BrickWise && detail::packetKernelAvailable()) {
       const BrickedVolume& bv = BrickedVolume::of(src, options_.brickSize);
+      fo.packet = detail::packetObject(fo.prep, bv, nullptr, *fo.vis, options_.skipEmpty, f.lights,
+                                       detail::packetLanes(options_.simdLanes), fo.packetObject);
+      // Records only for objects the packet kernels take (built on first use, then shared).
       const std::size_t recordBytes = std::size_t(bv.brickCount()) << (3 * bv.brickShift() + 3);
-      const bool records = options_.gradientRecords && recordBytes <= options_.gradientRecordsMaxBytes;
-      fo.packet = detail::packetObject(fo.prep, bv, records ? &GradientRecords::of(src, options_.brickSize) : nullptr,
-                                       *fo.vis, options_.skipEmpty, f.lights, detail::packetLanes(options_.simdLanes),
-                                       fo.packetObject);
+      if (fo.packet && options_.gradientRecords && recordBytes <= options_.gradientRecordsMaxBytes)
+        detail::useRecords(fo.packetObject, GradientRecords::of(src, options_.brickSize));
     }
   }
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");

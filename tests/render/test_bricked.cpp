@@ -77,9 +77,9 @@ TEST(Bricked, ThirtyTwoBitOffsetsAndPadding) {
   }
 }
 
-// Gradient records of a ramp v = 100 + 3i + 5j + 7k: the value and its voxel central differences,
-// 2 * (3, 5, 7) inside, one-sided (3, 5, 7) on the faces (the clamped neighbour is the voxel
-// itself), 0 along an axis one voxel thick; stored at the voxel's bricked address.
+// Gradient records of a ramp v = c + i + 2j + 3k (c = 100, 0 for 8 bits): the value and its voxel
+// central differences, 2 * (1, 2, 3) inside, one-sided (1, 2, 3) on the faces (the clamped
+// neighbour is the voxel itself), 0 along an axis one voxel thick; at the voxel's bricked address.
 TEST(Bricked, GradientRecordsHoldValuesAndCentralDifferences) {
   for (const glm::ivec3 dims : {glm::ivec3(37, 19, 5), glm::ivec3(1, 9, 7), glm::ivec3(16, 17, 33)})
     for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16})
