@@ -1,6 +1,7 @@
 add_library(vobj_core
   src/affine.cpp
   src/error.cpp
+  src/huge_buffer.cpp
   src/parallel.cpp
   src/volume.cpp)
 add_library(vobj::core ALIAS vobj_core)

@@ -1,5 +1,6 @@
 #include "vobj/render/bricked_volume.h"
 
+#include <algorithm>
 #include <cstring>
 #include <string>
 
@@ -35,7 +36,10 @@ BrickedVolume::BrickedVolume(const Volume& v, int brickSize)
     offY32_.assign(offY_.begin(), offY_.end());
     offZ32_.assign(offZ_.begin(), offZ_.end());
   }
-  bytes_.resize(voxels * es + 8);  // padding: see offX32()
+  // Uninitialised huge-page storage: every voxel of every brick is written below (border bricks
+  // replicate the edge voxels), the 8 bytes of padding (see offX32()) here.
+  bytes_ = HugeBuffer<std::byte>(voxels * es + 8);
+  std::fill(bytes_.data() + voxels * es, bytes_.data() + voxels * es + 8, std::byte{0});
   const std::byte* src = v.rawBytes().data();
   std::byte* dst = bytes_.data();
   // One brick per work item, one row of voxels per copy; padding of border bricks replicates the

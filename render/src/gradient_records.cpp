@@ -20,9 +20,9 @@ GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) 
   const std::size_t b3 = std::size_t(b) * b * b;
   // Uninitialised: the bricks are written in parallel, each record once (padding records of
   // border bricks as zeros), so the pages are first touched by the threads that fill them.
-  count_ = std::size_t(bricked.brickCount()) * b3 * 4 + 8;  // + 16 bytes of padding
-  records_.reset(new std::int16_t[count_]);
-  std::fill(records_.get() + count_ - 8, records_.get() + count_, std::int16_t(0));
+  const std::size_t count = std::size_t(bricked.brickCount()) * b3 * 4 + 8;  // + 16 bytes of padding
+  records_ = HugeBuffer<std::int16_t>(count);
+  std::fill(records_.data() + count - 8, records_.data() + count, std::int16_t(0));
   std::atomic<bool> fits{true};
   visitVoxelType(v.type(), [&](auto tag) {
     using T = decltype(tag);
@@ -35,7 +35,7 @@ GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) 
       constexpr std::int32_t lo = std::numeric_limits<std::int16_t>::min();
       constexpr std::int32_t hi = std::numeric_limits<std::int16_t>::max();
       const int i0 = bx * b, run = std::min(b, d.x - i0);
-      std::int16_t* const brickRecords = records_.get() + std::size_t(bi) * b3 * 4;
+      std::int16_t* const brickRecords = records_.data() + std::size_t(bi) * b3 * 4;
       for (int lz = 0; lz < b; ++lz) {
         const int k = bz * b + lz;
         const int km = std::max(k - 1, 0), kp = std::min(k + 1, d.z - 1);
@@ -75,7 +75,6 @@ GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) 
   });
   if (!fits) {
     records_.reset();
-    count_ = 0;
     reason_ = "a central difference exceeds 16 bits";
   }
 }

@@ -20,6 +20,7 @@
 
 #include <glm/glm.hpp>
 
+#include "vobj/core/huge_buffer.h"
 #include "vobj/core/volume.h"
 #include "vobj/render/kernels.h"
 #include "vobj/render/scene.h"
@@ -73,7 +74,7 @@ class BrickedVolume {
   glm::ivec3 bricks_;
   std::vector<std::size_t> offX_, offY_, offZ_;
   std::vector<std::int32_t> offX32_, offY32_, offZ32_;
-  std::vector<std::byte> bytes_;
+  HugeBuffer<std::byte> bytes_;
 };
 
 // Accessor over a BrickedVolume: the same values as LinearAccessor<T> over the source volume.

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "vobj/core/huge_buffer.h"
 #include "vobj/core/volume.h"
 #include "vobj/render/bricked_volume.h"
 #include "vobj/render/scene.h"
@@ -32,19 +33,18 @@ class GradientRecords {
   static const GradientRecords& of(const DataSource& source, int brickSize);
 
   // False when the voxel type or a central difference does not fit (see above); data() is null.
-  bool available() const { return records_ != nullptr; }
+  bool available() const { return !records_.empty(); }
   // Record of the voxel at bricked address a: data()[4 a .. 4 a + 3]; the storage is followed by
   // 16 bytes of padding (a 16-byte load at the last record stays inside the allocation).
-  const std::int16_t* data() const { return records_.get(); }
+  const std::int16_t* data() const { return available() ? records_.data() : nullptr; }
   // True when v is stored as an unsigned 16-bit value (UInt16 sources), else signed.
   bool unsignedValue() const { return unsignedValue_; }
-  std::size_t byteSize() const { return count_ * sizeof(std::int16_t); }
+  std::size_t byteSize() const { return records_.size() * sizeof(std::int16_t); }
   // Why records are not available ("" when they are).
   const std::string& reason() const { return reason_; }
 
  private:
-  std::unique_ptr<std::int16_t[]> records_;  // allocated uninitialised, every entry written once
-  std::size_t count_ = 0;
+  HugeBuffer<std::int16_t> records_;  // allocated uninitialised, every entry written once
   bool unsignedValue_ = false;
   std::string reason_;
 };
