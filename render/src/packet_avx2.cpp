@@ -39,6 +39,7 @@ using VM = __m256;  // lane masks: all-ones or all-zero float lanes
 [[gnu::always_inline]] inline VM cmpgt(V a, V b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
 [[gnu::always_inline]] inline VM cmplt(V a, V b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
 [[gnu::always_inline]] inline VM cmpge(V a, V b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
+[[gnu::always_inline]] inline VM cmpnlt(V a, V b) { return _mm256_cmp_ps(a, b, _CMP_NLT_UQ); }  // !(a < b)
 [[gnu::always_inline]] inline V sel(VM m, V a, V b) { return _mm256_blendv_ps(b, a, m); }  // m ? a : b
 [[gnu::always_inline]] inline V zeroUnless(VM m, V a) { return _mm256_and_ps(m, a); }      // m ? a : 0
 [[gnu::always_inline]] inline V zeroIf(VM m, V a) { return _mm256_andnot_ps(m, a); }       // m ? 0 : a

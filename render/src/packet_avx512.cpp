@@ -48,13 +48,15 @@ using VM = __mmask16;
 [[gnu::always_inline]] inline VM cmpgt(V a, V b) { return _mm512_cmp_ps_mask(a, b, _CMP_GT_OQ); }
 [[gnu::always_inline]] inline VM cmplt(V a, V b) { return _mm512_cmp_ps_mask(a, b, _CMP_LT_OQ); }
 [[gnu::always_inline]] inline VM cmpge(V a, V b) { return _mm512_cmp_ps_mask(a, b, _CMP_GE_OQ); }
+[[gnu::always_inline]] inline VM cmpnlt(V a, V b) { return _mm512_cmp_ps_mask(a, b, _CMP_NLT_UQ); }  // !(a < b)
 [[gnu::always_inline]] inline V sel(VM m, V a, V b) { return _mm512_mask_blend_ps(m, b, a); }  // m ? a : b
 [[gnu::always_inline]] inline V zeroUnless(VM m, V a) { return _mm512_maskz_mov_ps(m, a); }    // m ? a : 0
-[[gnu::always_inline]] inline V zeroIf(VM m, V a) { return _mm512_maskz_mov_ps(VM(~m), a); }   // m ? 0 : a
+[[gnu::always_inline]] inline V zeroIf(VM m, V a) { return _mm512_maskz_mov_ps(_mm512_knot(m), a); }  // m ? 0 : a
 [[gnu::always_inline]] inline V negIf(VM m, V a) { return _mm512_mask_xor_ps(a, m, a, set1(-0.0f)); }
-[[gnu::always_inline]] inline VM mor(VM a, VM b) { return VM(a | b); }
-[[gnu::always_inline]] inline VM mand(VM a, VM b) { return VM(a & b); }
-[[gnu::always_inline]] inline VM mandnot(VM a, VM b) { return VM(~a & b); }  // ~a & b
+// Mask-register operations (kor, kand, kandn), so masks need not round-trip through integer registers.
+[[gnu::always_inline]] inline VM mor(VM a, VM b) { return _mm512_kor(a, b); }
+[[gnu::always_inline]] inline VM mand(VM a, VM b) { return _mm512_kand(a, b); }
+[[gnu::always_inline]] inline VM mandnot(VM a, VM b) { return _mm512_kandn(a, b); }  // ~a & b
 [[gnu::always_inline]] inline int bits(VM m) { return int(m); }
 [[gnu::always_inline]] inline VM fromBits(int b) { return VM(b); }
 [[gnu::always_inline]] inline I set1i(int x) { return _mm512_set1_epi32(x); }

@@ -4,7 +4,7 @@
 // file:
 //   N (lanes), kAll (all lane bits), V / I / VM (float, int32 and lane-mask vectors),
 //   add sub mul div sqrtV maxV set1 zeroV loadV storeV asFloat sampleT,
-//   cmpgt cmplt cmpge sel zeroUnless zeroIf negIf mor mand mandnot bits fromBits,
+//   cmpgt cmplt cmpge cmpnlt sel zeroUnless zeroIf negIf mor mand mandnot bits fromBits,
 //   set1i loadI storeI iadd isub imul imin imax iand sraV sllV srai<> slli<> srli<> icmpeq
 //   icmpgt isel cvtt cvt,
 //   gather32<Scale>(base, idx) (32-bit loads at base + Scale * idx), tableEntries(),
@@ -484,15 +484,17 @@ struct ObjectKernel {
           // detail::specularPower() for an integer exponent, lane-wise.
           V pw = onef, pb = ndh;
           if (uniform) {
-            VM dead = cmplt(onef, zero);  // no lane
+            // A lane whose base fell below 1e-18 returns 0 (specularPower()); its base is zeroed
+            // then, so "still alive" is just !(base < 1e-18) of the current base, no running mask.
+            VM alive = cmpnlt(onef, zero);  // every lane
             for (unsigned ex = shin;;) {
               if (ex & 1u) pw = mul(pw, pb);
               ex >>= 1u;
               if (ex == 0u) break;
-              dead = mor(dead, cmplt(pb, set1(1e-18f)));
-              pb = zeroIf(dead, mul(pb, pb));
+              alive = cmpnlt(pb, set1(1e-18f));
+              pb = zeroUnless(alive, mul(pb, pb));
             }
-            pw = zeroIf(dead, pw);
+            pw = zeroUnless(alive, pw);
           } else {
             // Exponents differ per lane: a lane's result is fixed when its loop would return.
             I ev = shinV;

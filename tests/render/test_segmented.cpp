@@ -201,8 +201,14 @@ Light directionalLight(const dvec3& direction) {
 }
 
 // The packet kernel repeats the scalar kernel's float operations in the same order without fused
-// multiply-adds, so on a baseline x86-64 build the two images are bit-identical; 1e-6 leaves room
-// for a build whose scalar code the compiler contracts into FMAs (-march=native).
+// multiply-adds, so on a baseline x86-64 build (no FMA) the two images are bit-identical: the
+// tolerance is 0. A build whose scalar code the compiler may contract into FMAs (-march=native)
+// gets 1e-6.
+#ifdef __FMA__
+constexpr float kPacketTolerance = 1e-6f;
+#else
+constexpr float kPacketTolerance = 0.0f;
+#endif
 TEST(Segmented, PacketKernelGivesTheScalarKernelsImage) {
   if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
   for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32}) {
@@ -216,8 +222,12 @@ TEST(Segmented, PacketKernelGivesTheScalarKernelsImage) {
     s.objects[0].material.emissive = glm::vec3(0.01f, 0.0f, 0.02f);
     s.objects[0].worldFromObject = rotation({1, 2, 0.5}, 27.0) * scaling({1.2, 0.9, 1.0});
     s.objects[0].clipPlanes.push_back({dvec3(0.2, 1.0, 0.1), 3.0});
+    // Shininess 300: most highlights underflow (base below 1e-18 before the last squaring).
+    for (const float shininess : {12.0f, 300.0f})
     for (const float et : {1.0f, 0.6f})
       for (const bool shading : {true, false}) {
+        if (shininess > 12.0f && (!shading || et < 1.0f)) continue;
+        s.objects[0].material.shininess = shininess;
         s.render.earlyTermination = et;
         s.objects[0].shading = shading;
         const auto [a, b, sp, ss] = renderBoth(s);
@@ -228,7 +238,8 @@ TEST(Segmented, PacketKernelGivesTheScalarKernelsImage) {
         else
           EXPECT_GT(counterOf(sp, "packet_record_samples"), 0.5 * double(sp.monoSamples)) << "records unused";
         EXPECT_GT(maxAlpha(a), 0.05f);
-        EXPECT_LE(maxDiff(a, b), 1e-6f) << "early termination " << et << " shading " << shading;
+        EXPECT_LE(maxDiff(a, b), kPacketTolerance) << "early termination " << et << " shading " << shading << " shininess "
+                                         << shininess;
         EXPECT_EQ(sp.samples, ss.samples);
         EXPECT_EQ(sp.earlyTerminations, ss.earlyTerminations);
         EXPECT_EQ(counterOf(sp, "contributing_samples"), counterOf(ss, "contributing_samples"));
@@ -255,7 +266,7 @@ TEST(Segmented, PacketKernelWithLabelRegions) {
     const auto [a, b, sp, ss] = renderBoth(s, brick);
     EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0) << "the packet kernel did not run";
     EXPECT_GT(maxAlpha(a), 0.05f);
-    EXPECT_LE(maxDiff(a, b), 1e-6f) << "brick " << brick;
+    EXPECT_LE(maxDiff(a, b), kPacketTolerance) << "brick " << brick;
     EXPECT_EQ(counterOf(sp, "contributing_samples"), counterOf(ss, "contributing_samples"));
   }
 }
@@ -277,7 +288,7 @@ TEST(Segmented, PacketKernelForMultiObjectSegments) {
       EXPECT_EQ(sp.samplesPerObject, ss.samplesPerObject);
       EXPECT_EQ(sp.earlyTerminations, ss.earlyTerminations);
       EXPECT_GT(maxAlpha(a), 0.05f);
-      EXPECT_LE(maxDiff(a, b), 1e-6f) << s->objects.size() << " objects, early termination " << et;
+      EXPECT_LE(maxDiff(a, b), kPacketTolerance) << s->objects.size() << " objects, early termination " << et;
     }
   }
 }
@@ -304,7 +315,7 @@ TEST(Segmented, PacketKernelOnOddGrids) {
         const auto [a, b, sp, ss] = renderBoth(s, brick, 2);
         EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0);
         EXPECT_GT(maxAlpha(a), 0.05f);
-        EXPECT_LE(maxDiff(a, b), 1e-6f) << "brick " << brick;
+        EXPECT_LE(maxDiff(a, b), kPacketTolerance) << "brick " << brick;
         EXPECT_EQ(sp.samples, ss.samples);
       }
       // A negative rescale slope (physical = -0.5 stored + 150): values and gradients flip.
@@ -317,7 +328,7 @@ TEST(Segmented, PacketKernelOnOddGrids) {
       const auto [a, b, sp, ss] = renderBoth(s, 8, 2);
       EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0);
       EXPECT_GT(maxAlpha(a), 0.05f) << "rescaled";
-      EXPECT_LE(maxDiff(a, b), 1e-6f) << "rescaled";
+      EXPECT_LE(maxDiff(a, b), kPacketTolerance) << "rescaled";
     }
 }
 
@@ -338,7 +349,7 @@ TEST(Segmented, PacketKernelWithAndWithoutGradientRecords) {
   {
     const auto [a, b, sp, ss] = renderBoth(s);
     EXPECT_GT(maxAlpha(a), 0.05f);
-    EXPECT_LE(maxDiff(a, b), 1e-6f) << "values above 32767";
+    EXPECT_LE(maxDiff(a, b), kPacketTolerance) << "values above 32767";
     EXPECT_GT(counterOf(sp, "packet_record_samples"), 0.5 * double(sp.monoSamples));
   }
   Scene pair = synth::overlappingPair(0.6, VoxelType::Int16, 36, 48, 40);
@@ -346,7 +357,7 @@ TEST(Segmented, PacketKernelWithAndWithoutGradientRecords) {
     const auto [a, b, sp, ss] = renderBoth(pair);
     EXPECT_GT(sp.multiSamples, 0u);
     EXPECT_GT(counterOf(sp, "packet_record_samples"), double(sp.monoSamples)) << "multi segments read no records";
-    EXPECT_LE(maxDiff(a, b), 1e-6f) << "pair";
+    EXPECT_LE(maxDiff(a, b), kPacketTolerance) << "pair";
   }
   // Steps of +-20000 between neighbours: central differences of 40000, no records.
   Volume steep = pair.sources[0]->volume();
@@ -369,7 +380,7 @@ TEST(Segmented, PacketKernelWithAndWithoutGradientRecords) {
     EXPECT_EQ(counterOf(st, "packet_record_samples"), 0.0);
   }
   EXPECT_GT(maxAlpha(a), 0.05f);
-  EXPECT_LE(maxDiff(a, b), 1e-6f) << "steep";
+  EXPECT_LE(maxDiff(a, b), kPacketTolerance) << "steep";
 }
 
 // Objects the packet kernel does not take (a non-integer shininess) run the scalar kernel, with
