@@ -9,6 +9,21 @@
 
 namespace vobj::render {
 
+namespace {
+std::atomic<std::size_t> gLiveBytes{0};
+}
+
+std::size_t GradientRecords::liveBytes() { return gLiveBytes.load(std::memory_order_relaxed); }
+
+std::size_t GradientRecords::bytesFor(const BrickedVolume& bricked) {
+  return (std::size_t(bricked.brickCount()) << (3 * bricked.brickShift())) * 8 + 16;
+}
+
+GradientRecords::~GradientRecords() { gLiveBytes.fetch_sub(byteSize(), std::memory_order_relaxed); }
+
+GradientRecords::GradientRecords(GradientRecords&& o) noexcept
+    : records_(std::move(o.records_)), unsignedValue_(o.unsignedValue_), reason_(std::move(o.reason_)) {}
+
 GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) {
   if (v.type() == VoxelType::Float32) {
     reason_ = "float voxels";
@@ -73,6 +88,7 @@ GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) 
       if (!ok) fits.store(false, std::memory_order_relaxed);
     });
   });
+  if (fits) gLiveBytes.fetch_add(byteSize(), std::memory_order_relaxed);
   if (!fits) {
     records_.reset();
     reason_ = "a central difference exceeds 16 bits";
@@ -80,7 +96,7 @@ GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) 
 }
 
 const GradientRecords& GradientRecords::of(const DataSource& source, int brickSize) {
-  return source.derived<GradientRecords>("gradient-records/" + std::to_string(brickSize), [&] {
+  return source.derived<GradientRecords>(key(brickSize), [&] {
     return GradientRecords(source.volume(), BrickedVolume::of(source, brickSize));
   });
 }

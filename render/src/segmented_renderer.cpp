@@ -509,10 +509,13 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
       const BrickedVolume& bv = BrickedVolume::of(src, options_.brickSize);
       fo.packet = detail::packetObject(fo.prep, bv, nullptr, *fo.vis, options_.skipEmpty, f.lights,
                                        detail::packetLanes(options_.simdLanes), fo.packetObject);
-      // Records only for objects the packet kernels take (built on first use, then shared).
-      const std::size_t recordBytes = std::size_t(bv.brickCount()) << (3 * bv.brickShift() + 3);
-      if (fo.packet && options_.gradientRecords && recordBytes <= options_.gradientRecordsMaxBytes)
-        detail::useRecords(fo.packetObject, GradientRecords::of(src, options_.brickSize));
+      // Records only for objects the packet kernels take (built on first use, then shared), and
+      // within the process-wide budget (a source that has them already costs nothing more).
+      if (fo.packet && options_.gradientRecords) {
+        const GradientRecords* built = src.find<GradientRecords>(GradientRecords::key(options_.brickSize));
+        if (built || GradientRecords::liveBytes() + GradientRecords::bytesFor(bv) <= options_.gradientRecordsMaxBytes)
+          detail::useRecords(fo.packetObject, built ? *built : GradientRecords::of(src, options_.brickSize));
+      }
     }
   }
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");

@@ -7,6 +7,7 @@
 
 #include "vobj/core/parallel.h"
 #include "vobj/render/kernels.h"
+#include "vobj/render/gradient_records.h"
 #include "vobj/render/segmented_renderer.h"
 #include "vobj/render/synthetic.h"
 #if __has_include("vobj/render/reference_renderer.h")
@@ -369,15 +370,34 @@ TEST(Segmented, PacketKernelWithAndWithoutGradientRecords) {
   const auto [a, b, sp, ss] = renderBoth(pair);
   EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0);
   EXPECT_EQ(counterOf(sp, "packet_record_samples"), 0.0);
-  // A records budget below the source's records: none built, none read.
+  // The process-wide records budget: a new source whose records would not fit gets none (built
+  // nor read); with room they are built, counted in liveBytes(), and released with the source.
   {
+    Scene fresh = s;
+    fresh.sources[0] = synth::makeSource("fresh", fresh.sources[0]->volume());
+    fresh.objects[0].source = fresh.sources[0];
+    const std::size_t before = GradientRecords::liveBytes();
     SegmentedOptions o;
-    o.gradientRecordsMaxBytes = 1024;
-    SegmentedRenderer capped(o);
+    o.gradientRecordsMaxBytes = before + 1024;
     RenderStats st;
-    capped.render(s, &st);
+    SegmentedRenderer(o).render(fresh, &st);
     EXPECT_GT(counterOf(st, "packet_brick_passes"), 0.0);
     EXPECT_EQ(counterOf(st, "packet_record_samples"), 0.0);
+    EXPECT_EQ(fresh.sources[0]->find<GradientRecords>(GradientRecords::key(o.brickSize)), nullptr);
+    EXPECT_EQ(GradientRecords::liveBytes(), before);
+    o.gradientRecordsMaxBytes = std::size_t(4) << 30;
+    SegmentedRenderer(o).render(fresh, &st);
+    EXPECT_GT(counterOf(st, "packet_record_samples"), 0.0);
+    const GradientRecords* built = fresh.sources[0]->find<GradientRecords>(GradientRecords::key(o.brickSize));
+    ASSERT_NE(built, nullptr);
+    EXPECT_EQ(GradientRecords::liveBytes(), before + built->byteSize());
+    // Once built, a source keeps reading its records even when the budget is now exhausted.
+    o.gradientRecordsMaxBytes = 0;
+    SegmentedRenderer(o).render(fresh, &st);
+    EXPECT_GT(counterOf(st, "packet_record_samples"), 0.0);
+    fresh.sources[0].reset();
+    fresh.objects[0].source.reset();
+    EXPECT_EQ(GradientRecords::liveBytes(), before) << "records not released with their source";
   }
   EXPECT_GT(maxAlpha(a), 0.05f);
   EXPECT_LE(maxDiff(a, b), kPacketTolerance) << "steep";

@@ -30,7 +30,16 @@ class GradientRecords {
  public:
   // Records of `v` in `bricked`'s layout (bricked must be a BrickedVolume of v).
   GradientRecords(const Volume& v, const BrickedVolume& bricked);
+  ~GradientRecords();
+  GradientRecords(GradientRecords&& o) noexcept;
+  GradientRecords& operator=(GradientRecords&&) = delete;
   static const GradientRecords& of(const DataSource& source, int brickSize);
+  static std::string key(int brickSize) { return "gradient-records/" + std::to_string(brickSize); }
+  // Bytes of all records alive in this process (the renderer's budget across sources: a time
+  // series of many large volumes must not take several times the memory of its voxels).
+  static std::size_t liveBytes();
+  // The records' size for a bricked volume, before building them.
+  static std::size_t bytesFor(const BrickedVolume& bricked);
 
   // False when the voxel type or a central difference does not fit (see above); data() is null.
   bool available() const { return !records_.empty(); }

@@ -45,11 +45,20 @@ class DataSource {
     }
     auto* s = const_cast<Slot*>(static_cast<const Slot*>(slot.get()));
     std::call_once(s->flag, [&] {
-      s->value = std::make_shared<T>(build());
-      std::lock_guard<std::mutex> lock(mutex_);
+      std::shared_ptr<const void> built = std::make_shared<T>(build());
+      std::lock_guard<std::mutex> lock(mutex_);  // find() reads value under the lock
+      s->value = std::move(built);
       ++buildCount_;
     });
     return *std::static_pointer_cast<const T>(s->value);
+  }
+  // The derived T of `key` when it was built already, else null (builds nothing).
+  template <class T>
+  const T* find(const std::string& key) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = derived_.find({std::type_index(typeid(T)), key});
+    if (it == derived_.end() || !it->second.once || !it->second.once->value) return nullptr;
+    return static_cast<const T*>(it->second.once->value.get());
   }
   // How many derived structures were built so far (tests count rebuilds with it).
   std::uint64_t derivedBuildCount() const {

@@ -54,10 +54,11 @@ struct SegmentedOptions {
 
   // The packet kernel reads interior cells' values and gradients from per-voxel gradient records
   // (render/gradient_records.h: 8 bytes per voxel, built once per source) where the source has
-  // them (8/16-bit voxels whose central differences fit 16 bits). Same image. A source whose
-  // records would exceed gradientRecordsMaxBytes gets none (its objects gather their voxels).
+  // them (8/16-bit voxels whose central differences fit 16 bits). Same image. Records are built
+  // only while all records alive in the process (GradientRecords::liveBytes()) stay within
+  // gradientRecordsMaxBytes; a source beyond it gets none (its objects gather their voxels).
   bool gradientRecords = true;
-  std::size_t gradientRecordsMaxBytes = std::size_t(2) << 30;
+  std::size_t gradientRecordsMaxBytes = std::size_t(4) << 30;
 };
 
 // One sampleObject() call, recorded when a recorder is set (tests).
