@@ -590,8 +590,10 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
       hooks.leave(hooks.ctx, L.seg[l]);
     }
     // Software prefetch of the voxels of every lane's sample kPrefetchSteps ahead: the brick's
-    // rows are in L2 at best, and a step's loads depend on a long chain of arithmetic.
-    {
+    // rows are in L2 at best, and a step's loads depend on a long chain of arithmetic. Every
+    // other step: consecutive samples mostly share their rows' cache lines, and the prefetch's
+    // own instructions cost (2% faster over the 8 layout views than every step, docs/performance.md).
+    if ((counters.steps & 1u) == 0u) {
       const V ta = sampleT(iadd(k, ahead), rays.stepMm);
       K.prefetch(add(loadV(L.ox), mul(loadV(L.dx), ta)), add(loadV(L.oy), mul(loadV(L.dy), ta)),
                  add(loadV(L.oz), mul(loadV(L.dz), ta)));
