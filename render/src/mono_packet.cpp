@@ -50,9 +50,8 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
     avx2::multiPacket(objects, objectIndex, objectCount, rays, segs, count, counters, hooks);
 }
 
-bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const GradientRecords* records,
-                  const ObjectVisibility& vis, bool skipEmpty, const FrameLights& lights, int lanes,
-                  PacketObject& out) {
+bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
+                  bool skipEmpty, const FrameLights& lights, int lanes, PacketObject& out) {
   if (lanes != 8 && lanes != 16) return false;
   out.lanes = lanes;
   if (o.regions.empty() || o.regions.size() > 65535) return false;
@@ -96,7 +95,6 @@ bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const G
   out.skip = skipEmpty;
   out.brickShift = bricked.brickShift();
   out.records = nullptr;
-  if (records) useRecords(out, *records);
   out.slope = o.rescaleSlope;
   out.icpt = o.rescaleIntercept;
   out.shading = o.shading;

@@ -106,11 +106,9 @@ int packetLanes(int requested);
 // Fills `out` for object `o` over `bricked` storage when the kernel handles it: integer
 // shininess in [0, 1024] in every region, at most 8 lights, 32-bit offsets (voxels and labels),
 // sample indices that fit in 31 bits. False: use the scalar path.
-// `records` (may be null) are the source's GradientRecords, used where available.
-// `lanes` (8 or 16) selects the kernels (packetLanes()).
-bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const GradientRecords* records,
-                  const ObjectVisibility& vis, bool skipEmpty, const FrameLights& lights, int lanes,
-                  PacketObject& out);
+// `lanes` (8 or 16) selects the kernels (packetLanes()); gradient records are added by useRecords().
+bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
+                  bool skipEmpty, const FrameLights& lights, int lanes, PacketObject& out);
 
 // Multi-object segments sharing one list of active objects (scene order): lanes are segments;
 // at every sample each active object is sampled and composited in order, then the ray's

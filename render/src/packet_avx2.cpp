@@ -108,34 +108,8 @@ template <int Scale>
   return _mm256_set_m128i(r1, r0);
 }
 
-// 8x8 transpose: afterwards r[c][l] is the former r[l][c].
-[[gnu::always_inline]] inline void transpose8(V* r) {
-  const V t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
-  const V t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
-  const V t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
-  const V t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
-  const V u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xEE);
-  const V u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xEE);
-  const V u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xEE);
-  const V u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xEE);
-  r[0] = _mm256_permute2f128_ps(u0, u4, 0x20);
-  r[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
-  r[2] = _mm256_permute2f128_ps(u2, u6, 0x20);
-  r[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
-  r[4] = _mm256_permute2f128_ps(u0, u4, 0x31);
-  r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
-  r[6] = _mm256_permute2f128_ps(u2, u6, 0x31);
-  r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
-}
-
-// Transfer-table entries ti and ti + 1 of every lane (one 32-byte load per lane, transposed):
-// e[c] is component c of entry ti (c < 4) and of entry ti + 1 (c >= 4).
-[[gnu::always_inline]] inline void tableEntries(const float* const* tables, I ti, V* e) {
-  alignas(32) std::int32_t tis[8];
-  storeI(tis, ti);
-  for (int l = 0; l < 8; ++l) e[l] = _mm256_loadu_ps(tables[l] + 4 * tis[l]);
-  transpose8(e);
-}
+// Lanes 0..7 of a vector from the 8-lane ymm groups of tableEntries(): the group itself.
+[[gnu::always_inline]] inline V fromGroups(const __m256* g) { return g[0]; }
 
 // One row of a cell's corner records (GradientRecords) for 8 lanes: the records of voxels x0 and
 // x1 of the row at addresses a0 and a1 (x1 = x0 + 1 in memory for every lane when `adjacent`:
@@ -169,19 +143,9 @@ template <int Scale>
 [[gnu::always_inline]] inline V lo16u(I p) { return cvt(_mm256_cvtepu16_epi32(_mm256_castsi256_si128(p))); }
 [[gnu::always_inline]] inline V hi16(I p) { return cvt(_mm256_cvtepi16_epi32(_mm256_extracti128_si256(p, 1))); }
 
-#include "packet_kernel.inc"
-
 }  // namespace
 
-void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick, const std::uint32_t* queue,
-                     std::size_t count, PacketCounters& counters, const PacketHooks& hooks) {
-  monoPacketBrickImpl(o, rays, brick, queue, count, counters, hooks);
-}
-void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
-                 const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
-                 const PacketHooks& hooks) {
-  multiPacketImpl(objects, objectIndex, objectCount, rays, segs, count, counters, hooks);
-}
+#include "packet_kernel.inc"
 
 }  // namespace vobj::render::detail::avx2
 

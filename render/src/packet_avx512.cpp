@@ -96,39 +96,9 @@ template <int Scale>
   return _mm512_i32gather_epi32(idx, base, Scale);
 }
 
-// 8x8 transpose of ymm rows: afterwards r[c][l] is the former r[l][c].
-[[gnu::always_inline]] inline void transpose8(__m256* r) {
-  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
-  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
-  const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
-  const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
-  const __m256 u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xEE);
-  const __m256 u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xEE);
-  const __m256 u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xEE);
-  const __m256 u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xEE);
-  r[0] = _mm256_permute2f128_ps(u0, u4, 0x20);
-  r[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
-  r[2] = _mm256_permute2f128_ps(u2, u6, 0x20);
-  r[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
-  r[4] = _mm256_permute2f128_ps(u0, u4, 0x31);
-  r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
-  r[6] = _mm256_permute2f128_ps(u2, u6, 0x31);
-  r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
-}
-
-// Transfer-table entries ti and ti + 1 of every lane: one 32-byte load per lane, two 8x8
-// transposes (lanes 0..7, 8..15); e[c] is component c of entry ti (c < 4) and of ti + 1 (c >= 4).
-[[gnu::always_inline]] inline void tableEntries(const float* const* tables, I ti, V* e) {
-  alignas(64) std::int32_t tis[16];
-  storeI(tis, ti);
-  __m256 lo[8], hi[8];
-  for (int l = 0; l < 8; ++l) {
-    lo[l] = _mm256_loadu_ps(tables[l] + 4 * tis[l]);
-    hi[l] = _mm256_loadu_ps(tables[l + 8] + 4 * tis[l + 8]);
-  }
-  transpose8(lo);
-  transpose8(hi);
-  for (int c = 0; c < 8; ++c) e[c] = _mm512_insertf32x8(_mm512_castps256_ps512(lo[c]), hi[c], 1);
+// A 16-lane vector from the two 8-lane ymm groups of tableEntries() (lanes 0..7, 8..15).
+[[gnu::always_inline]] inline V fromGroups(const __m256* g) {
+  return _mm512_insertf32x8(_mm512_castps256_ps512(g[0]), g[1], 1);
 }
 
 // One row of a cell's corner records (GradientRecords) for 16 lanes, as the AVX2 backend's
@@ -169,19 +139,9 @@ template <int Scale>
 [[gnu::always_inline]] inline V lo16u(I p) { return cvt(_mm512_cvtepu16_epi32(_mm512_castsi512_si256(p))); }
 [[gnu::always_inline]] inline V hi16(I p) { return cvt(_mm512_cvtepi16_epi32(_mm512_extracti64x4_epi64(p, 1))); }
 
-#include "packet_kernel.inc"
-
 }  // namespace
 
-void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick, const std::uint32_t* queue,
-                     std::size_t count, PacketCounters& counters, const PacketHooks& hooks) {
-  monoPacketBrickImpl(o, rays, brick, queue, count, counters, hooks);
-}
-void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
-                 const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
-                 const PacketHooks& hooks) {
-  multiPacketImpl(objects, objectIndex, objectCount, rays, segs, count, counters, hooks);
-}
+#include "packet_kernel.inc"
 
 }  // namespace vobj::render::detail::avx512
 

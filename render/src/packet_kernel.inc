@@ -7,15 +7,57 @@
 //   cmpgt cmplt cmpge cmpnlt sel zeroUnless zeroIf negIf mor mand mandnot bits fromBits,
 //   set1i loadI storeI iadd isub imul imin imax iand sraV sllV srai<> slli<> srli<> icmpeq
 //   icmpgt isel cvtt cvt,
-//   gather32<Scale>(base, idx) (32-bit loads at base + Scale * idx), tableEntries(),
-//   recordRow(), lo16 lo16u hi16.
+//   gather32<Scale>(base, idx) (32-bit loads at base + Scale * idx), fromGroups() (a vector from
+//   N / 8 ymm groups of 8 lanes), recordRow(), lo16 lo16u hi16.
 // Every lane repeats the scalar kernel's float operations in the same order without FMA (the
 // kernel files are compiled with -ffp-contract=off), so every backend gives the scalar bits.
-// This file includes nothing: everything it uses is declared before its inclusion.
+// This file includes nothing: everything it uses is declared before its inclusion. It is included
+// inside the instruction set's namespace (detail::avx2, detail::avx512): the kernels go to an
+// anonymous namespace, the entry points monoPacketBrick() and multiPacket() (mono_packet.h) follow.
+
+namespace {
 
 // prefetch(): how many steps ahead of a lane's sample its voxels are prefetched (6: the fastest
 // of 1, 2, 3, 4, 6, 10 in `vobj bench layout`, docs/performance.md).
 constexpr int kPrefetchSteps = 6;
+
+// 8x8 transpose: afterwards r[c][l] is the former r[l][c].
+[[gnu::always_inline]] inline void transpose8(__m256* r) {
+  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+  const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+  const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+  const __m256 u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xEE);
+  const __m256 u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xEE);
+  const __m256 u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xEE);
+  const __m256 u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xEE);
+  r[0] = _mm256_permute2f128_ps(u0, u4, 0x20);
+  r[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
+  r[2] = _mm256_permute2f128_ps(u2, u6, 0x20);
+  r[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
+  r[4] = _mm256_permute2f128_ps(u0, u4, 0x31);
+  r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
+  r[6] = _mm256_permute2f128_ps(u2, u6, 0x31);
+  r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
+}
+
+// Transfer-table entries ti and ti + 1 of every lane: one 32-byte load per lane, an 8x8
+// transpose per group of 8 lanes; e[c] is component c of entry ti (c < 4) and of ti + 1 (c >= 4).
+[[gnu::always_inline]] inline void tableEntries(const float* const* tables, I ti, V* e) {
+  alignas(64) std::int32_t tis[N];
+  storeI(tis, ti);
+  constexpr int G = N / 8;
+  __m256 r[G][8];
+  for (int g = 0; g < G; ++g) {
+    for (int l = 0; l < 8; ++l) r[g][l] = _mm256_loadu_ps(tables[8 * g + l] + 4 * tis[8 * g + l]);
+    transpose8(r[g]);
+  }
+  for (int c = 0; c < 8; ++c) {
+    __m256 groups[G];
+    for (int g = 0; g < G; ++g) groups[g] = r[g][c];
+    e[c] = fromGroups(groups);
+  }
+}
 
 [[gnu::always_inline]] inline I clampI(I v, I lo, I hi) { return imin(imax(v, lo), hi); }
 // kernels.h's lerp(): a + (b - a) * f, no fused multiply-add.
@@ -663,9 +705,11 @@ using MultiStepFn = int (*)(const void*, const MultiLanes&, int, V, int, V, V, V
 using AnyKernel = std::variant<std::monostate, ObjectKernel<std::uint8_t>, ObjectKernel<std::int16_t>,
                                ObjectKernel<std::uint16_t>, ObjectKernel<float>>;
 
-void multiPacketImpl(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
-                     const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
-                     const PacketHooks& hooks) {
+}  // namespace
+
+void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
+                 const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
+                 const PacketHooks& hooks) {
   AnyKernel kernels[8];
   const void* kernel[8];
   MultiStepFn fns[8];
@@ -755,8 +799,8 @@ void multiPacketImpl(const PacketObject* const* objects, const std::size_t* obje
     });
 }
 
-void monoPacketBrickImpl(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
-                         const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
-                         const PacketHooks& hooks) {
+void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
+                     const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
+                     const PacketHooks& hooks) {
   visitVoxelType(o.type, [&](auto tag) { run<decltype(tag)>(o, rays, brick, queue, count, counters, hooks); });
 }

@@ -507,7 +507,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
     if (options_.simd && options_.layout == SegmentedOptions::Layout::Bricked &&
         options_.traversal == SegmentedOptions::Traversal::BrickWise && detail::packetKernelAvailable()) {
       const BrickedVolume& bv = BrickedVolume::of(src, options_.brickSize);
-      fo.packet = detail::packetObject(fo.prep, bv, nullptr, *fo.vis, options_.skipEmpty, f.lights,
+      fo.packet = detail::packetObject(fo.prep, bv, *fo.vis, options_.skipEmpty, f.lights,
                                        detail::packetLanes(options_.simdLanes), fo.packetObject);
       // Records only for objects the packet kernels take (built on first use, then shared), and
       // within the process-wide budget (a source that has them already costs nothing more).

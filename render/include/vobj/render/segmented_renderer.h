@@ -13,9 +13,10 @@
 // rays that terminated skip their remaining segments: the image equals the reference's to float
 // round-off for any earlyTermination threshold, not just within 1 - threshold.
 //
-// Kernels: on CPUs with AVX2, mono and multi segments of qualifying objects advance 8 rays per
-// step (render/src/mono_packet.h), with the scalar kernels' float operations lane by lane, so
-// the image is the same bits either way (SegmentedOptions::simd, VOBJ_SIMD=0).
+// Kernels: on CPUs with AVX-512 (16 rays per step) or AVX2 (8), mono and multi segments of
+// qualifying objects run packet kernels (render/src/mono_packet.h) with the scalar kernels' float
+// operations lane by lane, so the image is the same bits either way (SegmentedOptions::simd,
+// simdLanes, VOBJ_SIMD).
 //
 // Work: vobj::parallelFor over screen tiles; inside a tile the waves, mono renderers (one per
 // object) and the multi renderer run in turn. Every pixel is computed by one thread in a fixed
@@ -89,7 +90,7 @@ class SegmentedRenderer : public Renderer {
   // counted).
   Image render(const Scene& scene, RenderStats* stats = nullptr) override;
 
-  // Whether brick-wise mono segments can use the AVX2 packet kernel on this CPU (SegmentedOptions::simd).
+  // Whether this CPU runs the packet kernels (AVX2 or AVX-512; SegmentedOptions::simd).
   static bool packetKernelAvailable();
   // Lanes of the widest packet kernel this CPU runs (16 AVX-512, 8 AVX2, 0 none) and its name
   // ("avx512-packet", "avx2-packet", "scalar").
