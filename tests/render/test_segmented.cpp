@@ -10,6 +10,7 @@
 #include "vobj/render/gradient_records.h"
 #include "vobj/render/segmented_renderer.h"
 #include "vobj/render/synthetic.h"
+#include "brute_force.h"
 #if __has_include("vobj/render/reference_renderer.h")
 #include "vobj/render/reference_renderer.h"
 #define VOBJ_TEST_HAVE_REFERENCE 1
@@ -17,59 +18,10 @@
 
 using namespace vobj;
 using namespace vobj::render;
+using vobj::render::test::BruteSample;
+using vobj::render::test::bruteForce;
 
 namespace {
-
-// The reference method written out plainly (per pixel, union of intervals, every object defined
-// at a sample in scene order, early termination after each sample). Records what it samples.
-struct BruteSample {
-  int x, y, object;
-  std::int64_t k;
-  bool contributes;
-};
-Image bruteForce(const Scene& scene, std::vector<BruteSample>* samples = nullptr) {
-  const RenderSettings& rs = scene.render;
-  const RayGenerator gen(scene.camera, rs.width, rs.height);
-  const FrameLights lights = FrameLights::from(scene);
-  std::vector<PreparedObject> objs;
-  for (auto& p : prepareObjects(scene))
-    if (!p.fullyTransparent) objs.push_back(std::move(p));
-  Image img(rs.width, rs.height);
-  for (int y = 0; y < rs.height; ++y)
-    for (int x = 0; x < rs.width; ++x) {
-      const Ray ray = gen.ray(x, y);
-      std::vector<ObjectRay> rr;
-      std::int64_t k0 = std::numeric_limits<std::int64_t>::max(), k1 = std::numeric_limits<std::int64_t>::min();
-      for (const auto& o : objs) {
-        rr.push_back(intersect(o, ray, rs.stepMm));
-        if (!rr.back().empty()) {
-          k0 = std::min(k0, rr.back().kFirst);
-          k1 = std::max(k1, rr.back().kLast);
-        }
-      }
-      glm::vec4 acc(0.0f);
-      for (std::int64_t k = k0; k <= k1; ++k) {
-        for (std::size_t a = 0; a < objs.size(); ++a) {
-          if (k < rr[a].kFirst || k > rr[a].kLast) continue;
-          const glm::vec3 p = samplePosition(rr[a], k, rs.stepMm);
-          glm::vec4 c;
-          bool contributes = false;
-          const Volume& v = *objs[a].volume;
-          switch (v.type()) {
-            case VoxelType::UInt8: contributes = sampleObject(objs[a], LinearAccessor<std::uint8_t>(v), p, -glm::vec3(ray.direction), lights, c); break;
-            case VoxelType::Int16: contributes = sampleObject(objs[a], LinearAccessor<std::int16_t>(v), p, -glm::vec3(ray.direction), lights, c); break;
-            case VoxelType::UInt16: contributes = sampleObject(objs[a], LinearAccessor<std::uint16_t>(v), p, -glm::vec3(ray.direction), lights, c); break;
-            case VoxelType::Float32: contributes = sampleObject(objs[a], LinearAccessor<float>(v), p, -glm::vec3(ray.direction), lights, c); break;
-          }
-          if (samples) samples->push_back({x, y, objs[a].index, k, contributes});
-          if (contributes) compositeOver(acc, c);
-        }
-        if (acc.a >= rs.earlyTermination) break;
-      }
-      img.at(x, y) = acc;
-    }
-  return img;
-}
 
 float maxDiff(const Image& a, const Image& b) {
   EXPECT_EQ(a.width, b.width);

@@ -1,0 +1,65 @@
+#pragma once
+// The reference method written out plainly, for tests: per pixel, the union of the objects'
+// intervals, every object defined at a sample in scene order, early termination after each
+// sample. It records what it samples, so tests can compare sample sets as well as images.
+#include <algorithm>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "vobj/render/image.h"
+#include "vobj/render/kernels.h"
+#include "vobj/render/scene.h"
+
+namespace vobj::render::test {
+
+struct BruteSample {
+  int x, y, object;
+  std::int64_t k;
+  bool contributes;
+};
+inline Image bruteForce(const Scene& scene, std::vector<BruteSample>* samples = nullptr) {
+  const RenderSettings& rs = scene.render;
+  const RayGenerator gen(scene.camera, rs.width, rs.height);
+  const FrameLights lights = FrameLights::from(scene);
+  std::vector<PreparedObject> objs;
+  for (auto& p : prepareObjects(scene))
+    if (!p.fullyTransparent) objs.push_back(std::move(p));
+  Image img(rs.width, rs.height);
+  for (int y = 0; y < rs.height; ++y)
+    for (int x = 0; x < rs.width; ++x) {
+      const Ray ray = gen.ray(x, y);
+      std::vector<ObjectRay> rr;
+      std::int64_t k0 = std::numeric_limits<std::int64_t>::max(), k1 = std::numeric_limits<std::int64_t>::min();
+      for (const auto& o : objs) {
+        rr.push_back(intersect(o, ray, rs.stepMm));
+        if (!rr.back().empty()) {
+          k0 = std::min(k0, rr.back().kFirst);
+          k1 = std::max(k1, rr.back().kLast);
+        }
+      }
+      glm::vec4 acc(0.0f);
+      for (std::int64_t k = k0; k <= k1; ++k) {
+        for (std::size_t a = 0; a < objs.size(); ++a) {
+          if (k < rr[a].kFirst || k > rr[a].kLast) continue;
+          const glm::vec3 p = samplePosition(rr[a], k, rs.stepMm);
+          glm::vec4 c;
+          bool contributes = false;
+          const Volume& v = *objs[a].volume;
+          switch (v.type()) {
+            case VoxelType::UInt8: contributes = sampleObject(objs[a], LinearAccessor<std::uint8_t>(v), p, -glm::vec3(ray.direction), lights, c); break;
+            case VoxelType::Int16: contributes = sampleObject(objs[a], LinearAccessor<std::int16_t>(v), p, -glm::vec3(ray.direction), lights, c); break;
+            case VoxelType::UInt16: contributes = sampleObject(objs[a], LinearAccessor<std::uint16_t>(v), p, -glm::vec3(ray.direction), lights, c); break;
+            case VoxelType::Float32: contributes = sampleObject(objs[a], LinearAccessor<float>(v), p, -glm::vec3(ray.direction), lights, c); break;
+          }
+          if (samples) samples->push_back({x, y, objs[a].index, k, contributes});
+          if (contributes) compositeOver(acc, c);
+        }
+        if (acc.a >= rs.earlyTermination) break;
+      }
+      img.at(x, y) = acc;
+    }
+  return img;
+}
+
+}  // namespace vobj::render::test
