@@ -1,5 +1,6 @@
 #include "vobj/render/brick_octree.h"
 
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -72,8 +73,15 @@ void buildLeafLabels(const Volume& labels, MinMaxOctree::Level& leaves, int leaf
 
 }  // namespace
 
+namespace {
+std::uint64_t nextSerial() {
+  static std::atomic<std::uint64_t> next{1};
+  return next.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
 MinMaxOctree::MinMaxOctree(const Volume& volume, const Volume* labels, int brickSize, int leafSize)
-    : dims_(volume.dims()), brickSize_(brickSize), leafSize_(leafSize), hasLabels_(labels != nullptr) {
+    : serial_(nextSerial()), dims_(volume.dims()), brickSize_(brickSize), leafSize_(leafSize), hasLabels_(labels != nullptr) {
   const int bs = log2Exact(brickSize), ls = log2Exact(leafSize);
   if (bs < 0 || ls < 0 || leafSize > brickSize)
     throw ArgumentError("octree needs power-of-two leaf and brick sizes with leaf <= brick (got leaf " +

@@ -206,7 +206,7 @@ ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& 
 std::shared_ptr<const ObjectVisibility> VisibilityCache::get(const PreparedObject& o, const MinMaxOctree& tree,
                                                              double stepMm, double opacityUnitMm) {
   Key key;
-  key.tree = &tree;
+  key.tree = tree.serial();
   std::vector<double>& k = key.values;
   const VObject& obj = *o.object;
   const auto addTf = [&](const TransferFunction& tf) {

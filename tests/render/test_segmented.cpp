@@ -496,6 +496,30 @@ TEST(Segmented, TransformChangeRebuildsNothing) {
   }
 }
 
+// One renderer lives across scenes (the viewer opens one study after another). Its visibility
+// cache must never hand a new source the visibility of a freed one, even when the new source's
+// octree is allocated at the freed one's address: a ball on the left, then one on the right of
+// the same grid, in turn, each compared with the reference.
+TEST(Segmented, ANewSourceNeverGetsAFreedSourcesVisibility) {
+  SegmentedRenderer seg;
+  ReferenceRenderer ref;
+  for (int round = 0; round < 6; ++round) {
+    SCOPED_TRACE("round " + std::to_string(round));
+    const double cx = round % 2 == 0 ? -8.0 : 8.0;
+    Scene s = synth::singleObjectScene(VoxelType::Int16, 32, 32, 32);
+    Volume v = synth::makeVolume({32, 32, 32}, {1.0, 1.0, 1.0}, VoxelType::Int16, [cx](const dvec3& p) {
+      return glm::length(p - dvec3(cx, 0.0, 0.0)) < 6.0 ? 200.0 : 0.0;
+    });
+    s.sources = {synth::makeSource("ball", std::move(v))};
+    s.objects[0].source = s.sources[0];
+    s.objects[0].transfer = synth::rampTransfer(50.0f, 150.0f, glm::vec3(1.0f), 1.0f);
+    s.camera = synth::orthographicCamera(dvec3(0.0), 40.0, dvec3(0.0, 1.0, 0.0));
+    const Image want = ref.render(s);
+    ASSERT_GT(maxAlpha(want), 0.5f);
+    EXPECT_LE(maxDiff(seg.render(s), want), 1e-4f);
+  }
+}
+
 TEST(Segmented, SameImageForOneAndTwoThreads) {
   Scene s = synth::manyObjects(3, VoxelType::Float32, 32, 40, 40);
   SegmentedRenderer seg;

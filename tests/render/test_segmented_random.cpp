@@ -60,7 +60,10 @@ struct SourceInfo {
   bool labelled = false;
 };
 
-std::shared_ptr<DataSource> randomSource(Rng& r, int index, SourceInfo& info, std::ostringstream& log) {
+// contentSalt != 0 moves the pattern's centre and noise (the same draws from r otherwise): a
+// source of the same grid, type and value range with other voxels.
+std::shared_ptr<DataSource> randomSource(Rng& r, int index, SourceInfo& info, std::ostringstream& log,
+                                         std::uint32_t contentSalt) {
   const VoxelType types[] = {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32};
   const VoxelType type = types[r.integer(0, 3)];
   glm::ivec3 dims;
@@ -78,9 +81,14 @@ std::shared_ptr<DataSource> randomSource(Rng& r, int index, SourceInfo& info, st
   const bool extreme = r.coin(0.15);
   const auto [slo, shi] = storedRange(type, extreme);
   const int pattern = r.integer(0, 4);
-  const dvec3 c(r.uni(0, dims.x - 1), r.uni(0, dims.y - 1), r.uni(0, dims.z - 1));
+  dvec3 c(r.uni(0, dims.x - 1), r.uni(0, dims.y - 1), r.uni(0, dims.z - 1));
   const double radius = r.uni(0.35, 0.8) * std::max({dims.x, dims.y, dims.z});
-  const std::uint32_t noiseSeed = std::uint32_t(r.integer(0, 1 << 30));
+  std::uint32_t noiseSeed = std::uint32_t(r.integer(0, 1 << 30));
+  if (contentSalt != 0) {
+    Rng salt(contentSalt * 977u + std::uint32_t(index));
+    c = dvec3(salt.uni(0, dims.x - 1), salt.uni(0, dims.y - 1), salt.uni(0, dims.z - 1));
+    noiseSeed = std::uint32_t(salt.integer(0, 1 << 30));
+  }
   for (int k = 0; k < dims.z; ++k)
     for (int j = 0; j < dims.y; ++j)
       for (int i = 0; i < dims.x; ++i) {
@@ -149,14 +157,23 @@ Material randomMaterial(Rng& r) {
   return m;
 }
 
-Scene randomScene(std::uint32_t seed, std::string& description) {
+// What randomScene() drew, for edits of the scene afterwards.
+struct SceneInfo {
+  std::vector<SourceInfo> sources;
+  std::vector<int> sourceOf;  // per object
+};
+
+Scene randomScene(std::uint32_t seed, std::string& description, SceneInfo* drawn = nullptr,
+                  std::uint32_t contentSalt = 0) {
   Rng r(seed);
   std::ostringstream log;
-  log << "seed " << seed << ":";
+  log << "seed " << seed;
+  if (contentSalt != 0) log << " salt " << contentSalt;
+  log << ":";
   Scene s;
   const int sourceCount = r.integer(1, 3);
   std::vector<SourceInfo> infos(static_cast<std::size_t>(sourceCount));
-  for (int i = 0; i < sourceCount; ++i) s.sources.push_back(randomSource(r, i, infos[std::size_t(i)], log));
+  for (int i = 0; i < sourceCount; ++i) s.sources.push_back(randomSource(r, i, infos[std::size_t(i)], log, contentSalt));
   const int objectCount = r.coin(0.2) ? 8 : r.integer(1, 4);
   double sceneRadius = 1.0;
   for (int n = 0; n < objectCount; ++n) {
@@ -220,6 +237,13 @@ Scene randomScene(std::uint32_t seed, std::string& description) {
       << (inside ? " inside" : "") << (far.x != 0.0 ? " 100 m away" : "") << " step " << s.render.stepMm << " et " << s.render.earlyTermination
       << " threads " << s.render.threads;
   description = log.str();
+  if (drawn) {
+    drawn->sources = infos;
+    drawn->sourceOf.clear();
+    for (const VObject& o : s.objects)
+      for (std::size_t i = 0; i < s.sources.size(); ++i)
+        if (o.source == s.sources[i]) drawn->sourceOf.push_back(int(i));
+  }
   return s;
 }
 
@@ -312,6 +336,75 @@ TEST(SegmentedRandom, EveryKernelGivesTheReferenceImage) {
     // The packet kernels must have run, or the comparison covers only the scalar ones.
     if (SegmentedRenderer::packetLanesAvailable() > 0) {
       EXPECT_GE(packetScenes, count / 2) << "the packet kernels ran in " << packetScenes << " scenes only";
+    }
+  }
+}
+
+namespace {
+
+// One random edit of the kind the viewer makes between frames; returns what it changed.
+std::string randomEdit(Rng& r, Scene& s, const SceneInfo& info) {
+  const std::size_t n = std::size_t(r.integer(0, int(s.objects.size()) - 1));
+  VObject& o = s.objects[n];
+  const SourceInfo& si = info.sources[std::size_t(info.sourceOf[n])];
+  switch (r.integer(0, 6)) {
+    case 0:
+      o.worldFromObject = translation(r.unit() * r.uni(0.0, 10.0)) * rotation(r.unit(), r.uni(0.0, 60.0)) * o.worldFromObject;
+      return "moved o" + std::to_string(n);
+    case 1:
+      o.transfer = randomTransfer(r, si);
+      return "transfer of o" + std::to_string(n);
+    case 2:
+      if (o.regions.empty()) return "nothing";
+      o.regions[std::size_t(r.integer(0, int(o.regions.size()) - 1))].transfer = randomTransfer(r, si);
+      return "region transfer of o" + std::to_string(n);
+    case 3:
+      if (o.clipPlanes.empty() || r.coin(0.5))
+        o.clipPlanes.push_back({r.unit(), r.uni(-0.3, 0.7) * glm::length(si.halfExtent)});
+      else
+        o.clipPlanes.pop_back();
+      return "clip planes of o" + std::to_string(n);
+    case 4:
+      s.render.stepMm = r.uni(0.2, 3.0);
+      s.render.opacityUnitMm = r.uni(0.5, 4.0);
+      return "step";
+    case 5:
+      o.visible = !o.visible;
+      return "visibility of o" + std::to_string(n);
+    default:
+      s.camera.position = s.camera.target + (s.camera.position - s.camera.target) * r.uni(0.7, 1.3);
+      s.camera.position += r.unit() * 0.2 * glm::length(s.camera.position - s.camera.target);
+      return "camera";
+  }
+}
+
+}  // namespace
+
+// One renderer per kernel for a whole session of scenes and edits, as in the viewer: its caches
+// (visibility per transfer function, clip planes and step; derived data per source) must give
+// the reference image after every edit and for every new scene. Each scene is followed by its
+// twin: the same grids, transfer functions and clip planes over other voxels, as when the next
+// study is opened with the same preset; its sources may be allocated where the freed ones were.
+TEST(SegmentedRandom, OneRendererAcrossScenesAndEdits) {
+  const int count = envInt("VOBJ_RANDOM_SESSIONS", 60);
+  SegmentedOptions packet, scalar;
+  scalar.simd = false;
+  scalar.brickCache = true;
+  SegmentedRenderer segPacket(packet), segScalar(scalar);
+  ReferenceRenderer ref;
+  for (int n = 0; n < 2 * count; ++n) {
+    const std::uint32_t seed = std::uint32_t(5000 + n / 2);
+    std::string what;
+    SceneInfo info;
+    Scene scene = randomScene(seed, what, &info, std::uint32_t(n % 2));
+    Rng r(seed * 7919u + 13u);
+    std::string edits;
+    for (int e = 0; e < (n % 2 == 0 ? 4 : 1); ++e) {
+      if (e > 0) edits += (edits.empty() ? "" : ", ") + randomEdit(r, scene, info);
+      SCOPED_TRACE(what + " | edits: " + edits);
+      const Image expected = ref.render(scene);
+      EXPECT_LE(maxDiff(segPacket.render(scene), expected), 1e-4f) << "packet kernels";
+      EXPECT_LE(maxDiff(segScalar.render(scene), expected), 1e-4f) << "scalar kernels";
     }
   }
 }

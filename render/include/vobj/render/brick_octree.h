@@ -48,8 +48,12 @@ class MinMaxOctree {
   const Level& level(int l) const { return levels_[std::size_t(l)]; }
   const Level& leaves() const { return levels_.front(); }
   const Level& bricks() const { return levels_.back(); }
+  // This octree's identity, unique in the process and never reused (an address is: a new
+  // source's octree may be allocated where a freed one's was). VisibilityCache keys on it.
+  std::uint64_t serial() const { return serial_; }
 
  private:
+  std::uint64_t serial_;
   glm::ivec3 dims_;
   int brickSize_, leafSize_;
   bool hasLabels_ = false;

@@ -88,7 +88,7 @@ class VisibilityCache {
 
  private:
   struct Key {
-    const void* tree = nullptr;
+    std::uint64_t tree = 0;  // MinMaxOctree::serial(), never its address (see there)
     std::vector<double> values;
     bool operator<(const Key& o) const { return tree != o.tree ? tree < o.tree : values < o.values; }
   };
