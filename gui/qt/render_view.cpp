@@ -33,6 +33,7 @@ QImage toQImage(const render::Image& image, const glm::vec4& bg) {
 RenderView::RenderView(ViewModel& model, QWidget* parent) : QWidget(parent), model_(model) {
   const auto names = render::rendererNames();
   renderer_ = names.empty() ? "" : names.front();
+  if (!renderer_.empty()) instance_ = render::makeRenderer(renderer_);
   setMinimumSize(64, 64);
   setFocusPolicy(Qt::StrongFocus);
   connect(&watcher_, &QFutureWatcher<FrameResult>::finished, this, &RenderView::frameDone);
@@ -42,19 +43,18 @@ RenderView::RenderView(ViewModel& model, QWidget* parent) : QWidget(parent), mod
 RenderView::~RenderView() { watcher_.waitForFinished(); }
 
 void RenderView::setRenderer(const std::string& name) {
-  (void)render::makeRenderer(name);  // validates the name (throws ArgumentError)
+  instance_ = render::makeRenderer(name);  // throws ArgumentError for an unknown name
   renderer_ = name;
   requestFrame(false);
 }
 
-FrameResult RenderView::renderScene(const std::string& rendererName, render::Scene scene, std::uint64_t revision,
+FrameResult RenderView::renderScene(render::Renderer& renderer, const render::Scene& scene, std::uint64_t revision,
                                     bool interactive) {
   FrameResult r;
   r.revision = revision;
   r.interactive = interactive;
   try {
-    auto renderer = render::makeRenderer(rendererName);
-    const auto image = renderer->render(scene, &r.stats);
+    const auto image = renderer.render(scene, &r.stats);
     r.image = toQImage(image, scene.background);
   } catch (const std::exception& e) {
     r.error = QString::fromStdString(e.what());
@@ -67,7 +67,8 @@ void RenderView::renderNow() {
   render::Scene scene = model_.scene();
   scene.render.width = std::max(1, width());
   scene.render.height = std::max(1, height());
-  FrameResult r = renderScene(renderer_, std::move(scene), model_.revision(), false);
+  if (!instance_) return;
+  FrameResult r = renderScene(*instance_, scene, model_.revision(), false);
   if (!r.error.isEmpty()) {
     emit renderFailed(r.error);
     return;
@@ -85,7 +86,7 @@ void RenderView::requestFrame(bool interactive) {
 }
 
 void RenderView::startFrame() {
-  if (!pending_ || renderer_.empty() || model_.objectCount() == 0) return;
+  if (!pending_ || !instance_ || model_.objectCount() == 0) return;
   pending_ = false;
   render::Scene scene = model_.scene();
   const int div = pendingInteractive_ ? interactiveDivisor_ : 1;
@@ -93,8 +94,8 @@ void RenderView::startFrame() {
   scene.render.height = std::max(1, height() / div);
   const bool interactive = pendingInteractive_;
   const std::uint64_t revision = model_.revision();
-  watcher_.setFuture(QtConcurrent::run([name = renderer_, scene = std::move(scene), revision, interactive]() mutable {
-    return renderScene(name, std::move(scene), revision, interactive);
+  watcher_.setFuture(QtConcurrent::run([renderer = instance_, scene = std::move(scene), revision, interactive] {
+    return renderScene(*renderer, scene, revision, interactive);
   }));
 }
 

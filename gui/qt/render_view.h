@@ -12,6 +12,7 @@
 #include "vobj/gui/view_model.h"
 #include "vobj/render/image.h"
 #include "vobj/render/kernels.h"
+#include "vobj/render/renderer.h"
 
 namespace vobj::gui {
 
@@ -56,11 +57,16 @@ class RenderView : public QWidget {
   void requestFrame(bool interactive);
   void startFrame();
   void frameDone();
-  static FrameResult renderScene(const std::string& renderer, render::Scene scene, std::uint64_t revision,
+  static FrameResult renderScene(render::Renderer& renderer, const render::Scene& scene, std::uint64_t revision,
                                  bool interactive);
 
   ViewModel& model_;
   std::string renderer_;
+  // One renderer for every frame, so that what it derives and caches (visibility per transfer
+  // function and clip planes) is not rebuilt when only the camera or a transform changes. Frames
+  // never overlap (renderNow() waits for the running one), so one thread uses it at a time; a
+  // frame still running when the renderer is switched keeps its own.
+  std::shared_ptr<render::Renderer> instance_;
   QImage image_;
   render::RenderStats stats_;
   QFutureWatcher<FrameResult> watcher_;

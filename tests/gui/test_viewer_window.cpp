@@ -86,6 +86,32 @@ TEST(ViewerWindow, CameraMovesRenderAsynchronously) {
   EXPECT_NE(w.view().image(), before);
 }
 
+// The view keeps one renderer: a camera move or a moved object rebuilds no visibility (the
+// segmented renderer's cache holds it; a new renderer per frame rebuilt it for every object on
+// every frame, 6-8 ms per object on a 512x512x135 CT).
+TEST(ViewerWindow, CameraMovesReuseTheRenderersVisibility) {
+  app();
+  ViewModel vm(render::synth::overlappingPair(0.25));
+  MainWindow w(vm, [](const std::string& p) -> render::Scene { throw IoError("cannot open", {p, "", ""}); });
+  w.resize(200, 200);
+  w.show();
+  w.view().setRenderer("segmented");
+  const auto builds = [&] {
+    for (const auto& [name, value] : w.view().lastStats().counters)
+      if (name == "visibility_builds") return value;
+    ADD_FAILURE() << "no visibility_builds counter";
+    return -1.0;
+  };
+  w.view().renderNow();
+  EXPECT_EQ(builds(), 2.0);  // one per object on the first frame
+  vm.orbit(30.0, 10.0);
+  w.view().renderNow();
+  EXPECT_EQ(builds(), 0.0);
+  vm.translateObject(0, {5.0, 0.0, 0.0});
+  w.view().renderNow();
+  EXPECT_EQ(builds(), 0.0);
+}
+
 TEST(ViewerWindow, BadSceneFileIsReportedNotFatal) {
   app();
   ViewModel vm(render::synth::overlappingPair(0.0));
