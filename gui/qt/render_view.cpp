@@ -64,10 +64,10 @@ FrameResult RenderView::renderScene(render::Renderer& renderer, const render::Sc
 
 void RenderView::renderNow() {
   watcher_.waitForFinished();
+  if (!instance_) return;
   render::Scene scene = model_.scene();
   scene.render.width = std::max(1, width());
   scene.render.height = std::max(1, height());
-  if (!instance_) return;
   FrameResult r = renderScene(*instance_, scene, model_.revision(), false);
   if (!r.error.isEmpty()) {
     emit renderFailed(r.error);

@@ -71,13 +71,11 @@ void buildLeafLabels(const Volume& labels, MinMaxOctree::Level& leaves, int leaf
   });
 }
 
-}  // namespace
-
-namespace {
 std::uint64_t nextSerial() {
   static std::atomic<std::uint64_t> next{1};
   return next.fetch_add(1, std::memory_order_relaxed);
 }
+
 }  // namespace
 
 MinMaxOctree::MinMaxOctree(const Volume& volume, const Volume* labels, int brickSize, int leafSize)
