@@ -129,7 +129,9 @@ int run(const Opts& o) {
     if (!o.json)
       std::printf("unreadable %s: %s%s\n", p.path.c_str(), p.tag.empty() ? "" : (p.tag + ": ").c_str(), p.message.c_str());
   }
-  if (o.json) std::cout << out.dump(2) << "\n";
+  // Tag strings are not always valid UTF-8 (a wrong SpecificCharacterSet, a corrupt file): such
+  // bytes print as U+FFFD rather than losing every other file's entry with an exception.
+  if (o.json) std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   if (out["series"].empty()) return 1;
   return rc;
 }

@@ -23,5 +23,9 @@ target_include_directories(vobj_io SYSTEM PRIVATE ${DCMTK_INCLUDE_DIRS})
 # trace switches live in gdcmCommon. Problems reach the user as typed errors and volume warnings.
 find_path(GDCM_TRACE_INCLUDE_DIR gdcmTrace.h PATH_SUFFIXES gdcm-3.0 REQUIRED)
 find_library(GDCM_COMMON_LIBRARY gdcmCommon REQUIRED)
+# gdcmMSFF/gdcmDSED: JPEG2000Codec::GetHeaderInfo() reads a JPEG 2000 stream's image size before
+# decoding (io/src/dicom_pixels.cpp, checkStreamHeaders()).
+find_library(GDCM_MSFF_LIBRARY gdcmMSFF REQUIRED)
+find_library(GDCM_DSED_LIBRARY gdcmDSED REQUIRED)
 target_include_directories(vobj_io SYSTEM PRIVATE ${GDCM_TRACE_INCLUDE_DIR})
-target_link_libraries(vobj_io PRIVATE ${GDCM_COMMON_LIBRARY})
+target_link_libraries(vobj_io PRIVATE ${GDCM_MSFF_LIBRARY} ${GDCM_DSED_LIBRARY} ${GDCM_COMMON_LIBRARY})

@@ -7,7 +7,10 @@
 #include <dcmtk/dcmdata/dcsequen.h>
 #include <dcmtk/dcmdata/dcuid.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
+#include <sstream>
 #include <cstdio>
 #include <fstream>
 
@@ -59,12 +62,48 @@ std::string str(DcmItem& item, const DcmTagKey& key) {
   if (item.findAndGetOFStringArray(key, v).good()) return trim(v.c_str());
   return "";
 }
+// A DS or IS value that is present but not a number (an empty component, "1A", an overflow):
+// readDicomHeader() turns it into a DicomError naming the file and the tag. DCMTK's own
+// conversion reads such strings as 0, a prefix or infinity, which would be a silent misreading.
+struct MalformedValue {
+  DcmTagKey key;
+  std::string text;
+};
+
+// Component `pos` of a decimal or integer string, parsed whole.
+std::optional<double> numberString(DcmElement& e, const DcmTagKey& key, unsigned long pos, bool integral) {
+  if (e.getLength() == 0 || e.getVM() == 0) return std::nullopt;  // an empty value: absent
+  OFString raw;
+  if (e.getOFString(raw, pos).bad()) return std::nullopt;
+  const std::string t = trim(raw.c_str());
+  if (t.empty()) {
+    if (e.getVM() == 1) return std::nullopt;  // only spaces: absent too
+    throw MalformedValue{key, "component " + std::to_string(pos + 1) + " of " + std::to_string(e.getVM()) + " is empty"};
+  }
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(t.c_str(), &end);
+  const bool whole = end == t.c_str() + t.size();
+  if (!whole || errno == ERANGE || !std::isfinite(v) || (integral && v != std::floor(v)))
+    throw MalformedValue{key, "'" + t + "' is not " + (integral ? "an integer" : "a finite number")};
+  return v;
+}
+
 std::optional<double> num(DcmItem& item, const DcmTagKey& key, unsigned long pos = 0) {
+  DcmElement* e = nullptr;
+  if (item.findAndGetElement(key, e).bad() || !e) return std::nullopt;
+  if (e->getVR() == EVR_DS || e->getVR() == EVR_IS) return numberString(*e, key, pos, e->getVR() == EVR_IS);
   Float64 v = 0;
   if (item.findAndGetFloat64(key, v, pos).good()) return double(v);
   return std::nullopt;
 }
 std::optional<int> integer(DcmItem& item, const DcmTagKey& key) {
+  DcmElement* e = nullptr;
+  if (item.findAndGetElement(key, e).good() && e && (e->getVR() == EVR_IS || e->getVR() == EVR_DS)) {
+    const std::optional<double> d = numberString(*e, key, 0, true);
+    if (d && std::abs(*d) > 2147483647.0) throw MalformedValue{key, "is out of range"};
+    return d ? std::optional<int>(int(*d)) : std::nullopt;
+  }
   Sint32 v = 0;
   if (item.findAndGetSint32(key, v).good()) return int(v);
   Uint16 u = 0;
@@ -138,16 +177,37 @@ void validateFrame(const DicomFrame& f, const std::filesystem::path& path) {
     if (std::abs(glm::length(r) - 1.0) > 1e-3 || std::abs(glm::length(c) - 1.0) > 1e-3 || std::abs(glm::dot(r, c)) > 1e-3)
       fail(path, DCM_ImageOrientationPatient, "row and column directions are not orthonormal");
   }
+  // 1e5 mm (100 m) and 1e7 mm: far beyond any scanner, short of where the voxel-to-patient
+  // matrix stops being invertible in double.
   if (f.pixelSpacing)
     for (double v : *f.pixelSpacing)
-      if (!std::isfinite(v) || !(v > 0.0)) fail(path, DCM_PixelSpacing, "value is not a positive finite number");
+      if (!std::isfinite(v) || !(v > 0.0) || v > 1e5)
+        fail(path, DCM_PixelSpacing, "value " + (std::ostringstream() << v).str() + " is not a positive spacing up to 100 m");
+  if (f.position)
+    for (int a = 0; a < 3; ++a)
+      if (std::abs((*f.position)[a]) > 1e7) fail(path, DCM_ImagePositionPatient, "value is more than 10 km from the origin");
+  if (f.sliceThickness && (!std::isfinite(*f.sliceThickness) || *f.sliceThickness > 1e5))
+    fail(path, DCM_SliceThickness, "value is not a finite thickness up to 100 m");
   if (!std::isfinite(f.rescaleSlope) || f.rescaleSlope == 0.0) fail(path, DCM_RescaleSlope, "is zero or not finite");
   if (!std::isfinite(f.rescaleIntercept)) fail(path, DCM_RescaleIntercept, "is not finite");
 }
 
 }  // namespace
 
+namespace {
+DicomFile readHeader(const std::filesystem::path& path);
+}  // namespace
+
 DicomFile readDicomHeader(const std::filesystem::path& path) {
+  try {
+    return readHeader(path);
+  } catch (const MalformedValue& m) {
+    fail(path, m.key, m.text);
+  }
+}
+
+namespace {
+DicomFile readHeader(const std::filesystem::path& path) {
   detail::registerCodecs();
   std::error_code ec;
   DicomFile out;
@@ -211,6 +271,13 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
     fail(path, DCM_PixelRepresentation, "must be 0 or 1");
   if (out.samplesPerPixel != 1 && out.samplesPerPixel != 3)
     fail(path, DCM_SamplesPerPixel, "must be 1 or 3, is " + std::to_string(out.samplesPerPixel));
+  // PS3.3 C.7.6.3.1.2: MONOCHROME1/2 have one sample per pixel, RGB and the YBR family three (a
+  // decoder that believes the other would read, or write, the wrong number of bytes).
+  const bool monochrome = out.photometric == "MONOCHROME1" || out.photometric == "MONOCHROME2";
+  const bool colour = out.photometric == "RGB" || out.photometric.rfind("YBR", 0) == 0;
+  if ((monochrome && out.samplesPerPixel != 1) || (colour && out.samplesPerPixel != 3))
+    fail(path, DCM_PhotometricInterpretation,
+         out.photometric + " does not go with SamplesPerPixel " + std::to_string(out.samplesPerPixel));
   if (out.samplesPerPixel == 3)
     out.warnings.push_back("colour image (" + out.photometric + ") converted to luminance (Rec. 601 weights)");
   if (out.photometric == "PALETTE COLOR") fail(path, DCM_PhotometricInterpretation, "palette colour images are not scalar volumes");
@@ -338,5 +405,6 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
   }
   return out;
 }
+}  // namespace
 
 }  // namespace vobj::io

@@ -5,6 +5,7 @@
 #include <dcmtk/dcmdata/dcpixel.h>
 #include <dcmtk/dcmdata/dcpixseq.h>
 #include <dcmtk/dcmdata/dcpxitem.h>
+#include <dcmtk/dcmdata/dcrledec.h>
 #include <dcmtk/dcmdata/dcrledrg.h>
 #include <dcmtk/dcmdata/dcxfer.h>
 #include <dcmtk/dcmdata/dcobject.h>
@@ -13,13 +14,17 @@
 #include <dcmtk/dcmjpls/djdecode.h>
 
 #include <itkGDCMImageIO.h>
+#include <gdcmJPEG2000Codec.h>
 #include <gdcmTrace.h>
+#include <gdcmTransferSyntax.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <map>
 #include <mutex>
+#include <optional>
+#include <sstream>
 #include <type_traits>
 
 #include "dicom_internal.h"
@@ -78,6 +83,167 @@ struct BitUnpack {
   double operator()(std::uint32_t raw) const { return double(stored(raw)); }
 };
 
+// Image size and components a compressed frame's own stream states.
+struct StreamHeader {
+  unsigned width = 0, height = 0, components = 0;
+};
+
+// JPEG (ITU-T T.81 B.2.2) and JPEG-LS (T.87): the frame header SOFn / SOF55 after SOI, before the
+// first scan. Null when the bytes hold no such header before SOS or their end; height 0 means
+// "defined later by a DNL marker".
+std::optional<StreamHeader> jpegHeader(const Uint8* p, std::size_t n) {
+  if (n < 4 || p[0] != 0xFF || p[1] != 0xD8) return std::nullopt;
+  std::size_t i = 2;
+  while (i + 1 < n) {
+    if (p[i] != 0xFF) return std::nullopt;  // segments follow each other directly
+    while (i + 1 < n && p[i + 1] == 0xFF) ++i;  // fill bytes
+    if (i + 1 >= n) return std::nullopt;
+    const Uint8 m = p[i + 1];
+    i += 2;
+    if (m == 0x01 || (m >= 0xD0 && m <= 0xD8)) continue;  // TEM, RSTn, SOI: no length
+    if (m == 0xDA || m == 0xD9) return std::nullopt;      // SOS or EOI before any frame header
+    if (i + 2 > n) return std::nullopt;
+    const std::size_t len = (std::size_t(p[i]) << 8) | p[i + 1];
+    if (len < 2 || i + len > n) return std::nullopt;
+    const bool sof = (m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) || m == 0xF7;
+    if (sof) {
+      if (len < 8) return std::nullopt;
+      StreamHeader h;
+      h.height = (unsigned(p[i + 3]) << 8) | p[i + 4];
+      h.width = (unsigned(p[i + 5]) << 8) | p[i + 6];
+      h.components = p[i + 7];
+      return h;
+    }
+    i += len;
+  }
+  return std::nullopt;
+}
+
+// JPEG 2000: the SIZ of the codestream (or of a JP2 file's), read by GDCM's header reader, which
+// decodes nothing.
+std::optional<StreamHeader> jpeg2000Header(const Uint8* p, std::size_t n) {
+  gdcm::JPEG2000Codec codec;
+  std::istringstream is(std::string(reinterpret_cast<const char*>(p), n));
+  gdcm::TransferSyntax ts;
+  if (!codec.GetHeaderInfo(is, ts)) return std::nullopt;
+  StreamHeader h;
+  h.width = codec.GetDimensions()[0];
+  h.height = codec.GetDimensions()[1];
+  h.components = codec.GetPixelFormat().GetSamplesPerPixel();
+  return h;
+}
+
+// RLE (PS3.5 G): a frame is one fragment, a 64-byte header of segment count and offsets, then
+// one PackBits segment per byte plane, each of exactly Rows x Columns bytes. Decoded here with
+// DCMTK's own decoder into a buffer of exactly that size: an overflow or a short segment means
+// Rows or Columns disagree with the data (DCMTK's codec would decode it skewed, or pad it).
+void checkRleFrame(const DicomFile& f, const Uint8* p, std::size_t n, unsigned long frame) {
+  const std::string what = "RLE frame " + std::to_string(frame);
+  if (n < 64) fail(f, what + " is shorter than its 64-byte header");
+  const auto u32 = [&](std::size_t at) {
+    return std::uint32_t(p[at]) | (std::uint32_t(p[at + 1]) << 8) | (std::uint32_t(p[at + 2]) << 16) |
+           (std::uint32_t(p[at + 3]) << 24);
+  };
+  const std::uint32_t segments = u32(0);
+  const std::uint32_t expected = std::uint32_t(f.samplesPerPixel) * std::uint32_t(f.bitsAllocated / 8);
+  if (segments != expected)
+    fail(f, what + " has " + std::to_string(segments) + " segments; SamplesPerPixel x BitsAllocated/8 need " +
+                std::to_string(expected),
+         "(0028,0002) SamplesPerPixel");
+  const std::size_t planeBytes = std::size_t(f.rows) * std::size_t(f.columns);
+  for (std::uint32_t k = 0; k < segments && k < 15; ++k) {
+    const std::size_t a = u32(4 + 4 * k), b = k + 1 < segments ? u32(8 + 4 * k) : n;
+    if (a < 64 || a > b || b > n) fail(f, what + ": segment " + std::to_string(k) + " lies outside the fragment");
+    DcmRLEDecoder dec(planeBytes);
+    std::vector<Uint8> in(p + a, p + b);  // decompress() takes a non-const pointer
+    (void)dec.decompress(in.data(), in.size());
+    if (dec.fail() || dec.size() != planeBytes)
+      fail(f, what + ": segment " + std::to_string(k) + (dec.fail() ? " decodes to more than" : " decodes to fewer than") +
+                  " Rows x Columns = " + std::to_string(planeBytes) + " bytes: Rows or Columns disagree with the data",
+           "(0028,0011) Columns");
+  }
+}
+
+// Before decoding encapsulated JPEG, JPEG-LS, JPEG 2000 or RLE pixel data: every frame's stream
+// must state the Rows, Columns and SamplesPerPixel of the header, and there must be as many
+// frames as NumberOfFrames says. The decoders size their output from those tags, so a stream of
+// another size was decoded into the wrong pixels without a word (JPEG lossless with Columns
+// doubled: half the image zero; RLE with Columns one too small: every row shifted) or written
+// past the end of the buffer (GDCM's JPEG 2000 decoder with Columns 2, and an abort on a
+// component-count mismatch). A frame starts a fragment (PS3.5 A.4): with one fragment per frame
+// (the usual case, and RLE's rule) every frame is checked, else the first one.
+void checkStreamHeaders(const DicomFile& f, DcmDataset* ds, DcmElement* px, bool jpeg2000) {
+  const std::string& ts = f.transferSyntaxUid;
+  const bool jpeg = ts.rfind("1.2.840.10008.1.2.4.", 0) == 0 && !jpeg2000;
+  const bool rle = ts == "1.2.840.10008.1.2.5";
+  if (!jpeg && !jpeg2000 && !rle) return;  // deflate and others: not encapsulated frames
+  auto* pixData = dynamic_cast<DcmPixelData*>(px);
+  DcmPixelSequence* seq = nullptr;
+  if (!pixData || pixData->getEncapsulatedRepresentation(ds->getOriginalXfer(), nullptr, seq).bad() || !seq)
+    fail(f, "compressed pixel data is not encapsulated");
+  const unsigned long fragments = seq->card() > 0 ? seq->card() - 1 : 0;  // item 0: offset table
+  const unsigned long frames = static_cast<unsigned long>(f.numberOfFrames);
+  if (fragments == 0) fail(f, "compressed pixel data has no fragments");
+  if (fragments < frames || (rle && fragments != frames))
+    fail(f, std::to_string(fragments) + " fragment(s) cannot hold the " + std::to_string(frames) +
+                " frame(s) of (0028,0008) NumberOfFrames" + (rle ? " (RLE: one fragment per frame)" : ""),
+         "(0028,0008) NumberOfFrames");
+  const unsigned long checked = fragments == frames ? fragments : 1;
+  unsigned long starts = 0;  // fragments that begin a JPEG or JPEG 2000 stream
+  for (unsigned long frame = 0; frame < fragments; ++frame) {
+    DcmPixelItem* item = nullptr;
+    Uint8* bytes = nullptr;
+    if (seq->getItem(item, frame + 1).bad() || !item) fail(f, "cannot read fragment " + std::to_string(frame));
+    const std::size_t n = item->getLength();
+    if (n == 0 || item->getUint8Array(bytes).bad() || !bytes) {
+      if (frame < checked) fail(f, "the fragment of frame " + std::to_string(frame) + " is empty");
+      continue;
+    }
+    if (!rle && n >= 4 && bytes[0] == 0xFF && (bytes[1] == 0xD8 || bytes[1] == 0x4F)) ++starts;
+    if (!rle && n >= 8 && bytes[0] == 0 && bytes[1] == 0 && bytes[2] == 0 && bytes[3] == 0x0C && bytes[4] == 0x6A) ++starts;
+    if (frame >= checked) continue;
+    if (rle) {
+      checkRleFrame(f, bytes, n, frame);
+      continue;
+    }
+    const std::optional<StreamHeader> h = jpeg2000 ? jpeg2000Header(bytes, n) : jpegHeader(bytes, n);
+    const std::string what = std::string(jpeg2000 ? "JPEG 2000" : "JPEG") + " stream of frame " + std::to_string(frame);
+    if (!h) fail(f, what + " has no readable image header");
+    const auto mismatch = [&](const char* tag, int header) {
+      fail(f, what + " holds " + std::to_string(h->width) + " x " + std::to_string(h->height) + " pixels of " +
+                  std::to_string(h->components) + " component(s); the header's " + tag + " is " + std::to_string(header),
+           tag);
+    };
+    if (h->width != unsigned(f.columns)) mismatch("(0028,0011) Columns", f.columns);
+    if (h->height != 0 && h->height != unsigned(f.rows)) mismatch("(0028,0010) Rows", f.rows);
+    if (h->components != unsigned(f.samplesPerPixel)) mismatch("(0028,0002) SamplesPerPixel", f.samplesPerPixel);
+  }
+  // More streams than frames: NumberOfFrames too small would drop frames.
+  if (!rle && starts > frames)
+    fail(f, std::to_string(starts) + " compressed frames, (0028,0008) NumberOfFrames says " + std::to_string(frames),
+         "(0028,0008) NumberOfFrames");
+}
+
+// Uncompressed pixel data holds what Rows x Columns x NumberOfFrames x SamplesPerPixel x
+// BitsAllocated/8 say, plus one pad byte when that is odd (PS3.5 7.1.1). Whole frames more mean
+// a NumberOfFrames too small, which would drop frames: an error. Other extra bytes are trailing
+// padding in some files (pydicom's MR_small_padded.dcm), but also what a Columns or Rows one too
+// small leaves over, which reads every row shifted: a warning, carried into the volume's.
+void checkExtraBytes(const DicomFile& f, std::size_t have, std::size_t need, std::size_t frameBytes,
+                     std::vector<std::string>* warnings) {
+  if (have <= need + (need & 1u)) return;
+  const std::size_t extra = have - need;
+  const std::string counts = "has " + std::to_string(have) + " bytes, " + std::to_string(extra) +
+                             " more than Rows x Columns x NumberOfFrames x SamplesPerPixel x BitsAllocated/8 need (" +
+                             std::to_string(need) + ")";
+  if (frameBytes > 0 && extra % frameBytes == 0)
+    fail(f, counts + ": " + std::to_string(extra / frameBytes) + " frame(s) more than (0028,0008) NumberOfFrames says",
+         "(0028,0008) NumberOfFrames");
+  if (warnings)
+    warnings->push_back(f.path.string() + ": PixelData " + counts +
+                        "; the extra bytes are ignored (trailing padding, or a Rows or Columns value that disagrees with the data)");
+}
+
 std::vector<double> decodeWithItk(const DicomFile& f) {
   try {
     auto io = itk::GDCMImageIO::New();
@@ -131,7 +297,7 @@ std::string transferSyntaxName(const std::string& uid) {
   return x.getXferName();
 }
 
-std::vector<double> decodeFrames(const DicomFile& f) {
+std::vector<double> decodeFrames(const DicomFile& f, std::vector<std::string>* warnings) {
   detail::registerCodecs();
   const std::size_t framePixels = std::size_t(f.rows) * std::size_t(f.columns);
   const std::size_t pixels = framePixels * std::size_t(f.numberOfFrames);
@@ -159,9 +325,11 @@ std::vector<double> decodeFrames(const DicomFile& f) {
       if (seq->getItem(item, i).good() && item) frag += item->getLength();
     }
     if (frag == 0) fail(f, "JPEG 2000 pixel data has no fragments");
+    checkStreamHeaders(f, ds, px, true);
     return decodeWithItk(f);
   }
   if (xfer.isEncapsulated()) {
+    checkStreamHeaders(f, ds, px, false);
     const OFCondition c = ds->chooseRepresentation(EXS_LittleEndianExplicit, nullptr);
     if (c.bad() || !ds->canWriteXfer(EXS_LittleEndianExplicit))
       fail(f, "cannot decode transfer syntax " + tsName + ": " + (c.bad() ? c.text() : "no decoder"));
@@ -186,6 +354,7 @@ std::vector<double> decodeFrames(const DicomFile& f) {
     const std::size_t need1 = (pixels + 7) / 8;
     if (have < need1)
       fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames bits need " + std::to_string(need1));
+    if (!xfer.isEncapsulated()) checkExtraBytes(f, have, need1, 0, warnings);
     Uint8* p = nullptr;
     if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 1-bit pixel data");
     std::vector<double> out(pixels);
@@ -195,6 +364,7 @@ std::vector<double> decodeFrames(const DicomFile& f) {
   if (have < needBytes)
     fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames x SamplesPerPixel x BitsAllocated/8 needs " +
                 std::to_string(needBytes));
+  if (!xfer.isEncapsulated()) checkExtraBytes(f, have, needBytes, needBytes / std::size_t(f.numberOfFrames), warnings);
 
   const BitUnpack unpack(f);
   if (samples == 3) {
@@ -322,8 +492,8 @@ void writeStored(const double* in, std::size_t n, const FrameTarget& t) {
   }
 }
 
-void decodeViaFrames(const DicomFile& f, const std::vector<FrameTarget>& targets) {
-  const std::vector<double> values = decodeFrames(f);
+void decodeViaFrames(const DicomFile& f, const std::vector<FrameTarget>& targets, std::vector<std::string>* warnings) {
+  const std::vector<double> values = decodeFrames(f, warnings);
   const std::size_t n = std::size_t(f.rows) * std::size_t(f.columns);
   for (const auto& t : targets) writeStored(values.data() + n * std::size_t(t.frame), n, t);
 }
@@ -334,7 +504,7 @@ void decodeViaFrames(const DicomFile& f, const std::vector<FrameTarget>& targets
 // JPEG and JPEG-LS decoders keep their state per call, so files decode concurrently). Returns false
 // when DCMTK's frame decoder declines, so the caller can take the whole-dataset path, which gives the
 // typed error when that fails too.
-bool decodeGreyDirect(const DicomFile& f, std::vector<FrameTarget> targets) {
+bool decodeGreyDirect(const DicomFile& f, std::vector<FrameTarget> targets, std::vector<std::string>* warnings) {
   const std::size_t n = std::size_t(f.rows) * std::size_t(f.columns);
   const std::size_t bytesPer = std::size_t(f.bitsAllocated / 8);
   const std::size_t frameBytes = n * bytesPer;
@@ -355,6 +525,7 @@ bool decodeGreyDirect(const DicomFile& f, std::vector<FrameTarget> targets) {
   };
 
   if (xfer.isEncapsulated()) {
+    checkStreamHeaders(f, ds, px, false);
     auto* pixData = dynamic_cast<DcmPixelData*>(px);
     if (!pixData) return false;
     // One frame of scratch per thread, reused across files (large allocations cost page faults).
@@ -385,6 +556,7 @@ bool decodeGreyDirect(const DicomFile& f, std::vector<FrameTarget> targets) {
   if (have < frameBytes * frames)
     fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames x SamplesPerPixel x BitsAllocated/8 needs " +
                 std::to_string(frameBytes * frames));
+  checkExtraBytes(f, have, frameBytes * frames, frameBytes, warnings);
   if (bytesPer == 1) {
     Uint8* p = nullptr;
     if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 8-bit pixel data");
@@ -406,11 +578,16 @@ bool decodeGreyDirect(const DicomFile& f, std::vector<FrameTarget> targets) {
   return true;
 }
 
-void decodeInto(const DicomFile& f, const std::vector<FrameTarget>& targets) {
+void decodeInto(const DicomFile& f, const std::vector<FrameTarget>& targets, std::vector<std::string>* warnings) {
   detail::registerCodecs();
   const bool direct = f.samplesPerPixel == 1 && f.bitsAllocated >= 8 && !isJpeg2000(f.transferSyntaxUid);
-  if (direct && decodeGreyDirect(f, targets)) return;
-  decodeViaFrames(f, targets);
+  // The direct path's warnings stay only when it decodes (else the whole-dataset path repeats them).
+  std::vector<std::string> directWarnings;
+  if (direct && decodeGreyDirect(f, targets, &directWarnings)) {
+    if (warnings) warnings->insert(warnings->end(), directWarnings.begin(), directWarnings.end());
+    return;
+  }
+  decodeViaFrames(f, targets, warnings);
 }
 
 }  // namespace
@@ -437,7 +614,14 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
     else type = VoxelType::UInt16;
   }
   // Every voxel is written below (each slice decoded, or resampled), so no zero fill.
-  Volume vol(plan.dims, type, plan.worldFromVoxel, VoxelInit::Uninitialized);
+  // A singular grid (coincident slice positions, a zero spacing) names the series' files.
+  Volume vol = [&] {
+    try {
+      return Volume(plan.dims, type, plan.worldFromVoxel, VoxelInit::Uninitialized);
+    } catch (const GeometryError& e) {
+      throw DicomError(e.message(), ErrorContext{plan.metadata.sourcePath, "(0020,0032) ImagePositionPatient", ""});
+    }
+  }();
   vol.metadata = plan.metadata;
   if (type != VoxelType::Float32) {
     vol.rescaleSlope = plan.slices.front().slope;
@@ -469,15 +653,17 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
     byFile[s.file].push_back(t);
   }
   std::vector<std::pair<int, std::vector<FrameTarget>>> jobs(byFile.begin(), byFile.end());
+  std::vector<std::vector<std::string>> jobWarnings(jobs.size());
   parallelFor(
       0, std::int64_t(jobs.size()),
       [&](std::int64_t j) {
         const DicomFile& f = scan.files[std::size_t(jobs[std::size_t(j)].first)];
         if (f.rows != plan.dims.y || f.columns != plan.dims.x)
           fail(f, "Rows/Columns differ from the rest of the volume", "(0028,0010) Rows");
-        decodeInto(f, jobs[std::size_t(j)].second);
+        decodeInto(f, jobs[std::size_t(j)].second, &jobWarnings[std::size_t(j)]);
       },
       threads);
+  for (const auto& w : jobWarnings) vol.metadata.warnings.insert(vol.metadata.warnings.end(), w.begin(), w.end());
   if (resample) {
     float* o = vol.voxels<float>().data();
     parallelFor(

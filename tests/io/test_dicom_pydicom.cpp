@@ -80,7 +80,7 @@ const Row kRows[] = {
     {"SC_rgb_small_odd_jpeg.dcm", Outcome::Loads, {3, 3, 1}, "colour, converted to luminance"},
     {"SC_ybr_full_422_uncompressed.dcm", Outcome::Loads, {100, 100, 1}, "colour, converted to luminance", 1276900.0},
     {"UN_sequence.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file, no Pixel Data"},
-    {"badVR.dcm", Outcome::Loads, {10, 10, 1}, "image"},
+    {"badVR.dcm", Outcome::TypedError, {0, 0, 0}, "NumberOfFrames '1A' (not an IS) over 15 frames of pixel data: loading 1 frame would lose 14"},
     {"empty_charset_LEI.dcm", Outcome::TypedError, {0, 0, 0}, "header-only test file"},
     {"image_dfl.dcm", Outcome::Loads, {512, 512, 1}, "image", 33322688},
     {"liver_1frame.dcm", Outcome::Loads, {512, 512, 1}, "1-bit segmentation (BitsAllocated 1), unpacked LSB first to 0/1", 36233},

@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iterator>
+#include <fstream>
+#include <cstring>
 #include <cstdio>
 #include <set>
 #include <sstream>
@@ -100,6 +103,103 @@ TEST(DicomTransferSyntaxes, NineFilesDecodeToIdenticalPixels) {
   }
   const auto [lo, hi] = ref.valueRange();
   EXPECT_LT(lo, hi);  // not a blank image
+}
+
+namespace {
+// The file's bytes with the first explicit-VR little-endian element (group, element) of VR `vr`
+// given a new value of the same length (the corruptions found by fuzzing the loaders).
+std::string patched(const std::string& bytes, std::uint16_t group, std::uint16_t element, const char* vr,
+                    const std::string& value) {
+  std::string key;
+  for (const std::uint16_t v : {group, element}) key.append(reinterpret_cast<const char*>(&v), 2);
+  key += vr;
+  const std::size_t at = bytes.find(key, 132);
+  if (at == std::string::npos) return "";
+  std::uint16_t len = 0;
+  std::memcpy(&len, bytes.data() + at + 6, 2);
+  if (len != value.size()) return "";
+  std::string out = bytes;
+  out.replace(at + 8, len, value);
+  return out;
+}
+std::string us(std::uint16_t v) { return std::string(reinterpret_cast<const char*>(&v), 2); }
+}  // namespace
+
+// Compressed streams whose own image size or component count disagrees with Rows, Columns or
+// SamplesPerPixel are typed errors naming the file and the tag, for every codec (JPEG lossless,
+// JPEG-LS, JPEG 2000: their stream headers; RLE: its segments' decoded length). Before, Columns 2
+// made GDCM's JPEG 2000 decoder write past its buffer, an RGB photometric made it abort, a doubled
+// Columns gave a JPEG lossless image whose right half was zero, and RLE with Columns one too small
+// a sheared image, all without a word.
+TEST(DicomTransferSyntaxes, StreamsThatDisagreeWithTheHeaderAreTypedErrors) {
+  const auto dir = sharedData("transfer-syntaxes");
+  VOBJ_REQUIRE_DIR(dir);
+  const auto out = std::filesystem::temp_directory_path() / "vobj_test_stream_headers";
+  std::filesystem::create_directories(out);
+  int compressed = 0;
+  for (int i = 1; i <= 9; ++i) {
+    const auto file = dir / (std::to_string(i) + ".dcm");
+    const io::DicomFile h = io::readDicomHeader(file);
+    const std::string& ts = h.transferSyntaxUid;
+    const bool compressedTs = ts.rfind("1.2.840.10008.1.2.4.", 0) == 0 || ts == "1.2.840.10008.1.2.5";
+    if (!compressedTs) continue;
+    ++compressed;
+    std::ifstream in(file, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    struct Variant {
+      std::string name, bytes, tag;  // tag: the expected one, or its first 10 characters
+    };
+    std::string rgb = patched(bytes, 0x0028, 0x0002, "US", us(3));
+    rgb = patched(rgb, 0x0028, 0x0004, "CS", "RGB" + std::string(h.photometric.size() + (h.photometric.size() % 2) - 3, ' '));
+    const Variant variants[] = {
+        {"columns2", patched(bytes, 0x0028, 0x0011, "US", us(2)), "(0028,0011) Columns"},
+        {"columns_doubled", patched(bytes, 0x0028, 0x0011, "US", us(std::uint16_t(2 * h.columns))), "(0028,0011) Columns"},
+        {"rows_minus_one", patched(bytes, 0x0028, 0x0010, "US", us(std::uint16_t(h.rows - 1))), "(0028,001"},  // RLE: Rows or Columns
+        {"rgb_three_samples", rgb, "(0028,0002) SamplesPerPixel"},
+    };
+    for (const Variant& v : variants) {
+      SCOPED_TRACE(ts + " " + v.name);
+      ASSERT_FALSE(v.bytes.empty()) << "element to patch not found";
+      const auto bad = out / (std::to_string(i) + "_" + v.name + ".dcm");
+      std::ofstream(bad, std::ios::binary) << v.bytes;
+      try {
+        io::load(bad);
+        ADD_FAILURE() << "loaded";
+      } catch (const DicomError& e) {
+        EXPECT_EQ(e.context().path, bad.string());
+        EXPECT_EQ(e.context().tag.substr(0, v.tag.size()), v.tag) << e.what();
+      }
+    }
+  }
+  EXPECT_EQ(compressed, 6);  // RLE, JPEG lossless x2, JPEG-LS x2, JPEG 2000
+  std::filesystem::remove_all(out);
+}
+
+// A NumberOfFrames smaller than the frames stored would drop frames silently: a typed error naming
+// NumberOfFrames in every encoding of the enhanced MR (10 frames, patched to 5).
+TEST(DicomEnhanced, FewerFramesThanStoredIsATypedError) {
+  const auto dir = sharedData("enhanced-multiframe");
+  VOBJ_REQUIRE_DIR(dir);
+  const auto out = std::filesystem::temp_directory_path() / "vobj_test_frame_count";
+  std::filesystem::create_directories(out);
+  for (const char* name : {"emri_small.dcm", "emri_small_RLE.dcm", "emri_small_jpeg_ls_lossless.dcm",
+                           "emri_small_jpeg_2k_lossless.dcm"}) {
+    SCOPED_TRACE(name);
+    std::ifstream in(dir / name, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    const std::string five = patched(bytes, 0x0028, 0x0008, "IS", "5 ");
+    ASSERT_FALSE(five.empty()) << "NumberOfFrames not found";
+    const auto bad = out / name;
+    std::ofstream(bad, std::ios::binary) << five;
+    try {
+      io::load(bad);
+      ADD_FAILURE() << "loaded";
+    } catch (const DicomError& e) {
+      EXPECT_EQ(e.context().path, bad.string());
+      EXPECT_EQ(e.context().tag, "(0028,0008) NumberOfFrames") << e.what();
+    }
+  }
+  std::filesystem::remove_all(out);
 }
 
 TEST(DicomAcrin, CtGives135SlicesOf512WithHeaderGeometry) {

@@ -1,6 +1,7 @@
 // DICOM behaviour on files written by the test: geometry, sorting, time points, values, bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "test_dicom_synth.h"
@@ -227,6 +228,12 @@ TEST(DicomBadInput, HeaderProblemsNameFileAndTag) {
       {"non_orthonormal_iop", [](SynthSlice& s) { s.orientation = "1\\0\\0\\0.5\\1\\0"; }, "(0020,0037)"},
       {"nan_spacing", [](SynthSlice& s) { s.pixelSpacing = "NaN\\0.5"; }, "(0028,0030)"},
       {"nan_position", [](SynthSlice& s) { s.position = "0\\nan\\0"; }, "(0020,0032)"},
+      // DS/IS strings DCMTK would read as 0, a prefix or infinity:
+      {"empty_spacing_component", [](SynthSlice& s) { s.pixelSpacing = "1\\"; }, "(0028,0030)"},
+      {"overflowing_spacing", [](SynthSlice& s) { s.pixelSpacing = "1e400\\1"; }, "(0028,0030)"},
+      {"absurd_spacing", [](SynthSlice& s) { s.pixelSpacing = "1e308\\1"; }, "(0028,0030)"},
+      {"frames_not_an_integer", [](SynthSlice& s) { s.extra[0x00280008] = {"IS", "1A"}; }, "(0028,0008)"},
+      {"rgb_with_one_sample", [](SynthSlice& s) { s.photometric = "RGB"; }, "(0028,0004)"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.name);
@@ -243,6 +250,33 @@ TEST(DicomBadInput, HeaderProblemsNameFileAndTag) {
       EXPECT_EQ(e.context().tag.substr(0, 11), c.tag) << e.what();
     }
   }
+}
+
+// Uncompressed pixel data longer than the header says: whole frames more is an error (frames
+// would be lost); a remainder, as trailing padding or a Columns one too small leaves, loads with
+// a warning naming the file, never silently.
+TEST(DicomBadInput, PixelDataLongerThanTheHeaderSays) {
+  const auto dir = freshDir("longer");
+  auto frames = slice(0, 0, 1);
+  frames.frames = 2;
+  frames.pixelWords = 3 * 4 * 5;  // five frames of data under NumberOfFrames 2
+  writeFile(dir / "frames.dcm", synthDicomBytes(frames));
+  try {
+    io::load(dir / "frames.dcm");
+    FAIL() << "expected DicomError";
+  } catch (const DicomError& e) {
+    EXPECT_EQ(e.context().path, (dir / "frames.dcm").string());
+    EXPECT_EQ(e.context().tag, "(0028,0008) NumberOfFrames") << e.what();
+  }
+  auto padded = slice(0, 0, 1);
+  padded.pixelWords = 3 * 4 + 2;  // two words of trailing bytes
+  writeFile(dir / "padded.dcm", synthDicomBytes(padded));
+  const auto v = io::load(dir / "padded.dcm");
+  ASSERT_EQ(v.size(), 1u);
+  const auto& w = v.front().metadata.warnings;
+  EXPECT_TRUE(std::any_of(w.begin(), w.end(), [&](const std::string& m) {
+    return m.find("padded.dcm") != std::string::npos && m.find("4 more") != std::string::npos;
+  })) << "no warning about the 4 extra bytes";
 }
 
 TEST(DicomBadInput, BadFilesInAFolderDoNotStopTheGoodOnes) {

@@ -115,8 +115,9 @@ std::vector<DicomSeries> groupDicom(DicomScan& scan);
 Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads = 0);
 
 // Stored values of every frame of a file, frame after frame (rows x columns each, row-major),
-// masked to BitsStored and sign-extended per PixelRepresentation. Throws DicomError.
-std::vector<double> decodeFrames(const DicomFile& file);
+// masked to BitsStored and sign-extended per PixelRepresentation. Throws DicomError. Caveats of
+// the pixel data (trailing bytes the header does not account for) go to `warnings` when given.
+std::vector<double> decodeFrames(const DicomFile& file, std::vector<std::string>* warnings = nullptr);
 
 // Human-readable name of a transfer syntax UID ("JPEG-LS lossless"), or the UID itself.
 std::string transferSyntaxName(const std::string& uid);
