@@ -1,11 +1,15 @@
 // ReferenceRenderer: analytic transmission, invariances, determinism, finiteness, counters.
 #include <gtest/gtest.h>
 
+
 #include <cmath>
+#include <functional>
+#include <limits>
 #include <cstring>
 
 #include "vobj/core/error.h"
 #include "vobj/render/reference_renderer.h"
+#include "vobj/render/segmented_renderer.h"
 #include "vobj/render/synthetic.h"
 
 using namespace vobj;
@@ -333,6 +337,37 @@ TEST(Reference, DegenerateInputsAreTypedErrors) {
   s = synth::singleObjectScene(VoxelType::Float32, 16, 8, 8);
   s.render.stepMm = 0.0;
   EXPECT_THROW(ReferenceRenderer().render(s), ArgumentError);
+}
+
+// Non-finite or degenerate scene values given through the API (scene files reject them while
+// parsing) are typed errors in both renderers, never a silently wrong image: a NaN in a clip
+// plane would also break the ordering of the visibility cache's keys.
+TEST(Reference, NonFiniteSceneValuesAreTypedErrorsInBothRenderers) {
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  const auto base = [] { return synth::singleObjectScene(VoxelType::Int16, 16, 8, 8); };
+  struct Case {
+    const char* what;
+    std::function<void(Scene&)> edit;
+  };
+  const Case cases[] = {
+      {"NaN in the object transform", [&](Scene& s) { s.objects[0].worldFromObject[3][0] = nan; }},
+      {"infinite object transform", [&](Scene& s) { s.objects[0].worldFromObject[1][1] = inf; }},
+      {"zero clip-plane normal", [&](Scene& s) { s.objects[0].clipPlanes.push_back({dvec3(0.0), 1.0}); }},
+      {"NaN clip-plane normal", [&](Scene& s) { s.objects[0].clipPlanes.push_back({dvec3(nan, 0.0, 1.0), 1.0}); }},
+      {"infinite clip-plane offset", [&](Scene& s) { s.objects[0].clipPlanes.push_back({dvec3(0.0, 0.0, 1.0), inf}); }},
+      {"NaN camera position", [&](Scene& s) { s.camera.position.x = nan; }},
+      {"NaN field of view", [&](Scene& s) { s.camera.fovDegrees = nan; }},
+      {"NaN opacity unit", [&](Scene& s) { s.render.opacityUnitMm = nan; }},
+      {"zero opacity unit", [&](Scene& s) { s.render.opacityUnitMm = 0.0; }},
+      {"NaN early termination", [&](Scene& s) { s.render.earlyTermination = std::numeric_limits<float>::quiet_NaN(); }},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    Scene s = base();
+    c.edit(s);
+    EXPECT_THROW(ReferenceRenderer().render(s), Error);
+    EXPECT_THROW(SegmentedRenderer().render(s), Error);
+  }
 }
 
 TEST(Reference, FarFromTheOriginAndGrazingRaysStayFinite) {
