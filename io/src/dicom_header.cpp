@@ -125,6 +125,16 @@ std::string tagOf(const DcmTagKey& key) {
 [[noreturn]] void fail(const std::filesystem::path& path, const DcmTagKey& key, const std::string& message) {
   throw DicomError(message, ErrorContext{path.string(), tagOf(key), ""});
 }
+// For values the image does not depend on (SUV inputs, echo time): a malformed one is left out
+// with a warning instead of making the whole file unreadable.
+std::optional<double> optionalNum(DcmItem& item, const DcmTagKey& key, std::vector<std::string>& warnings) {
+  try {
+    return num(item, key);
+  } catch (const MalformedValue& m) {
+    warnings.push_back(tagOf(key) + " " + m.text + ": ignored");
+    return std::nullopt;
+  }
+}
 
 // First item of sequence `seq` in `item`, or nullptr.
 DcmItem* firstItem(DcmItem* item, const DcmTagKey& seq) {
@@ -244,7 +254,7 @@ DicomFile readHeader(const std::filesystem::path& path) {
   out.rescaleType = str(ds, DCM_RescaleType);
   out.imageType = str(ds, DCM_ImageType);
   out.seriesNumber = integer(ds, DCM_SeriesNumber).value_or(0);
-  out.echoTime = num(ds, DCM_EchoTime);
+  out.echoTime = optionalNum(ds, DCM_EchoTime, out.warnings);
   out.cardiacNumberOfImages = integer(ds, DCM_CardiacNumberOfImages);
 
   const auto rows = integer(ds, DCM_Rows), cols = integer(ds, DCM_Columns);
@@ -311,12 +321,12 @@ DicomFile readHeader(const std::filesystem::path& path) {
   out.pet.seriesTime = str(ds, DCM_SeriesTime);
   out.pet.acquisitionDate = str(ds, DCM_AcquisitionDate);
   out.pet.acquisitionTime = str(ds, DCM_AcquisitionTime);
-  out.pet.patientWeightKg = num(ds, DCM_PatientWeight);
+  out.pet.patientWeightKg = optionalNum(ds, DCM_PatientWeight, out.warnings);
   if (DcmItem* rp = firstItem(&ds, DCM_RadiopharmaceuticalInformationSequence)) {
     out.pet.injectionTime = str(*rp, DCM_RadiopharmaceuticalStartTime);
     out.pet.injectionDateTime = str(*rp, DCM_RadiopharmaceuticalStartDateTime);
-    out.pet.totalDoseBq = num(*rp, DCM_RadionuclideTotalDose);
-    out.pet.halfLifeS = num(*rp, DCM_RadionuclideHalfLife);
+    out.pet.totalDoseBq = optionalNum(*rp, DCM_RadionuclideTotalDose, out.warnings);
+    out.pet.halfLifeS = optionalNum(*rp, DCM_RadionuclideHalfLife, out.warnings);
   }
 
   // Frames: classic images have one frame described at the top level; enhanced images describe

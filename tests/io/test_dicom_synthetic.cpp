@@ -279,6 +279,21 @@ TEST(DicomBadInput, PixelDataLongerThanTheHeaderSays) {
   })) << "no warning about the 4 extra bytes";
 }
 
+// A malformed value the image does not depend on (here the patient weight, an SUV input) is left
+// out with a warning naming the tag; the image still loads.
+TEST(DicomBadInput, MalformedOptionalValueIsAWarning) {
+  const auto dir = freshDir("weight");
+  auto s = slice(0, 0, 1);
+  s.extra[0x00101030] = {"DS", "75kg"};
+  writeFile(dir / "w.dcm", synthDicomBytes(s));
+  const io::DicomFile h = io::readDicomHeader(dir / "w.dcm");
+  EXPECT_FALSE(h.pet.patientWeightKg.has_value());
+  EXPECT_TRUE(std::any_of(h.warnings.begin(), h.warnings.end(), [](const std::string& w) {
+    return w.find("(0010,1030)") != std::string::npos && w.find("75kg") != std::string::npos;
+  }));
+  EXPECT_EQ(io::load(dir / "w.dcm").size(), 1u);
+}
+
 TEST(DicomBadInput, BadFilesInAFolderDoNotStopTheGoodOnes) {
   const auto dir = freshDir("mixed");
   for (int k = 0; k < 3; ++k) writeFile(dir / ("good" + std::to_string(k)), synthDicomBytes(slice(k, k, 3)));
