@@ -96,7 +96,9 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
   const auto t0 = Clock::now();
   const RenderSettings& rs = scene.render;
   if (rs.width <= 0 || rs.height <= 0) throw ArgumentError("image size must be positive");
-  if (!(rs.stepMm > 0.0) || !std::isfinite(rs.stepMm)) throw ArgumentError("render step_mm must be positive");
+  // Below a micrometre a step is far finer than any voxel and only makes a frame take forever.
+  if (!(rs.stepMm >= kMinStepMm) || !std::isfinite(rs.stepMm))
+    throw ArgumentError("render step_mm must be at least 0.001 mm (kMinStepMm)");
   const RayGenerator rayGen(scene.camera, rs.width, rs.height);
 
   Frame f;

@@ -569,7 +569,10 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
     RenderSettings& s = scene.render;
     if (const json* x = r.opt(*rs, "width")) s.width = int(r.integer(*x, "/render/width", 1, 16384));
     if (const json* x = r.opt(*rs, "height")) s.height = int(r.integer(*x, "/render/height", 1, 16384));
-    if (const json* x = r.opt(*rs, "step_mm")) s.stepMm = r.positive(*x, "/render/step_mm", "step_mm");
+    if (const json* x = r.opt(*rs, "step_mm")) {
+      s.stepMm = r.positive(*x, "/render/step_mm", "step_mm");
+      if (s.stepMm < kMinStepMm) r.fail("/render/step_mm", "step_mm must be at least 0.001 mm");
+    }
     if (const json* x = r.opt(*rs, "opacity_unit_mm"))
       s.opacityUnitMm = r.positive(*x, "/render/opacity_unit_mm", "opacity_unit_mm");
     if (const json* x = r.opt(*rs, "early_termination")) {

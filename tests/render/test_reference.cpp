@@ -360,6 +360,7 @@ TEST(Reference, NonFiniteSceneValuesAreTypedErrorsInBothRenderers) {
       {"NaN opacity unit", [&](Scene& s) { s.render.opacityUnitMm = nan; }},
       {"zero opacity unit", [&](Scene& s) { s.render.opacityUnitMm = 0.0; }},
       {"NaN early termination", [&](Scene& s) { s.render.earlyTermination = std::numeric_limits<float>::quiet_NaN(); }},
+      {"a step below a micrometre (a frame that never ends)", [&](Scene& s) { s.render.stepMm = 1e-7; }},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.what);

@@ -231,6 +231,7 @@ TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
        },
        "/camera/up"},
       {"negative step", [](json& j) { j["render"]["step_mm"] = -1; }, "/render/step_mm"},
+      {"step below a micrometre", [](json& j) { j["render"]["step_mm"] = 1e-6; }, "/render/step_mm"},
       {"width not an integer", [](json& j) { j["render"]["width"] = 3.5; }, "/render/width"},
       {"width is a string", [](json& j) { j["render"]["width"] = "32"; }, "/render/width"},
       {"background of 2",
