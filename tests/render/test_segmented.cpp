@@ -20,26 +20,10 @@ using namespace vobj;
 using namespace vobj::render;
 using vobj::render::test::BruteSample;
 using vobj::render::test::bruteForce;
+using vobj::render::test::maxAlpha;
+using vobj::render::test::maxDiff;
 
 namespace {
-
-float maxDiff(const Image& a, const Image& b) {
-  EXPECT_EQ(a.width, b.width);
-  EXPECT_EQ(a.height, b.height);
-  float m = 0.0f;
-  for (std::size_t i = 0; i < a.pixels.size(); ++i)
-    for (int c = 0; c < 4; ++c) {
-      const float d = std::fabs(a.pixels[i][c] - b.pixels[i][c]);
-      m = std::isfinite(d) ? std::max(m, d) : INFINITY;
-    }
-  return m;
-}
-
-float maxAlpha(const Image& a) {
-  float m = 0.0f;
-  for (const auto& p : a.pixels) m = std::max(m, p.a);
-  return m;
-}
 
 // Compares segmented (several option sets) against the brute-force loop and the reference.
 void expectMatchesReference(const Scene& scene, const std::string& what) {

@@ -25,6 +25,7 @@
 
 using namespace vobj;
 using namespace vobj::render;
+using vobj::render::test::maxDiff;
 
 namespace {
 
@@ -245,17 +246,6 @@ Scene randomScene(std::uint32_t seed, std::string& description, SceneInfo* drawn
         if (o.source == s.sources[i]) drawn->sourceOf.push_back(int(i));
   }
   return s;
-}
-
-float maxDiff(const Image& a, const Image& b) {
-  if (a.width != b.width || a.height != b.height) return INFINITY;
-  float m = 0.0f;
-  for (std::size_t i = 0; i < a.pixels.size(); ++i)
-    for (int c = 0; c < 4; ++c) {
-      const float d = std::fabs(a.pixels[i][c] - b.pixels[i][c]);
-      m = std::isfinite(d) ? std::max(m, d) : INFINITY;
-    }
-  return m;
 }
 
 int envInt(const char* name, int fallback) {

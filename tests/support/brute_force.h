@@ -1,8 +1,9 @@
 #pragma once
-// The reference method written out plainly, for tests: per pixel, the union of the objects'
+// The reference method written out plainly, and image comparisons, for tests: per pixel, the union of the objects'
 // intervals, every object defined at a sample in scene order, early termination after each
 // sample. It records what it samples, so tests can compare sample sets as well as images.
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -60,6 +61,25 @@ inline Image bruteForce(const Scene& scene, std::vector<BruteSample>* samples = 
       img.at(x, y) = acc;
     }
   return img;
+}
+
+// Largest difference over every channel of two images; infinite when their sizes differ or a
+// difference is not finite.
+inline float maxDiff(const Image& a, const Image& b) {
+  if (a.width != b.width || a.height != b.height) return INFINITY;
+  float m = 0.0f;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i)
+    for (int c = 0; c < 4; ++c) {
+      const float d = std::fabs(a.pixels[i][c] - b.pixels[i][c]);
+      m = std::isfinite(d) ? std::max(m, d) : INFINITY;
+    }
+  return m;
+}
+
+inline float maxAlpha(const Image& a) {
+  float m = 0.0f;
+  for (const auto& p : a.pixels) m = std::max(m, p.a);
+  return m;
 }
 
 }  // namespace vobj::render::test
