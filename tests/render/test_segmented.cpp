@@ -34,38 +34,14 @@ void expectMatchesReference(const Scene& scene, const std::string& what) {
   ReferenceRenderer ref;
   EXPECT_LE(maxDiff(ref.render(scene), expected), 1e-6f) << "brute force differs from ReferenceRenderer";
 #endif
-  // Brick-wise mono segments have three sample kernels: the packet kernel (AVX-512 with 32 or 16
-  // lanes, or AVX2, the widest the default where the CPU has it), the scalar one, and the scalar
-  // one over the per-brick corner cache.
-  struct Variant {
-    SegmentedOptions::Traversal traversal;
-    bool simd, cache;
-    int lanes = 0;
-  };
-  const Variant variants[] = {{SegmentedOptions::Traversal::BrickWise, true, false},
-                              {SegmentedOptions::Traversal::BrickWise, true, false, 16},
-                              {SegmentedOptions::Traversal::BrickWise, true, false, 8},
-                              {SegmentedOptions::Traversal::BrickWise, false, false},
-                              {SegmentedOptions::Traversal::BrickWise, false, true},
-                              {SegmentedOptions::Traversal::PerRay, false, false}};
   for (const int brick : {8, 16, 32})
-    for (const Variant& v : variants) {
-      SegmentedOptions o;
-      o.brickSize = brick;
-      o.leafSize = brick == 8 ? 2 : 4;
-      o.tileSize = brick == 16 ? 7 : 32;  // odd tiles too
-      o.traversal = v.traversal;
-      o.simd = v.simd;
-      o.brickCache = v.cache;
-      o.simdLanes = v.lanes;
-      // A narrower kernel only where the widest (the first variant) is wider.
-      if (v.lanes > 0 && SegmentedRenderer::packetLanesAvailable() <= v.lanes) continue;
+    for (const test::KernelVariant& v : test::kKernelVariants) {
+      if (!v.runsHere()) continue;
+      const SegmentedOptions o = v.options(brick, brick == 16 ? 7 : 32);  // odd tiles too
       SegmentedRenderer seg(o);
       RenderStats st;
       const Image got = seg.render(scene, &st);
-      EXPECT_LE(maxDiff(got, expected), 1e-4f)
-          << "brick " << brick << " traversal " << int(v.traversal) << " simd " << v.simd << " lanes " << v.lanes
-          << " cache " << v.cache;
+      EXPECT_LE(maxDiff(got, expected), 1e-4f) << v.name << ", brick " << brick;
     }
 }
 

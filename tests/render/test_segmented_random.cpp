@@ -258,18 +258,6 @@ int envInt(const char* name, int fallback) {
 TEST(SegmentedRandom, EveryKernelGivesTheReferenceImage) {
   const int single = envInt("VOBJ_RANDOM_SEED", -1);
   const int count = single >= 0 ? 1 : envInt("VOBJ_RANDOM_SCENES", 500);
-  struct Variant {
-    const char* name;
-    SegmentedOptions::Traversal traversal;
-    bool simd, cache;
-    int lanes;
-  };
-  const Variant variants[] = {{"widest packet", SegmentedOptions::Traversal::BrickWise, true, false, 0},
-                              {"16-lane packet", SegmentedOptions::Traversal::BrickWise, true, false, 16},
-                              {"8-lane packet", SegmentedOptions::Traversal::BrickWise, true, false, 8},
-                              {"scalar", SegmentedOptions::Traversal::BrickWise, false, false, 0},
-                              {"scalar cache", SegmentedOptions::Traversal::BrickWise, false, true, 0},
-                              {"per ray", SegmentedOptions::Traversal::PerRay, false, false, 0}};
   int shown = 0, packetScenes = 0;
   std::size_t contributingSamples = 0;
   for (int n = 0; n < count; ++n) {
@@ -290,18 +278,11 @@ TEST(SegmentedRandom, EveryKernelGivesTheReferenceImage) {
     float alpha = 0.0f;
     for (const auto& p : expected.pixels) alpha = std::max(alpha, p.a);
     shown += alpha > 0.05f;
-    for (const Variant& v : variants) {
-      // Bricks 8, 16, 32 in turn over the scenes, with the leaf sizes and tiles that go with them.
+    for (const test::KernelVariant& v : test::kKernelVariants) {
+      if (!v.runsHere()) continue;
+      // Bricks 8, 16, 32 in turn over the scenes; tiles of 7 with bricks of 16.
       const int brick = 8 << (seed % 3);
-      SegmentedOptions o;
-      o.brickSize = brick;
-      o.leafSize = brick == 8 ? 2 : 4;
-      o.tileSize = brick == 16 ? 7 : 16;
-      o.traversal = v.traversal;
-      o.simd = v.simd;
-      o.brickCache = v.cache;
-      o.simdLanes = v.lanes;
-      if (v.lanes > 0 && SegmentedRenderer::packetLanesAvailable() <= v.lanes) continue;
+      const SegmentedOptions o = v.options(brick, brick == 16 ? 7 : 16);
       SegmentedRenderer seg(o);
       std::vector<SampleRecord> rec;
       seg.setSampleRecorder(&rec);
@@ -315,7 +296,7 @@ TEST(SegmentedRandom, EveryKernelGivesTheReferenceImage) {
       EXPECT_TRUE(std::includes(taken.begin(), taken.end(), contributing.begin(), contributing.end()))
           << v.name << ": a contributing sample was skipped";
       EXPECT_EQ(st.samples, rec.size()) << v.name;
-      if (&v == &variants[0])
+      if (&v == &test::kKernelVariants[0])
         for (const auto& [name, value] : st.counters) packetScenes += name == "packet_brick_passes" && value > 0;
     }
   }

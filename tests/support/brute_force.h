@@ -11,6 +11,7 @@
 #include "vobj/render/image.h"
 #include "vobj/render/kernels.h"
 #include "vobj/render/scene.h"
+#include "vobj/render/segmented_renderer.h"
 
 namespace vobj::render::test {
 
@@ -81,5 +82,35 @@ inline float maxAlpha(const Image& a) {
   for (const auto& p : a.pixels) m = std::max(m, p.a);
   return m;
 }
+
+// The segmented renderer's kernels the tests compare: brick-wise mono segments with the packet
+// kernel (the widest this CPU runs, then 16 and 8 lanes), the scalar one, the scalar one over the
+// per-brick corner cache, and per-ray traversal.
+struct KernelVariant {
+  const char* name;
+  SegmentedOptions::Traversal traversal;
+  bool simd, cache;
+  int lanes;
+  // Narrower packet kernels only where the widest is wider.
+  bool runsHere() const { return lanes == 0 || SegmentedRenderer::packetLanesAvailable() > lanes; }
+  SegmentedOptions options(int brickSize, int tileSize) const {
+    SegmentedOptions o;
+    o.brickSize = brickSize;
+    o.leafSize = brickSize == 8 ? 2 : 4;
+    o.tileSize = tileSize;
+    o.traversal = traversal;
+    o.simd = simd;
+    o.brickCache = cache;
+    o.simdLanes = lanes;
+    return o;
+  }
+};
+inline constexpr KernelVariant kKernelVariants[] = {
+    {"widest packet", SegmentedOptions::Traversal::BrickWise, true, false, 0},
+    {"16-lane packet", SegmentedOptions::Traversal::BrickWise, true, false, 16},
+    {"8-lane packet", SegmentedOptions::Traversal::BrickWise, true, false, 8},
+    {"scalar", SegmentedOptions::Traversal::BrickWise, false, false, 0},
+    {"scalar cache", SegmentedOptions::Traversal::BrickWise, false, true, 0},
+    {"per ray", SegmentedOptions::Traversal::PerRay, false, false, 0}};
 
 }  // namespace vobj::render::test
