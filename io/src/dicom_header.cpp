@@ -125,15 +125,23 @@ std::string tagOf(const DcmTagKey& key) {
 [[noreturn]] void fail(const std::filesystem::path& path, const DcmTagKey& key, const std::string& message) {
   throw DicomError(message, ErrorContext{path.string(), tagOf(key), ""});
 }
-// For values the image does not depend on (SUV inputs, echo time): a malformed one is left out
-// with a warning instead of making the whole file unreadable.
-std::optional<double> optionalNum(DcmItem& item, const DcmTagKey& key, std::vector<std::string>& warnings) {
+// For values the image does not depend on (SUV inputs, echo time, series and instance numbers):
+// read(item, key), where a malformed value is left out with a warning instead of making the whole
+// file unreadable.
+template <class Read>
+auto orWarn(Read read, DcmItem& item, const DcmTagKey& key, std::vector<std::string>& warnings) {
   try {
-    return num(item, key);
+    return read(item, key);
   } catch (const MalformedValue& m) {
     warnings.push_back(tagOf(key) + " " + m.text + ": ignored");
-    return std::nullopt;
+    return decltype(read(item, key))();
   }
+}
+std::optional<double> optionalNum(DcmItem& item, const DcmTagKey& key, std::vector<std::string>& warnings) {
+  return orWarn([](DcmItem& i, const DcmTagKey& k) { return num(i, k); }, item, key, warnings);
+}
+std::optional<int> optionalInteger(DcmItem& item, const DcmTagKey& key, std::vector<std::string>& warnings) {
+  return orWarn(integer, item, key, warnings);
 }
 
 // First item of sequence `seq` in `item`, or nullptr.
@@ -253,7 +261,7 @@ DicomFile readHeader(const std::filesystem::path& path) {
   out.photometric = str(ds, DCM_PhotometricInterpretation);
   out.rescaleType = str(ds, DCM_RescaleType);
   out.imageType = str(ds, DCM_ImageType);
-  out.seriesNumber = integer(ds, DCM_SeriesNumber).value_or(0);
+  out.seriesNumber = optionalInteger(ds, DCM_SeriesNumber, out.warnings).value_or(0);
   out.echoTime = optionalNum(ds, DCM_EchoTime, out.warnings);
   out.cardiacNumberOfImages = integer(ds, DCM_CardiacNumberOfImages);
 
@@ -338,7 +346,7 @@ DicomFile readHeader(const std::filesystem::path& path) {
   base.temporalPosition = integer(ds, DCM_TemporalPositionIdentifier);
   base.cardiacPhasePercent = num(ds, DCM_NominalPercentageOfCardiacPhase);
   base.acquisitionTimeS = parseDicomTime(out.pet.acquisitionTime);
-  base.instanceNumber = integer(ds, DCM_InstanceNumber);
+  base.instanceNumber = optionalInteger(ds, DCM_InstanceNumber, out.warnings);
 
   DcmSequenceOfItems* perFrameSeq = nullptr;
   DcmItem* shared = firstItem(&ds, DCM_SharedFunctionalGroupsSequence);
