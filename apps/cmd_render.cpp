@@ -104,8 +104,8 @@ vobj::cli::Registrar reg{
       sub.add_option("--stats", o->statsOutput, "Counters and timings as JSON");
       sub.add_option("--width", o->width, "Image width (overrides the scene)")->check(CLI::PositiveNumber);
       sub.add_option("--height", o->height, "Image height (overrides the scene)")->check(CLI::PositiveNumber);
-      sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene)")
-          ->check(CLI::PositiveNumber);
+      sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene; 0.001 to 1000)")
+          ->check(CLI::Range(vobj::render::kMinStepMm, 1000.0));
       std::string names;
       for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;
       sub.add_option("--renderer", o->renderer,

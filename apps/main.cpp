@@ -27,7 +27,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; a bad command line exits 2, as every other typed error.
+    return app.exit(e) == 0 ? 0 : 2;
   }
   vobj::setDefaultThreadCount(threads);
   try {

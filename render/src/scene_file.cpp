@@ -30,8 +30,14 @@ std::string escapeToken(const std::string& key) {
   }
   return out;
 }
+// A name as error messages show it: at most 64 characters (a 100 000-character key must not make
+// a 200 kB error line).
+std::string shown(const std::string& name) {
+  return name.size() <= 64 ? name : name.substr(0, 64) + "... (" + std::to_string(name.size()) + " characters)";
+}
+
 std::string child(const std::string& ptr, const std::string& key) {
-  return ptr + "/" + escapeToken(key);
+  return ptr + "/" + escapeToken(shown(key));
 }
 std::string child(const std::string& ptr, std::size_t i) {
   return ptr + "/" + std::to_string(i);
@@ -82,7 +88,7 @@ class Reader {
       if (!ok) {
         std::string list;
         for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-        fail(child(ptr, it.key()), "unknown key '" + it.key() + "' (allowed: " + list + ")");
+        fail(child(ptr, it.key()), "unknown key '" + shown(it.key()) + "' (allowed: " + list + ")");
       }
     }
   }
@@ -227,7 +233,7 @@ TransferFunction parseTransfer(const Reader& r, const json& v, const std::string
       r.fail(pp,
              "a transfer point is [value, r, g, b, alpha], found " + std::to_string(e.size()) + " numbers");
     TransferPoint p;
-    p.value = float(r.number(e[0], child(pp, 0)));
+    p.value = float(r.number(e[0], child(pp, 0), -1e30, 1e30, "value"));  // within float
     for (int c = 0; c < 3; ++c)
       p.rgb[c] = float(r.number(e[std::size_t(c + 1)], child(pp, std::size_t(c + 1)), 0.0, 1e6, "colour"));
     p.alpha = float(r.number(e[4], child(pp, 4), 0.0, 1.0, "alpha"));
@@ -311,8 +317,52 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
                        const SourceResolver& resolver) {
   const Reader r(file);
   json doc;
+  // Duplicate keys are refused (the JSON library would keep the last one silently): the callback
+  // tracks the position of every key as a JSON pointer.
+  struct Frame {
+    bool array = false;
+    std::size_t index = 0;
+    std::string key;
+    std::set<std::string> seen;
+  };
+  std::vector<Frame> frames;
+  const auto pointerTo = [&](const std::string& key) {
+    std::string ptr;
+    for (std::size_t i = 0; i + 1 < frames.size(); ++i)
+      ptr = frames[i].array ? child(ptr, frames[i].index) : child(ptr, frames[i].key);
+    return child(ptr, key);
+  };
+  const json::parser_callback_t track = [&](int, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start: frames.emplace_back(); break;
+      case json::parse_event_t::array_start:
+        frames.emplace_back();
+        frames.back().array = true;
+        break;
+      case json::parse_event_t::key: {
+        const std::string k = parsed.get<std::string>();
+        if (!frames.back().seen.insert(k).second) r.fail(pointerTo(k), "duplicate key '" + shown(k) + "'");
+        frames.back().key = k;
+        break;
+      }
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        frames.pop_back();
+        if (!frames.empty() && frames.back().array) ++frames.back().index;
+        break;
+      case json::parse_event_t::value:
+        if (!frames.empty() && frames.back().array) ++frames.back().index;
+        break;
+    }
+    return true;
+  };
   try {
-    doc = json::parse(text.begin(), text.end());
+    doc = json::parse(text.begin(), text.end(), track);
+  } catch (const json::out_of_range& e) {  // a number beyond double, e.g. 1e999
+    std::string what = e.what();
+    const auto pos = what.find("number overflow");
+    throw SceneError("invalid JSON: " + (pos != std::string::npos ? what.substr(pos) : what),
+                     ErrorContext{file.string(), "", ""});
   } catch (const json::parse_error& e) {
     std::size_t line = 1, col = 1;
     for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
@@ -451,7 +501,7 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
     if (!objectIds.insert(obj.id).second) r.fail(child(op, "id"), "duplicate object id '" + obj.id + "'");
     const std::string src = r.string(r.req(o, op, "source"), child(op, "source"));
     const auto it = sourceIndex.find(src);
-    if (it == sourceIndex.end()) r.fail(child(op, "source"), "no source with id '" + src + "'");
+    if (it == sourceIndex.end()) r.fail(child(op, "source"), "no source with id '" + shown(src) + "'");
     obj.source = scene.sources[it->second];
     obj.transfer = parseTransfer(r, r.req(o, op, "transfer"), child(op, "transfer"));
     if (const json* x = r.opt(o, "material")) obj.material = parseMaterial(r, *x, child(op, "material"));

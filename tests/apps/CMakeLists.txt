@@ -10,3 +10,8 @@ add_test(NAME Cli.BenchLayoutCeilingRuns
          COMMAND $<TARGET_FILE:vobj> bench layout --ceiling --runs 1 --width 32 --height 32 --threads 1 --bricks 32
                  --views=+x --modes bricked/brick-wise bricked/brick-wise+simd)
 set_tests_properties(Cli.BenchLayoutCeilingRuns PROPERTIES PASS_REGULAR_EXPRESSION "ceiling: 64\\^3 int16 field.*\\+x +32 bricked/brick-wise ")
+# A bad command-line value exits 2, as every typed error (CLI11's own codes are 100 and up), and
+# the message names the option with a readable range.
+add_test(NAME Cli.BadOptionValueExitsTwo
+         COMMAND sh -c "$<TARGET_FILE:vobj> render none.json -o none.png --step inf 2>&1; test $? -eq 2")
+set_tests_properties(Cli.BadOptionValueExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "--step: Value inf not in range 0.001")

@@ -315,6 +315,50 @@ TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
   }
 }
 
+// Text the JSON library would accept or fail on untyped (found by fuzzing `vobj render`): a
+// duplicate key (the library keeps the last value silently), a number beyond double, a key of
+// 100 000 characters (echoed whole, it made a 200 kB error line).
+TEST(SceneFile, DuplicateKeysOverflowingNumbersAndHugeKeysAreTypedErrors) {
+  const std::string base = fullScene().dump();
+  const auto errorOf = [](const std::string& text) -> SceneError {
+    try {
+      parseScene(text, "/scenes/odd.json");
+    } catch (const SceneError& e) {
+      return e;
+    }
+    ADD_FAILURE() << "no error";
+    return SceneError("", {});
+  };
+  // A second "early_termination" after the first in /render.
+  std::string dup = base;
+  const std::size_t at = dup.find("\"early_termination\"");
+  ASSERT_NE(at, std::string::npos);
+  dup.insert(at, "\"early_termination\":0.5,");
+  SceneError e = errorOf(dup);
+  EXPECT_EQ(e.context().jsonPointer, "/render/early_termination") << e.what();
+  EXPECT_NE(std::string(e.what()).find("duplicate key"), std::string::npos) << e.what();
+  // A duplicate inside an array element: the pointer counts the elements.
+  std::string dupLight = base;
+  const std::size_t li = dupLight.find("\"type\":\"directional\"");
+  ASSERT_NE(li, std::string::npos);
+  dupLight.insert(li, "\"type\":\"headlight\",");
+  e = errorOf(dupLight);
+  EXPECT_EQ(e.context().jsonPointer, "/lights/1/type") << e.what();
+
+  std::string big = base;
+  const std::size_t w = big.find("\"width\":32");
+  ASSERT_NE(w, std::string::npos);
+  big.replace(w, 10, "\"width\":1e999");
+  e = errorOf(big);
+  EXPECT_EQ(e.context().path, "/scenes/odd.json");
+  EXPECT_NE(std::string(e.what()).find("number overflow"), std::string::npos) << e.what();
+
+  std::string huge = base;
+  huge.insert(1, "\"" + std::string(100000, 'z') + "\":1,");
+  e = errorOf(huge);
+  EXPECT_LT(std::string(e.what()).size(), 400u);
+}
+
 TEST(SceneFile, InvalidJsonSaysWhereOnOneLine) {
   try {
     parseScene("{\n  \"version\": 1,\n  \"sources\": [,]\n}", "/scenes/broken.json");
