@@ -1,6 +1,7 @@
 // `vobj render SCENE.json -o OUT.png`: load a scene file, render it, write PNG / npy / stats.
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <memory>
 #include <optional>
@@ -104,8 +105,17 @@ vobj::cli::Registrar reg{
       sub.add_option("--stats", o->statsOutput, "Counters and timings as JSON");
       sub.add_option("--width", o->width, "Image width (overrides the scene)")->check(CLI::PositiveNumber);
       sub.add_option("--height", o->height, "Image height (overrides the scene)")->check(CLI::PositiveNumber);
-      sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene; 0.001 to 1000)")
-          ->check(CLI::Range(vobj::render::kMinStepMm, 1000.0));
+      // A NaN passes CLI11's Range (every comparison is false) and would be ignored: refused here.
+      const CLI::Validator stepRange(
+          [](std::string& v) -> std::string {
+            char* end = nullptr;
+            const double d = std::strtod(v.c_str(), &end);
+            if (end == v.c_str() || *end != '\0' || !(d >= vobj::render::kMinStepMm && d <= 1000.0))
+              return "step " + v + " is not a number from 0.001 to 1000 mm";
+            return "";
+          },
+          "0.001-1000 mm");
+      sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene; 0.001 to 1000)")->check(stepRange);
       std::string names;
       for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;
       sub.add_option("--renderer", o->renderer,

@@ -98,7 +98,7 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
   if (rs.width <= 0 || rs.height <= 0) throw ArgumentError("image size must be positive");
   // Below a micrometre a step is far finer than any voxel and only makes a frame take forever.
   if (!(rs.stepMm >= kMinStepMm) || !std::isfinite(rs.stepMm))
-    throw ArgumentError("render step_mm must be at least 0.001 mm (kMinStepMm)");
+    throw ArgumentError("render step_mm must be a number of at least 0.001 mm");
   const RayGenerator rayGen(scene.camera, rs.width, rs.height);
 
   Frame f;

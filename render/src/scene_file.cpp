@@ -283,7 +283,9 @@ dmat4 parseTransform(const Reader& r, const json& v, const std::string& ptr) {
       sc = dvec3(r.number(*x, sp));
     else
       sc = r.vec3(*x, sp);
-    if (sc.x == 0.0 || sc.y == 0.0 || sc.z == 0.0) r.fail(sp, "scale must be non-zero");
+    // 1e-6 to 1e6 per axis: beyond that the voxel-to-world matrix is singular in practice.
+    for (int a = 0; a < 3; ++a)
+      if (!(std::abs(sc[a]) >= 1e-6 && std::abs(sc[a]) <= 1e6)) r.fail(sp, "scale must be within 1e-6 to 1e6 in magnitude");
     s = scaling(sc);
   }
   if (const json* x = r.opt(v, "rotate")) {
@@ -291,10 +293,20 @@ dmat4 parseTransform(const Reader& r, const json& v, const std::string& ptr) {
     r.keys(*x, rp, {"axis", "degrees"});
     const dvec3 axis = r.nonZeroVec3(r.req(*x, rp, "axis"), child(rp, "axis"), "rotation axis");
     const double deg = r.number(r.req(*x, rp, "degrees"), child(rp, "degrees"));
-    rot = rotation(axis, deg);
+    try {
+      rot = rotation(axis, deg);
+    } catch (const GeometryError& e) {  // an axis whose length overflows
+      r.fail(child(rp, "axis"), e.message());
+    }
   }
   if (const json* x = r.opt(v, "translate")) t = translation(r.vec3(*x, child(ptr, "translate")));
-  return t * rot * s;
+  const dmat4 m2 = t * rot * s;
+  try {
+    invertAffine(m2, "worldFromObject");
+  } catch (const GeometryError& e) {
+    r.fail(ptr, e.message());
+  }
+  return m2;
 }
 
 }  // namespace

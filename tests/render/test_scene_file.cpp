@@ -272,6 +272,12 @@ TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
        "/objects/1/transform/scale"},
       {"rotate without degrees", [](json& j) { j["objects"][1]["transform"]["rotate"].erase("degrees"); },
        "/objects/1/transform/rotate"},
+      // Found by fuzzing: a scale of 1e300 made "worldFromVoxel is singular" at render time without
+      // the file, an axis of 1e300 a geometry error without the pointer.
+      {"scale beyond 1e6", [](json& j) { j["objects"][1]["transform"]["scale"] = {1e300, 1, 1}; },
+       "/objects/1/transform/scale"},
+      {"rotation axis overflowing", [](json& j) { j["objects"][1]["transform"]["rotate"]["axis"] = {1e300, 0, 0}; },
+       "/objects/1/transform/rotate/axis"},
       {"duplicate object id", [](json& j) { j["objects"][2]["id"] = "a"; }, "/objects/2/id"},
       {"duplicate source id", [](json& j) { j["sources"][1]["id"] = "ct"; }, "/sources/1/id"},
       {"source without path", [](json& j) { j["sources"][1].erase("phantom"); }, "/sources/1"},
