@@ -172,8 +172,9 @@ void checkRleFrame(const DicomFile& f, const Uint8* p, std::size_t n, unsigned l
 // past the end of the buffer (GDCM's JPEG 2000 decoder with Columns 2, and an abort on a
 // component-count mismatch). A frame starts a fragment (PS3.5 A.4): with one fragment per frame
 // (the usual case, and RLE's rule) every frame is checked, else the first one.
-void checkStreamHeaders(const DicomFile& f, DcmDataset* ds, DcmElement* px, bool jpeg2000) {
+void checkStreamHeaders(const DicomFile& f, DcmDataset* ds, DcmElement* px) {
   const std::string& ts = f.transferSyntaxUid;
+  const bool jpeg2000 = isJpeg2000(ts);
   const bool jpeg = ts.rfind("1.2.840.10008.1.2.4.", 0) == 0 && !jpeg2000;
   const bool rle = ts == "1.2.840.10008.1.2.5";
   if (!jpeg && !jpeg2000 && !rle) return;  // deflate and others: not encapsulated frames
@@ -312,24 +313,11 @@ std::vector<double> decodeFrames(const DicomFile& f, std::vector<std::string>* w
   if (ds->findAndGetElement(DCM_PixelData, px).bad() || !px) fail(f, "missing: no pixel data in the file");
 
   const DcmXfer xfer(ds->getOriginalXfer());
-  if (isJpeg2000(f.transferSyntaxUid)) {
-    // DCMTK has no free JPEG 2000 codec; GDCM (inside ITK) decodes it. Check the stream first: a
-    // truncated codestream must be a typed error, never a partial image.
-    auto* pixData = dynamic_cast<DcmPixelData*>(px);
-    DcmPixelSequence* seq = nullptr;
-    if (!pixData || pixData->getEncapsulatedRepresentation(ds->getOriginalXfer(), nullptr, seq).bad() || !seq)
-      fail(f, "JPEG 2000 pixel data is not encapsulated");
-    std::size_t frag = 0;
-    for (unsigned long i = 1; i < seq->card(); ++i) {
-      DcmPixelItem* item = nullptr;
-      if (seq->getItem(item, i).good() && item) frag += item->getLength();
-    }
-    if (frag == 0) fail(f, "JPEG 2000 pixel data has no fragments");
-    checkStreamHeaders(f, ds, px, true);
-    return decodeWithItk(f);
-  }
+  if (xfer.isEncapsulated()) checkStreamHeaders(f, ds, px);
+  // DCMTK has no free JPEG 2000 codec; GDCM (inside ITK) decodes it, after the stream check above
+  // (a truncated or empty codestream is a typed error, never a partial image).
+  if (isJpeg2000(f.transferSyntaxUid)) return decodeWithItk(f);
   if (xfer.isEncapsulated()) {
-    checkStreamHeaders(f, ds, px, false);
     const OFCondition c = ds->chooseRepresentation(EXS_LittleEndianExplicit, nullptr);
     if (c.bad() || !ds->canWriteXfer(EXS_LittleEndianExplicit))
       fail(f, "cannot decode transfer syntax " + tsName + ": " + (c.bad() ? c.text() : "no decoder"));
@@ -525,7 +513,7 @@ bool decodeGreyDirect(const DicomFile& f, std::vector<FrameTarget> targets, std:
   };
 
   if (xfer.isEncapsulated()) {
-    checkStreamHeaders(f, ds, px, false);
+    checkStreamHeaders(f, ds, px);
     auto* pixData = dynamic_cast<DcmPixelData*>(px);
     if (!pixData) return false;
     // One frame of scratch per thread, reused across files (large allocations cost page faults).
