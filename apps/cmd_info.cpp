@@ -127,7 +127,7 @@ int run(const Opts& o) {
   for (const auto& p : scan.problems) {
     out["problems"].push_back({{"path", p.path}, {"tag", p.tag}, {"message", p.message}});
     if (!o.json)
-      std::printf("unreadable %s: %s%s\n", p.path.c_str(), p.tag.empty() ? "" : (p.tag + ": ").c_str(), p.message.c_str());
+      std::printf("not used %s: %s%s\n", p.path.c_str(), p.tag.empty() ? "" : (p.tag + ": ").c_str(), p.message.c_str());
   }
   // Tag strings are not always valid UTF-8 (a wrong SpecificCharacterSet, a corrupt file): such
   // bytes print as U+FFFD rather than losing every other file's entry with an exception.

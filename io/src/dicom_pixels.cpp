@@ -648,7 +648,26 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
         const DicomFile& f = scan.files[std::size_t(jobs[std::size_t(j)].first)];
         if (f.rows != plan.dims.y || f.columns != plan.dims.x)
           fail(f, "Rows/Columns differ from the rest of the volume", "(0028,0010) Rows");
-        decodeInto(f, jobs[std::size_t(j)].second, &jobWarnings[std::size_t(j)]);
+        const std::vector<FrameTarget>& targets = jobs[std::size_t(j)].second;
+        std::vector<std::string>& warnings = jobWarnings[std::size_t(j)];
+        try {
+          decodeInto(f, targets, &warnings);
+        } catch (const DicomError& e) {
+          // A copy of the instance with the same header (DicomFile::alternates) rewrites every target.
+          for (const DicomFile& a : f.alternates) {
+            std::vector<std::string> alternateWarnings;
+            try {
+              decodeInto(a, targets, &alternateWarnings);
+            } catch (const DicomError&) {
+              continue;
+            }
+            warnings = std::move(alternateWarnings);
+            warnings.push_back("the pixel data of " + f.path.string() + " could not be decoded (" + e.message() +
+                               "): its duplicate " + a.path.string() + " (same SOPInstanceUID and header) was used");
+            return;
+          }
+          throw;
+        }
       },
       threads);
   for (const auto& w : jobWarnings) vol.metadata.warnings.insert(vol.metadata.warnings.end(), w.begin(), w.end());

@@ -7,7 +7,7 @@
 #include <dcmtk/dcmdata/dcuid.h>
 
 #include <algorithm>
-#include <set>
+#include <map>
 
 #include "dicom_internal.h"
 #include "vobj/core/error.h"
@@ -109,20 +109,62 @@ DicomScan scanDicom(const std::vector<fs::path>& paths, int threads) {
         }
       },
       threads, 8);
-  std::set<std::string> seenSop;
+  // A second file of an instance is kept as an alternate of the first when both describe the same
+  // image, so a corrupt copy that sorts first never hides a good one (loadPlan() falls back).
+  std::map<std::string, std::size_t> bySop;  // SOPInstanceUID -> index into scan.files
   for (std::size_t i = 0; i < files.size(); ++i) {
     if (errors[i]) {
       scan.problems.push_back(*errors[i]);
     } else if (headers[i]) {
-      if (!headers[i]->sopInstanceUid.empty() && !seenSop.insert(headers[i]->sopInstanceUid).second) {
-        scan.problems.push_back({files[i].string(), "(0008,0018) SOPInstanceUID",
-                                 "duplicate of an instance already read (" + headers[i]->sopInstanceUid + "): ignored"});
-        continue;
+      const std::string& uid = headers[i]->sopInstanceUid;
+      if (!uid.empty()) {
+        const auto [it, fresh] = bySop.emplace(uid, scan.files.size());
+        if (!fresh) {
+          DicomFile& kept = scan.files[it->second];
+          const std::string diff = sameImageDifference(kept, *headers[i]);
+          if (diff.empty()) {
+            scan.problems.push_back({files[i].string(), "(0008,0018) SOPInstanceUID",
+                                     "duplicate of " + kept.path.string() + " (" + uid +
+                                         "): used only if that file's pixel data cannot be decoded"});
+            kept.alternates.push_back(std::move(*headers[i]));
+          } else {
+            scan.problems.push_back({files[i].string(), diff,
+                                     "duplicate of " + kept.path.string() + " (" + uid +
+                                         ") whose header differs here: ignored"});
+          }
+          continue;
+        }
       }
       scan.files.push_back(std::move(*headers[i]));
     }
   }
   return scan;
+}
+
+std::string sameImageDifference(const DicomFile& a, const DicomFile& b) {
+  if (a.seriesUid != b.seriesUid) return "(0020,000E) SeriesInstanceUID";
+  if (a.frameOfReferenceUid != b.frameOfReferenceUid) return "(0020,0052) FrameOfReferenceUID";
+  if (a.rows != b.rows) return "(0028,0010) Rows";
+  if (a.columns != b.columns) return "(0028,0011) Columns";
+  if (a.numberOfFrames != b.numberOfFrames || a.frames.size() != b.frames.size()) return "(0028,0008) NumberOfFrames";
+  if (a.samplesPerPixel != b.samplesPerPixel) return "(0028,0002) SamplesPerPixel";
+  if (a.photometric != b.photometric) return "(0028,0004) PhotometricInterpretation";
+  if (a.bitsAllocated != b.bitsAllocated) return "(0028,0100) BitsAllocated";
+  if (a.bitsStored != b.bitsStored) return "(0028,0101) BitsStored";
+  if (a.highBit != b.highBit) return "(0028,0102) HighBit";
+  if (a.pixelRepresentation != b.pixelRepresentation) return "(0028,0103) PixelRepresentation";
+  if (a.pixelPaddingValue != b.pixelPaddingValue) return "(0028,0120) PixelPaddingValue";
+  for (std::size_t k = 0; k < a.frames.size(); ++k) {
+    const DicomFrame &fa = a.frames[k], &fb = b.frames[k];
+    if (fa.position != fb.position) return "(0020,0032) ImagePositionPatient";
+    if (fa.orientation != fb.orientation) return "(0020,0037) ImageOrientationPatient";
+    if (fa.pixelSpacing != fb.pixelSpacing) return "(0028,0030) PixelSpacing";
+    if (fa.rescaleSlope != fb.rescaleSlope) return "(0028,1053) RescaleSlope";
+    if (fa.rescaleIntercept != fb.rescaleIntercept) return "(0028,1052) RescaleIntercept";
+    if (fa.triggerTimeMs != fb.triggerTimeMs) return "(0018,1060) TriggerTime";
+    if (fa.temporalPosition != fb.temporalPosition) return "(0020,0100) TemporalPositionIdentifier";
+  }
+  return "";
 }
 
 }  // namespace vobj::io

@@ -317,6 +317,53 @@ TEST(DicomBadInput, BadFilesInAFolderDoNotStopTheGoodOnes) {
   EXPECT_EQ(v.size(), 1u);
 }
 
+// Two files of one SOPInstanceUID: before, the first in path order was kept and the other ignored,
+// so a corrupt copy that sorts first made the series fail although a good copy was there. Now a
+// duplicate with the same header is the kept file's alternate, decoded when the kept one cannot
+// be, with a warning naming both; a duplicate whose header differs is still ignored, with the
+// element that differs as the problem's tag.
+TEST(DicomBadInput, ACorruptDuplicateNeverHidesTheGoodCopy) {
+  const auto dir = freshDir("dupes");
+  for (int k = 0; k < 3; ++k)
+    writeFile(dir / ("good" + std::to_string(k) + ".dcm"), synthDicomBytes(slice(k, k, std::uint16_t(10 + k))));
+  // "a_copy" sorts before "good1": slice 1's header, with two frames of data under
+  // NumberOfFrames 1, which only decoding finds (a typed error on its own).
+  auto corrupt = slice(1, 1, 11);
+  corrupt.pixelWords = 2 * 3 * 4;
+  writeFile(dir / "a_copy.dcm", synthDicomBytes(corrupt));
+  EXPECT_THROW(io::load(dir / "a_copy.dcm"), DicomError);
+  // A later copy of slice 2 at another position: not the same image.
+  writeFile(dir / "z_moved.dcm", synthDicomBytes(slice(2, 7, 99)));
+
+  auto scan = io::scanDicom({dir});
+  EXPECT_EQ(problemTag(scan, dir / "good1.dcm"), "(0008,0018) SOPInstanceUID");
+  EXPECT_EQ(problemTag(scan, dir / "z_moved.dcm"), "(0020,0032) ImagePositionPatient");
+  EXPECT_EQ(problemTag(scan, dir / "good2.dcm"), "");
+  const auto v = io::load(dir);
+  ASSERT_EQ(v.size(), 1u);
+  ASSERT_EQ(v[0].dims(), glm::ivec3(3, 4, 3));
+  // Slice 1 comes from good1.dcm, slice 2 from good2.dcm (z_moved.dcm is ignored).
+  EXPECT_EQ(v[0].value(2, 3, 0), 10);
+  EXPECT_EQ(v[0].value(2, 3, 1), 11);
+  EXPECT_EQ(v[0].value(2, 3, 2), 12);
+  const auto& w = v[0].metadata.warnings;
+  EXPECT_TRUE(std::any_of(w.begin(), w.end(), [&](const std::string& m) {
+    return m.find((dir / "a_copy.dcm").string()) != std::string::npos &&
+           m.find((dir / "good1.dcm").string()) != std::string::npos;
+  })) << "no warning naming the corrupt file and the duplicate used";
+
+  // Every copy corrupt: the typed error of the first, naming it.
+  const auto bad = freshDir("dupes_bad");
+  writeFile(bad / "a.dcm", synthDicomBytes(corrupt));
+  writeFile(bad / "b.dcm", synthDicomBytes(corrupt));
+  try {
+    io::load(bad);
+    FAIL() << "expected DicomError";
+  } catch (const DicomError& e) {
+    EXPECT_EQ(e.context().path, (bad / "a.dcm").string());
+  }
+}
+
 TEST(DicomBadInput, SingleImageWithoutOrientationLoadsWithAWarning) {
   const auto dir = freshDir("single");
   auto s = slice(0, 0, 3);

@@ -59,6 +59,11 @@ struct DicomFile {
   DicomPetInfo pet;
   std::vector<DicomFrame> frames;
   std::vector<std::string> warnings;  // header caveats carried into the volume's warnings
+  // Later files (in path order) with this SOPInstanceUID whose headers describe the same image:
+  // same series, grid, frames, pixel format and rescale (sameImage()). loadPlan() decodes the first
+  // of them that works when this file's pixel data cannot be decoded, and says so in a warning.
+  // Duplicates that disagree are problems of the scan, never alternates.
+  std::vector<DicomFile> alternates;
 };
 
 // A file that could not be used, and why.
@@ -102,6 +107,10 @@ struct DicomSeries {
 // records are followed). Non-DICOM files and files without usable image headers become problems.
 // threads <= 0: defaultThreadCount().
 DicomScan scanDicom(const std::vector<std::filesystem::path>& paths, int threads = 0);
+
+// Empty when two headers of one SOPInstanceUID describe the same image (see DicomFile::alternates),
+// else the first element that differs ("(0020,0032) ImagePositionPatient").
+std::string sameImageDifference(const DicomFile& a, const DicomFile& b);
 
 // Header of one file; throws DicomError naming the file and tag when it is not a usable image.
 DicomFile readDicomHeader(const std::filesystem::path& path);
