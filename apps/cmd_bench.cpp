@@ -30,6 +30,7 @@
 #define VOBJ_BENCH_WITH_REFERENCE 1
 #endif
 #include "vobj/render/image_io.h"
+#include "vobj/render/kernel_bound.h"
 #include "vobj/render/renderer.h"
 #include "vobj/render/scene_file.h"
 #include "vobj/render/segmented_renderer.h"
@@ -65,6 +66,9 @@ struct Opts {
   double fineStepMm = 0.05;
   bool fineCheck = true;  // also render the yardstick at fineStep / 2 and report the difference
   int accWidth = 0, accHeight = 0;     // 0: the scene's (synthetic: 256 x 256)
+  // bound
+  std::uint64_t boundSteps = 4000000;
+  std::vector<int> boundBricks{16, 16, 4};
 };
 
 double msSince(std::chrono::steady_clock::time_point t) {
@@ -534,8 +538,71 @@ int runAccuracy(const Opts& o) {
   return 0;
 }
 
+// `vobj bench bound`: the packet kernel's per-sample work alone (render/kernel_bound.h), on one
+// core: cache resident with 100 / 75 / 50 / 25 % of the lanes working, and streaming a CT-sized
+// volume's records brick by brick with and without the kernel's prefetch.
+int runBound(const Opts& o) {
+  if (o.boundBricks.size() != 3) throw ArgumentError("--bricks takes three numbers (x y z)");
+  const double nb = double(o.boundBricks[0]) * o.boundBricks[1] * o.boundBricks[2];
+  if (*std::min_element(o.boundBricks.begin(), o.boundBricks.end()) < 1 || nb > 4096.0)
+    throw ArgumentError("--bricks: 1 to 4096 bricks of 32^3 in all");
+  struct Row {
+    std::string name;
+    KernelBoundCase c;
+  };
+  const int lanes = SegmentedRenderer::packetLanesAvailable();
+  if (lanes == 0) {
+    std::printf("kernel bound: no packet kernel on this CPU (or VOBJ_SIMD=0): nothing to measure\n");
+    writeJson(o, json{{"benchmark", "bound"}, {"kernel", "scalar"}, {"cases", json::array()}});
+    return 0;
+  }
+  std::vector<Row> rows;
+  for (const int m : {lanes, lanes * 3 / 4, lanes / 2, lanes / 4}) {
+    Row r;
+    r.name = "resident, " + std::to_string(m) + " working";
+    r.c.workLanes = m;
+    r.c.steps = o.boundSteps;
+    r.c.runs = o.runs;
+    rows.push_back(r);
+  }
+  for (const bool pf : {true, false}) {
+    Row r;
+    r.c.streaming = true;
+    r.c.prefetch = pf;
+    r.c.bricksX = o.boundBricks[0];
+    r.c.bricksY = o.boundBricks[1];
+    r.c.bricksZ = o.boundBricks[2];
+    r.c.runs = o.runs;
+    r.name = std::string("streaming, ") + (pf ? "prefetch" : "no prefetch");
+    rows.push_back(r);
+  }
+  json out = {{"benchmark", "bound"}, {"kernel", SegmentedRenderer::packetKernelName()}, {"lanes", lanes},
+              {"runs", o.runs}, {"cases", json::array()}};
+  std::printf("kernel bound: %s (%d lanes), one core, best of %d; default material, one headlight, every sample shaded\n",
+              SegmentedRenderer::packetKernelName().c_str(), lanes, std::max(1, o.runs));
+  std::printf("%-26s %10s %12s %14s %10s\n", "case", "records MiB", "calls", "M shaded/s", "ns/call");
+  for (const Row& r : rows) {
+    const KernelBoundResult k = measureKernelBound(r.c);
+    if (!k.finite) throw Error("kernel bound: the composited colour is not finite in case " + r.name);
+    std::printf("%-26s %10.1f %12llu %14.1f %10.1f\n", r.name.c_str(), k.recordMiB,
+                static_cast<unsigned long long>(k.steps), k.shadedPerSecond() / 1e6, k.nsPerCall());
+    out["cases"].push_back({{"case", r.name},
+                            {"streaming", r.c.streaming},
+                            {"prefetch", r.c.prefetch},
+                            {"working_lanes", r.c.workLanes},
+                            {"record_mib", k.recordMiB},
+                            {"calls", k.steps},
+                            {"shaded_samples", k.shadedSamples},
+                            {"seconds", k.seconds},
+                            {"mshaded_per_s", k.shadedPerSecond() / 1e6},
+                            {"ns_per_call", k.nsPerCall()}});
+  }
+  writeJson(o, out);
+  return 0;
+}
+
 vobj::cli::Registrar reg{
-    "bench", "Render benchmarks: `bench overlap` (paper Fig. 7), `bench layout`, `bench accuracy`", [](CLI::App& sub) {
+    "bench", "Render benchmarks: `bench overlap` (paper Fig. 7), `bench layout`, `bench accuracy`, `bench bound`", [](CLI::App& sub) {
       auto o = std::make_shared<Opts>();
       sub.require_subcommand(1);
       const auto common = [o](CLI::App* c) {
@@ -578,11 +645,19 @@ vobj::cli::Registrar reg{
       accuracy->add_option("--runs", o->runs, "timed renders per case (median)");
       accuracy->add_option("--threads", o->threads, "threads (0: default)");
       accuracy->add_option("--json", o->json, "write results as JSON");
+      CLI::App* bound = sub.add_subcommand(
+          "bound", "the packet kernel's per-sample work alone, no traversal (the ceiling of any traversal)");
+      bound->add_option("--runs", o->runs, "runs per case (best)");
+      bound->add_option("--steps", o->boundSteps, "kernel calls of each cache-resident case (4000000)");
+      bound->add_option("--bricks", o->boundBricks, "streaming volume in bricks of 32^3: x y z (16 16 4: 256 MiB)")
+          ->expected(3);
+      bound->add_option("--json", o->json, "write results as JSON");
       // Typed errors reach main(): "vobj: <kind>: ...", exit 2.
-      return [o, overlap, layout, accuracy] {
+      return [o, overlap, layout, accuracy, bound] {
         if (overlap->parsed()) return runOverlap(*o);
         if (layout->parsed()) return runLayout(*o);
         if (accuracy->parsed()) return runAccuracy(*o);
+        if (bound->parsed()) return runBound(*o);
         return 2;
       };
     }};

@@ -78,6 +78,17 @@ void multiPacket(const PacketObject* const* objects, const std::size_t* objectIn
     avx2::multiPacket(objects, objectIndex, objectCount, rays, segs, count, counters, hooks);
 }
 
+void shadeBound(const PacketObject& o, const BoundCase& c, BoundCounts& out) {
+  if (o.lanes == 32)
+    avx512x2::shadeBound(o, c, out);
+  else if (o.lanes == 16 && packetAvx512())
+    avx512::shadeBound(o, c, out);
+  else if (o.lanes == 16)
+    avx2x2::shadeBound(o, c, out);
+  else
+    avx2::shadeBound(o, c, out);
+}
+
 bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
                   bool skipEmpty, const FrameLights& lights, int lanes, PacketObject& out) {
   if (lanes != 8 && lanes != 16 && lanes != 32) return false;

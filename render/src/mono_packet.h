@@ -138,6 +138,25 @@ void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::i
                      const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
                      const PacketHooks& hooks);
 
+// The per-sample work alone (render/kernel_bound.h): the kernel's own position(), shade() and
+// Lanes::composite() with no traversal, over `o` (gradient records, one uniform region, 32^3
+// bricks). BoundCase::streaming false: the rays of one brick cycle over 21 samples, cache
+// resident; true: `bricks` bricks in storage order, 1024 rays along +x per brick, N at a time, 31
+// samples each, the records streaming from memory. workLanes of the N lanes are working.
+struct BoundCase {
+  bool streaming = false;
+  int workLanes = 0;
+  bool prefetch = true;
+  std::uint64_t steps = 0;  // resident
+  glm::ivec3 bricks{1};     // streaming
+};
+struct BoundCounts {
+  std::uint64_t steps = 0, shaded = 0;
+  double seconds = 0.0;
+  float sink = 0.0f;  // accumulated colour, so the work is not optimised away
+};
+void shadeBound(const PacketObject& o, const BoundCase& c, BoundCounts& out);
+
 // The kernels of each instruction set and width (the dispatchers above call them by
 // PacketObject::lanes and packetAvx512()): the same two entry points in each namespace.
 #define VOBJ_PACKET_ENTRY_POINTS                                                                          \
@@ -146,7 +165,8 @@ void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::i
                        const PacketHooks& hooks);                                                       \
   void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount, \
                    const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters, \
-                   const PacketHooks& hooks);
+                   const PacketHooks& hooks);                                                       \
+  void shadeBound(const PacketObject& o, const BoundCase& c, BoundCounts& out);
 namespace avx2 {
 VOBJ_PACKET_ENTRY_POINTS
 }  // namespace avx2

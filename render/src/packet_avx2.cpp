@@ -5,6 +5,8 @@
 #include <immintrin.h>
 
 #include <bit>
+#include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <type_traits>

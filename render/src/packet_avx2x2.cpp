@@ -8,6 +8,8 @@
 #include <immintrin.h>
 
 #include <bit>
+#include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <type_traits>

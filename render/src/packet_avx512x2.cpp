@@ -14,6 +14,8 @@
 #pragma GCC diagnostic pop
 
 #include <bit>
+#include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <type_traits>

@@ -804,3 +804,86 @@ void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::i
                      const PacketHooks& hooks) {
   visitVoxelType(o.type, [&](auto tag) { run<decltype(tag)>(o, rays, brick, queue, count, counters, hooks); });
 }
+
+void shadeBound(const PacketObject& o, const BoundCase& c, BoundCounts& out) {
+  const ObjectKernel<std::int16_t> K(o);
+  Lanes L;
+  std::memset(&L, 0, sizeof(L));
+  const int work = c.workLanes <= 0 || c.workLanes >= N ? kAll : int((std::uint64_t(1) << c.workLanes) - 1);
+  std::uint64_t shaded = 0, steps = 0;
+  float sink = 0.0f;
+  // One step: the sample at t of every lane, shaded and composited.
+  const auto step = [&](float t) __attribute__((always_inline)) {
+    const V tv = set1(t);
+    const V px = add(loadV(L.ox), mul(loadV(L.dx), tv));
+    const V py = add(loadV(L.oy), mul(loadV(L.dy), tv));
+    const V pz = add(loadV(L.oz), mul(loadV(L.dz), tv));
+    const auto q = K.position(px, py, pz);
+    V r, g, b, alpha;
+    const int contrib = K.shade(q, work, loadV(L.tx), loadV(L.ty), loadV(L.tz), r, g, b, alpha);
+    if (contrib) L.composite(contrib, r, g, b, alpha);  // as run() does
+    shaded += unsigned(std::popcount(unsigned(contrib)));
+    ++steps;
+  };
+  const auto drain = [&] {  // keeps the accumulators alive and far from saturation
+    sink += L.ar[0] + L.aa[N - 1];
+    std::memset(L.ar, 0, sizeof(L.ar));
+    std::memset(L.ag, 0, sizeof(L.ag));
+    std::memset(L.ab, 0, sizeof(L.ab));
+    std::memset(L.aa, 0, sizeof(L.aa));
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!c.streaming) {
+    // Rays along (1, 0.31, 0.17), origins spread over y and z, 21 samples 0.9 voxel apart: every
+    // position stays inside the first 32^3 brick.
+    const float n = std::sqrt(1.0f + 0.31f * 0.31f + 0.17f * 0.17f);
+    for (int l = 0; l < N; ++l) {
+      L.ox[l] = 2.25f;
+      L.oy[l] = 2.0f + 0.73f * float(l % 8);
+      L.oz[l] = 2.0f + 1.37f * float(l / 8);
+      L.dx[l] = 1.0f / n;
+      L.dy[l] = 0.31f / n;
+      L.dz[l] = 0.17f / n;
+      L.tx[l] = -L.dx[l];
+      L.ty[l] = -L.dy[l];
+      L.tz[l] = -L.dz[l];
+    }
+    int k = 0;
+    for (std::uint64_t s = 0; s < c.steps; ++s) {
+      step(0.9f * float(k));
+      if (++k == 21) {
+        k = 0;
+        drain();
+      }
+    }
+  } else {
+    for (int l = 0; l < N; ++l) {
+      L.dx[l] = 1.0f;
+      L.tx[l] = -1.0f;
+    }
+    for (int bz = 0; bz < c.bricks.z; ++bz)
+      for (int by = 0; by < c.bricks.y; ++by)
+        for (int bx = 0; bx < c.bricks.x; ++bx)
+          for (int batch = 0; batch < 1024 / N; ++batch) {
+            for (int l = 0; l < N; ++l) {
+              const int ray = batch * N + l;
+              L.ox[l] = float(32 * bx) + 0.3f;
+              L.oy[l] = float(32 * by + ray % 32) + 0.4f;
+              L.oz[l] = float(32 * bz + ray / 32) + 0.45f;
+            }
+            for (int k = 0; k < 31; ++k) {
+              if (c.prefetch && (k & 1) == 0) {
+                const V ta = set1(0.98f * float(k + kPrefetchSteps));
+                K.prefetch(add(loadV(L.ox), mul(loadV(L.dx), ta)), loadV(L.oy), loadV(L.oz));
+              }
+              step(0.98f * float(k));
+            }
+            drain();
+          }
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  drain();
+  out.steps = steps;
+  out.shaded = shaded;
+  out.sink = sink;
+}

@@ -10,6 +10,12 @@ add_test(NAME Cli.BenchLayoutCeilingRuns
          COMMAND $<TARGET_FILE:vobj> bench layout --ceiling --runs 1 --width 32 --height 32 --threads 1 --bricks 32
                  --views=+x --modes bricked/brick-wise bricked/brick-wise+simd)
 set_tests_properties(Cli.BenchLayoutCeilingRuns PROPERTIES PASS_REGULAR_EXPRESSION "ceiling: 64\\^3 int16 field.*\\+x +32 bricked/brick-wise ")
+# The kernel bound runs every case end to end (tiny sizes); a bad --bricks is a one-line error, exit 2.
+add_test(NAME Cli.BenchBoundRuns COMMAND $<TARGET_FILE:vobj> bench bound --runs 1 --steps 2000 --bricks 1 1 1)
+set_tests_properties(Cli.BenchBoundRuns PROPERTIES PASS_REGULAR_EXPRESSION "kernel bound: (no packet kernel|.*streaming, no prefetch)")
+add_test(NAME Cli.BenchBoundBadBricksExitsTwo
+         COMMAND sh -c "$<TARGET_FILE:vobj> bench bound --bricks 0 1 1 2>&1; test $? -eq 2")
+set_tests_properties(Cli.BenchBoundBadBricksExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "bricks: 1 to 4096 bricks")
 # A bad command-line value exits 2, as every typed error (CLI11's own codes are 100 and up), and
 # the message names the option with a readable range.
 add_test(NAME Cli.BadOptionValueExitsTwo
