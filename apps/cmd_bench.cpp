@@ -583,7 +583,8 @@ int runBound(const Opts& o) {
   std::printf("%-26s %10s %12s %14s %10s\n", "case", "records MiB", "calls", "M shaded/s", "ns/call");
   for (const Row& r : rows) {
     const KernelBoundResult k = measureKernelBound(r.c);
-    if (!k.finite) throw Error("kernel bound: the composited colour is not finite in case " + r.name);
+    VOBJ_CHECK(k.finite && k.recordSamples == k.shadedSamples,
+               "kernel bound: case " + r.name + " composited a non-finite colour or left the gradient records");
     std::printf("%-26s %10.1f %12llu %14.1f %10.1f\n", r.name.c_str(), k.recordMiB,
                 static_cast<unsigned long long>(k.steps), k.shadedPerSecond() / 1e6, k.nsPerCall());
     out["cases"].push_back({{"case", r.name},

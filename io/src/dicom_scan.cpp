@@ -163,6 +163,8 @@ std::string sameImageDifference(const DicomFile& a, const DicomFile& b) {
     if (fa.rescaleIntercept != fb.rescaleIntercept) return "(0028,1052) RescaleIntercept";
     if (fa.triggerTimeMs != fb.triggerTimeMs) return "(0018,1060) TriggerTime";
     if (fa.temporalPosition != fb.temporalPosition) return "(0020,0100) TemporalPositionIdentifier";
+    if (fa.cardiacPhasePercent != fb.cardiacPhasePercent) return "(0020,9241) NominalPercentageOfCardiacPhase";
+    if (fa.acquisitionTimeS != fb.acquisitionTimeS) return "(0008,0032) AcquisitionTime";
   }
   return "";
 }

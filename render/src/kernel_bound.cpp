@@ -47,7 +47,7 @@ KernelBoundResult measureKernelBound(const KernelBoundCase& c) {
   detail::PacketObject o;
   o.lanes = res.lanes;
   o.type = VoxelType::Int16;
-  o.voxels = records.data();  // never read: every cell is interior
+  o.voxels = records.data();  // not read: every cell of the rays is interior (recordSamples)
   o.brickShift = 5;
   o.brickStride = glm::ivec3(B * B * B, B * B * B * bricks.x, B * B * B * bricks.x * bricks.y);
   o.dims = dims;
@@ -75,6 +75,7 @@ KernelBoundResult measureKernelBound(const KernelBoundCase& c) {
       res.seconds = out.seconds;
       res.steps = out.steps;
       res.shadedSamples = out.shaded;
+      res.recordSamples = out.recordSamples;
     }
   }
   return res;

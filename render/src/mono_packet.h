@@ -152,6 +152,7 @@ struct BoundCase {
 };
 struct BoundCounts {
   std::uint64_t steps = 0, shaded = 0;
+  std::uint64_t recordSamples = 0;  // working-lane samples reconstructed from the records
   double seconds = 0.0;
   float sink = 0.0f;  // accumulated colour, so the work is not optimised away
 };

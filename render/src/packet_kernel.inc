@@ -868,8 +868,9 @@ void shadeBound(const PacketObject& o, const BoundCase& c, BoundCounts& out) {
             for (int l = 0; l < N; ++l) {
               const int ray = batch * N + l;
               L.ox[l] = float(32 * bx) + 0.3f;
-              L.oy[l] = float(32 * by + ray % 32) + 0.4f;
-              L.oz[l] = float(32 * bz + ray / 32) + 0.45f;
+              // 1024 rays over the brick's face, every cell interior (records) in the last brick too.
+              L.oy[l] = float(32 * by) + float(ray % 32) * 0.96875f + 0.4f;
+              L.oz[l] = float(32 * bz) + float(ray / 32) * 0.96875f + 0.45f;
             }
             for (int k = 0; k < 31; ++k) {
               if (c.prefetch && (k & 1) == 0) {
@@ -885,5 +886,6 @@ void shadeBound(const PacketObject& o, const BoundCase& c, BoundCounts& out) {
   drain();
   out.steps = steps;
   out.shaded = shaded;
+  out.recordSamples = K.recordSamples;
   out.sink = sink;
 }

@@ -25,6 +25,7 @@ TEST(KernelBound, EveryWorkingLaneShadesAtEveryCall) {
     EXPECT_EQ(r.kernel, SegmentedRenderer::packetKernelName());
     EXPECT_EQ(r.steps, 3000u);
     EXPECT_EQ(r.shadedSamples, 3000u * unsigned(work));
+    EXPECT_EQ(r.recordSamples, r.shadedSamples);  // every sample from the records, none gathered
     EXPECT_TRUE(r.finite);
     EXPECT_GT(r.seconds, 0.0);
   }
@@ -50,6 +51,7 @@ TEST(KernelBound, StreamingVisitsEveryBrickWithItsRays) {
     const std::uint64_t calls = 6u * (1024u / unsigned(lanes)) * 31u;
     EXPECT_EQ(r.steps, calls);
     EXPECT_EQ(r.shadedSamples, calls * unsigned(lanes));
+    EXPECT_EQ(r.recordSamples, r.shadedSamples);  // the last brick's rays stay interior too
     EXPECT_DOUBLE_EQ(r.recordMiB, 6.0 * 32 * 32 * 32 * 8 / (1 << 20));
     EXPECT_TRUE(r.finite);
   }

@@ -60,7 +60,7 @@ struct DicomFile {
   std::vector<DicomFrame> frames;
   std::vector<std::string> warnings;  // header caveats carried into the volume's warnings
   // Later files (in path order) with this SOPInstanceUID whose headers describe the same image:
-  // same series, grid, frames, pixel format and rescale (sameImage()). loadPlan() decodes the first
+  // same series, grid, frames, pixel format, rescale and time keys (sameImageDifference()). loadPlan() decodes the first
   // of them that works when this file's pixel data cannot be decoded, and says so in a warning.
   // Duplicates that disagree are problems of the scan, never alternates.
   std::vector<DicomFile> alternates;

@@ -25,6 +25,7 @@ struct KernelBoundResult {
   std::string kernel;  // SegmentedRenderer::packetKernelName(); "scalar": no packet kernel, nothing run
   int lanes = 0;
   std::uint64_t steps = 0, shadedSamples = 0;  // of the best run
+  std::uint64_t recordSamples = 0;              // samples read from the gradient records (all of them)
   double seconds = 0.0;                         // best run
   double recordMiB = 0.0;                       // gradient records the case reads
   bool finite = true;                           // the composited colour stayed finite
