@@ -383,6 +383,7 @@ int runLayout(const Opts& o) {
                                 {"mono_samples", st.monoSamples},
                                 {"contributing_samples", counter(st, "contributing_samples")},
                                 {"packet_steps", counter(st, "packet_steps")},
+                                {"packet_shade_calls", counter(st, "packet_shade_calls")},
                                 {"packet_record_samples", counter(st, "packet_record_samples")},
                                 {"packet_lanes", counter(st, "packet_lanes")},
                                 {"leaf_samples_skipped", counter(st, "leaf_samples_skipped")},

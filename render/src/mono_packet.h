@@ -87,6 +87,7 @@ struct PacketRays {
 struct PacketCounters {
   std::uint64_t samples = 0, shaded = 0, leafSkipped = 0, earlyTerminations = 0;
   std::uint64_t steps = 0;  // iterations of all lanes
+  std::uint64_t shadeCalls = 0;  // mono: steps with a working lane (one shade() call each)
   std::uint64_t recordSamples = 0;  // samples reconstructed from GradientRecords
 };
 

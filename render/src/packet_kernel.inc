@@ -644,6 +644,7 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
     counters.leafSkipped += unsigned(std::popcount(unsigned(inBrick & ~work)));
     int term = 0;
     if (work) {
+      ++counters.shadeCalls;
       counters.samples += unsigned(std::popcount(unsigned(work)));
       if (hooks.record)
         for (unsigned w = unsigned(work); w; w &= w - 1) {

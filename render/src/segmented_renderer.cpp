@@ -89,7 +89,7 @@ struct TileStats {
   std::uint64_t monoSegments = 0, multiSegments = 0, monoLength = 0, multiLength = 0;
   std::uint64_t bricksSkipped = 0, nodesSkipped = 0, leafSkipped = 0;
   std::uint64_t waves = 0, shaded = 0;
-  std::uint64_t cellSkipped = 0, cellsClassified = 0, cornersComputed = 0, packetBricks = 0, packetSteps = 0, packetMultiGroups = 0, recordSamples = 0;
+  std::uint64_t cellSkipped = 0, cellsClassified = 0, cornersComputed = 0, packetBricks = 0, packetSteps = 0, packetShadeCalls = 0, packetMultiGroups = 0, recordSamples = 0;
   double segmentationMs = 0, monoMs = 0, multiMs = 0, compositingMs = 0;
   std::vector<std::uint64_t> perObject;
   std::vector<SampleRecord> records;
@@ -290,6 +290,7 @@ struct Tile {
     st.earlyTerminations += c.earlyTerminations;
     ++st.packetBricks;
     st.packetSteps += c.steps;
+    st.packetShadeCalls += c.shadeCalls;
     st.recordSamples += c.recordSamples;
     return true;
   }
@@ -658,6 +659,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
       sum.cornersComputed += st.cornersComputed;
       sum.packetBricks += st.packetBricks;
       sum.packetSteps += st.packetSteps;
+      sum.packetShadeCalls += st.packetShadeCalls;
       sum.packetMultiGroups += st.packetMultiGroups;
       sum.recordSamples += st.recordSamples;
       sum.waves = std::max(sum.waves, st.waves);
@@ -689,6 +691,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
                        {"corners_computed", double(sum.cornersComputed)},
                        {"packet_brick_passes", double(sum.packetBricks)},
                        {"packet_steps", double(sum.packetSteps)},
+                       {"packet_shade_calls", double(sum.packetShadeCalls)},
                        {"packet_multi_groups", double(sum.packetMultiGroups)},
                        {"packet_record_samples", double(sum.recordSamples)},
                        {"packet_lanes", double(packetLanes)},

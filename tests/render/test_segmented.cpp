@@ -86,8 +86,17 @@ PacketAndScalar renderBoth(const Scene& s, int brick = 8, int leaf = 2) {
   EXPECT_EQ(counterOf(r.ss, "packet_record_samples"), 0.0);
   EXPECT_EQ(counterOf(r.ss, "packet_lanes"), 0.0);
   if (counterOf(r.sp, "packet_brick_passes") > 0.0) {
-    EXPECT_EQ(counterOf(r.sp, "packet_lanes"), double(SegmentedRenderer::packetLanesAvailable()));
+    const double lanes = double(SegmentedRenderer::packetLanesAvailable());
+    EXPECT_EQ(counterOf(r.sp, "packet_lanes"), lanes);
+    // One shade call per mono step with a working lane, each with at most `lanes` of them.
+    const double calls = counterOf(r.sp, "packet_shade_calls");
+    EXPECT_LE(calls, counterOf(r.sp, "packet_steps"));
+    EXPECT_GE(calls * lanes, counterOf(r.sp, "packet_record_samples"));
+    if (counterOf(r.sp, "packet_record_samples") > 0.0) {
+      EXPECT_GT(calls, 0.0);
+    }
   }
+  EXPECT_EQ(counterOf(r.ss, "packet_shade_calls"), 0.0);
   // Where the CPU has AVX-512, the 32-lane kernels ran above; the 16-lane AVX-512 and the 8-lane
   // AVX2 ones must give the same bits and counts (the same operations in the same order, lane by
   // lane).

@@ -85,7 +85,8 @@ class SegmentedRenderer : public Renderer {
   // bricks_skipped (bricks a mono segment jumped over), nodes_skipped (invisible octree nodes
   // jumped over by the segmentation), leaf_samples_skipped (grid samples inside a segment whose
   // leaf is invisible), contributing_samples (non-zero alpha: classified and
-  // shaded), packet_brick_passes, packet_steps, packet_multi_groups, packet_record_samples
+  // shaded), packet_brick_passes, packet_steps, packet_shade_calls (mono packet steps with a working
+  // lane: one shade() call each, a fixed cost whatever its lanes), packet_multi_groups, packet_record_samples
   // (packet-kernel samples read from GradientRecords), packet_lanes (8 AVX2, 16 AVX-512, 0
   // none), visibility_builds, waves, tiles, threads; phaseMs prepare, march (wall time),
   // segmentation, mono, multi, compositing (CPU time of the worker threads summed over tiles,
