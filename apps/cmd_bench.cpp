@@ -543,20 +543,11 @@ int runAccuracy(const Opts& o) {
 // core: cache resident with 100 / 75 / 50 / 25 % of the lanes working, and streaming a CT-sized
 // volume's records brick by brick with and without the kernel's prefetch.
 int runBound(const Opts& o) {
-  if (o.boundBricks.size() != 3) throw ArgumentError("--bricks takes three numbers (x y z)");
-  const double nb = double(o.boundBricks[0]) * o.boundBricks[1] * o.boundBricks[2];
-  if (*std::min_element(o.boundBricks.begin(), o.boundBricks.end()) < 1 || nb > 4096.0)
-    throw ArgumentError("--bricks: 1 to 4096 bricks of 32^3 in all");
   struct Row {
     std::string name;
     KernelBoundCase c;
   };
   const int lanes = SegmentedRenderer::packetLanesAvailable();
-  if (lanes == 0) {
-    std::printf("kernel bound: no packet kernel on this CPU (or VOBJ_SIMD=0): nothing to measure\n");
-    writeJson(o, json{{"benchmark", "bound"}, {"kernel", "scalar"}, {"cases", json::array()}});
-    return 0;
-  }
   std::vector<Row> rows;
   for (const int m : {lanes, lanes * 3 / 4, lanes / 2, lanes / 4}) {
     Row r;
@@ -570,12 +561,18 @@ int runBound(const Opts& o) {
     Row r;
     r.c.streaming = true;
     r.c.prefetch = pf;
-    r.c.bricksX = o.boundBricks[0];
+    r.c.bricksX = o.boundBricks[0];  // three values: CLI11 expected(3)
     r.c.bricksY = o.boundBricks[1];
     r.c.bricksZ = o.boundBricks[2];
     r.c.runs = o.runs;
     r.name = std::string("streaming, ") + (pf ? "prefetch" : "no prefetch");
     rows.push_back(r);
+  }
+  for (const Row& r : rows) checkKernelBoundCase(r.c);  // every case before the first one runs
+  if (lanes == 0) {
+    std::printf("kernel bound: no packet kernel on this CPU (or VOBJ_SIMD=0): nothing to measure\n");
+    writeJson(o, json{{"benchmark", "bound"}, {"kernel", "scalar"}, {"cases", json::array()}});
+    return 0;
   }
   json out = {{"benchmark", "bound"}, {"kernel", SegmentedRenderer::packetKernelName()}, {"lanes", lanes},
               {"runs", o.runs}, {"cases", json::array()}};

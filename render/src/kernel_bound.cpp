@@ -13,16 +13,21 @@
 
 namespace vobj::render {
 
+void checkKernelBoundCase(const KernelBoundCase& c) {
+  const int lanes = detail::packetLanesAvailable();
+  if (c.workLanes < 0 || (lanes > 0 && c.workLanes > lanes))
+    throw ArgumentError("working lanes " + std::to_string(c.workLanes) + " outside 0.." + std::to_string(lanes));
+  if (c.streaming && (c.bricksX < 1 || c.bricksY < 1 || c.bricksZ < 1 || double(c.bricksX) * c.bricksY * c.bricksZ > 4096.0))
+    throw ArgumentError("streaming volume of " + std::to_string(c.bricksX) + " x " + std::to_string(c.bricksY) + " x " +
+                        std::to_string(c.bricksZ) + " bricks: 1 to 4096 bricks of 32^3");
+}
+
 KernelBoundResult measureKernelBound(const KernelBoundCase& c) {
+  checkKernelBoundCase(c);
   KernelBoundResult res;
   res.kernel = SegmentedRenderer::packetKernelName();
   res.lanes = detail::packetLanesAvailable();
   if (res.lanes == 0) return res;
-  if (c.workLanes < 0 || c.workLanes > res.lanes)
-    throw ArgumentError("working lanes " + std::to_string(c.workLanes) + " outside 0.." + std::to_string(res.lanes));
-  if (c.streaming && (c.bricksX < 1 || c.bricksY < 1 || c.bricksZ < 1 || double(c.bricksX) * c.bricksY * c.bricksZ > 4096.0))
-    throw ArgumentError("streaming volume of " + std::to_string(c.bricksX) + " x " + std::to_string(c.bricksY) + " x " +
-                        std::to_string(c.bricksZ) + " bricks: 1 to 4096 bricks of 32^3");
   constexpr int B = 32;
   const glm::ivec3 bricks = c.streaming ? glm::ivec3(c.bricksX, c.bricksY, c.bricksZ) : glm::ivec3(1);
   const glm::ivec3 dims = bricks * B;

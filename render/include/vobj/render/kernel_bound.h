@@ -33,8 +33,12 @@ struct KernelBoundResult {
   double nsPerCall() const { return steps ? seconds * 1e9 / double(steps) : 0.0; }
 };
 
+// Throws ArgumentError for workLanes outside 0..lanes of the widest packet kernel, or a streaming
+// volume outside 1..4096 bricks (each axis at least 1).
+void checkKernelBoundCase(const KernelBoundCase& c);
+
 // Runs one case on the calling thread with the widest packet kernel this CPU runs (VOBJ_SIMD
-// applies). Throws ArgumentError for workLanes outside 0..lanes or an empty streaming volume.
+// applies), after checkKernelBoundCase(); without a packet kernel it runs nothing (lanes 0).
 KernelBoundResult measureKernelBound(const KernelBoundCase& c);
 
 }  // namespace vobj::render
