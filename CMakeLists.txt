@@ -50,7 +50,7 @@ set(VOBJ_SAMPLE_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/sample_data/out" CACHE PAT
     "Folder where sample_data/ gathers public files and writes phantoms")
 
 # Library folders, bottom up. Each defines vobj::<folder> once it holds real code.
-foreach(dir core io registration render)
+foreach(dir core io registration render scene_io)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -1,10 +1,10 @@
 # The vobj command. Each sub-command lives in cmd_<name>.cpp and registers itself (command.h), each
 # benchmark of `vobj bench` in bench_<name>.cpp (bench.h); one whose library is not built is left out.
-set(VOBJ_CMD_SOURCES main.cpp command.cpp scene_sources.cpp)
+set(VOBJ_CMD_SOURCES main.cpp command.cpp)
 file(GLOB VOBJ_CMD_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 add_executable(vobj ${VOBJ_CMD_SOURCES} ${VOBJ_CMD_FILES})
 target_link_libraries(vobj PRIVATE vobj::core CLI11::CLI11 nlohmann_json::nlohmann_json vobj::warnings)
-foreach(lib io registration render bench_scenarios)
+foreach(lib io registration render scene_io bench_scenarios)
   if(TARGET vobj::${lib})
     target_link_libraries(vobj PRIVATE vobj::${lib})
     string(TOUPPER ${lib} LIBU)

@@ -1,6 +1,6 @@
 // `vobj bench accuracy`: both renderers at several steps against the reference renderer at a very
 // fine step (the yardstick; float, not double: its own error is measured against half that step).
-#if defined(VOBJ_HAVE_RENDER)
+#if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_SCENE_IO)
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -15,7 +15,7 @@
 #include "vobj/render/image_io.h"
 #include "vobj/render/scene_file.h"
 #include "vobj/render/synthetic.h"
-#include "scene_sources.h"
+#include "vobj/scene_io/file_resolver.h"
 
 namespace vobj::bench {
 namespace {
@@ -62,7 +62,7 @@ int runAccuracy(const Opts& o) {
   Scene scene;
   std::string what;
   if (!o.scene.empty()) {
-    scene = loadScene(o.scene, cli::fileResolver()).scene;
+    scene = scene_io::loadScene(o.scene).scene;
     what = o.scene;
   } else {
     scene = synth::torsoScene({96, 64, 80}, {4.0, 4.0, 4.0}, 256, 256);

@@ -6,18 +6,20 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
 #include "command.h"
-#include "scene_sources.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 
-#if defined(VOBJ_HAVE_RENDER)
+#if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_SCENE_IO)
 #include "vobj/render/image_io.h"
 #include "vobj/render/renderer.h"
 #include "vobj/render/scene_file.h"
+#include "vobj/render/validate.h"
+#include "vobj/scene_io/file_resolver.h"
 
 namespace {
 
@@ -32,7 +34,21 @@ struct Options {
   double stepMm = 0.0;
 };
 
-using vobj::cli::fileResolver;
+// An option checked by the library's rule (vobj/render/validate.h), so the command line refuses
+// what a scene file and the renderers refuse, with the same message. Text that is no number at
+// all is left to CLI11's conversion error.
+template <class T, class Check>
+CLI::Validator rule(Check check, const std::string& range) {
+  return CLI::Validator(
+      [check](std::string& v) -> std::string {
+        char* end = nullptr;
+        const T d = std::is_integral_v<T> ? T(std::strtoll(v.c_str(), &end, 10)) : T(std::strtod(v.c_str(), &end));
+        if (end == v.c_str() || *end != '\0') return "";
+        const auto p = check(d);
+        return p ? p->message : "";
+      },
+      range);
+}
 
 std::string defaultRenderer() {
   for (const auto& n : vobj::render::rendererNames())
@@ -75,7 +91,7 @@ int run(const Options& o) {
   if (o.output.empty() && o.floatOutput.empty())
     throw vobj::ArgumentError("nothing to write: give -o OUT.png and/or --float OUT.npy");
   const auto t0 = std::chrono::steady_clock::now();
-  LoadedScene loaded = loadScene(o.scene, fileResolver());
+  LoadedScene loaded = vobj::scene_io::loadScene(o.scene);
   const double loadMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   Scene& scene = loaded.scene;
@@ -103,19 +119,15 @@ vobj::cli::Registrar reg{
       sub.add_option("-o,--output", o->output, "PNG to write (8-bit RGBA over the background)");
       sub.add_option("--float", o->floatOutput, "Premultiplied float32 RGBA as NumPy .npy (H x W x 4)");
       sub.add_option("--stats", o->statsOutput, "Counters and timings as JSON");
-      sub.add_option("--width", o->width, "Image width (overrides the scene)")->check(CLI::PositiveNumber);
-      sub.add_option("--height", o->height, "Image height (overrides the scene)")->check(CLI::PositiveNumber);
-      // A NaN passes CLI11's Range (every comparison is false) and would be ignored: refused here.
-      const CLI::Validator stepRange(
-          [](std::string& v) -> std::string {
-            char* end = nullptr;
-            const double d = std::strtod(v.c_str(), &end);
-            if (end == v.c_str() || *end != '\0' || !(d >= vobj::render::kMinStepMm && d <= 1000.0))
-              return "step " + v + " is not a number from 0.001 to 1000 mm";
-            return "";
-          },
-          "0.001-1000 mm");
-      sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene; 0.001 to 1000)")->check(stepRange);
+      using namespace vobj::render;
+      const std::string edges = "1-" + std::to_string(kMaxImageEdge);
+      sub.add_option("--width", o->width, "Image width (overrides the scene)")
+          ->check(rule<long long>([](long long v) { return checkImageEdge("width", v); }, edges));
+      sub.add_option("--height", o->height, "Image height (overrides the scene)")
+          ->check(rule<long long>([](long long v) { return checkImageEdge("height", v); }, edges));
+      // A NaN would pass CLI11's Range (every comparison is false); the library's rule refuses it.
+      sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene; 0.001 to 1000)")
+          ->check(rule<double>(checkStepMm, "0.001-1000 mm"));
       std::string names;
       for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;
       sub.add_option("--renderer", o->renderer,

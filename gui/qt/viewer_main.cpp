@@ -10,20 +10,18 @@
 #include "vobj/core/error.h"
 #include "vobj/render/scene_file.h"
 #include "vobj/render/synthetic.h"
-#ifdef VOBJ_HAVE_IO
-#include "vobj/io/load.h"
+#ifdef VOBJ_HAVE_SCENE_IO
+#include "vobj/scene_io/file_resolver.h"
 #endif
 
 namespace {
 vobj::render::Scene loadSceneFile(const std::string& path) {
-  vobj::render::SourceResolver resolver = [](const vobj::render::SourceSpec& s) -> std::shared_ptr<const vobj::Volume> {
-#ifdef VOBJ_HAVE_IO
-    return std::make_shared<const vobj::Volume>(vobj::io::loadOne(s.resolved, {s.seriesUid, s.timeIndex}));
+#ifdef VOBJ_HAVE_SCENE_IO
+  return vobj::scene_io::loadScene(path).scene;
 #else
-    throw vobj::IoError("this viewer was built without file readers", {s.resolved.string(), "", ""});
+  // Phantom sources only: a file source is a SceneError naming it.
+  return vobj::render::loadScene(path).scene;
 #endif
-  };
-  return vobj::render::loadScene(path, resolver).scene;
 }
 }  // namespace
 

@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "vobj/core/error.h"
+#include "vobj/render/validate.h"
 
 namespace vobj::gui {
 
@@ -71,7 +72,7 @@ void ViewModel::setVisible(int index, bool visible) {
 
 void ViewModel::setWorldFromObject(int index, const dmat4& m) {
   checkIndex(index);
-  (void)invertAffine(m, "worldFromObject");  // refuse singular transforms before they are stored
+  if (const auto p = render::checkWorldFromObject(m)) throw GeometryError(p->message);  // before it is stored
   const dmat4 before = scene_.objects[std::size_t(index)].worldFromObject;
   push({"Move " + scene_.objects[std::size_t(index)].id,
         [=](render::Scene& s) { s.objects[std::size_t(index)].worldFromObject = m; },
@@ -159,7 +160,7 @@ void ViewModel::fitCamera() {
 }
 
 void ViewModel::setStep(double stepMm) {
-  if (!(stepMm > 0.0) || !std::isfinite(stepMm)) throw ArgumentError("step must be positive and finite");
+  if (const auto p = render::checkStepMm(stepMm)) throw ArgumentError(p->message);
   scene_.render.stepMm = stepMm;
   changed();
 }

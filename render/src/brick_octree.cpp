@@ -13,11 +13,10 @@ namespace vobj::render {
 
 namespace {
 
-// Leaf ranges over voxels [c0, c0 + L] per axis (clamped): see the header for why.
-template <class T>
-void buildLeafValues(const Volume& v, MinMaxOctree::Level& leaves, int leafSize) {
-  const T* d = v.voxels<T>().data();
-  const glm::ivec3 n = v.dims();
+// Calls leaf(index, lo, hi) for every leaf, in parallel over rows of leaves, with the voxel box
+// [lo, hi] a leaf's range covers: [c0, c0 + L] per axis, clamped (see the header for why).
+template <class Leaf>
+void forEachLeaf(glm::ivec3 n, const MinMaxOctree::Level& leaves, int leafSize, const Leaf& leaf) {
   const glm::ivec3 ln = leaves.nodes;
   parallelFor(0, std::int64_t(ln.z) * ln.y, [&](std::int64_t row) {
     const int ly = int(row % ln.y), lz = int(row / ln.y);
@@ -25,49 +24,48 @@ void buildLeafValues(const Volume& v, MinMaxOctree::Level& leaves, int leafSize)
     const int z0 = lz * leafSize, z1 = std::min(z0 + leafSize, n.z - 1);
     for (int lx = 0; lx < ln.x; ++lx) {
       const int x0 = lx * leafSize, x1 = std::min(x0 + leafSize, n.x - 1);
-      float lo = std::numeric_limits<float>::infinity(), hi = -lo;
-      bool finite = true;
-      for (int k = z0; k <= z1; ++k)
-        for (int j = y0; j <= y1; ++j) {
-          const T* line = d + v.index(0, j, k);
-          for (int i = x0; i <= x1; ++i) {
-            const float x = float(line[i]);
-            if constexpr (std::is_floating_point_v<T>) finite = finite && std::isfinite(x);
-            lo = std::min(lo, x);
-            hi = std::max(hi, x);
-          }
-        }
-      const std::size_t idx = leaves.index(lx, ly, lz);
-      if (!finite) lo = hi = std::numeric_limits<float>::quiet_NaN();
-      leaves.lo[idx] = lo;
-      leaves.hi[idx] = hi;
+      leaf(leaves.index(lx, ly, lz), glm::ivec3(x0, y0, z0), glm::ivec3(x1, y1, z1));
     }
+  });
+}
+
+template <class T>
+void buildLeafValues(const Volume& v, MinMaxOctree::Level& leaves, int leafSize) {
+  const T* d = v.voxels<T>().data();
+  forEachLeaf(v.dims(), leaves, leafSize, [&](std::size_t idx, glm::ivec3 c0, glm::ivec3 c1) {
+    float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+    bool finite = true;
+    for (int k = c0.z; k <= c1.z; ++k)
+      for (int j = c0.y; j <= c1.y; ++j) {
+        const T* line = d + v.index(0, j, k);
+        for (int i = c0.x; i <= c1.x; ++i) {
+          const float x = float(line[i]);
+          if constexpr (std::is_floating_point_v<T>) finite = finite && std::isfinite(x);
+          lo = std::min(lo, x);
+          hi = std::max(hi, x);
+        }
+      }
+    if (!finite) lo = hi = std::numeric_limits<float>::quiet_NaN();
+    leaves.lo[idx] = lo;
+    leaves.hi[idx] = hi;
   });
 }
 
 template <class T>
 void buildLeafLabels(const Volume& labels, MinMaxOctree::Level& leaves, int leafSize) {
   const T* d = labels.voxels<T>().data();
-  const glm::ivec3 n = labels.dims();
-  const glm::ivec3 ln = leaves.nodes;
-  parallelFor(0, std::int64_t(ln.z) * ln.y, [&](std::int64_t row) {
-    const int ly = int(row % ln.y), lz = int(row / ln.y);
-    const int y0 = ly * leafSize, y1 = std::min(y0 + leafSize, n.y - 1);
-    const int z0 = lz * leafSize, z1 = std::min(z0 + leafSize, n.z - 1);
-    for (int lx = 0; lx < ln.x; ++lx) {
-      const int x0 = lx * leafSize, x1 = std::min(x0 + leafSize, n.x - 1);
-      std::uint64_t mask = 0;
-      for (int k = z0; k <= z1; ++k)
-        for (int j = y0; j <= y1; ++j) {
-          const T* line = d + labels.index(0, j, k);
-          for (int i = x0; i <= x1; ++i) {
-            const long long l = (long long)line[i];
-            // labelAt() may return a negative label, which regionAt() treats as label 0.
-            mask |= std::uint64_t(1) << (l < 0 ? 0 : (l >= 63 ? 63 : l));
-          }
+  forEachLeaf(labels.dims(), leaves, leafSize, [&](std::size_t idx, glm::ivec3 c0, glm::ivec3 c1) {
+    std::uint64_t mask = 0;
+    for (int k = c0.z; k <= c1.z; ++k)
+      for (int j = c0.y; j <= c1.y; ++j) {
+        const T* line = d + labels.index(0, j, k);
+        for (int i = c0.x; i <= c1.x; ++i) {
+          const long long l = (long long)line[i];
+          // labelAt() may return a negative label, which regionAt() treats as label 0.
+          mask |= std::uint64_t(1) << (l < 0 ? 0 : (l >= 63 ? 63 : l));
         }
-      leaves.labels[leaves.index(lx, ly, lz)] = mask;
-    }
+      }
+    leaves.labels[idx] = mask;
   });
 }
 

@@ -43,8 +43,6 @@ Ray RayGenerator::ray(int x, int y) const {
 std::vector<PreparedObject> prepareObjects(const Scene& scene) {
   std::vector<PreparedObject> out;
   const RenderSettings& rs = scene.render;
-  if (!(rs.earlyTermination > 0.0f))  // NaN would silently never terminate
-    throw ArgumentError("render early_termination must be positive (1 or more: no early termination)");
   for (std::size_t i = 0; i < scene.objects.size(); ++i) {
     const VObject& obj = scene.objects[i];
     if (!obj.visible || !obj.source) continue;
@@ -70,11 +68,6 @@ std::vector<PreparedObject> prepareObjects(const Scene& scene) {
     const dvec3 b(objectFromVoxel[3]);
     for (std::size_t c = 0; c < obj.clipPlanes.size(); ++c) {
       const ClipPlane& cp = obj.clipPlanes[c];
-      const bool finite = std::isfinite(cp.normal.x) && std::isfinite(cp.normal.y) && std::isfinite(cp.normal.z) &&
-                          std::isfinite(cp.offset);
-      if (!finite || cp.normal == dvec3(0.0))
-        throw ArgumentError("object '" + obj.id + "': clip plane " + std::to_string(c) +
-                            " needs a finite, non-zero normal and a finite offset");
       const dvec3 n = glm::transpose(a) * cp.normal;
       p.voxelClipPlanes.emplace_back(n, cp.offset - glm::dot(cp.normal, b));
     }

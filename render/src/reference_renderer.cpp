@@ -6,6 +6,8 @@
 
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
+#include "vobj/render/validate.h"
+#include "frame_settings.h"
 
 namespace vobj::render {
 
@@ -23,13 +25,9 @@ AnyAccessor makeAccessor(const Volume& v) {
   return visitVoxelType(v.type(), [&](auto tag) -> AnyAccessor { return LinearAccessor<decltype(tag)>(v); });
 }
 
-struct Frame {
+struct Frame : detail::FrameSettings {
   std::vector<PreparedObject> objects;  // only objects that can contribute (not fully transparent)
   std::vector<AnyAccessor> accessors;
-  FrameLights lights;
-  double stepMm = 1.0;
-  float earlyTermination = 1.0f;
-  int width = 0, height = 0;
 };
 
 struct TileStats {
@@ -95,18 +93,11 @@ glm::vec4 marchRay(const Frame& f, const Ray& ray, RayScratch& s, TileStats& st,
 Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
   const auto t0 = Clock::now();
   const RenderSettings& rs = scene.render;
-  if (rs.width <= 0 || rs.height <= 0) throw ArgumentError("image size must be positive");
-  // Below a micrometre a step is far finer than any voxel and only makes a frame take forever.
-  if (!(rs.stepMm >= kMinStepMm) || !std::isfinite(rs.stepMm))
-    throw ArgumentError("render step_mm must be a number of at least 0.001 mm");
+  validate(scene);
   const RayGenerator rayGen(scene.camera, rs.width, rs.height);
 
   Frame f;
-  f.lights = FrameLights::from(scene);
-  f.stepMm = rs.stepMm;
-  f.earlyTermination = rs.earlyTermination;
-  f.width = rs.width;
-  f.height = rs.height;
+  static_cast<detail::FrameSettings&>(f) = detail::FrameSettings::of(scene);
   for (PreparedObject& p : prepareObjects(scene))
     if (!p.fullyTransparent) f.objects.push_back(std::move(p));
   for (const PreparedObject& p : f.objects) f.accessors.push_back(makeAccessor(*p.volume));

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vobj/core/error.h"
+#include "vobj/render/validate.h"
 
 namespace vobj::render {
 
@@ -267,12 +268,7 @@ dmat4 parseTransform(const Reader& r, const json& v, const std::string& ptr) {
     const auto n = r.numbers(*mat, mp, 16);
     for (int row = 0; row < 4; ++row)
       for (int col = 0; col < 4; ++col) m[col][row] = n[std::size_t(row * 4 + col)];
-    if (!isAffine(m, 1e-9)) r.fail(mp, "matrix is not affine (last row must be 0 0 0 1)");
-    try {
-      invertAffine(m, "worldFromObject");
-    } catch (const GeometryError& e) {
-      r.fail(mp, e.message());
-    }
+    if (const auto p = checkWorldFromObject(m)) r.fail(mp, p->message);
     return m;
   }
   dmat4 s(1.0), rot(1.0), t(1.0);
@@ -301,36 +297,13 @@ dmat4 parseTransform(const Reader& r, const json& v, const std::string& ptr) {
   }
   if (const json* x = r.opt(v, "translate")) t = translation(r.vec3(*x, child(ptr, "translate")));
   const dmat4 m2 = t * rot * s;
-  try {
-    invertAffine(m2, "worldFromObject");
-  } catch (const GeometryError& e) {
-    r.fail(ptr, e.message());
-  }
+  if (const auto p = checkWorldFromObject(m2)) r.fail(ptr, p->message);
   return m2;
 }
 
-}  // namespace
-
-const char* toJsonName(VoxelType t) {
-  switch (t) {
-    case VoxelType::UInt8:
-      return "uint8";
-    case VoxelType::Int16:
-      return "int16";
-    case VoxelType::UInt16:
-      return "uint16";
-    case VoxelType::Float32:
-      return "float32";
-  }
-  return "?";
-}
-
-LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
-                       const SourceResolver& resolver) {
-  const Reader r(file);
-  json doc;
-  // Duplicate keys are refused (the JSON library would keep the last one silently): the callback
-  // tracks the position of every key as a JSON pointer.
+// The document as JSON. Duplicate keys are refused (the JSON library would keep the last one
+// silently): the callback tracks the position of every key as a JSON pointer.
+json parseJson(const Reader& r, std::string_view text, const std::filesystem::path& file) {
   struct Frame {
     bool array = false;
     std::size_t index = 0;
@@ -369,7 +342,7 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
     return true;
   };
   try {
-    doc = json::parse(text.begin(), text.end(), track);
+    return json::parse(text.begin(), text.end(), track);
   } catch (const json::out_of_range& e) {  // a number beyond double, e.g. 1e999
     std::string what = e.what();
     const auto pos = what.find("number overflow");
@@ -390,8 +363,266 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
         "invalid JSON at line " + std::to_string(line) + ", column " + std::to_string(col) + ": " + what,
         ErrorContext{file.string(), "", ""});
   }
-  r.keys(doc, "",
-         {"version", "description", "sources", "objects", "camera", "lights", "background", "render"});
+}
+
+// A path as written, and made absolute against the scene file's folder.
+std::filesystem::path resolvedPath(const std::string& path, const std::filesystem::path& base) {
+  return std::filesystem::path(path).is_absolute() ? std::filesystem::path(path) : base / path;
+}
+
+SourceSpec parseSource(const Reader& r, const json& s, const std::string& sp, const std::filesystem::path& base) {
+  r.keys(s, sp, {"id", "path", "series_uid", "time_index", "label_path", "phantom", "label_phantom"});
+  SourceSpec spec;
+  spec.jsonPointer = sp;
+  spec.id = r.string(r.req(s, sp, "id"), child(sp, "id"));
+  if (spec.id.empty()) r.fail(child(sp, "id"), "source id must not be empty");
+  const json* path = r.opt(s, "path");
+  const json* phantom = r.opt(s, "phantom");
+  if (!path && !phantom) r.fail(sp, "a source needs 'path' or 'phantom'");
+  if (path && phantom) r.fail(child(sp, "phantom"), "'phantom' excludes 'path'");
+  if (path) {
+    spec.path = r.string(*path, child(sp, "path"));
+    if (spec.path.empty()) r.fail(child(sp, "path"), "path must not be empty");
+    spec.resolved = resolvedPath(spec.path, base);
+  }
+  if (phantom) spec.phantom = parsePhantom(r, *phantom, child(sp, "phantom"));
+  if (const json* x = r.opt(s, "series_uid")) spec.seriesUid = r.string(*x, child(sp, "series_uid"));
+  if (const json* x = r.opt(s, "time_index"))
+    spec.timeIndex = int(r.integer(*x, child(sp, "time_index"), 0, 1 << 20));
+  const json* lpath = r.opt(s, "label_path");
+  const json* lphantom = r.opt(s, "label_phantom");
+  if (lpath && lphantom) r.fail(child(sp, "label_phantom"), "'label_phantom' excludes 'label_path'");
+  if (lpath) {
+    spec.labelPath = r.string(*lpath, child(sp, "label_path"));
+    if (spec.labelPath.empty()) r.fail(child(sp, "label_path"), "label_path must not be empty");
+    spec.labelResolved = resolvedPath(spec.labelPath, base);
+  }
+  if (lphantom) spec.labelPhantom = parsePhantom(r, *lphantom, child(sp, "label_phantom"));
+  return spec;
+}
+
+std::vector<Region> parseRegions(const Reader& r, const json& regions, const std::string& rp, const Material& base) {
+  r.array(regions, rp);
+  std::vector<Region> out;
+  std::set<int> labels;
+  for (std::size_t k = 0; k < regions.size(); ++k) {
+    const std::string gp = child(rp, k);
+    const json& g = regions[k];
+    r.keys(g, gp, {"label", "transfer", "material"});
+    Region reg;
+    reg.label = int(r.integer(r.req(g, gp, "label"), child(gp, "label"), 0, 65535));
+    if (!labels.insert(reg.label).second)
+      r.fail(child(gp, "label"), "duplicate region label " + std::to_string(reg.label));
+    reg.transfer = parseTransfer(r, r.req(g, gp, "transfer"), child(gp, "transfer"));
+    reg.material = base;
+    if (const json* x = r.opt(g, "material")) reg.material = parseMaterial(r, *x, child(gp, "material"), base);
+    out.push_back(std::move(reg));
+  }
+  return out;
+}
+
+std::vector<ClipPlane> parseClipPlanes(const Reader& r, const json& planes, const std::string& cp) {
+  r.array(planes, cp);
+  std::vector<ClipPlane> out;
+  for (std::size_t k = 0; k < planes.size(); ++k) {
+    const std::string pp = child(cp, k);
+    r.keys(planes[k], pp, {"normal", "offset"});
+    ClipPlane c;
+    c.normal = r.vec3(r.req(planes[k], pp, "normal"), child(pp, "normal"));
+    c.offset = r.number(r.req(planes[k], pp, "offset"), child(pp, "offset"));
+    if (const auto p = check(c)) r.fail(child(pp, p->key), p->message);
+    out.push_back(c);
+  }
+  return out;
+}
+
+// An object as written; its source is checked against `sources` (ids, and labels for regions).
+ObjectSpec parseObject(const Reader& r, const json& o, const std::string& op, const std::vector<SourceSpec>& sources) {
+  r.keys(o, op,
+         {"id", "source", "transfer", "regions", "material", "shading", "clip_planes", "transform", "visible"});
+  ObjectSpec spec;
+  spec.jsonPointer = op;
+  VObject& obj = spec.object;
+  obj.id = r.string(r.req(o, op, "id"), child(op, "id"));
+  if (obj.id.empty()) r.fail(child(op, "id"), "object id must not be empty");
+  spec.source = r.string(r.req(o, op, "source"), child(op, "source"));
+  const auto src = std::find_if(sources.begin(), sources.end(), [&](const SourceSpec& s) { return s.id == spec.source; });
+  if (src == sources.end()) r.fail(child(op, "source"), "no source with id '" + shown(spec.source) + "'");
+  obj.transfer = parseTransfer(r, r.req(o, op, "transfer"), child(op, "transfer"));
+  if (const json* x = r.opt(o, "material")) obj.material = parseMaterial(r, *x, child(op, "material"));
+  if (const json* x = r.opt(o, "regions")) {
+    obj.regions = parseRegions(r, *x, child(op, "regions"), obj.material);
+    if (!obj.regions.empty() && !src->labelPhantom && src->labelPath.empty())
+      r.fail(child(op, "regions"),
+             "regions need a source with labels ('label_path' or 'label_phantom' of source '" + spec.source + "')");
+  }
+  if (const json* x = r.opt(o, "shading")) obj.shading = r.boolean(*x, child(op, "shading"));
+  if (const json* x = r.opt(o, "visible")) obj.visible = r.boolean(*x, child(op, "visible"));
+  if (const json* x = r.opt(o, "clip_planes")) obj.clipPlanes = parseClipPlanes(r, *x, child(op, "clip_planes"));
+  if (const json* x = r.opt(o, "transform")) obj.worldFromObject = parseTransform(r, *x, child(op, "transform"));
+  return spec;
+}
+
+Camera parseCamera(const Reader& r, const json& c) {
+  r.keys(c, "/camera", {"projection", "position", "target", "up", "fov_degrees", "height_mm"});
+  Camera cam;
+  if (const json* x = r.opt(c, "projection")) {
+    const std::string p = r.string(*x, "/camera/projection");
+    if (p == "perspective")
+      cam.projection = Camera::Projection::Perspective;
+    else if (p == "orthographic")
+      cam.projection = Camera::Projection::Orthographic;
+    else
+      r.fail("/camera/projection", "unknown projection '" + p + "' (known: perspective, orthographic)");
+  }
+  if (const json* x = r.opt(c, "position")) cam.position = r.vec3(*x, "/camera/position");
+  if (const json* x = r.opt(c, "target")) cam.target = r.vec3(*x, "/camera/target");
+  if (const json* x = r.opt(c, "up")) cam.up = r.nonZeroVec3(*x, "/camera/up", "up vector");
+  if (const json* x = r.opt(c, "fov_degrees")) {
+    cam.fovDegrees = r.number(*x, "/camera/fov_degrees");
+    if (!(cam.fovDegrees > 0.0 && cam.fovDegrees < 180.0))
+      r.fail("/camera/fov_degrees", "fov_degrees must be in (0, 180)");
+  }
+  if (const json* x = r.opt(c, "height_mm")) cam.heightMm = r.positive(*x, "/camera/height_mm", "height_mm");
+  if (!(glm::length(cam.target - cam.position) > 0.0)) r.fail("/camera/target", "camera target equals its position");
+  if (!(glm::length(glm::cross(cam.target - cam.position, cam.up)) >
+        1e-9 * glm::length(cam.target - cam.position) * glm::length(cam.up)))
+    r.fail("/camera/up", "camera up is parallel to the view direction");
+  return cam;
+}
+
+std::vector<Light> parseLights(const Reader& r, const json& ls) {
+  r.array(ls, "/lights");
+  std::vector<Light> out;
+  for (std::size_t i = 0; i < ls.size(); ++i) {
+    const std::string lp = child("/lights", i);
+    const json& l = ls[i];
+    r.keys(l, lp, {"type", "direction", "color", "intensity"});
+    Light light;
+    const std::string t = r.string(r.req(l, lp, "type"), child(lp, "type"));
+    if (t == "headlight") {
+      light.type = Light::Type::Headlight;
+      if (r.opt(l, "direction")) r.fail(child(lp, "direction"), "a headlight shines from the camera: no direction");
+    } else if (t == "directional") {
+      light.type = Light::Type::Directional;
+      light.direction = r.nonZeroVec3(r.req(l, lp, "direction"), child(lp, "direction"), "light direction");
+    } else {
+      r.fail(child(lp, "type"), "unknown light type '" + t + "' (known: headlight, directional)");
+    }
+    if (const json* x = r.opt(l, "color")) light.color = r.color(*x, child(lp, "color"));
+    if (const json* x = r.opt(l, "intensity"))
+      light.intensity = float(r.number(*x, child(lp, "intensity"), 0.0, 1e6, "intensity"));
+    out.push_back(light);
+  }
+  return out;
+}
+
+glm::vec4 parseBackground(const Reader& r, const json& b) {
+  r.array(b, "/background");
+  if (b.size() != 4 && b.size() != 3) r.fail("/background", "expected [r, g, b, a] or [r, g, b]");
+  glm::vec4 out(1.0f);
+  for (std::size_t c = 0; c < b.size(); ++c)
+    out[int(c)] = float(r.number(b[c], child("/background", c), 0.0, 1.0, "background component"));
+  return out;
+}
+
+// Types here, ranges in validate.h (the rule every front end applies).
+RenderSettings parseRender(const Reader& r, const json& rs) {
+  r.keys(rs, "/render", {"width", "height", "step_mm", "opacity_unit_mm", "early_termination"});
+  RenderSettings s;
+  for (const auto& [key, edge] : {std::pair{"width", &s.width}, std::pair{"height", &s.height}})
+    if (const json* x = r.opt(rs, key)) {
+      const long long v = r.integer(*x, child("/render", key), -(1LL << 53), 1LL << 53);
+      if (const auto p = checkImageEdge(key, v)) r.fail(child("/render", key), p->message);
+      *edge = int(v);
+    }
+  if (const json* x = r.opt(rs, "step_mm")) s.stepMm = r.number(*x, "/render/step_mm");
+  if (const json* x = r.opt(rs, "opacity_unit_mm")) s.opacityUnitMm = r.number(*x, "/render/opacity_unit_mm");
+  if (const json* x = r.opt(rs, "early_termination"))
+    s.earlyTermination = float(r.number(*x, "/render/early_termination", -1e30, 1e30, "early_termination"));
+  if (const auto p = check(s)) r.fail(child("/render", p->key), p->message);
+  return s;
+}
+
+// -- building ------------------------------------------------------------------------------------
+
+// Builds the volumes of one source: files through the resolver, phantoms generated; labels must
+// sit on the volume's grid.
+std::shared_ptr<DataSource> buildSource(const Reader& r, const SourceSpec& spec, const SourceResolver& resolver) {
+  const std::string& sp = spec.jsonPointer;
+  const auto resolve = [&](const SourceSpec& q, const std::string& ptr) -> std::shared_ptr<const Volume> {
+    if (!resolver) r.fail(ptr, "source '" + spec.id + "' names a file but no loader is available");
+    std::shared_ptr<const Volume> v;
+    try {
+      v = resolver(q);
+    } catch (const Error& e) {
+      r.fail(ptr, "source '" + spec.id + "': " + e.what());
+    }
+    if (!v) r.fail(ptr, "source '" + spec.id + "': nothing loaded from '" + q.resolved.string() + "'");
+    return v;
+  };
+  const auto generate = [&](const synth::PhantomSpec& p, const std::string& ptr) {
+    try {
+      return std::make_shared<const Volume>(synth::makePhantom(p));
+    } catch (const Error& e) {
+      r.fail(ptr, e.message());
+    }
+  };
+  const std::shared_ptr<const Volume> volume =
+      spec.phantom ? generate(*spec.phantom, child(sp, "phantom")) : resolve(spec, child(sp, "path"));
+  const std::string lp = child(sp, spec.labelPhantom ? "label_phantom" : "label_path");
+  std::shared_ptr<const Volume> labels;
+  if (spec.labelPhantom) {
+    labels = generate(*spec.labelPhantom, lp);
+  } else if (!spec.labelPath.empty()) {
+    SourceSpec q = spec;
+    q.role = SourceSpec::Role::Labels;
+    q.path = spec.labelPath;
+    q.resolved = spec.labelResolved;
+    q.seriesUid.clear();
+    q.timeIndex.reset();
+    labels = resolve(q, lp);
+  }
+  if (labels && labels->dims() == volume->dims()) {
+    // Labels are looked up by voxel index: they must sit where the voxels sit (0.01 voxel).
+    const dvec3 sp0 = volume->spacing();
+    const double tol = 0.01 * std::min({sp0.x, sp0.y, sp0.z});
+    const glm::ivec3 n = volume->dims() - 1;
+    for (const dvec3 corner : {dvec3(0.0), dvec3(n.x, 0, 0), dvec3(0, n.y, 0), dvec3(0, 0, n.z)}) {
+      const double d = glm::length(volume->worldPosition(corner) - labels->worldPosition(corner));
+      if (!(d <= tol))
+        r.fail(lp, "label volume is not on the volume's grid (voxel corner " + std::to_string(int(corner.x)) + "," +
+                       std::to_string(int(corner.y)) + "," + std::to_string(int(corner.z)) + " is " +
+                       std::to_string(d) + " mm away)");
+    }
+  }
+  try {
+    return std::make_shared<DataSource>(spec.id, volume, labels);
+  } catch (const Error& e) {
+    r.fail(lp, e.message());
+  }
+}
+
+}  // namespace
+
+const char* toJsonName(VoxelType t) {
+  switch (t) {
+    case VoxelType::UInt8:
+      return "uint8";
+    case VoxelType::Int16:
+      return "int16";
+    case VoxelType::UInt16:
+      return "uint16";
+    case VoxelType::Float32:
+      return "float32";
+  }
+  return "?";
+}
+
+SceneSpec parseSceneSpec(std::string_view text, const std::filesystem::path& file) {
+  const Reader r(file);
+  const json doc = parseJson(r, text, file);
+  r.keys(doc, "", {"version", "description", "sources", "objects", "camera", "lights", "background", "render"});
   const long long version = r.integer(r.req(doc, "", "version"), "/version", 0, 1000000);
   if (version != sceneFormatVersion)
     r.fail("/version", "unsupported scene format version " + std::to_string(version) + " (this build reads " +
@@ -399,251 +630,57 @@ LoadedScene parseScene(std::string_view text, const std::filesystem::path& file,
   if (const json* d = r.opt(doc, "description")) r.string(*d, "/description");
   const std::filesystem::path base = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
 
-  LoadedScene out;
-  Scene& scene = out.scene;
-  std::map<std::string, std::size_t> sourceIndex;
-
-  // sources
+  SceneSpec spec;
   const json& sources = r.req(doc, "", "sources");
   r.array(sources, "/sources");
+  std::set<std::string> ids;
   for (std::size_t i = 0; i < sources.size(); ++i) {
-    const std::string sp = child("/sources", i);
-    const json& s = sources[i];
-    r.keys(s, sp, {"id", "path", "series_uid", "time_index", "label_path", "phantom", "label_phantom"});
-    SourceSpec spec;
-    spec.jsonPointer = sp;
-    spec.id = r.string(r.req(s, sp, "id"), child(sp, "id"));
-    if (spec.id.empty()) r.fail(child(sp, "id"), "source id must not be empty");
-    if (sourceIndex.count(spec.id)) r.fail(child(sp, "id"), "duplicate source id '" + spec.id + "'");
-    const json* path = r.opt(s, "path");
-    const json* phantom = r.opt(s, "phantom");
-    if (!path && !phantom) r.fail(sp, "a source needs 'path' or 'phantom'");
-    if (path && phantom) r.fail(child(sp, "phantom"), "'phantom' excludes 'path'");
-    if (path) {
-      spec.path = r.string(*path, child(sp, "path"));
-      if (spec.path.empty()) r.fail(child(sp, "path"), "path must not be empty");
-      spec.resolved = std::filesystem::path(spec.path).is_absolute() ? std::filesystem::path(spec.path)
-                                                                     : base / spec.path;
-    }
-    if (phantom) spec.phantom = parsePhantom(r, *phantom, child(sp, "phantom"));
-    if (const json* x = r.opt(s, "series_uid")) spec.seriesUid = r.string(*x, child(sp, "series_uid"));
-    if (const json* x = r.opt(s, "time_index"))
-      spec.timeIndex = int(r.integer(*x, child(sp, "time_index"), 0, 1 << 20));
-    const json* lpath = r.opt(s, "label_path");
-    const json* lphantom = r.opt(s, "label_phantom");
-    if (lpath && lphantom) r.fail(child(sp, "label_phantom"), "'label_phantom' excludes 'label_path'");
-    if (lpath) {
-      spec.labelPath = r.string(*lpath, child(sp, "label_path"));
-      if (spec.labelPath.empty()) r.fail(child(sp, "label_path"), "label_path must not be empty");
-      spec.labelResolved = std::filesystem::path(spec.labelPath).is_absolute()
-                               ? std::filesystem::path(spec.labelPath)
-                               : base / spec.labelPath;
-    }
-    if (lphantom) spec.labelPhantom = parsePhantom(r, *lphantom, child(sp, "label_phantom"));
-
-    // Build the volumes.
-    const auto resolve = [&](const SourceSpec& q, const std::string& ptr) -> std::shared_ptr<const Volume> {
-      if (!resolver) r.fail(ptr, "source '" + spec.id + "' names a file but no loader is available");
-      std::shared_ptr<const Volume> v;
-      try {
-        v = resolver(q);
-      } catch (const Error& e) {
-        r.fail(ptr, "source '" + spec.id + "': " + e.what());
-      }
-      if (!v) r.fail(ptr, "source '" + spec.id + "': nothing loaded from '" + q.resolved.string() + "'");
-      return v;
-    };
-    const auto generate = [&](const synth::PhantomSpec& p, const std::string& ptr) {
-      try {
-        return std::make_shared<const Volume>(synth::makePhantom(p));
-      } catch (const Error& e) {
-        r.fail(ptr, e.message());
-      }
-    };
-    std::shared_ptr<const Volume> volume =
-        spec.phantom ? generate(*spec.phantom, child(sp, "phantom")) : resolve(spec, child(sp, "path"));
-    std::shared_ptr<const Volume> labels;
-    if (spec.labelPhantom) {
-      labels = generate(*spec.labelPhantom, child(sp, "label_phantom"));
-    } else if (!spec.labelPath.empty()) {
-      SourceSpec q = spec;
-      q.role = SourceSpec::Role::Labels;
-      q.path = spec.labelPath;
-      q.resolved = spec.labelResolved;
-      q.seriesUid.clear();
-      q.timeIndex.reset();
-      labels = resolve(q, child(sp, "label_path"));
-    }
-    if (labels && labels->dims() == volume->dims()) {
-      // Labels are looked up by voxel index: they must sit where the voxels sit (0.01 voxel).
-      const dvec3 sp0 = volume->spacing();
-      const double tol = 0.01 * std::min({sp0.x, sp0.y, sp0.z});
-      const glm::ivec3 n = volume->dims() - 1;
-      for (const dvec3 corner : {dvec3(0.0), dvec3(n.x, 0, 0), dvec3(0, n.y, 0), dvec3(0, 0, n.z)}) {
-        const double d = glm::length(volume->worldPosition(corner) - labels->worldPosition(corner));
-        if (!(d <= tol))
-          r.fail(child(sp, spec.labelPhantom ? "label_phantom" : "label_path"),
-                 "label volume is not on the volume's grid (voxel corner " + std::to_string(int(corner.x)) +
-                     "," + std::to_string(int(corner.y)) + "," + std::to_string(int(corner.z)) + " is " +
-                     std::to_string(d) + " mm away)");
-      }
-    }
-    try {
-      scene.sources.push_back(std::make_shared<DataSource>(spec.id, volume, labels));
-    } catch (const Error& e) {
-      r.fail(child(sp, spec.labelPhantom ? "label_phantom" : "label_path"), e.message());
-    }
-    sourceIndex[spec.id] = i;
-    out.sources.push_back(std::move(spec));
+    SourceSpec s = parseSource(r, sources[i], child("/sources", i), base);
+    if (!ids.insert(s.id).second) r.fail(child(s.jsonPointer, "id"), "duplicate source id '" + s.id + "'");
+    spec.sources.push_back(std::move(s));
   }
-
-  // objects
   const json& objects = r.req(doc, "", "objects");
   r.array(objects, "/objects");
-  std::set<std::string> objectIds;
+  ids.clear();
   for (std::size_t i = 0; i < objects.size(); ++i) {
-    const std::string op = child("/objects", i);
-    const json& o = objects[i];
-    r.keys(o, op,
-           {"id", "source", "transfer", "regions", "material", "shading", "clip_planes", "transform",
-            "visible"});
-    VObject obj;
-    obj.id = r.string(r.req(o, op, "id"), child(op, "id"));
-    if (obj.id.empty()) r.fail(child(op, "id"), "object id must not be empty");
-    if (!objectIds.insert(obj.id).second) r.fail(child(op, "id"), "duplicate object id '" + obj.id + "'");
-    const std::string src = r.string(r.req(o, op, "source"), child(op, "source"));
-    const auto it = sourceIndex.find(src);
-    if (it == sourceIndex.end()) r.fail(child(op, "source"), "no source with id '" + shown(src) + "'");
-    obj.source = scene.sources[it->second];
-    obj.transfer = parseTransfer(r, r.req(o, op, "transfer"), child(op, "transfer"));
-    if (const json* x = r.opt(o, "material")) obj.material = parseMaterial(r, *x, child(op, "material"));
-    if (const json* regions = r.opt(o, "regions")) {
-      const std::string rp = child(op, "regions");
-      r.array(*regions, rp);
-      std::set<int> labels;
-      for (std::size_t k = 0; k < regions->size(); ++k) {
-        const std::string gp = child(rp, k);
-        const json& g = (*regions)[k];
-        r.keys(g, gp, {"label", "transfer", "material"});
-        Region reg;
-        reg.label = int(r.integer(r.req(g, gp, "label"), child(gp, "label"), 0, 65535));
-        if (!labels.insert(reg.label).second)
-          r.fail(child(gp, "label"), "duplicate region label " + std::to_string(reg.label));
-        reg.transfer = parseTransfer(r, r.req(g, gp, "transfer"), child(gp, "transfer"));
-        reg.material = obj.material;
-        if (const json* x = r.opt(g, "material"))
-          reg.material = parseMaterial(r, *x, child(gp, "material"), obj.material);
-        obj.regions.push_back(std::move(reg));
-      }
-      if (!obj.regions.empty() && !obj.source->labels())
-        r.fail(rp,
-               "regions need a source with labels ('label_path' or 'label_phantom' of source '" + src + "')");
-    }
-    if (const json* x = r.opt(o, "shading")) obj.shading = r.boolean(*x, child(op, "shading"));
-    if (const json* x = r.opt(o, "visible")) obj.visible = r.boolean(*x, child(op, "visible"));
-    if (const json* planes = r.opt(o, "clip_planes")) {
-      const std::string cp = child(op, "clip_planes");
-      r.array(*planes, cp);
-      for (std::size_t k = 0; k < planes->size(); ++k) {
-        const std::string pp = child(cp, k);
-        r.keys((*planes)[k], pp, {"normal", "offset"});
-        ClipPlane c;
-        c.normal = r.nonZeroVec3(r.req((*planes)[k], pp, "normal"), child(pp, "normal"), "clip plane normal");
-        c.offset = r.number(r.req((*planes)[k], pp, "offset"), child(pp, "offset"));
-        obj.clipPlanes.push_back(c);
-      }
-    }
-    if (const json* x = r.opt(o, "transform"))
-      obj.worldFromObject = parseTransform(r, *x, child(op, "transform"));
+    ObjectSpec o = parseObject(r, objects[i], child("/objects", i), spec.sources);
+    if (!ids.insert(o.object.id).second)
+      r.fail(child(o.jsonPointer, "id"), "duplicate object id '" + o.object.id + "'");
+    spec.objects.push_back(std::move(o));
+  }
+  if (const json* x = r.opt(doc, "camera")) spec.camera = parseCamera(r, *x);
+  if (const json* x = r.opt(doc, "lights")) spec.lights = parseLights(r, *x);
+  if (const json* x = r.opt(doc, "background")) spec.background = parseBackground(r, *x);
+  if (const json* x = r.opt(doc, "render")) spec.render = parseRender(r, *x);
+  return spec;
+}
+
+LoadedScene buildScene(const SceneSpec& spec, const std::filesystem::path& file, const SourceResolver& resolver) {
+  const Reader r(file);
+  LoadedScene out;
+  Scene& scene = out.scene;
+  std::map<std::string, std::shared_ptr<DataSource>> byId;
+  for (const SourceSpec& s : spec.sources) {
+    scene.sources.push_back(buildSource(r, s, resolver));
+    byId[s.id] = scene.sources.back();
+  }
+  out.sources = spec.sources;
+  for (const ObjectSpec& o : spec.objects) {
+    VObject obj = o.object;
+    const auto it = byId.find(o.source);
+    if (it == byId.end()) r.fail(child(o.jsonPointer, "source"), "no source with id '" + shown(o.source) + "'");
+    obj.source = it->second;
     scene.objects.push_back(std::move(obj));
   }
-
-  // camera
-  if (const json* c = r.opt(doc, "camera")) {
-    r.keys(*c, "/camera", {"projection", "position", "target", "up", "fov_degrees", "height_mm"});
-    Camera& cam = scene.camera;
-    if (const json* x = r.opt(*c, "projection")) {
-      const std::string p = r.string(*x, "/camera/projection");
-      if (p == "perspective")
-        cam.projection = Camera::Projection::Perspective;
-      else if (p == "orthographic")
-        cam.projection = Camera::Projection::Orthographic;
-      else
-        r.fail("/camera/projection", "unknown projection '" + p + "' (known: perspective, orthographic)");
-    }
-    if (const json* x = r.opt(*c, "position")) cam.position = r.vec3(*x, "/camera/position");
-    if (const json* x = r.opt(*c, "target")) cam.target = r.vec3(*x, "/camera/target");
-    if (const json* x = r.opt(*c, "up")) cam.up = r.nonZeroVec3(*x, "/camera/up", "up vector");
-    if (const json* x = r.opt(*c, "fov_degrees")) {
-      cam.fovDegrees = r.number(*x, "/camera/fov_degrees");
-      if (!(cam.fovDegrees > 0.0 && cam.fovDegrees < 180.0))
-        r.fail("/camera/fov_degrees", "fov_degrees must be in (0, 180)");
-    }
-    if (const json* x = r.opt(*c, "height_mm"))
-      cam.heightMm = r.positive(*x, "/camera/height_mm", "height_mm");
-    if (!(glm::length(cam.target - cam.position) > 0.0))
-      r.fail("/camera/target", "camera target equals its position");
-    if (!(glm::length(glm::cross(cam.target - cam.position, cam.up)) >
-          1e-9 * glm::length(cam.target - cam.position) * glm::length(cam.up)))
-      r.fail("/camera/up", "camera up is parallel to the view direction");
-  }
-
-  // lights
-  if (const json* ls = r.opt(doc, "lights")) {
-    r.array(*ls, "/lights");
-    scene.lights.clear();
-    for (std::size_t i = 0; i < ls->size(); ++i) {
-      const std::string lp = child("/lights", i);
-      const json& l = (*ls)[i];
-      r.keys(l, lp, {"type", "direction", "color", "intensity"});
-      Light light;
-      const std::string t = r.string(r.req(l, lp, "type"), child(lp, "type"));
-      if (t == "headlight") {
-        light.type = Light::Type::Headlight;
-        if (r.opt(l, "direction"))
-          r.fail(child(lp, "direction"), "a headlight shines from the camera: no direction");
-      } else if (t == "directional") {
-        light.type = Light::Type::Directional;
-        light.direction = r.nonZeroVec3(r.req(l, lp, "direction"), child(lp, "direction"), "light direction");
-      } else {
-        r.fail(child(lp, "type"), "unknown light type '" + t + "' (known: headlight, directional)");
-      }
-      if (const json* x = r.opt(l, "color")) light.color = r.color(*x, child(lp, "color"));
-      if (const json* x = r.opt(l, "intensity"))
-        light.intensity = float(r.number(*x, child(lp, "intensity"), 0.0, 1e6, "intensity"));
-      scene.lights.push_back(light);
-    }
-  }
-
-  // background
-  if (const json* b = r.opt(doc, "background")) {
-    r.array(*b, "/background");
-    if (b->size() != 4 && b->size() != 3) r.fail("/background", "expected [r, g, b, a] or [r, g, b]");
-    for (std::size_t c = 0; c < b->size(); ++c)
-      scene.background[int(c)] =
-          float(r.number((*b)[c], child("/background", c), 0.0, 1.0, "background component"));
-    if (b->size() == 3) scene.background.a = 1.0f;
-  }
-
-  // render
-  if (const json* rs = r.opt(doc, "render")) {
-    r.keys(*rs, "/render", {"width", "height", "step_mm", "opacity_unit_mm", "early_termination"});
-    RenderSettings& s = scene.render;
-    if (const json* x = r.opt(*rs, "width")) s.width = int(r.integer(*x, "/render/width", 1, 16384));
-    if (const json* x = r.opt(*rs, "height")) s.height = int(r.integer(*x, "/render/height", 1, 16384));
-    if (const json* x = r.opt(*rs, "step_mm")) {
-      s.stepMm = r.positive(*x, "/render/step_mm", "step_mm");
-      if (s.stepMm < kMinStepMm) r.fail("/render/step_mm", "step_mm must be at least 0.001 mm");
-    }
-    if (const json* x = r.opt(*rs, "opacity_unit_mm"))
-      s.opacityUnitMm = r.positive(*x, "/render/opacity_unit_mm", "opacity_unit_mm");
-    if (const json* x = r.opt(*rs, "early_termination")) {
-      s.earlyTermination = float(r.number(*x, "/render/early_termination"));
-      if (!(s.earlyTermination > 0.0f && s.earlyTermination <= 1.0f))
-        r.fail("/render/early_termination", "early_termination must be in (0, 1]");
-    }
-  }
+  scene.camera = spec.camera;
+  scene.lights = spec.lights;
+  scene.background = spec.background;
+  scene.render = spec.render;
   return out;
+}
+
+LoadedScene parseScene(std::string_view text, const std::filesystem::path& file, const SourceResolver& resolver) {
+  return buildScene(parseSceneSpec(text, file), file, resolver);
 }
 
 LoadedScene loadScene(const std::filesystem::path& file, const SourceResolver& resolver) {

@@ -12,7 +12,9 @@
 #include "vobj/render/brick_octree.h"
 #include "vobj/render/bricked_volume.h"
 #include "vobj/render/segmentation.h"
+#include "vobj/render/validate.h"
 #include "brick_cache.h"
+#include "frame_settings.h"
 #include "mono_packet.h"
 
 namespace vobj::render {
@@ -74,25 +76,65 @@ struct FrameObject {
   }
 };
 
-struct Frame {
+struct Frame : detail::FrameSettings {
   std::vector<FrameObject> objects;
-  FrameLights lights;
-  double stepMm = 1.0;
-  float earlyTermination = 1.0f;
-  int width = 0, height = 0;
   SegmentedOptions options;
   bool record = false;
 };
 
+// Every counter of a tile: its TileStats member and its name in RenderStats::counters (nullptr:
+// reported in a RenderStats field of its own). All are summed over the tiles of a frame, so a new
+// counter is one line here.
+#define VOBJ_SEGMENTED_COUNTERS(X)                 \
+  X(monoSamples, nullptr)                          \
+  X(multiSamples, nullptr)                         \
+  X(earlyTerminations, nullptr)                    \
+  X(monoSegments, "mono_segments")                 \
+  X(multiSegments, "multi_segments")               \
+  X(monoLength, "mono_length")                     \
+  X(multiLength, "multi_length")                   \
+  X(bricksSkipped, "bricks_skipped")               \
+  X(nodesSkipped, "nodes_skipped")                 \
+  X(leafSkipped, "leaf_samples_skipped")           \
+  X(cellSkipped, "cell_samples_skipped")           \
+  X(cellsClassified, "cells_classified")           \
+  X(cornersComputed, "corners_computed")           \
+  X(packetBricks, "packet_brick_passes")           \
+  X(packetSteps, "packet_steps")                   \
+  X(packetShadeCalls, "packet_shade_calls")        \
+  X(packetMultiGroups, "packet_multi_groups")      \
+  X(recordSamples, "packet_record_samples")        \
+  X(shaded, "contributing_samples")
+
 struct TileStats {
-  std::uint64_t monoSamples = 0, multiSamples = 0, earlyTerminations = 0;
-  std::uint64_t monoSegments = 0, multiSegments = 0, monoLength = 0, multiLength = 0;
-  std::uint64_t bricksSkipped = 0, nodesSkipped = 0, leafSkipped = 0;
-  std::uint64_t waves = 0, shaded = 0;
-  std::uint64_t cellSkipped = 0, cellsClassified = 0, cornersComputed = 0, packetBricks = 0, packetSteps = 0, packetShadeCalls = 0, packetMultiGroups = 0, recordSamples = 0;
+#define VOBJ_COUNTER_MEMBER(member, name) std::uint64_t member = 0;
+  VOBJ_SEGMENTED_COUNTERS(VOBJ_COUNTER_MEMBER)
+#undef VOBJ_COUNTER_MEMBER
+  std::uint64_t waves = 0;  // of a frame: the most of any tile
+  // Worker CPU time per phase.
   double segmentationMs = 0, monoMs = 0, multiMs = 0, compositingMs = 0;
   std::vector<std::uint64_t> perObject;
   std::vector<SampleRecord> records;
+
+  void add(const TileStats& o) {
+#define VOBJ_COUNTER_ADD(member, name) member += o.member;
+    VOBJ_SEGMENTED_COUNTERS(VOBJ_COUNTER_ADD)
+#undef VOBJ_COUNTER_ADD
+    waves = std::max(waves, o.waves);
+    segmentationMs += o.segmentationMs;
+    monoMs += o.monoMs;
+    multiMs += o.multiMs;
+    compositingMs += o.compositingMs;
+  }
+  // The named counters, in table order.
+  std::vector<std::pair<std::string, double>> named() const {
+    std::vector<std::pair<std::string, double>> out;
+#define VOBJ_COUNTER_NAMED(member, name) \
+  if (const char* n = name) out.emplace_back(n, double(member));
+    VOBJ_SEGMENTED_COUNTERS(VOBJ_COUNTER_NAMED)
+#undef VOBJ_COUNTER_NAMED
+    return out;
+  }
 };
 
 using detail::MonoSeg;
@@ -107,6 +149,7 @@ struct TileScratch {
   std::vector<std::uint8_t> done;
   std::vector<glm::vec3> toViewer;
   std::vector<glm::ivec2> pixelXY;
+  std::vector<std::uint32_t> segPixel;  // segment index -> its pixel
   std::vector<std::vector<MonoSeg>> mono;  // per object, the current wave
   std::vector<std::uint32_t> multi;        // segment indices of the current wave
   std::vector<std::vector<std::uint32_t>> queues;
@@ -115,7 +158,8 @@ struct TileScratch {
   detail::BrickCache cache;
 };
 
-struct Tile {
+// What every stage of a tile works on, and the sample steps they share.
+struct TileContext {
   const Frame& f;
   TileScratch& s;
   TileStats& st;
@@ -156,6 +200,28 @@ struct Tile {
     return true;
   }
 
+  // Whether sample indices [k0, k1] fit the packet kernels' 32-bit lanes.
+  static bool fitsLanes(std::int64_t k0, std::int64_t k1) { return k0 >= 0 && k1 < std::int64_t(INT32_MAX) - 1; }
+
+  // The tile's rays as the packet kernels see them (object: the mono kernel's object index).
+  detail::PacketRays packetRays(std::size_t object) {
+    detail::PacketRays rays;
+    rays.objRays = s.objRays.data();
+    rays.stride = nObj;
+    rays.object = object;
+    rays.acc = s.acc.data();
+    rays.toViewer = s.toViewer.data();
+    rays.done = s.done.data();
+    rays.segs = s.mono[object].data();
+    rays.stepMm = f.stepMm;
+    rays.earlyTermination = f.earlyTermination;
+    return rays;
+  }
+};
+
+// The mono renderers: each object's mono segments of the current wave, brick by brick in
+// visibility order (or per ray, the layout benchmark's baseline).
+struct MonoStage : TileContext {
   // Moves segment m to the first visible brick at or after its current sample and queues it
   // there; false when the segment has no visible brick left.
   bool place(const FrameObject& o, std::size_t a, MonoSeg& m) {
@@ -242,31 +308,13 @@ struct Tile {
     st.cornersComputed += cache.cornersComputed - corners0;
   }
 
-  // Whether sample indices [k0, k1] fit the packet kernels' 32-bit lanes.
-  static bool fitsLanes(std::int64_t k0, std::int64_t k1) { return k0 >= 0 && k1 < std::int64_t(INT32_MAX) - 1; }
-
-  // The tile's rays as the packet kernels see them (object: the mono kernel's object index).
-  detail::PacketRays packetRays(std::size_t object) {
-    detail::PacketRays rays;
-    rays.objRays = s.objRays.data();
-    rays.stride = nObj;
-    rays.object = object;
-    rays.acc = s.acc.data();
-    rays.toViewer = s.toViewer.data();
-    rays.done = s.done.data();
-    rays.segs = s.mono[object].data();
-    rays.stepMm = f.stepMm;
-    rays.earlyTermination = f.earlyTermination;
-    return rays;
-  }
-
   // The packet kernel over brick b; false (nothing done) when a segment's sample indices do not
   // fit its 32-bit lanes.
   bool monoPacket(const FrameObject& o, std::size_t a, const glm::ivec3& b, std::vector<std::uint32_t>& q) {
     for (const std::uint32_t idx : q)
       if (!fitsLanes(s.mono[a][idx].k, s.mono[a][idx].kEnd)) return false;
     struct Ctx {
-      Tile* tile;
+      MonoStage* tile;
       const FrameObject* o;
       std::size_t a;
     } ctx{this, &o, a};
@@ -326,7 +374,7 @@ struct Tile {
     }
   }
 
-  void runMono(std::size_t a) {
+  void run(std::size_t a) {
     std::vector<MonoSeg>& segs = s.mono[a];
     if (segs.empty()) return;
     const FrameObject& o = f.objects[a];
@@ -356,7 +404,11 @@ struct Tile {
         },
         o.acc);
   }
+};
 
+// The multi renderer: every multi segment of the current wave, each active object sampled and
+// composited at every sample, in scene order.
+struct MultiStage : TileContext {
   // Multi segments whose active objects all qualify for the packet kernel run it, grouped by their
   // list of active objects (a span of s.pool); taken[i] marks the segments s.multi[i] it ran (the
   // rest run the scalar loop below).
@@ -365,7 +417,7 @@ struct Tile {
     std::uint32_t count;
     std::vector<detail::MultiSeg> segs;
   };
-  void runMultiPacket(std::vector<std::uint8_t>& taken, std::vector<MultiGroup>& groups) {
+  void runPacket(std::vector<std::uint8_t>& taken, std::vector<MultiGroup>& groups) {
     taken.assign(s.multi.size(), 0);
     groups.clear();
     for (std::size_t i = 0; i < s.multi.size(); ++i) {
@@ -379,7 +431,7 @@ struct Tile {
         return x.count == seg.activeCount && std::equal(active, active + seg.activeCount, x.active);
       });
       if (g == groups.end()) g = groups.insert(groups.end(), MultiGroup{active, seg.activeCount, {}});
-      g->segs.push_back({segPixel[s.multi[i]], seg.kBegin, seg.kEnd});
+      g->segs.push_back({s.segPixel[s.multi[i]], seg.kBegin, seg.kEnd});
       taken[i] = 1;
     }
     for (const MultiGroup& g : groups) {
@@ -391,7 +443,7 @@ struct Tile {
         index[j] = g.active[j];
       }
       struct Ctx {
-        Tile* tile;
+        MultiStage* tile;
       } ctx{this};
       detail::PacketHooks hooks;
       hooks.ctx = &ctx;
@@ -412,16 +464,16 @@ struct Tile {
     }
   }
 
-  void runMulti() {
+  void run() {
     const bool skip = f.options.skipEmpty;
     thread_local std::vector<std::uint8_t> taken;
     thread_local std::vector<MultiGroup> groups;
-    runMultiPacket(taken, groups);
+    runPacket(taken, groups);
     for (std::size_t mi = 0; mi < s.multi.size(); ++mi) {
       if (taken[mi]) continue;
       const std::uint32_t si = s.multi[mi];
       const RaySegment& seg = s.segs[si];
-      const std::uint32_t pixel = segPixel[si];
+      const std::uint32_t pixel = s.segPixel[si];
       const std::uint16_t* active = s.pool.data() + seg.activeBegin;
       for (std::int64_t k = seg.kBegin; k <= seg.kEnd; ++k) {
         bool any = false;
@@ -447,9 +499,186 @@ struct Tile {
       }
     }
   }
-
-  std::vector<std::uint32_t> segPixel;
 };
+
+// -- the stages of a frame -----------------------------------------------------------------------
+
+// The key of a brick's visibility order (FrameObject::key) for this camera.
+void orderBricks(FrameObject& o, const PreparedObject& p, const Camera& camera, const RayGenerator& rayGen) {
+  o.perspective = camera.projection == Camera::Projection::Perspective;
+  if (o.perspective) {
+    const glm::vec3 eye(transformPoint(p.voxelFromWorld, camera.position));
+    const glm::dvec3 e = glm::clamp(glm::floor(glm::dvec3(eye)), glm::dvec3(-1e12), glm::dvec3(1e12));
+    o.eyeBrick = glm::i64vec3(e) >> std::int64_t(o.brickShift);
+  } else {
+    const glm::vec3 d(transformVector(p.voxelFromWorld, rayGen.forward()));
+    for (int ax = 0; ax < 3; ++ax) o.sign[ax] = d[ax] > 0.0f ? 1 : (d[ax] < 0.0f ? -1 : 0);
+  }
+}
+
+// The packet kernel for an object's brick-wise mono segments, when the options and the object
+// allow it.
+void preparePacket(FrameObject& fo, const DataSource& src, const SegmentedOptions& options,
+                   const FrameLights& lights) {
+  if (!options.simd || options.layout != SegmentedOptions::Layout::Bricked ||
+      options.traversal != SegmentedOptions::Traversal::BrickWise || !detail::packetKernelAvailable())
+    return;
+  const BrickedVolume& bv = BrickedVolume::of(src, options.brickSize);
+  fo.packet = detail::packetObject(fo.prep, bv, *fo.vis, options.skipEmpty, lights,
+                                   detail::packetLanes(options.simdLanes), fo.packetObject);
+  // Records only for objects the packet kernels take (built on first use, then shared), and
+  // within the process-wide budget (a source that has them already costs nothing more).
+  if (fo.packet && options.gradientRecords) {
+    const GradientRecords* built = src.find<GradientRecords>(GradientRecords::key(options.brickSize));
+    if (built || GradientRecords::liveBytes() + GradientRecords::bytesFor(bv) <= options.gradientRecordsMaxBytes)
+      detail::useRecords(fo.packetObject, built ? *built : GradientRecords::of(src, options.brickSize));
+  }
+}
+
+// Preparation: every object that can contribute, with its visibility (cached across frames), its
+// accessor, its brick order and, where it qualifies, its packet kernel.
+Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const SegmentedOptions& options,
+                   VisibilityCache& cache, bool record) {
+  const RenderSettings& rs = scene.render;
+  Frame f;
+  static_cast<detail::FrameSettings&>(f) = detail::FrameSettings::of(scene);
+  f.options = options;
+  f.record = record;
+  for (PreparedObject& p : prepareObjects(scene)) {
+    if (p.fullyTransparent) continue;  // contributes nothing: no interval, no sample
+    FrameObject o;
+    const DataSource& src = *p.object->source;
+    const MinMaxOctree& tree = MinMaxOctree::of(src, options.brickSize, options.leafSize);
+    o.vis = cache.get(p, tree, rs.stepMm, rs.opacityUnitMm);
+    if (options.skipEmpty && o.vis->visibleLeaves == 0) continue;
+    o.acc = makeAccessor(src, options);
+    o.brickShift = tree.bricks().shift;
+    o.bricks = tree.bricks().nodes;
+    orderBricks(o, p, scene.camera, rayGen);
+    o.prep = std::move(p);
+    f.objects.push_back(std::move(o));
+    preparePacket(f.objects.back(), src, options, f.lights);
+  }
+  if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
+  return f;
+}
+
+struct TileRect {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  std::size_t pixels() const { return std::size_t(x1 - x0) * std::size_t(y1 - y0); }
+};
+
+// Segmentation: every ray of the tile intersected with every object, shrunk to the object's
+// visible interval and cut into mono and multi segments (segmentation.h).
+struct SegmentationStage : TileContext {
+  void reset(std::size_t pixels) {
+    s.objRays.resize(pixels * nObj);
+    s.kf.resize(nObj);
+    s.kl.resize(nObj);
+    s.segs.clear();
+    s.pool.clear();
+    s.segBegin.resize(pixels);
+    s.segCount.resize(pixels);
+    s.acc.assign(pixels, glm::vec4(0.0f));
+    s.done.assign(pixels, 0);
+    s.toViewer.resize(pixels);
+    s.pixelXY.resize(pixels);
+    s.segPixel.clear();
+  }
+
+  void segmentRayOf(std::uint32_t pixel, const Ray& ray) {
+    for (std::size_t a = 0; a < nObj; ++a) {
+      const ObjectRay r = intersect(f.objects[a].prep, ray, f.stepMm);
+      s.objRays[pixel * nObj + a] = r;
+      s.kf[a] = 1;
+      s.kl[a] = 0;
+      if (r.empty()) continue;
+      if (f.options.skipEmpty) {
+        visibleInterval(r, f.stepMm, *f.objects[a].vis, s.kf[a], s.kl[a], &st.nodesSkipped);
+      } else {
+        s.kf[a] = r.kFirst;
+        s.kl[a] = r.kLast;
+      }
+    }
+    s.segBegin[pixel] = std::uint32_t(s.segs.size());
+    segmentRay(s.kf, s.kl, s.segs, s.pool);
+    s.segCount[pixel] = std::uint32_t(s.segs.size()) - s.segBegin[pixel];
+    for (std::uint32_t i = 0; i < s.segCount[pixel]; ++i) s.segPixel.push_back(pixel);
+  }
+
+  // Returns the most segments of any ray (the number of waves).
+  std::uint32_t run(const RayGenerator& rayGen, const TileRect& t) {
+    reset(t.pixels());
+    std::uint32_t maxSegs = 0;
+    for (int y = t.y0; y < t.y1; ++y)
+      for (int x = t.x0; x < t.x1; ++x) {
+        const std::uint32_t pixel = std::uint32_t((y - t.y0) * (t.x1 - t.x0) + (x - t.x0));
+        const Ray ray = rayGen.ray(x, y);
+        s.toViewer[pixel] = -glm::vec3(ray.direction);
+        s.pixelXY[pixel] = {x, y};
+        segmentRayOf(pixel, ray);
+        maxSegs = std::max(maxSegs, s.segCount[pixel]);
+      }
+    for (const RaySegment& g : s.segs) {
+      const std::uint64_t len = std::uint64_t(g.kEnd - g.kBegin + 1);
+      if (g.mono()) {
+        ++st.monoSegments;
+        st.monoLength += len;
+      } else {
+        ++st.multiSegments;
+        st.multiLength += len;
+      }
+    }
+    return maxSegs;
+  }
+};
+
+// Waves: the w-th segment of every live ray, the mono renderers, then the multi renderer. Each
+// segment starts from its ray's accumulated colour, so rays terminate at the reference's sample.
+void marchWaves(const TileContext& t, std::uint32_t waves, std::size_t pixels) {
+  TileScratch& s = t.s;
+  if (s.mono.size() < t.nObj) s.mono.resize(t.nObj);
+  t.st.waves = waves;
+  MonoStage mono{t};
+  MultiStage multi{t};
+  for (std::uint32_t w = 0; w < waves; ++w) {
+    for (auto& m : s.mono) m.clear();
+    s.multi.clear();
+    for (std::uint32_t pixel = 0; pixel < pixels; ++pixel) {
+      if (s.done[pixel] || w >= s.segCount[pixel]) continue;
+      const std::uint32_t si = s.segBegin[pixel] + w;
+      const RaySegment& g = s.segs[si];
+      if (g.mono())
+        s.mono[std::size_t(g.object)].push_back({pixel, g.kBegin, g.kEnd});
+      else
+        s.multi.push_back(si);
+    }
+    double tp = threadCpuMs();
+    for (std::size_t a = 0; a < t.nObj; ++a) mono.run(a);
+    t.st.monoMs += threadCpuMs() - tp;
+    tp = threadCpuMs();
+    multi.run();
+    t.st.multiMs += threadCpuMs() - tp;
+  }
+}
+
+// One tile from rays to pixels: segmentation, waves of mono and multi segments, compositing.
+void renderTile(const Frame& f, const RayGenerator& rayGen, const TileRect& rect, Image& img, TileStats& st) {
+  thread_local TileScratch s;
+  const std::size_t nObj = f.objects.size();
+  st.perObject.assign(nObj, 0);
+  const TileContext t{f, s, st, nObj};
+  double tp = threadCpuMs();
+  const std::uint32_t waves = SegmentationStage{t}.run(rayGen, rect);
+  st.segmentationMs += threadCpuMs() - tp;
+  marchWaves(t, waves, rect.pixels());
+  // Final compositing: the segments composited over each other in depth order (the over
+  // operator is associative), so a ray's accumulated colour is its pixel.
+  tp = threadCpuMs();
+  for (std::uint32_t pixel = 0; pixel < rect.pixels(); ++pixel)
+    img.at(s.pixelXY[pixel].x, s.pixelXY[pixel].y) = s.acc[pixel];
+  st.compositingMs += threadCpuMs() - tp;
+}
 
 }  // namespace
 
@@ -472,62 +701,11 @@ bool SegmentedRenderer::packetKernelAvailable() {
 Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
   const auto t0 = Clock::now();
   const RenderSettings& rs = scene.render;
-  if (rs.width <= 0 || rs.height <= 0) throw ArgumentError("image size must be positive");
-  // Below a micrometre a step is far finer than any voxel and only makes a frame take forever.
-  if (!(rs.stepMm >= kMinStepMm) || !std::isfinite(rs.stepMm))
-    throw ArgumentError("render step_mm must be a number of at least 0.001 mm");
+  validate(scene);
   if (options_.tileSize < 1) throw ArgumentError("tile size must be positive");
   const RayGenerator rayGen(scene.camera, rs.width, rs.height);
-
-  Frame f;
-  f.lights = FrameLights::from(scene);
-  f.stepMm = rs.stepMm;
-  f.earlyTermination = rs.earlyTermination;
-  f.width = rs.width;
-  f.height = rs.height;
-  f.options = options_;
-  f.record = recorder_ != nullptr;
   const std::uint64_t buildsBefore = cache_.buildCount();
-  for (PreparedObject& p : prepareObjects(scene)) {
-    if (p.fullyTransparent) continue;  // contributes nothing: no interval, no sample
-    FrameObject o;
-    const DataSource& src = *p.object->source;
-    const MinMaxOctree& tree = MinMaxOctree::of(src, options_.brickSize, options_.leafSize);
-    o.vis = cache_.get(p, tree, rs.stepMm, rs.opacityUnitMm);
-    if (options_.skipEmpty && o.vis->visibleLeaves == 0) continue;
-    o.acc = makeAccessor(src, options_);
-    o.brickShift = tree.bricks().shift;
-    o.bricks = tree.bricks().nodes;
-    o.perspective = scene.camera.projection == Camera::Projection::Perspective;
-    if (o.perspective) {
-      const glm::vec3 eye(transformPoint(p.voxelFromWorld, scene.camera.position));
-      const glm::dvec3 e = glm::clamp(glm::floor(glm::dvec3(eye)), glm::dvec3(-1e12), glm::dvec3(1e12));
-      o.eyeBrick = glm::i64vec3(e) >> std::int64_t(o.brickShift);
-    } else {
-      const glm::vec3 d(transformVector(p.voxelFromWorld, rayGen.forward()));
-      for (int ax = 0; ax < 3; ++ax) o.sign[ax] = d[ax] > 0.0f ? 1 : (d[ax] < 0.0f ? -1 : 0);
-    }
-    o.prep = std::move(p);
-    f.objects.push_back(std::move(o));
-    FrameObject& fo = f.objects.back();
-    if (options_.simd && options_.layout == SegmentedOptions::Layout::Bricked &&
-        options_.traversal == SegmentedOptions::Traversal::BrickWise && detail::packetKernelAvailable()) {
-      const BrickedVolume& bv = BrickedVolume::of(src, options_.brickSize);
-      fo.packet = detail::packetObject(fo.prep, bv, *fo.vis, options_.skipEmpty, f.lights,
-                                       detail::packetLanes(options_.simdLanes), fo.packetObject);
-      // Records only for objects the packet kernels take (built on first use, then shared), and
-      // within the process-wide budget (a source that has them already costs nothing more).
-      if (fo.packet && options_.gradientRecords) {
-        const GradientRecords* built = src.find<GradientRecords>(GradientRecords::key(options_.brickSize));
-        if (built || GradientRecords::liveBytes() + GradientRecords::bytesFor(bv) <= options_.gradientRecordsMaxBytes)
-          detail::useRecords(fo.packetObject, built ? *built : GradientRecords::of(src, options_.brickSize));
-      }
-    }
-  }
-  if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
-  int packetLanes = 0;  // lanes of the packet kernels this frame runs (0: scalar only)
-  for (const FrameObject& fo : f.objects)
-    if (fo.packet) packetLanes = std::max(packetLanes, fo.packetObject.lanes);
+  const Frame f = prepareFrame(scene, rayGen, options_, cache_, recorder_ != nullptr);
   const double prepareMs = msSince(t0);
 
   Image img(rs.width, rs.height);
@@ -535,175 +713,55 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
   const int tilesX = (rs.width + ts - 1) / ts, tilesY = (rs.height + ts - 1) / ts;
   const std::int64_t tiles = std::int64_t(tilesX) * tilesY;
   std::vector<TileStats> tileStats(static_cast<std::size_t>(tiles));
-  const std::size_t nObj = f.objects.size();
-
   const auto t1 = Clock::now();
   parallelFor(
       0, tiles,
       [&](std::int64_t t) {
-        thread_local TileScratch s;
-        TileStats& st = tileStats[std::size_t(t)];
-        st.perObject.assign(nObj, 0);
-        Tile tile{f, s, st, nObj, {}};
-        const int x0 = int(t % tilesX) * ts, y0 = int(t / tilesX) * ts;
-        const int x1 = std::min(x0 + ts, rs.width), y1 = std::min(y0 + ts, rs.height);
-        const std::size_t pixels = std::size_t(x1 - x0) * std::size_t(y1 - y0);
-        double tp = threadCpuMs();
-
-        // Segmentation.
-        s.objRays.resize(pixels * nObj);
-        s.kf.resize(nObj);
-        s.kl.resize(nObj);
-        s.segs.clear();
-        s.pool.clear();
-        s.segBegin.resize(pixels);
-        s.segCount.resize(pixels);
-        s.acc.assign(pixels, glm::vec4(0.0f));
-        s.done.assign(pixels, 0);
-        s.toViewer.resize(pixels);
-        s.pixelXY.resize(pixels);
-        tile.segPixel.clear();
-        std::uint32_t maxSegs = 0;
-        for (int y = y0; y < y1; ++y)
-          for (int x = x0; x < x1; ++x) {
-            const std::uint32_t pixel = std::uint32_t((y - y0) * (x1 - x0) + (x - x0));
-            const Ray ray = rayGen.ray(x, y);
-            s.toViewer[pixel] = -glm::vec3(ray.direction);
-            s.pixelXY[pixel] = {x, y};
-            for (std::size_t a = 0; a < nObj; ++a) {
-              const ObjectRay r = intersect(f.objects[a].prep, ray, f.stepMm);
-              s.objRays[pixel * nObj + a] = r;
-              s.kf[a] = 1;
-              s.kl[a] = 0;
-              if (r.empty()) continue;
-              if (f.options.skipEmpty) {
-                visibleInterval(r, f.stepMm, *f.objects[a].vis, s.kf[a], s.kl[a], &st.nodesSkipped);
-              } else {
-                s.kf[a] = r.kFirst;
-                s.kl[a] = r.kLast;
-              }
-            }
-            s.segBegin[pixel] = std::uint32_t(s.segs.size());
-            segmentRay(s.kf, s.kl, s.segs, s.pool);
-            s.segCount[pixel] = std::uint32_t(s.segs.size()) - s.segBegin[pixel];
-            maxSegs = std::max(maxSegs, s.segCount[pixel]);
-            for (std::uint32_t i = 0; i < s.segCount[pixel]; ++i) tile.segPixel.push_back(pixel);
-          }
-        for (const RaySegment& g : s.segs) {
-          const std::uint64_t len = std::uint64_t(g.kEnd - g.kBegin + 1);
-          if (g.mono()) {
-            ++st.monoSegments;
-            st.monoLength += len;
-          } else {
-            ++st.multiSegments;
-            st.multiLength += len;
-          }
-        }
-        st.segmentationMs += threadCpuMs() - tp;
-
-        // Waves: the w-th segment of every live ray, mono renderers then the multi renderer.
-        if (s.mono.size() < nObj) s.mono.resize(nObj);
-        st.waves = maxSegs;
-        for (std::uint32_t w = 0; w < maxSegs; ++w) {
-          for (auto& m : s.mono) m.clear();
-          s.multi.clear();
-          for (std::uint32_t pixel = 0; pixel < pixels; ++pixel) {
-            if (s.done[pixel] || w >= s.segCount[pixel]) continue;
-            const std::uint32_t si = s.segBegin[pixel] + w;
-            const RaySegment& g = s.segs[si];
-            if (g.mono())
-              s.mono[std::size_t(g.object)].push_back({pixel, g.kBegin, g.kEnd});
-            else
-              s.multi.push_back(si);
-          }
-          tp = threadCpuMs();
-          for (std::size_t a = 0; a < nObj; ++a) tile.runMono(a);
-          st.monoMs += threadCpuMs() - tp;
-          tp = threadCpuMs();
-          tile.runMulti();
-          st.multiMs += threadCpuMs() - tp;
-        }
-
-        // Final compositing: each segment started from the ray's accumulated colour (over
-        // operator in depth order), so the ray's sum is the pixel.
-        tp = threadCpuMs();
-        for (std::uint32_t pixel = 0; pixel < pixels; ++pixel)
-          img.at(s.pixelXY[pixel].x, s.pixelXY[pixel].y) = s.acc[pixel];
-        st.compositingMs += threadCpuMs() - tp;
+        TileRect r;
+        r.x0 = int(t % tilesX) * ts;
+        r.y0 = int(t / tilesX) * ts;
+        r.x1 = std::min(r.x0 + ts, rs.width);
+        r.y1 = std::min(r.y0 + ts, rs.height);
+        renderTile(f, rayGen, r, img, tileStats[std::size_t(t)]);
       },
       rs.threads, 1);
   const double marchMs = msSince(t1);
 
   if (recorder_)
     for (TileStats& st : tileStats) recorder_->insert(recorder_->end(), st.records.begin(), st.records.end());
+  if (!stats) return img;
 
-  if (stats) {
-    const int threads = rs.threads > 0 ? rs.threads : defaultThreadCount();
-    *stats = RenderStats{};
-    stats->samplesPerObject.assign(scene.objects.size(), 0);
-    TileStats sum;
-    for (const TileStats& st : tileStats) {
-      sum.monoSamples += st.monoSamples;
-      sum.multiSamples += st.multiSamples;
-      sum.earlyTerminations += st.earlyTerminations;
-      sum.monoSegments += st.monoSegments;
-      sum.multiSegments += st.multiSegments;
-      sum.monoLength += st.monoLength;
-      sum.multiLength += st.multiLength;
-      sum.bricksSkipped += st.bricksSkipped;
-      sum.nodesSkipped += st.nodesSkipped;
-      sum.leafSkipped += st.leafSkipped;
-      sum.shaded += st.shaded;
-      sum.cellSkipped += st.cellSkipped;
-      sum.cellsClassified += st.cellsClassified;
-      sum.cornersComputed += st.cornersComputed;
-      sum.packetBricks += st.packetBricks;
-      sum.packetSteps += st.packetSteps;
-      sum.packetShadeCalls += st.packetShadeCalls;
-      sum.packetMultiGroups += st.packetMultiGroups;
-      sum.recordSamples += st.recordSamples;
-      sum.waves = std::max(sum.waves, st.waves);
-      sum.segmentationMs += st.segmentationMs;
-      sum.monoMs += st.monoMs;
-      sum.multiMs += st.multiMs;
-      sum.compositingMs += st.compositingMs;
-      for (std::size_t a = 0; a < st.perObject.size(); ++a)
-        stats->samplesPerObject[std::size_t(f.objects[a].prep.index)] += st.perObject[a];
-    }
-    stats->rays = std::uint64_t(rs.width) * std::uint64_t(rs.height);
-    stats->monoSamples = sum.monoSamples;
-    stats->multiSamples = sum.multiSamples;
-    stats->samples = sum.monoSamples + sum.multiSamples;
-    stats->earlyTerminations = sum.earlyTerminations;
-    const double th = double(std::max<std::int64_t>(1, std::min<std::int64_t>(threads, tiles)));
-    stats->phaseMs = {
-        {"prepare", prepareMs},      {"segmentation", sum.segmentationMs / th}, {"mono", sum.monoMs / th},
-        {"multi", sum.multiMs / th}, {"compositing", sum.compositingMs / th},   {"march", marchMs}};
-    stats->counters = {{"mono_segments", double(sum.monoSegments)},
-                       {"multi_segments", double(sum.multiSegments)},
-                       {"mono_length", double(sum.monoLength)},
-                       {"multi_length", double(sum.multiLength)},
-                       {"bricks_skipped", double(sum.bricksSkipped)},
-                       {"nodes_skipped", double(sum.nodesSkipped)},
-                       {"leaf_samples_skipped", double(sum.leafSkipped)},
-                       {"cell_samples_skipped", double(sum.cellSkipped)},
-                       {"cells_classified", double(sum.cellsClassified)},
-                       {"corners_computed", double(sum.cornersComputed)},
-                       {"packet_brick_passes", double(sum.packetBricks)},
-                       {"packet_steps", double(sum.packetSteps)},
-                       {"packet_shade_calls", double(sum.packetShadeCalls)},
-                       {"packet_multi_groups", double(sum.packetMultiGroups)},
-                       {"packet_record_samples", double(sum.recordSamples)},
-                       {"packet_lanes", double(packetLanes)},
-                       {"contributing_samples", double(sum.shaded)},
-                       {"visibility_builds", double(cache_.buildCount() - buildsBefore)},
-                       {"waves", double(sum.waves)},
-                       {"tiles", double(tiles)},
-                       {"threads", double(threads)},
-                       {"brick_size", double(options_.brickSize)},
-                       {"leaf_size", double(options_.leafSize)}};
-    stats->totalMs = msSince(t0);
+  const int threads = rs.threads > 0 ? rs.threads : defaultThreadCount();
+  *stats = RenderStats{};
+  stats->samplesPerObject.assign(scene.objects.size(), 0);
+  TileStats sum;
+  for (const TileStats& st : tileStats) {
+    sum.add(st);
+    for (std::size_t a = 0; a < st.perObject.size(); ++a)
+      stats->samplesPerObject[std::size_t(f.objects[a].prep.index)] += st.perObject[a];
   }
+  int packetLanes = 0;  // lanes of the packet kernels this frame ran (0: scalar only)
+  for (const FrameObject& fo : f.objects)
+    if (fo.packet) packetLanes = std::max(packetLanes, fo.packetObject.lanes);
+  stats->rays = std::uint64_t(rs.width) * std::uint64_t(rs.height);
+  stats->monoSamples = sum.monoSamples;
+  stats->multiSamples = sum.multiSamples;
+  stats->samples = sum.monoSamples + sum.multiSamples;
+  stats->earlyTerminations = sum.earlyTerminations;
+  const double th = double(std::max<std::int64_t>(1, std::min<std::int64_t>(threads, tiles)));
+  stats->phaseMs = {
+      {"prepare", prepareMs},      {"segmentation", sum.segmentationMs / th}, {"mono", sum.monoMs / th},
+      {"multi", sum.multiMs / th}, {"compositing", sum.compositingMs / th},   {"march", marchMs}};
+  stats->counters = sum.named();
+  stats->counters.insert(stats->counters.end(),
+                         {{"packet_lanes", double(packetLanes)},
+                          {"visibility_builds", double(cache_.buildCount() - buildsBefore)},
+                          {"waves", double(sum.waves)},
+                          {"tiles", double(tiles)},
+                          {"threads", double(threads)},
+                          {"brick_size", double(options_.brickSize)},
+                          {"leaf_size", double(options_.leafSize)}});
+  stats->totalMs = msSince(t0);
   return img;
 }
 

@@ -20,7 +20,7 @@ set_tests_properties(Cli.BenchBoundBadBricksExitsTwo PROPERTIES PASS_REGULAR_EXP
 # the message names the option with a readable range.
 add_test(NAME Cli.BadOptionValueExitsTwo
          COMMAND sh -c "$<TARGET_FILE:vobj> render none.json -o none.png --step inf 2>&1; test $? -eq 2")
-set_tests_properties(Cli.BadOptionValueExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "step inf is not a number from 0.001 to 1000 mm")
+set_tests_properties(Cli.BadOptionValueExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "step_mm inf is not a number from 0.001 to 1000 mm")
 add_test(NAME Cli.NanStepIsRefused
          COMMAND sh -c "$<TARGET_FILE:vobj> render none.json -o none.png --step nan 2>&1; test $? -eq 2")
-set_tests_properties(Cli.NanStepIsRefused PROPERTIES PASS_REGULAR_EXPRESSION "step nan is not a number")
+set_tests_properties(Cli.NanStepIsRefused PROPERTIES PASS_REGULAR_EXPRESSION "step_mm nan is not a number")

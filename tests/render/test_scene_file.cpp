@@ -199,6 +199,48 @@ TEST(SceneFile, FileSourcesGoToTheResolverWithPathsRelativeToTheSceneFile) {
   EXPECT_NE(msg.find("no such file"), std::string::npos);
 }
 
+// The JSON is checked whole before any source is read: an error anywhere in the text comes
+// before (and without) a call of the resolver, and the spec alone holds what the file says.
+TEST(SceneFile, TheTextIsCheckedBeforeAnySourceIsRead) {
+  json j = fullScene();
+  j["sources"][1] = {{"id", "ball"}, {"path", "ball.nii.gz"}};
+  int calls = 0;
+  const SourceResolver counting = [&](const SourceSpec&) {
+    ++calls;
+    return std::make_shared<const Volume>(synth::makeBall({8, 8, 8}, dvec3(1.0), 3.0, 200, 0, 1, VoxelType::UInt8));
+  };
+  json late = j;
+  late["render"]["width"] = "wide";  // the last key of the document
+  expectError(late, "/render/width", counting);
+  json bad = j;
+  bad["objects"][2]["transform"]["matrix"][0] = 0;  // singular
+  expectError(bad, "/objects/2/transform/matrix", counting);
+  EXPECT_EQ(calls, 0);
+
+  const SceneSpec spec = parseSceneSpec(j.dump(), "/scenes/test.json");
+  ASSERT_EQ(spec.sources.size(), 2u);
+  EXPECT_EQ(spec.sources[1].resolved, std::filesystem::path("/scenes/ball.nii.gz"));
+  ASSERT_EQ(spec.objects.size(), 3u);
+  EXPECT_EQ(spec.objects[1].source, "ball");
+  EXPECT_EQ(spec.objects[1].jsonPointer, "/objects/1");
+  EXPECT_EQ(spec.objects[1].object.source, nullptr);
+  EXPECT_EQ(spec.render.width, 32);
+  // Building resolves each file source once and shares it between the objects that name it.
+  const LoadedScene l = buildScene(spec, "/scenes/test.json", counting);
+  EXPECT_EQ(calls, 1);
+  EXPECT_EQ(l.scene.objects[1].source, l.scene.objects[2].source);
+  EXPECT_EQ(l.scene.objects[1].source, l.scene.sources[1]);
+  // A spec built by a program is checked as a file is: an unknown source id names the object.
+  SceneSpec dangling = spec;
+  dangling.objects[0].source = "nope";
+  try {
+    buildScene(dangling, "/scenes/test.json", counting);
+    ADD_FAILURE() << "a dangling source id was accepted";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.context().jsonPointer, "/objects/0/source");
+  }
+}
+
 TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
   struct Case {
     const char* what;

@@ -44,7 +44,7 @@ class ViewModel {
   // that its bounding sphere fills the view.
   void fitCamera();
 
-  void setStep(double stepMm);  // throws ArgumentError unless positive and finite
+  void setStep(double stepMm);  // throws ArgumentError with render::checkStepMm's message
 
   // World-space axis-aligned bounds of the visible objects' voxel boxes (min, max); both zero
   // when nothing is visible.

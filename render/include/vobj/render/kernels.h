@@ -132,8 +132,9 @@ struct PreparedObject {
   }
 };
 
-// Prepares every visible object of the scene in scene order. Throws GeometryError for a
-// singular object transform, naming the object.
+// Prepares every visible object of a scene that passed validate() (validate.h; the renderers
+// call it), in scene order. Throws GeometryError when an object's worldFromVoxel (its transform
+// times its source's grid) is singular, naming the object.
 std::vector<PreparedObject> prepareObjects(const Scene& scene);
 
 // The segment of a ray where an object is defined: inside the voxel box [-0.5, n - 0.5]^3 and

@@ -147,14 +147,10 @@ struct Light {
   float intensity = 1.0f;
 };
 
-// The smallest sample step the renderers accept: a micrometre is far finer than any voxel, and
-// a smaller one only makes a frame take forever.
-inline constexpr double kMinStepMm = 1e-3;
-
 struct RenderSettings {
   int width = 512;
   int height = 512;
-  double stepMm = 0.5;         // sample distance along every ray, world millimetres (>= kMinStepMm)
+  double stepMm = 0.5;         // sample distance along every ray, world millimetres (validate.h)
   double opacityUnitMm = 1.0;  // thickness the transfer functions' alpha refers to
   float earlyTermination = 0.99f;  // a ray stops once its opacity reaches this
   int threads = 0;                 // 0: vobj::defaultThreadCount()

@@ -33,8 +33,8 @@
 namespace vobj::render {
 
 struct SegmentedOptions {
-  // Bricks of brickSize^3 voxels. 32: with the packet kernel the fastest of 8, 16, 32 in all 8
-  // views of `vobj bench layout` on this machine, 5-15% ahead of 16 (docs/performance.md, render).
+  // Bricks of brickSize^3 voxels. 32: with the packet kernel the fastest of 8, 16 and 32 in every
+  // view of `vobj bench layout` (docs/performance.md, "Layout and traversal").
   int brickSize = 32;
   int leafSize = 4;   // octree leaves of leafSize^3 cells
   int tileSize = 32;  // screen tile edge in pixels

@@ -1,10 +1,10 @@
-#include "scene_sources.h"
+#include "vobj/scene_io/file_resolver.h"
 
 #include <memory>
 
 #include "vobj/io/load.h"
 
-namespace vobj::cli {
+namespace vobj::scene_io {
 
 render::SourceResolver fileResolver() {
   return [](const render::SourceSpec& s) -> std::shared_ptr<const Volume> {
@@ -12,4 +12,8 @@ render::SourceResolver fileResolver() {
   };
 }
 
-}  // namespace vobj::cli
+render::LoadedScene loadScene(const std::filesystem::path& file) {
+  return render::loadScene(file, fileResolver());
+}
+
+}  // namespace vobj::scene_io

@@ -1,0 +1,48 @@
+#pragma once
+// One rule and one message for every value of a scene that a user sets: render settings, object
+// transforms and clip planes. The scene parser, both renderers, the command line and the viewer's
+// view-model all call these, so a value one front end refuses is refused by every front end with
+// the same words. A message names the value as the scene file spells it ("step_mm") and says what
+// is allowed; the caller adds where the value came from (a JSON pointer, an option, an object).
+#include <optional>
+#include <string>
+
+#include "vobj/core/affine.h"
+#include "vobj/render/scene.h"
+
+namespace vobj::render {
+
+// Sample step limits: below a micrometre a step is far finer than any voxel and only makes a
+// frame take forever; a metre-long step samples nothing a scanner records.
+inline constexpr double kMinStepMm = 1e-3;
+inline constexpr double kMaxStepMm = 1000.0;
+// Image edge limit: a larger image is a typo, not a render (16384^2 float RGBA is 4 GiB).
+inline constexpr int kMaxImageEdge = 16384;
+
+// A refused value: `key` is its name in the scene file ("step_mm", "normal"), `message` one line
+// that starts with the key.
+struct Problem {
+  std::string key;
+  std::string message;
+};
+
+// Each returns the problem of one value, or nothing when the value is valid.
+std::optional<Problem> checkImageEdge(const char* key, long long pixels);  // key: "width" or "height"
+std::optional<Problem> checkStepMm(double stepMm);
+std::optional<Problem> checkOpacityUnitMm(double mm);
+std::optional<Problem> checkEarlyTermination(double opacity);
+// The first problem of all render settings, in the scene file's order.
+std::optional<Problem> check(const RenderSettings& s);
+// A clip plane needs a finite non-zero normal and a finite offset.
+std::optional<Problem> check(const ClipPlane& c);
+// worldFromObject must be finite, affine and invertible (key "transform").
+std::optional<Problem> checkWorldFromObject(const dmat4& worldFromObject);
+
+// Throw the first problem: ArgumentError for settings and clip planes, GeometryError for
+// transforms; problems of an object are prefixed "object '<id>': " (clip planes also with their
+// index), those of the settings "render ".
+void validate(const RenderSettings& s);
+void validate(const VObject& o);
+void validate(const Scene& s);  // settings, then every object in order
+
+}  // namespace vobj::render

@@ -1,0 +1,89 @@
+#include "vobj/render/validate.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "vobj/core/error.h"
+
+namespace vobj::render {
+
+namespace {
+
+std::string shownNumber(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+Problem problem(const std::string& key, double value, const std::string& rule) {
+  return {key, key + " " + shownNumber(value) + " is not " + rule};
+}
+
+}  // namespace
+
+std::optional<Problem> checkImageEdge(const char* key, long long pixels) {
+  if (pixels >= 1 && pixels <= kMaxImageEdge) return std::nullopt;
+  return Problem{key, std::string(key) + " " + std::to_string(pixels) + " is not a whole number from 1 to " +
+                          std::to_string(kMaxImageEdge) + " pixels"};
+}
+
+std::optional<Problem> checkStepMm(double stepMm) {
+  // Written so that NaN fails: every comparison with it is false.
+  if (stepMm >= kMinStepMm && stepMm <= kMaxStepMm) return std::nullopt;
+  return problem("step_mm", stepMm, "a number from 0.001 to 1000 mm");
+}
+
+std::optional<Problem> checkOpacityUnitMm(double mm) {
+  if (mm > 0.0 && std::isfinite(mm)) return std::nullopt;
+  return problem("opacity_unit_mm", mm, "a positive number of mm");
+}
+
+std::optional<Problem> checkEarlyTermination(double opacity) {
+  // NaN would silently never terminate; 1 or more means "no early termination".
+  if (opacity > 0.0) return std::nullopt;
+  return problem("early_termination", opacity, "a positive opacity (1 or more: no early termination)");
+}
+
+std::optional<Problem> check(const RenderSettings& s) {
+  if (auto p = checkImageEdge("width", s.width)) return p;
+  if (auto p = checkImageEdge("height", s.height)) return p;
+  if (auto p = checkStepMm(s.stepMm)) return p;
+  if (auto p = checkOpacityUnitMm(s.opacityUnitMm)) return p;
+  return checkEarlyTermination(s.earlyTermination);
+}
+
+std::optional<Problem> check(const ClipPlane& c) {
+  const dvec3 n = c.normal;
+  if (!std::isfinite(n.x) || !std::isfinite(n.y) || !std::isfinite(n.z) || n == dvec3(0.0))
+    return Problem{"normal", "normal of a clip plane must be a finite, non-zero vector"};
+  if (!std::isfinite(c.offset)) return problem("offset", c.offset, "a finite number");
+  return std::nullopt;
+}
+
+std::optional<Problem> checkWorldFromObject(const dmat4& worldFromObject) {
+  try {
+    (void)invertAffine(worldFromObject, "transform");
+  } catch (const GeometryError& e) {
+    return Problem{"transform", e.message()};
+  }
+  return std::nullopt;
+}
+
+void validate(const RenderSettings& s) {
+  if (const auto p = check(s)) throw ArgumentError("render " + p->message);
+}
+
+void validate(const VObject& o) {
+  if (const auto p = checkWorldFromObject(o.worldFromObject))
+    throw GeometryError("object '" + o.id + "': " + p->message);
+  for (std::size_t i = 0; i < o.clipPlanes.size(); ++i)
+    if (const auto p = check(o.clipPlanes[i]))
+      throw ArgumentError("object '" + o.id + "': clip plane " + std::to_string(i) + ": " + p->message);
+}
+
+void validate(const Scene& s) {
+  validate(s.render);
+  for (const VObject& o : s.objects) validate(o);
+}
+
+}  // namespace vobj::render
