@@ -10,6 +10,7 @@
 #include "vobj/core/error.h"
 #include "vobj/io/dicom.h"
 #include "vobj/io/load.h"
+#include "vobj/io/nifti.h"
 
 namespace {
 
@@ -46,21 +47,21 @@ nlohmann::json volumeJson(const vobj::io::DicomVolumePlan& v) {
 
 int runLoadNifti(const std::string& p, nlohmann::json& out, bool json) {
   try {
-    const auto vols = vobj::io::load(p);
+    const auto vols = vobj::io::readNiftiInfo(p);  // headers only, as for DICOM
     nlohmann::json s{{"path", p}, {"format", "nifti"}, {"volumes", nlohmann::json::array()}};
     for (const auto& v : vols) {
-      const vobj::dvec3 sp = v.spacing();
-      s["volumes"].push_back({{"size", {v.dims().x, v.dims().y, v.dims().z}},
+      const vobj::dvec3 sp = vobj::columnLengths(v.worldFromVoxel);
+      s["volumes"].push_back({{"size", {v.dims.x, v.dims.y, v.dims.z}},
                               {"spacing", {sp.x, sp.y, sp.z}},
-                              {"worldFromVoxel", matrixJson(v.worldFromVoxel())},
+                              {"worldFromVoxel", matrixJson(v.worldFromVoxel)},
                               {"valueUnit", v.metadata.valueUnit},
                               {"timeIndex", v.metadata.timeIndex},
                               {"timeCount", v.metadata.timeCount},
                               {"warnings", v.metadata.warnings}});
     }
     if (!json) {
-      std::printf("NIfTI %s: %zu volume(s) of %dx%dx%d\n", p.c_str(), vols.size(), vols.front().dims().x,
-                  vols.front().dims().y, vols.front().dims().z);
+      std::printf("NIfTI %s: %zu volume(s) of %dx%dx%d\n", p.c_str(), vols.size(), vols.front().dims.x,
+                  vols.front().dims.y, vols.front().dims.z);
     }
     out["series"].push_back(s);
     return 0;

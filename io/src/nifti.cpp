@@ -362,15 +362,8 @@ void convert(int datatype, const unsigned char* src, std::size_t n, Volume& v, d
   }
 }
 
-}  // namespace
-
-std::vector<Volume> readNifti(const fs::path& path) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) fail(path, "no such file");
-  initNiftiLib(path);
-  const RawHeader h = readHeader(path);
-
-  // Dimensions, type and caps, before nifticlib or VObjects allocates anything from them.
+// Dimensions per axis (7), checked before nifticlib or VObjects allocates anything from them.
+std::array<std::int64_t, 7> checkedDims(const RawHeader& h, const fs::path& path) {
   const std::int64_t ndim = h.dim[0];
   if (ndim < 1 || ndim > 7) fail(path, "dim[0] is " + std::to_string(ndim) + ", expected 1..7");
   std::array<std::int64_t, 7> n{};
@@ -383,122 +376,175 @@ std::vector<Volume> readNifti(const fs::path& path) {
   }
   for (int i = 4; i < 7; ++i)
     if (n[i] > 1)
-      fail(path, "data with more than 4 dimensions (dim[" + std::to_string(i + 1) +
-                     "] = " + std::to_string(n[i]) + ", intent " + std::to_string(h.intentCode) +
-                     ") is not supported");
-  const int bpv = bytesPerVoxel(h.datatype);
-  if (bpv == 0)
-    fail(path, "unsupported NIfTI datatype " + std::to_string(h.datatype) + " (" +
-                   nifti_datatype_string(h.datatype) + ")");
-  if (h.bitpix != 0 && h.bitpix != bpv * 8)
-    fail(path,
-         "bitpix " + std::to_string(h.bitpix) + " does not match datatype " + std::to_string(h.datatype));
-  const std::int64_t perVolume = n[0] * n[1] * n[2];
-  if (perVolume > Volume::maxVoxels)
-    fail(path, "volume of " + std::to_string(perVolume) + " voxels is too large");
-  const std::uintmax_t volumeBytes = std::uintmax_t(perVolume) * std::uintmax_t(bpv);
-  const std::uintmax_t totalBytes = volumeBytes * std::uintmax_t(n[3]);
+      fail(path, "data with more than 4 dimensions (dim[" + std::to_string(i + 1) + "] = " + std::to_string(n[i]) +
+                     ", intent " + std::to_string(h.intentCode) + ") is not supported");
+  return n;
+}
 
-  // Where the voxels are. nifticlib moves a single-file vox_offset below 352 to 348; VObjects
-  // refuses one inside the header and reads a 0 (left by some writers) as 352 (after the
-  // extension flag), as before.
-  std::int64_t offset = 0;
+// Everything readNifti decides before it reads a voxel: checked dimensions and type, where the
+// voxels are, the geometry and the value mapping.
+struct Plan {
+  std::array<std::int64_t, 7> n{};
+  int datatype = 0;
+  std::int64_t perVolume = 0;
+  std::uintmax_t volumeBytes = 0;
+  std::int64_t offset = 0;  // of the first voxel byte in dataPath
+  fs::path dataPath;
+  NimPtr nim;
+  dmat4 worldFromVoxel{1.0};
+  VoxelType type = VoxelType::Float32;
+  bool inPlace = false;  // stored type is the voxel type: read straight into the volume
+  double slope = 1.0, inter = 0.0;
+  std::vector<std::string> warnings;
+};
+
+VoxelType voxelTypeOf(int datatype) {
+  switch (datatype) {
+    case DT_UINT8:
+      return VoxelType::UInt8;
+    case DT_INT16:
+    case DT_INT8:
+      return VoxelType::Int16;
+    case DT_UINT16:
+      return VoxelType::UInt16;
+    default:
+      return VoxelType::Float32;
+  }
+}
+
+// Where the voxels are. nifticlib moves a single-file vox_offset below 352 to 348; VObjects
+// refuses one inside the header and reads a 0 (left by some writers) as 352 (after the extension
+// flag). Sets p.nim, p.dataPath and p.offset; the file must hold every voxel byte.
+void locateVoxels(const fs::path& path, const RawHeader& h, Plan& p) {
   const std::int64_t headerBytes = h.version == 1 ? 348 : 540;
   if (!std::isfinite(h.voxOffset) || h.voxOffset < 0)
     fail(path, "vox_offset " + std::to_string(h.voxOffset) + " is negative or not finite");
   if (!h.pair && h.voxOffset < double(headerBytes)) {
     if (h.voxOffset != 0)
       fail(path, "vox_offset " + std::to_string(std::int64_t(h.voxOffset)) + " lies inside the header");
-    offset = headerBytes + 4;
+    p.offset = headerBytes + 4;
   }
-  if (!h.pair) {
-    const std::uintmax_t deliverable = maxDeliverable(path);
-    if (h.voxOffset > double(deliverable))
-      fail(path,
-           "vox_offset " + std::to_string(std::int64_t(h.voxOffset)) + " lies beyond the end of the file");
-  }
-
-  NimPtr nim(nifti_image_read(path.c_str(), 0));
-  if (!nim) fail(path, "nifticlib could not read the header");
-  if (nim->nifti_type == NIFTI_FTYPE_ANALYZE || nim->nifti_type == NIFTI_FTYPE_ASCII)
+  if (!h.pair && h.voxOffset > double(maxDeliverable(path)))
+    fail(path, "vox_offset " + std::to_string(std::int64_t(h.voxOffset)) + " lies beyond the end of the file");
+  p.nim.reset(nifti_image_read(path.c_str(), 0));  // 0: the header only
+  if (!p.nim) fail(path, "nifticlib could not read the header");
+  if (p.nim->nifti_type == NIFTI_FTYPE_ANALYZE || p.nim->nifti_type == NIFTI_FTYPE_ASCII)
     fail(path, "not a NIfTI-1/-2 file (nifticlib sees Analyze or ASCII NIfTI)");
-  if (offset == 0) offset = nim->iname_offset;
-  if (!nim->iname) fail(path, "nifticlib found no image file for this header");
-  const fs::path dataPath = nim->iname;
-  if (h.pair && !fs::is_regular_file(dataPath, ec))
-    fail(path, "header names a separate image file, but " + dataPath.filename().string() + " is missing");
-  const std::uintmax_t deliverable = maxDeliverable(dataPath);
-  if (std::uintmax_t(offset) > deliverable || totalBytes > deliverable - std::uintmax_t(offset))
-    fail(dataPath, "dimensions " + std::to_string(n[0]) + "x" + std::to_string(n[1]) + "x" +
-                       std::to_string(n[2]) + "x" + std::to_string(n[3]) + " need " +
-                       std::to_string(totalBytes) + " bytes, more than the file holds");
+  if (p.offset == 0) p.offset = p.nim->iname_offset;
+  if (!p.nim->iname) fail(path, "nifticlib found no image file for this header");
+  p.dataPath = p.nim->iname;
+  std::error_code ec;
+  if (h.pair && !fs::is_regular_file(p.dataPath, ec))
+    fail(path, "header names a separate image file, but " + p.dataPath.filename().string() + " is missing");
+  const std::uintmax_t totalBytes = p.volumeBytes * std::uintmax_t(p.n[3]);
+  const std::uintmax_t deliverable = maxDeliverable(p.dataPath);
+  if (std::uintmax_t(p.offset) > deliverable || totalBytes > deliverable - std::uintmax_t(p.offset))
+    fail(p.dataPath, "dimensions " + std::to_string(p.n[0]) + "x" + std::to_string(p.n[1]) + "x" +
+                         std::to_string(p.n[2]) + "x" + std::to_string(p.n[3]) + " need " +
+                         std::to_string(totalBytes) + " bytes, more than the file holds");
+}
 
-  // Geometry and value mapping.
-  std::vector<std::string> warnings;
-  const dmat4 worldFromVoxel = lpsFromRas() * rasFromVoxel(*nim, h, path, warnings);
-  if (!isFinite(worldFromVoxel)) fail(path, "orientation contains non-finite values");
-  const double sclSlope = nim->scl_slope, sclInter = nim->scl_inter;
+Plan plan(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) fail(path, "no such file");
+  initNiftiLib(path);
+  const RawHeader h = readHeader(path);
+  Plan p;
+  p.n = checkedDims(h, path);
+  p.datatype = h.datatype;
+  const int bpv = bytesPerVoxel(h.datatype);
+  if (bpv == 0)
+    fail(path, "unsupported NIfTI datatype " + std::to_string(h.datatype) + " (" + nifti_datatype_string(h.datatype) +
+                   ")");
+  if (h.bitpix != 0 && h.bitpix != bpv * 8)
+    fail(path, "bitpix " + std::to_string(h.bitpix) + " does not match datatype " + std::to_string(h.datatype));
+  p.perVolume = p.n[0] * p.n[1] * p.n[2];
+  if (p.perVolume > Volume::maxVoxels) fail(path, "volume of " + std::to_string(p.perVolume) + " voxels is too large");
+  p.volumeBytes = std::uintmax_t(p.perVolume) * std::uintmax_t(bpv);
+  locateVoxels(path, h, p);
+
+  p.worldFromVoxel = lpsFromRas() * rasFromVoxel(*p.nim, h, path, p.warnings);
+  if (!isFinite(p.worldFromVoxel)) fail(path, "orientation contains non-finite values");
+  try {
+    (void)invertAffine(p.worldFromVoxel, "worldFromVoxel");
+  } catch (const GeometryError& e) {
+    fail(path, std::string("orientation cannot be used: ") + e.what());
+  }
+  const double sclSlope = p.nim->scl_slope, sclInter = p.nim->scl_inter;
   const bool scaled = std::isfinite(sclSlope) && sclSlope != 0.0 && std::isfinite(sclInter) &&
                       !(sclSlope == 1.0 && sclInter == 0.0);
-  const double slope = scaled ? sclSlope : 1.0, inter = scaled ? sclInter : 0.0;
-  VoxelType type = VoxelType::Float32;
-  switch (h.datatype) {
-    case DT_UINT8:
-      type = VoxelType::UInt8;
-      break;
-    case DT_INT16:
-    case DT_INT8:
-      type = VoxelType::Int16;
-      break;
-    case DT_UINT16:
-      type = VoxelType::UInt16;
-      break;
-    default:
-      type = VoxelType::Float32;
-      break;
-  }
-  const bool inPlace = h.datatype == DT_UINT8 || h.datatype == DT_INT16 || h.datatype == DT_UINT16;
-  const double dt = std::isfinite(nim->dt) ? nim->dt : 0.0;
-  const double toffset = std::isfinite(nim->toffset) ? nim->toffset : 0.0;
-  const double tScale = timeScaleToMs(nim->time_units);
-  const bool swap = nim->swapsize > 1 && nim->byteorder != nifti_short_order();
+  p.slope = scaled ? sclSlope : 1.0;
+  p.inter = scaled ? sclInter : 0.0;
+  p.type = voxelTypeOf(h.datatype);
+  p.inPlace = h.datatype == DT_UINT8 || h.datatype == DT_INT16 || h.datatype == DT_UINT16;
+  return p;
+}
 
+// Metadata of time point t, as every reader of the plan reports it.
+VolumeMetadata metadataOf(const Plan& p, const fs::path& path, std::int64_t t) {
+  VolumeMetadata m;
+  m.sourcePath = path.string();
+  m.seriesDescription = std::string(p.nim->descrip, strnlen(p.nim->descrip, sizeof p.nim->descrip));
+  m.timeIndex = int(t);
+  m.timeCount = int(p.n[3]);
+  const double dt = std::isfinite(p.nim->dt) ? p.nim->dt : 0.0;
+  const double toffset = std::isfinite(p.nim->toffset) ? p.nim->toffset : 0.0;
+  if (p.n[3] > 1 || dt != 0.0) m.timeValueMs = (toffset + double(t) * dt) * timeScaleToMs(p.nim->time_units);
+  m.warnings = p.warnings;
+  return m;
+}
+
+// Time point t as both readers describe it. Float32 volumes hold physical values (slope 1).
+NiftiVolumeInfo infoOf(const Plan& p, const fs::path& path, std::int64_t t) {
+  NiftiVolumeInfo v;
+  v.dims = glm::ivec3(int(p.n[0]), int(p.n[1]), int(p.n[2]));
+  v.type = p.type;
+  v.worldFromVoxel = p.worldFromVoxel;
+  if (p.type != VoxelType::Float32) {
+    v.rescaleSlope = p.slope;
+    v.rescaleIntercept = p.inter;
+  }
+  v.metadata = metadataOf(p, path, t);
+  return v;
+}
+
+}  // namespace
+
+std::vector<NiftiVolumeInfo> readNiftiInfo(const fs::path& path) {
+  const Plan p = plan(path);
+  std::vector<NiftiVolumeInfo> out;
+  for (std::int64_t t = 0; t < p.n[3]; ++t) out.push_back(infoOf(p, path, t));
+  return out;
+}
+
+std::vector<Volume> readNifti(const fs::path& path) {
+  const Plan p = plan(path);
+  const bool swap = p.nim->swapsize > 1 && p.nim->byteorder != nifti_short_order();
   // Voxels: znzlib streams them one time point at a time; nifticlib's swap fixes the byte order.
   // (nifti_image_load would hold all time points twice, and its nifti_read_buffer replaces NaN
   // and Inf floats by 0, where nibabel keeps them.)
-  ZnzPtr data(znzopen(dataPath.c_str(), "rb", nifti_is_gzfile(dataPath.c_str())));
-  if (!data) fail(dataPath, "cannot open for reading");
-  if (offset > 0 && znzseek(data.get(), znz_off_t(offset), SEEK_SET) < 0)
-    fail(dataPath, "cannot seek to vox_offset " + std::to_string(offset));
+  ZnzPtr data(znzopen(p.dataPath.c_str(), "rb", nifti_is_gzfile(p.dataPath.c_str())));
+  if (!data) fail(p.dataPath, "cannot open for reading");
+  if (p.offset > 0 && znzseek(data.get(), znz_off_t(p.offset), SEEK_SET) < 0)
+    fail(p.dataPath, "cannot seek to vox_offset " + std::to_string(p.offset));
   std::vector<Volume> out;
-  out.reserve(std::size_t(n[3]));
-  std::vector<unsigned char> buffer(inPlace ? 0 : volumeBytes);
-  for (std::int64_t t = 0; t < n[3]; ++t) {
-    std::optional<Volume> v;
-    try {
-      v.emplace(glm::ivec3(int(n[0]), int(n[1]), int(n[2])), type, worldFromVoxel, VoxelInit::Uninitialized);  // every byte read below
-    } catch (const GeometryError& e) {
-      fail(path, std::string("orientation cannot be used: ") + e.what());
-    }
-    void* dst = inPlace ? static_cast<void*>(v->rawBytes().data()) : buffer.data();
-    const std::size_t got = znzread(dst, 1, volumeBytes, data.get());
-    if (got > volumeBytes) fail(dataPath, "read error (corrupt gzip stream?)");  // znzread's -1
-    if (got < volumeBytes)
-      fail(dataPath, "truncated: time point " + std::to_string(t) + " has " + std::to_string(got) + " of " +
-                         std::to_string(volumeBytes) + " voxel bytes");
-    if (swap) nifti_swap_Nbytes(perVolume, nim->swapsize, dst);
-    if (!inPlace) convert(h.datatype, buffer.data(), std::size_t(perVolume), *v, slope, inter);
-    if (type != VoxelType::Float32) {
-      v->rescaleSlope = slope;
-      v->rescaleIntercept = inter;
-    }
-    v->metadata.sourcePath = path.string();
-    v->metadata.seriesDescription = std::string(nim->descrip, strnlen(nim->descrip, sizeof nim->descrip));
-    v->metadata.timeIndex = int(t);
-    v->metadata.timeCount = int(n[3]);
-    if (n[3] > 1 || dt != 0.0) v->metadata.timeValueMs = (toffset + double(t) * dt) * tScale;
-    v->metadata.warnings = warnings;
-    out.push_back(std::move(*v));
+  out.reserve(std::size_t(p.n[3]));
+  std::vector<unsigned char> buffer(p.inPlace ? 0 : p.volumeBytes);
+  for (std::int64_t t = 0; t < p.n[3]; ++t) {
+    NiftiVolumeInfo info = infoOf(p, path, t);
+    Volume v(info.dims, info.type, info.worldFromVoxel, VoxelInit::Uninitialized);  // every byte read below
+    void* dst = p.inPlace ? static_cast<void*>(v.rawBytes().data()) : buffer.data();
+    const std::size_t got = znzread(dst, 1, p.volumeBytes, data.get());
+    if (got > p.volumeBytes) fail(p.dataPath, "read error (corrupt gzip stream?)");  // znzread's -1
+    if (got < p.volumeBytes)
+      fail(p.dataPath, "truncated: time point " + std::to_string(t) + " has " + std::to_string(got) + " of " +
+                           std::to_string(p.volumeBytes) + " voxel bytes");
+    if (swap) nifti_swap_Nbytes(p.perVolume, p.nim->swapsize, dst);
+    if (!p.inPlace) convert(p.datatype, buffer.data(), std::size_t(p.perVolume), v, p.slope, p.inter);
+    v.rescaleSlope = info.rescaleSlope;
+    v.rescaleIntercept = info.rescaleIntercept;
+    v.metadata = std::move(info.metadata);
+    out.push_back(std::move(v));
   }
   return out;
 }

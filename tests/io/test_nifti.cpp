@@ -457,6 +457,71 @@ TEST(NiftiRoundTrip, FourDimensionalSeriesKeepsOrderAndTime) {
   }
 }
 
+// readNiftiInfo (what `vobj info` shows) describes exactly what readNifti returns, refuses the
+// same headers with the same message, and reads no voxel: a .nii.gz whose compressed voxels are
+// cut off still has its header described, while readNifti reports the truncation.
+TEST(NiftiRead, InfoIsReadNiftiWithoutTheVoxels) {
+  const fs::path dir = tempDir("info");
+  std::vector<Volume> series;
+  for (int t = 0; t < 3; ++t) {
+    Volume v({40, 30, 20}, VoxelType::Int16, obliqueAffine());
+    for (std::size_t i = 0; i < std::size_t(v.voxelCount()); ++i) {
+      std::uint32_t h = std::uint32_t(i) * 2654435761u ^ std::uint32_t(t) * 97u;  // a hash: gzip cannot shrink it
+      h ^= h >> 15;
+      h *= 2246822519u;
+      h ^= h >> 13;
+      v.setStoredValue(i, double(h % 3001u));
+    }
+    v.rescaleSlope = 0.5;
+    v.rescaleIntercept = -100.0;
+    v.metadata.timeValueMs = 40.0 * t + 10.0;
+    v.metadata.seriesDescription = "cine";
+    series.push_back(std::move(v));
+  }
+  writeNifti(series, dir / "cine.nii.gz");
+  const auto full = readNifti(dir / "cine.nii.gz");
+  const auto info = vobj::io::readNiftiInfo(dir / "cine.nii.gz");
+  ASSERT_EQ(info.size(), full.size());
+  for (std::size_t t = 0; t < full.size(); ++t) {
+    EXPECT_EQ(info[t].dims, full[t].dims());
+    EXPECT_EQ(info[t].type, full[t].type());
+    EXPECT_EQ(info[t].worldFromVoxel, full[t].worldFromVoxel());
+    EXPECT_EQ(info[t].rescaleSlope, full[t].rescaleSlope);
+    EXPECT_EQ(info[t].rescaleIntercept, full[t].rescaleIntercept);
+    EXPECT_EQ(info[t].metadata.timeIndex, full[t].metadata.timeIndex);
+    EXPECT_EQ(info[t].metadata.timeCount, 3);
+    EXPECT_EQ(info[t].metadata.timeValueMs, full[t].metadata.timeValueMs);
+    EXPECT_EQ(info[t].metadata.seriesDescription, "cine");
+    EXPECT_EQ(info[t].metadata.warnings, full[t].metadata.warnings);
+  }
+  // The voxels compress badly (a hash), so half the file is far past the header.
+  const std::vector<char> gz = readAll(dir / "cine.nii.gz");
+  ASSERT_GT(gz.size(), 20000u);
+  writeAll(dir / "cut.nii.gz", std::vector<char>(gz.begin(), gz.begin() + std::ptrdiff_t(gz.size() / 2)));
+  EXPECT_THROW(readNifti(dir / "cut.nii.gz"), IoError);
+  const auto cut = vobj::io::readNiftiInfo(dir / "cut.nii.gz");
+  ASSERT_EQ(cut.size(), 3u);
+  EXPECT_EQ(cut[2].dims, glm::ivec3(40, 30, 20));
+  // A header readNifti refuses is refused alike.
+  writeNifti(series[0], dir / "one.nii");
+  std::vector<char> bad = readAll(dir / "one.nii");
+  std::memcpy(bad.data() + 344, "xyz\0", 4);
+  writeAll(dir / "magic.nii", bad);
+  std::string a, b;
+  try {
+    readNifti(dir / "magic.nii");
+  } catch (const IoError& e) {
+    a = e.what();
+  }
+  try {
+    vobj::io::readNiftiInfo(dir / "magic.nii");
+  } catch (const IoError& e) {
+    b = e.what();
+  }
+  EXPECT_FALSE(a.empty());
+  EXPECT_EQ(a, b);
+}
+
 TEST(NiftiRead, ScaledIntegerAndFloatData) {
   const fs::path dir = tempDir("scale");
   Volume v({4, 3, 2}, VoxelType::Int16, dmat4(1.0));

@@ -30,6 +30,20 @@ namespace vobj::io {
 // non-invertible orientation. The pixel bytes read are capped by the bytes actually present.
 std::vector<Volume> readNifti(const std::filesystem::path& path);
 
+// A volume of a NIfTI file as readNifti would return it, without its voxels.
+struct NiftiVolumeInfo {
+  glm::ivec3 dims{0};
+  VoxelType type = VoxelType::Float32;
+  dmat4 worldFromVoxel{1.0};
+  double rescaleSlope = 1.0, rescaleIntercept = 0.0;
+  VolumeMetadata metadata;
+};
+
+// What readNifti would return, one entry per time point, from the header alone: the same checks
+// of the header and of the file's size (the same IoErrors), the same geometry, type, rescale and
+// metadata, and no voxel read (a .nii.gz is not decompressed past its header). `vobj info` uses it.
+std::vector<NiftiVolumeInfo> readNiftiInfo(const std::filesystem::path& path);
+
 struct NiftiWriteOptions {
   int version = 1;           // 1: NIfTI-1 (float32 geometry, read everywhere); 2: NIfTI-2 (double)
   int compressionLevel = 6;  // for .nii.gz, 1..9
