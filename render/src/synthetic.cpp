@@ -29,50 +29,19 @@ void checkGrid(glm::ivec3 dims, dvec3 spacing) {
     throw ArgumentError("synthetic volume: spacing must be positive and finite");
 }
 
-// Ellipsoidal radius of p around c with semi-axes s (1 on the surface).
-double ell(const dvec3& p, const dvec3& c, const dvec3& s) {
-  return glm::length((p - c) / s);
-}
-
-struct TorsoSample {
-  int label = kTorsoAir;
-  double hu = -1000.0;
-  double suv = 0.0;
-};
-
-// The torso anatomy in coordinates normalised to the half extent (each axis in [-1, 1]).
-TorsoSample classifyTorso(const dvec3& q) {
-  TorsoSample s;
-  const double body = glm::length(glm::dvec2(q.x / 0.9, q.y / 0.8));
-  if (body > 1.0 || std::abs(q.z) > 0.95) return s;
-  s.label = kTorsoSoftTissue;
-  s.hu = body > 0.9 ? -100.0 : 40.0;  // subcutaneous fat shell, muscle inside
-  s.suv = 1.0;
-  if (ell(q, {-0.3, 0.0, -0.35}, {0.45, 0.55, 0.3}) <= 1.0) s = {kTorsoLiver, 60.0, 2.5};
-  for (const double side : {-1.0, 1.0})
-    if (ell(q, {0.4 * side, 0.45, -0.55}, {0.13, 0.15, 0.2}) <= 1.0) s = {kTorsoKidney, 30.0, 5.0};
-  for (const double side : {-1.0, 1.0})
-    if (ell(q, {0.4 * side, -0.05, 0.35}, {0.3, 0.55, 0.5}) <= 1.0) s = {kTorsoLung, -850.0, 0.4};
-  const double heart = ell(q, {0.12, -0.25, 0.2}, {0.28, 0.3, 0.25});
-  if (heart <= 1.0)
-    s = heart <= 0.6 ? TorsoSample{kTorsoHeart, 250.0, 1.5} : TorsoSample{kTorsoHeart, 50.0, 4.0};
-  if (glm::length(glm::dvec2((q.x - 0.1) / 0.07, (q.y - 0.3) / 0.09)) <= 1.0 && q.z > -0.7)
-    s = {kTorsoVessel, 200.0, 1.5};
-  // Ribs: bands of an elliptical shell in the upper torso, open at the front.
-  if (q.z > -0.25 && body > 0.76 && body < 0.84 && !(std::abs(q.x) < 0.15 && q.y < 0.0)) {
-    const double band = q.z * 5.0 - std::floor(q.z * 5.0);
-    if (band < 0.35) s = {kTorsoBone, 700.0, 1.5};
-  }
-  // Spine: vertebral bodies separated by discs.
-  if (glm::length(glm::dvec2(q.x / 0.12, (q.y - 0.58) / 0.16)) <= 1.0) {
-    const double band = (q.z + 1.0) * 6.0 - std::floor((q.z + 1.0) * 6.0);
-    s = band < 0.8 ? TorsoSample{kTorsoBone, 700.0, 1.5} : TorsoSample{kTorsoSoftTissue, 80.0, 1.0};
-  }
-  return s;
-}
-
 dvec3 normalised(const dvec3& p, glm::ivec3 dims, dvec3 spacing) {
   return p / (0.5 * extentOf(dims, spacing));
+}
+
+// The phantom's ventricle in the static torso volumes: end diastole for CT and labels, the
+// time-averaged heart (30 % of the cycle) for PET, as in vobj-phantoms.
+const LeftVentricle& ctVentricle() {
+  static const LeftVentricle lv = LeftVentricle::atPhase(0.0);
+  return lv;
+}
+const LeftVentricle& petVentricle() {
+  static const LeftVentricle lv = LeftVentricle::atPhase(0.3);
+  return lv;
 }
 
 }  // namespace
@@ -176,13 +145,17 @@ const char* torsoLabelName(int label) {
   }
 }
 
+dvec3 torsoPhantomPoint(const dvec3& world, glm::ivec3 dims, dvec3 spacing) {
+  return 0.5 * (kTorsoLo + kTorsoHi) + normalised(world, dims, spacing) * (0.5 * (kTorsoHi - kTorsoLo));
+}
+
 Volume makeTorsoCt(glm::ivec3 dims, dvec3 spacing, VoxelType type, std::uint32_t seed) {
   checkGrid(dims, spacing);
   const dmat4 w = centeredWorldFromVoxel(dims, spacing);
   const dmat4 vfw = invertAffine(w);
   Volume v = makeVolume(dims, w, type, [&](const dvec3& p) {
-    const TorsoSample s = classifyTorso(normalised(p, dims, spacing));
-    if (s.label == kTorsoAir) return s.hu;
+    const Tissue s = torsoTissue(torsoPhantomPoint(p, dims, spacing), &ctVentricle());
+    if (s.label == kTorsoAir) return double(s.hu);
     const glm::ivec3 ijk(glm::round(transformPoint(vfw, p)));
     return s.hu + 10.0 * hashNoise(ijk.x, ijk.y, ijk.z, seed);
   });
@@ -196,7 +169,7 @@ Volume makeTorsoCt(glm::ivec3 dims, dvec3 spacing, VoxelType type, std::uint32_t
 Volume makeTorsoLabels(glm::ivec3 dims, dvec3 spacing, VoxelType type) {
   if (type == VoxelType::Float32) throw ArgumentError("torso labels need an integer voxel type");
   Volume v = makeVolume(dims, spacing, type, [&](const dvec3& p) {
-    return double(classifyTorso(normalised(p, dims, spacing)).label);
+    return double(torsoTissue(torsoPhantomPoint(p, dims, spacing), &ctVentricle()).label);
   });
   v.metadata.seriesDescription = "synthetic torso labels";
   v.metadata.frameOfReferenceUid = "vobj.synthetic.torso";
@@ -205,11 +178,7 @@ Volume makeTorsoLabels(glm::ivec3 dims, dvec3 spacing, VoxelType type) {
 
 Volume makeTorsoPet(glm::ivec3 dims, dvec3 spacing, VoxelType type, double lesionSuv) {
   Volume v = makeVolume(dims, spacing, type, [&](const dvec3& p) {
-    const dvec3 q = normalised(p, dims, spacing);
-    double suv = classifyTorso(q).suv;
-    const double d = ell(q, {-0.42, -0.1, 0.45}, {0.1, 0.14, 0.12});
-    suv = std::max(suv, lesionSuv * (1.0 - smoothstep(0.6, 1.0, d)));
-    return suv;
+    return double(torsoTissue(torsoPhantomPoint(p, dims, spacing), &petVentricle(), lesionSuv / 8.0).suv);
   });
   v.metadata.modality = "PT";
   v.metadata.valueUnit = "SUV";

@@ -1,6 +1,7 @@
 // Procedural volumes and scenes: known values, every voxel type, determinism.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 
 #include "vobj/core/error.h"
@@ -50,36 +51,58 @@ TEST(Synthetic, VolumesAreDeterministic) {
   EXPECT_NE(0, std::memcmp(a.rawBytes().data(), c.rawBytes().data(), a.byteSize()));
 }
 
-TEST(Synthetic, TorsoLabelsMatchCtValues) {
+// The torso volumes are the torso phantom (torso_phantom.h) sampled on their grid: at every voxel
+// the label volume holds the phantom's label and the CT its HU within the +-10 HU noise, so labels
+// and values agree by construction with each other and with vobj-phantoms' DICOM studies.
+TEST(Synthetic, TorsoVolumesSampleTheOnePhantom) {
   const glm::ivec3 dims{48, 32, 40};
   const dvec3 sp{8, 8, 8};
   const Volume ct = synth::makeTorsoCt(dims, sp);
   const Volume lab = synth::makeTorsoLabels(dims, sp);
+  const Volume pet = synth::makeTorsoPet(dims, sp);
   EXPECT_EQ(ct.type(), VoxelType::Int16);
   EXPECT_EQ(lab.type(), VoxelType::UInt8);
+  const synth::LeftVentricle ed = synth::LeftVentricle::atPhase(0.0), mid = synth::LeftVentricle::atPhase(0.3);
   int counts[8] = {};
   for (int k = 0; k < dims.z; ++k)
     for (int j = 0; j < dims.y; ++j)
       for (int i = 0; i < dims.x; ++i) {
+        const dvec3 q = synth::torsoPhantomPoint(ct.worldPosition(dvec3(i, j, k)), dims, sp);
+        const synth::Tissue t = synth::torsoTissue(q, &ed);
         const int l = int(lab.value(i, j, k));
-        ASSERT_GE(l, 0);
-        ASSERT_LE(l, 7);
+        ASSERT_EQ(l, int(t.label)) << i << " " << j << " " << k;
         ++counts[l];
         const double hu = ct.value(i, j, k);
-        if (l == synth::kTorsoAir) {
+        if (l == synth::kTorsoAir)
           ASSERT_EQ(hu, -1000.0);
-        }
-        if (l == synth::kTorsoLung) {
-          ASSERT_LT(hu, -800.0);
-        }
-        if (l == synth::kTorsoBone) {
-          ASSERT_GT(hu, 650.0);
-        }
-        if (l == synth::kTorsoLiver) {
-          ASSERT_NEAR(hu, 60.0, 10.0);
-        }
+        else
+          ASSERT_NEAR(hu, t.hu, 10.5);  // noise in [-10, 10], rounded to int16
+        ASSERT_FLOAT_EQ(float(pet.value(i, j, k)), synth::torsoTissue(q, &mid).suv);
       }
   for (int l = 0; l < 8; ++l) EXPECT_GT(counts[l], 0) << synth::torsoLabelName(l);
+  // The phantom's box fills the grid: its corners map to the grid's outer voxel faces.
+  const dvec3 lo = synth::torsoPhantomPoint(-0.5 * dvec3(dims) * sp, dims, sp);
+  const dvec3 hi = synth::torsoPhantomPoint(0.5 * dvec3(dims) * sp, dims, sp);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(lo[a], synth::kTorsoLo[a], 1e-9);
+    EXPECT_NEAR(hi[a], synth::kTorsoHi[a], 1e-9);
+  }
+}
+
+// The lesion parameter of the PET scales every lesion of the phantom alike, nothing else.
+TEST(Synthetic, TorsoPetLesionUptakeScales) {
+  const glm::ivec3 dims{48, 32, 40};
+  const dvec3 sp{8, 8, 8};
+  const Volume a = synth::makeTorsoPet(dims, sp, VoxelType::Float32, 8.0);
+  const Volume b = synth::makeTorsoPet(dims, sp, VoxelType::Float32, 16.0);
+  std::size_t differing = 0;
+  for (std::size_t i = 0; i < std::size_t(a.voxelCount()); ++i)
+    if (a.storedValue(i) != b.storedValue(i)) {
+      ++differing;
+      EXPECT_EQ(b.storedValue(i), 2.0 * a.storedValue(i));  // a lesion voxel: twice the uptake
+    }
+  EXPECT_GT(differing, 0u);
+  EXPECT_LT(differing, std::size_t(a.voxelCount()) / 100);  // only the lesions
 }
 
 TEST(Synthetic, CardiacCavityShrinksTowardsMidCycle) {

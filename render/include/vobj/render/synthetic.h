@@ -18,6 +18,7 @@
 
 #include "vobj/core/volume.h"
 #include "vobj/render/scene.h"
+#include "vobj/render/torso_phantom.h"
 
 namespace vobj::render::synth {
 
@@ -65,30 +66,25 @@ Volume makeGradientBlob(glm::ivec3 dims, dvec3 spacing, double peak = 200.0,
 // ---------------------------------------------------------------------------------------------
 // Medical-looking phantoms. Shapes are defined relative to the volume's extent, so any grid works.
 
-// Labels of the torso phantom (label volume values), numbered like the DICOM phantoms written by
-// sample_data's vobj-phantoms (ct_labels.nii.gz), so scenes can switch between the two.
-enum TorsoLabel : int {
-  kTorsoAir = 0,
-  kTorsoSoftTissue = 1,  // body: fat and muscle
-  kTorsoLung = 2,
-  kTorsoHeart = 3,
-  kTorsoLiver = 4,
-  kTorsoKidney = 5,
-  kTorsoVessel = 6,  // aorta
-  kTorsoBone = 7,    // spine and ribs
-};
+// The torso volumes sample the torso phantom (torso_phantom.h, also the anatomy of the DICOM
+// studies vobj-phantoms writes, with the same labels), scaled per axis so that the phantom's box
+// [kTorsoLo, kTorsoHi] fills the grid: any grid shows the whole torso.
 const char* torsoLabelName(int label);
+// Where a world point of a centred grid of `dims` and `spacing` samples the phantom (mm).
+dvec3 torsoPhantomPoint(const dvec3& world, glm::ivec3 dims, dvec3 spacing);
 
-// CT-like torso in HU (int16 by default): air -1000, fat -100, soft tissue 40, lungs -850, bone
-// 700, heart 50 with a contrast blood pool 250, aorta 200, liver 60, kidneys 30, +-10 HU noise
-// (seed). Other types store the same values clamped (uint types lose negative HU: use int16/float).
+// CT-like torso in HU (int16 by default): the phantom's contrast-enhanced CT values (air -1000,
+// fat -100, lungs -850, liver 105, kidneys 120-170, blood pool 250-360, aorta 320, bone 260-850)
+// with +-10 HU noise (seed) inside the body. Other types store the same values clamped (uint
+// types lose negative HU: use int16 or float).
 Volume makeTorsoCt(glm::ivec3 dims = {96, 64, 80}, dvec3 spacing = {4.0, 4.0, 4.0},
                    VoxelType type = VoxelType::Int16, std::uint32_t seed = 1);
 // The matching label volume (uint8 by default; TorsoLabel values) on the same grid.
 Volume makeTorsoLabels(glm::ivec3 dims = {96, 64, 80}, dvec3 spacing = {4.0, 4.0, 4.0},
                        VoxelType type = VoxelType::UInt8);
-// PET-like uptake (float SUV) of the same anatomy, usually on a coarser grid: body 1, liver 2.5,
-// myocardium 4, kidneys 5, a hot lesion of SUV `lesionSuv` in the right lung.
+// PET-like uptake (float SUV) of the same anatomy, usually on a coarser grid: the phantom's FDG
+// SUV (myocardium 7, kidneys 6, liver 2.2, bladder 30), its liver metastasis at `lesionSuv` and
+// its two lung nodules scaled alike (12/8 and 9/8 of it).
 Volume makeTorsoPet(glm::ivec3 dims = {48, 32, 40}, dvec3 spacing = {8.0, 8.0, 8.0},
                     VoxelType type = VoxelType::Float32, double lesionSuv = 8.0);
 // One phase of a beating left ventricle (HU, int16 by default): myocardium shell 100 HU around a
