@@ -7,26 +7,19 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 
 #include "vobj/core/error.h"
+#include "vobj/render/image_io.h"
 #include "vobj/render/renderer.h"
 
 namespace vobj::gui {
 
 QImage toQImage(const render::Image& image, const glm::vec4& bg) {
+  const render::Rgba8Image rgba = render::toRgba8(image, bg);
   QImage q(image.width, image.height, QImage::Format_RGBA8888);
-  for (int y = 0; y < image.height; ++y) {
-    uchar* row = q.scanLine(y);
-    for (int x = 0; x < image.width; ++x) {
-      const glm::vec4 p = image.at(x, y);
-      const float t = 1.0f - p.a;
-      const glm::vec4 c(glm::vec3(p) + t * glm::vec3(bg) * bg.a, p.a + t * bg.a);
-      for (int ch = 0; ch < 4; ++ch) {
-        const float v = std::isfinite(c[ch]) ? std::clamp(c[ch], 0.0f, 1.0f) : 0.0f;
-        row[4 * x + ch] = uchar(std::lround(v * 255.0f));
-      }
-    }
-  }
+  for (int y = 0; y < image.height; ++y)
+    std::memcpy(q.scanLine(y), rgba.at(0, y), std::size_t(image.width) * 4);
   return q;
 }
 

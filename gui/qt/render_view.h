@@ -24,7 +24,9 @@ struct FrameResult {
   QString error;
 };
 
-// Straight 8-bit RGBA of a premultiplied float image composited over the background.
+// The image as the PNG writer stores it (render::toRgba8: the premultiplied float image composited
+// over the background, then straight, not premultiplied, 8-bit RGBA), in a QImage of the matching
+// straight format (Format_RGBA8888), so the view and a saved PNG show the same pixels.
 QImage toQImage(const render::Image& image, const glm::vec4& background);
 
 class RenderView : public QWidget {

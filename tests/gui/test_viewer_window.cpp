@@ -9,6 +9,8 @@
 #include <memory>
 
 #include "main_window.h"
+#include "render_view.h"
+#include "vobj/render/image_io.h"
 #include "vobj/core/error.h"
 #include "vobj/render/synthetic.h"
 
@@ -38,6 +40,30 @@ bool waitFor(const std::function<bool()>& done, int ms = 20000) {
   return done();
 }
 }  // namespace
+
+// The view shows what a saved PNG holds: over a half-transparent background a half-covered
+// premultiplied pixel (0.25, 0, 0, 0.5) composites to C = (0.25, 0, 0.25), A = 0.75, shown
+// straight as C / A = (1/3, 0, 1/3) with alpha 0.75, in a straight-alpha QImage format.
+TEST(ViewerWindow, ViewPixelsAreThePngsStraightRgba) {
+  render::Image img(2, 1);
+  img.at(0, 0) = {0.25f, 0.0f, 0.0f, 0.5f};
+  img.at(1, 0) = {0.0f, 0.0f, 0.0f, 0.0f};
+  const glm::vec4 bg{0.0f, 0.0f, 1.0f, 0.5f};
+  const QImage q = toQImage(img, bg);
+  EXPECT_EQ(q.format(), QImage::Format_RGBA8888);
+  const QColor c = q.pixelColor(0, 0);
+  EXPECT_EQ(c.red(), 85);
+  EXPECT_EQ(c.green(), 0);
+  EXPECT_EQ(c.blue(), 85);
+  EXPECT_EQ(c.alpha(), 191);
+  EXPECT_EQ(q.pixelColor(1, 0), QColor(0, 0, 255, 128));  // the background alone
+  const render::Rgba8Image png = render::toRgba8(img, bg);
+  for (int x = 0; x < 2; ++x) {
+    const QColor v = q.pixelColor(x, 0);
+    const std::uint8_t* p = png.at(x, 0);
+    EXPECT_EQ(v, QColor(p[0], p[1], p[2], p[3])) << x;
+  }
+}
 
 TEST(ViewerWindow, RendersAndFollowsTheObjectList) {
   app();
