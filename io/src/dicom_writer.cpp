@@ -74,7 +74,7 @@ struct SliceGeometry {
 };
 
 SliceGeometry geometryOf(const dmat4& m) {
-  SliceGeometry g;
+  SliceGeometry g{};
   const dvec3 c0(m[0]), c1(m[1]), c2(m[2]);
   g.colSpacing = glm::length(c0);
   g.rowSpacing = glm::length(c1);
@@ -198,210 +198,248 @@ std::vector<fs::path> writeDicomSeries(const Volume& volume, const fs::path& fol
   return writeDicomSeries(std::span<const Volume>(&volume, 1), folder, params);
 }
 
+namespace {
+
+// What every file of a series shares.
+struct SeriesWriter {
+  explicit SeriesWriter(const DicomSeriesParams& params) : p(params) {}
+  const DicomSeriesParams& p;
+  const char* sopClass = nullptr;
+  std::string studyUid, forUid, seriesUid, description, seriesDate, seriesTime, acqTime;
+  SliceGeometry g{};
+  glm::ivec3 d{0};
+  int nt = 0, nz = 0;
+  DicomPetParams pet{};
+  bool isPet = false;
+  double rrMs = 0.0;
+};
+
+// SOP Common, Patient, General Study, General Series, Frame of Reference, General Equipment.
+void putStudyAndSeries(DcmDataset& ds, const SeriesWriter& w, const std::string& sopUid, const fs::path& path) {
+  auto S = [&](const DcmTagKey& key, const std::string& value) { put(ds, key, value, path); };
+  // SOP Common
+  S(DCM_SpecificCharacterSet, "ISO_IR 100");
+  S(DCM_SOPClassUID, w.sopClass);
+  S(DCM_SOPInstanceUID, sopUid);
+  S(DCM_InstanceCreationDate, w.p.studyDate);
+  S(DCM_InstanceCreationTime, w.p.studyTime);
+  // Patient
+  S(DCM_PatientName, w.p.patientName);
+  S(DCM_PatientID, w.p.patientId);
+  S(DCM_PatientBirthDate, w.p.patientBirthDate);
+  S(DCM_PatientSex, w.p.patientSex);
+  if (w.p.patientWeightKg) S(DCM_PatientWeight, formatDS(*w.p.patientWeightKg));
+  if (w.p.patientSizeM) S(DCM_PatientSize, formatDS(*w.p.patientSizeM));
+  // General Study
+  S(DCM_StudyInstanceUID, w.studyUid);
+  S(DCM_StudyDate, w.p.studyDate);
+  S(DCM_StudyTime, w.p.studyTime);
+  S(DCM_ReferringPhysicianName, "");
+  S(DCM_StudyID, w.p.studyId);
+  S(DCM_AccessionNumber, w.p.accessionNumber);
+  S(DCM_StudyDescription, w.p.studyDescription);
+  // General Series
+  S(DCM_Modality, w.p.modality);
+  S(DCM_SeriesInstanceUID, w.seriesUid);
+  S(DCM_SeriesNumber, formatIS(w.p.seriesNumber));
+  S(DCM_SeriesDescription, w.description);
+  S(DCM_SeriesDate, w.seriesDate);
+  S(DCM_SeriesTime, w.seriesTime);
+  S(DCM_PatientPosition, "HFS");
+  S(DCM_BodyPartExamined, w.p.bodyPartExamined);
+  // Frame of Reference
+  S(DCM_FrameOfReferenceUID, w.forUid);
+  S(DCM_PositionReferenceIndicator, "");
+  // General Equipment
+  S(DCM_Manufacturer, "VObjects");
+  S(DCM_ManufacturerModelName, "vobj-phantoms");
+  S(DCM_SoftwareVersions, "vobj 0.1");
+}
+
+// General Image, Image Plane and Image Pixel (all but the pixel data) of slice k of v.
+void putImage(DcmDataset& ds, const SeriesWriter& w, const Volume& v, int k, int instance, const Quantised& q,
+              const fs::path& path) {
+  auto S = [&](const DcmTagKey& key, const std::string& value) { put(ds, key, value, path); };
+  // General Image
+  S(DCM_InstanceNumber, formatIS(instance));
+  S(DCM_ImageType, w.isPet ? "ORIGINAL\\PRIMARY" : "ORIGINAL\\PRIMARY\\AXIAL");
+  S(DCM_AcquisitionNumber, "1");
+  S(DCM_AcquisitionDate, w.seriesDate);
+  S(DCM_AcquisitionTime, w.acqTime);
+  S(DCM_ContentDate, w.seriesDate);
+  S(DCM_ContentTime, w.acqTime);
+  // Image Plane
+  const dvec3 ipp = v.worldPosition(dvec3(0, 0, k));
+  S(DCM_ImagePositionPatient, formatDSList({ipp.x, ipp.y, ipp.z}));
+  S(DCM_ImageOrientationPatient, formatDSList({w.g.row.x, w.g.row.y, w.g.row.z, w.g.col.x, w.g.col.y, w.g.col.z}));
+  S(DCM_PixelSpacing, formatDSList({w.g.rowSpacing, w.g.colSpacing}));
+  S(DCM_SliceThickness, formatDS(w.g.sliceSpacing));
+  S(DCM_SpacingBetweenSlices, formatDS(w.g.sliceSpacing));
+  S(DCM_SliceLocation, formatDS(glm::dot(ipp, w.g.normal)));
+  // Image Pixel
+  putU16(ds, DCM_SamplesPerPixel, 1);
+  S(DCM_PhotometricInterpretation, "MONOCHROME2");
+  putU16(ds, DCM_Rows, unsigned(w.d.y));
+  putU16(ds, DCM_Columns, unsigned(w.d.x));
+  putU16(ds, DCM_BitsAllocated, 16);
+  putU16(ds, DCM_BitsStored, 16);
+  putU16(ds, DCM_HighBit, 15);
+  putU16(ds, DCM_PixelRepresentation, unsigned(q.pixelRepresentation));
+  if (q.pixelRepresentation) {
+    ds.putAndInsertSint16(DCM_SmallestImagePixelValue, Sint16(q.minStored));
+    ds.putAndInsertSint16(DCM_LargestImagePixelValue, Sint16(q.maxStored));
+  } else {
+    ds.putAndInsertUint16(DCM_SmallestImagePixelValue, Uint16(q.minStored));
+    ds.putAndInsertUint16(DCM_LargestImagePixelValue, Uint16(q.maxStored));
+  }
+  S(DCM_RescaleIntercept, formatDS(q.intercept));
+  S(DCM_RescaleSlope, formatDS(q.slope));
+  if (w.p.modality == "CT") S(DCM_RescaleType, "HU");
+  if (w.p.windowCenter && w.p.windowWidth) {
+    S(DCM_WindowCenter, formatDS(*w.p.windowCenter));
+    S(DCM_WindowWidth, formatDS(*w.p.windowWidth));
+  }
+}
+
+// CT, MR or PET image module; for PET the radiopharmaceutical.
+void putModality(DcmDataset& ds, const SeriesWriter& w, int k, const fs::path& path) {
+  auto S = [&](const DcmTagKey& key, const std::string& value) { put(ds, key, value, path); };
+  // Modality modules
+  if (w.p.modality == "CT") {
+    S(DCM_KVP, "120");
+    S(DCM_ConvolutionKernel, "STANDARD");
+    S(DCM_DataCollectionDiameter, "500");
+    S(DCM_ReconstructionDiameter, formatDS(w.g.colSpacing * w.d.x));
+    S(DCM_GantryDetectorTilt, "0");
+    S(DCM_ScanOptions, w.p.cardiac ? "CARDIAC GATING" : "HELICAL MODE");
+  } else if (w.p.modality == "MR") {
+    S(DCM_ScanningSequence, "GR");
+    S(DCM_SequenceVariant, "NONE");
+    S(DCM_ScanOptions, "");
+    S(DCM_MRAcquisitionType, "3D");
+    S(DCM_RepetitionTime, "5");
+    S(DCM_EchoTime, "2");
+    S(DCM_EchoTrainLength, "1");
+    S(DCM_MagneticFieldStrength, "1.5");
+  } else if (w.isPet) {
+    S(DCM_Units, w.pet.units);
+    S(DCM_CountsSource, "EMISSION");
+    S(DCM_SeriesType, "STATIC\\IMAGE");
+    S(DCM_CorrectedImage, w.pet.correctedImage);
+    S(DCM_DecayCorrection, w.pet.decayCorrection);
+    S(DCM_RandomsCorrectionMethod, "DLYD");
+    S(DCM_AttenuationCorrectionMethod, "CT");
+    S(DCM_ReconstructionMethod, "OSEM");
+    putU16(ds, DCM_NumberOfSlices, unsigned(w.nz));
+    putU16(ds, DCM_ImageIndex, unsigned(k + 1));
+    S(DCM_FrameReferenceTime, "0");
+    S(DCM_ActualFrameDuration, formatIS(std::lround(w.pet.frameDurationMs)));
+    S(DCM_DecayFactor, "1");
+    DcmItem* radio = nullptr;
+    if (ds.findOrCreateSequenceItem(DCM_RadiopharmaceuticalInformationSequence, radio, 0).bad() || !radio)
+      throw IoError("cannot create RadiopharmaceuticalInformationSequence",
+                    ErrorContext{path.string(), "(0054,0016)", ""});
+    put(*radio, DCM_Radiopharmaceutical, w.pet.radiopharmaceutical, path);
+    put(*radio, DCM_RadiopharmaceuticalStartTime, w.pet.injectionTime, path);
+    put(*radio, DCM_RadiopharmaceuticalStartDateTime, w.seriesDate + w.pet.injectionTime, path);
+    put(*radio, DCM_RadionuclideTotalDose, formatDS(w.pet.injectedDoseBq), path);
+    put(*radio, DCM_RadionuclideHalfLife, formatDS(w.pet.halfLifeS), path);
+    put(*radio, DCM_RadionuclidePositronFraction, formatDS(w.pet.positronFraction), path);
+    DcmItem* code = nullptr;
+    if (radio->findOrCreateSequenceItem(DCM_RadionuclideCodeSequence, code, 0).good() && code) {
+      put(*code, DCM_CodeValue, "C-111A1", path);
+      put(*code, DCM_CodingSchemeDesignator, "SRT", path);
+      put(*code, DCM_CodeMeaning, "^18^Fluorine", path);
+    }
+  }
+}
+
+// Time point t of a time series; trigger times of a cardiac one.
+void putTemporal(DcmDataset& ds, const SeriesWriter& w, const Volume& v, int t, const fs::path& path) {
+  auto S = [&](const DcmTagKey& key, const std::string& value) { put(ds, key, value, path); };
+  if (w.nt > 1 || w.p.cardiac) {
+    S(DCM_TemporalPositionIdentifier, formatIS(t + 1));
+    S(DCM_NumberOfTemporalPositions, formatIS(w.nt));
+  }
+  if (w.p.cardiac) {
+    const double trigger = v.metadata.timeValueMs.value_or(w.rrMs * t / w.nt);
+    S(DCM_TriggerTime, formatDS(trigger));
+    ds.putAndInsertFloat32(DCM_NominalPercentageOfCardiacPhase, Float32(100.0 * t / w.nt));  // VR FL
+    S(DCM_CardiacNumberOfImages, formatIS(w.nt));
+    S(DCM_HeartRate, formatIS(std::lround(w.p.cardiac->heartRateBpm)));
+    S(DCM_NominalInterval, formatIS(std::lround(w.rrMs)));
+    S(DCM_BeatRejectionFlag, "N");
+  }
+}
+
+// Slice k of time point t as one Part 10 file.
+void writeSlice(const SeriesWriter& w, const Volume& v, int t, int k, int instance, const fs::path& path) {
+  const std::string sopUid = deterministicUid(w.seriesUid + "/instance/" + std::to_string(instance));
+  DcmFileFormat file;
+  DcmDataset& ds = *file.getDataset();
+  putStudyAndSeries(ds, w, sopUid, path);
+  const Quantised q = quantiseSlice(v, k);
+  putImage(ds, w, v, k, instance, q, path);
+  putModality(ds, w, k, path);
+  putTemporal(ds, w, v, t, path);
+  const OFCondition pc =
+      ds.putAndInsertUint16Array(DCM_PixelData, q.words.data(), static_cast<unsigned long>(q.words.size()));
+  if (pc.bad())
+    throw IoError(std::string("cannot store pixel data: ") + pc.text(),
+                  ErrorContext{path.string(), "(7FE0,0010) PixelData", ""});
+  const OFCondition sc =
+      file.saveFile(path.c_str(), EXS_LittleEndianExplicit, EET_ExplicitLength, EGL_recalcGL, EPD_noChange);
+  if (sc.bad())
+    throw IoError(std::string("cannot write DICOM file: ") + sc.text(),
+                  ErrorContext{path.string(), "", ""});
+}
+
+}  // namespace
+
 std::vector<fs::path> writeDicomSeries(std::span<const Volume> vols, const fs::path& folder,
                                        const DicomSeriesParams& p) {
   const ErrorContext ctx{folder.string(), "", ""};
   if (vols.empty()) throw ArgumentError("writeDicomSeries: no volume", ctx);
-  const char* sopClass = sopClassFor(p.modality);
-  if (!sopClass)
+  SeriesWriter w(p);
+  w.sopClass = sopClassFor(p.modality);
+  if (!w.sopClass)
     throw ArgumentError("writeDicomSeries: modality must be CT, PT or MR, got '" + p.modality + "'", ctx);
   const Volume& v0 = vols.front();
-  const glm::ivec3 d = v0.dims();
-  if (d.x > 65535 || d.y > 65535)
-    throw ArgumentError("writeDicomSeries: more than 65535 rows or columns", ctx);
+  w.d = v0.dims();
+  if (w.d.x > 65535 || w.d.y > 65535) throw ArgumentError("writeDicomSeries: more than 65535 rows or columns", ctx);
   for (const Volume& v : vols)
-    if (v.dims() != d || v.worldFromVoxel() != v0.worldFromVoxel())
+    if (v.dims() != w.d || v.worldFromVoxel() != v0.worldFromVoxel())
       throw ArgumentError("writeDicomSeries: time points differ in dims or geometry", ctx);
   std::error_code ec;
   fs::create_directories(folder, ec);
   if (ec) throw IoError("cannot create folder: " + ec.message(), ctx);
 
-  const std::string studyUid =
-      !p.studyInstanceUid.empty() ? p.studyInstanceUid : deterministicUid(p.uidSeed + "/study");
-  const std::string forUid = !p.frameOfReferenceUid.empty()
-                                 ? p.frameOfReferenceUid
-                                 : deterministicUid(p.uidSeed + "/frame-of-reference");
-  const std::string seriesUid =
-      !p.seriesInstanceUid.empty()
-          ? p.seriesInstanceUid
-          : deterministicUid(p.uidSeed + "/series/" + std::to_string(p.seriesNumber));
-  const std::string description =
-      !p.seriesDescription.empty() ? p.seriesDescription : v0.metadata.seriesDescription;
-  const std::string seriesDate = !p.seriesDate.empty() ? p.seriesDate : p.studyDate;
-  const std::string seriesTime = !p.seriesTime.empty() ? p.seriesTime : p.studyTime;
-  const std::string acqTime = !p.acquisitionTime.empty() ? p.acquisitionTime : seriesTime;
-  const SliceGeometry g = geometryOf(v0.worldFromVoxel());
-  const int nt = int(vols.size());
-  const int nz = d.z;
-  const DicomPetParams pet = p.pet.value_or(DicomPetParams{});
-  const bool isPet = p.modality == "PT";
-  const double rrMs = p.cardiac ? 60000.0 / p.cardiac->heartRateBpm : 0.0;
+  w.studyUid = !p.studyInstanceUid.empty() ? p.studyInstanceUid : deterministicUid(p.uidSeed + "/study");
+  w.forUid = !p.frameOfReferenceUid.empty() ? p.frameOfReferenceUid
+                                            : deterministicUid(p.uidSeed + "/frame-of-reference");
+  w.seriesUid = !p.seriesInstanceUid.empty()
+                    ? p.seriesInstanceUid
+                    : deterministicUid(p.uidSeed + "/series/" + std::to_string(p.seriesNumber));
+  w.description = !p.seriesDescription.empty() ? p.seriesDescription : v0.metadata.seriesDescription;
+  w.seriesDate = !p.seriesDate.empty() ? p.seriesDate : p.studyDate;
+  w.seriesTime = !p.seriesTime.empty() ? p.seriesTime : p.studyTime;
+  w.acqTime = !p.acquisitionTime.empty() ? p.acquisitionTime : w.seriesTime;
+  w.g = geometryOf(v0.worldFromVoxel());
+  w.nt = int(vols.size());
+  w.nz = w.d.z;
+  w.pet = p.pet.value_or(DicomPetParams{});
+  w.isPet = p.modality == "PT";
+  w.rrMs = p.cardiac ? 60000.0 / p.cardiac->heartRateBpm : 0.0;
 
-  std::vector<fs::path> files(std::size_t(nt) * std::size_t(nz));
+  std::vector<fs::path> files(std::size_t(w.nt) * std::size_t(w.nz));
   for (std::size_t i = 0; i < files.size(); ++i) {
     char name[32];
     std::snprintf(name, sizeof name, "%06zu.dcm", i + 1);
     files[i] = folder / (p.filePrefix + name);
   }
-
   parallelFor(0, std::int64_t(files.size()), [&](std::int64_t fileIndex) {
-    const int t = int(fileIndex / nz), k = int(fileIndex % nz);
-    const Volume& v = vols[std::size_t(t)];
-    const fs::path& path = files[std::size_t(fileIndex)];
-    const int instance = int(fileIndex) + 1;
-    const std::string sopUid = deterministicUid(seriesUid + "/instance/" + std::to_string(instance));
-    DcmFileFormat file;
-    DcmDataset& ds = *file.getDataset();
-    auto S = [&](const DcmTagKey& key, const std::string& value) { put(ds, key, value, path); };
-
-    // SOP Common
-    S(DCM_SpecificCharacterSet, "ISO_IR 100");
-    S(DCM_SOPClassUID, sopClass);
-    S(DCM_SOPInstanceUID, sopUid);
-    S(DCM_InstanceCreationDate, p.studyDate);
-    S(DCM_InstanceCreationTime, p.studyTime);
-    // Patient
-    S(DCM_PatientName, p.patientName);
-    S(DCM_PatientID, p.patientId);
-    S(DCM_PatientBirthDate, p.patientBirthDate);
-    S(DCM_PatientSex, p.patientSex);
-    if (p.patientWeightKg) S(DCM_PatientWeight, formatDS(*p.patientWeightKg));
-    if (p.patientSizeM) S(DCM_PatientSize, formatDS(*p.patientSizeM));
-    // General Study
-    S(DCM_StudyInstanceUID, studyUid);
-    S(DCM_StudyDate, p.studyDate);
-    S(DCM_StudyTime, p.studyTime);
-    S(DCM_ReferringPhysicianName, "");
-    S(DCM_StudyID, p.studyId);
-    S(DCM_AccessionNumber, p.accessionNumber);
-    S(DCM_StudyDescription, p.studyDescription);
-    // General Series
-    S(DCM_Modality, p.modality);
-    S(DCM_SeriesInstanceUID, seriesUid);
-    S(DCM_SeriesNumber, formatIS(p.seriesNumber));
-    S(DCM_SeriesDescription, description);
-    S(DCM_SeriesDate, seriesDate);
-    S(DCM_SeriesTime, seriesTime);
-    S(DCM_PatientPosition, "HFS");
-    S(DCM_BodyPartExamined, p.bodyPartExamined);
-    // Frame of Reference
-    S(DCM_FrameOfReferenceUID, forUid);
-    S(DCM_PositionReferenceIndicator, "");
-    // General Equipment
-    S(DCM_Manufacturer, "VObjects");
-    S(DCM_ManufacturerModelName, "vobj-phantoms");
-    S(DCM_SoftwareVersions, "vobj 0.1");
-    // General Image
-    S(DCM_InstanceNumber, formatIS(instance));
-    S(DCM_ImageType, isPet ? "ORIGINAL\\PRIMARY" : "ORIGINAL\\PRIMARY\\AXIAL");
-    S(DCM_AcquisitionNumber, "1");
-    S(DCM_AcquisitionDate, seriesDate);
-    S(DCM_AcquisitionTime, acqTime);
-    S(DCM_ContentDate, seriesDate);
-    S(DCM_ContentTime, acqTime);
-    // Image Plane
-    const dvec3 ipp = v.worldPosition(dvec3(0, 0, k));
-    S(DCM_ImagePositionPatient, formatDSList({ipp.x, ipp.y, ipp.z}));
-    S(DCM_ImageOrientationPatient, formatDSList({g.row.x, g.row.y, g.row.z, g.col.x, g.col.y, g.col.z}));
-    S(DCM_PixelSpacing, formatDSList({g.rowSpacing, g.colSpacing}));
-    S(DCM_SliceThickness, formatDS(g.sliceSpacing));
-    S(DCM_SpacingBetweenSlices, formatDS(g.sliceSpacing));
-    S(DCM_SliceLocation, formatDS(glm::dot(ipp, g.normal)));
-    // Image Pixel
-    const Quantised q = quantiseSlice(v, k);
-    putU16(ds, DCM_SamplesPerPixel, 1);
-    S(DCM_PhotometricInterpretation, "MONOCHROME2");
-    putU16(ds, DCM_Rows, unsigned(d.y));
-    putU16(ds, DCM_Columns, unsigned(d.x));
-    putU16(ds, DCM_BitsAllocated, 16);
-    putU16(ds, DCM_BitsStored, 16);
-    putU16(ds, DCM_HighBit, 15);
-    putU16(ds, DCM_PixelRepresentation, unsigned(q.pixelRepresentation));
-    if (q.pixelRepresentation) {
-      ds.putAndInsertSint16(DCM_SmallestImagePixelValue, Sint16(q.minStored));
-      ds.putAndInsertSint16(DCM_LargestImagePixelValue, Sint16(q.maxStored));
-    } else {
-      ds.putAndInsertUint16(DCM_SmallestImagePixelValue, Uint16(q.minStored));
-      ds.putAndInsertUint16(DCM_LargestImagePixelValue, Uint16(q.maxStored));
-    }
-    S(DCM_RescaleIntercept, formatDS(q.intercept));
-    S(DCM_RescaleSlope, formatDS(q.slope));
-    if (p.modality == "CT") S(DCM_RescaleType, "HU");
-    if (p.windowCenter && p.windowWidth) {
-      S(DCM_WindowCenter, formatDS(*p.windowCenter));
-      S(DCM_WindowWidth, formatDS(*p.windowWidth));
-    }
-    // Modality modules
-    if (p.modality == "CT") {
-      S(DCM_KVP, "120");
-      S(DCM_ConvolutionKernel, "STANDARD");
-      S(DCM_DataCollectionDiameter, "500");
-      S(DCM_ReconstructionDiameter, formatDS(g.colSpacing * d.x));
-      S(DCM_GantryDetectorTilt, "0");
-      S(DCM_ScanOptions, p.cardiac ? "CARDIAC GATING" : "HELICAL MODE");
-    } else if (p.modality == "MR") {
-      S(DCM_ScanningSequence, "GR");
-      S(DCM_SequenceVariant, "NONE");
-      S(DCM_ScanOptions, "");
-      S(DCM_MRAcquisitionType, "3D");
-      S(DCM_RepetitionTime, "5");
-      S(DCM_EchoTime, "2");
-      S(DCM_EchoTrainLength, "1");
-      S(DCM_MagneticFieldStrength, "1.5");
-    } else if (isPet) {
-      S(DCM_Units, pet.units);
-      S(DCM_CountsSource, "EMISSION");
-      S(DCM_SeriesType, "STATIC\\IMAGE");
-      S(DCM_CorrectedImage, pet.correctedImage);
-      S(DCM_DecayCorrection, pet.decayCorrection);
-      S(DCM_RandomsCorrectionMethod, "DLYD");
-      S(DCM_AttenuationCorrectionMethod, "CT");
-      S(DCM_ReconstructionMethod, "OSEM");
-      putU16(ds, DCM_NumberOfSlices, unsigned(nz));
-      putU16(ds, DCM_ImageIndex, unsigned(k + 1));
-      S(DCM_FrameReferenceTime, "0");
-      S(DCM_ActualFrameDuration, formatIS(std::lround(pet.frameDurationMs)));
-      S(DCM_DecayFactor, "1");
-      DcmItem* radio = nullptr;
-      if (ds.findOrCreateSequenceItem(DCM_RadiopharmaceuticalInformationSequence, radio, 0).bad() || !radio)
-        throw IoError("cannot create RadiopharmaceuticalInformationSequence",
-                      ErrorContext{path.string(), "(0054,0016)", ""});
-      put(*radio, DCM_Radiopharmaceutical, pet.radiopharmaceutical, path);
-      put(*radio, DCM_RadiopharmaceuticalStartTime, pet.injectionTime, path);
-      put(*radio, DCM_RadiopharmaceuticalStartDateTime, seriesDate + pet.injectionTime, path);
-      put(*radio, DCM_RadionuclideTotalDose, formatDS(pet.injectedDoseBq), path);
-      put(*radio, DCM_RadionuclideHalfLife, formatDS(pet.halfLifeS), path);
-      put(*radio, DCM_RadionuclidePositronFraction, formatDS(pet.positronFraction), path);
-      DcmItem* code = nullptr;
-      if (radio->findOrCreateSequenceItem(DCM_RadionuclideCodeSequence, code, 0).good() && code) {
-        put(*code, DCM_CodeValue, "C-111A1", path);
-        put(*code, DCM_CodingSchemeDesignator, "SRT", path);
-        put(*code, DCM_CodeMeaning, "^18^Fluorine", path);
-      }
-    }
-    if (nt > 1 || p.cardiac) {
-      S(DCM_TemporalPositionIdentifier, formatIS(t + 1));
-      S(DCM_NumberOfTemporalPositions, formatIS(nt));
-    }
-    if (p.cardiac) {
-      const double trigger = v.metadata.timeValueMs.value_or(rrMs * t / nt);
-      S(DCM_TriggerTime, formatDS(trigger));
-      ds.putAndInsertFloat32(DCM_NominalPercentageOfCardiacPhase, Float32(100.0 * t / nt));  // VR FL
-      S(DCM_CardiacNumberOfImages, formatIS(nt));
-      S(DCM_HeartRate, formatIS(std::lround(p.cardiac->heartRateBpm)));
-      S(DCM_NominalInterval, formatIS(std::lround(rrMs)));
-      S(DCM_BeatRejectionFlag, "N");
-    }
-    const OFCondition pc =
-        ds.putAndInsertUint16Array(DCM_PixelData, q.words.data(), static_cast<unsigned long>(q.words.size()));
-    if (pc.bad())
-      throw IoError(std::string("cannot store pixel data: ") + pc.text(),
-                    ErrorContext{path.string(), "(7FE0,0010) PixelData", ""});
-    const OFCondition sc =
-        file.saveFile(path.c_str(), EXS_LittleEndianExplicit, EET_ExplicitLength, EGL_recalcGL, EPD_noChange);
-    if (sc.bad())
-      throw IoError(std::string("cannot write DICOM file: ") + sc.text(),
-                    ErrorContext{path.string(), "", ""});
+    const int t = int(fileIndex / w.nz), k = int(fileIndex % w.nz);
+    writeSlice(w, vols[std::size_t(t)], t, k, int(fileIndex) + 1, files[std::size_t(fileIndex)]);
   });
   return files;
 }
