@@ -34,8 +34,8 @@ case "$cmd" in
     cmake "$build" >/dev/null  # re-configure: some tests are added only when the phantoms exist
     export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/lsan.supp}  # dev preset (ASan)
     # ctest runs nproc tests at once, each with nproc OpenMP threads: threads that spin at a
-    # barrier while the thread they wait for is descheduled made test_segmented_random 7x slower
-    # (55 s against 7.6 s beside one busy process, docs/performance.md). Sleeping waits instead.
+    # barrier while the thread they wait for is descheduled slow every test down several times
+    # on a busy machine. Sleeping waits instead.
     export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
     cd "$build"
     QT_QPA_PLATFORM=offscreen ctest --output-on-failure -j "$(nproc)" --timeout 900 "$@"
