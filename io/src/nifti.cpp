@@ -593,6 +593,42 @@ void writeNifti(const Volume& volume, const fs::path& path, const NiftiWriteOpti
   writeNifti(std::span<const Volume>(&volume, 1), path, options);
 }
 
+namespace {
+
+// The affine goes to the sform exactly; the qform holds it only when nifticlib's quaternion
+// (nearest rotation, spacing, qfac) reproduces it, i.e. when there is no shear. pixdim[1..3] are
+// the spacing.
+void setOrientation(nifti_image& im, const dmat4& ras) {
+  const nifti_dmat44 sto = toNifti(ras);
+  im.sform_code = NIFTI_XFORM_SCANNER_ANAT;
+  im.sto_xyz = sto;
+  im.sto_ijk = nifti_dmat44_inverse(sto);
+  double qb, qc, qd, qx, qy, qz, dx, dy, dz, qfac;
+  nifti_dmat44_to_quatern(sto, &qb, &qc, &qd, &qx, &qy, &qz, &dx, &dy, &dz, &qfac);
+  const dmat4 q = toGlm(nifti_quatern_to_dmat44(qb, qc, qd, qx, qy, qz, dx, dy, dz, qfac));
+  const dvec3 spacing = columnLengths(ras);
+  bool rigid = true;
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r)
+      rigid = rigid && std::abs(q[c][r] - ras[c][r]) <= 1e-6 * std::max(1.0, spacing[c]);
+  if (rigid) {
+    im.qform_code = NIFTI_XFORM_SCANNER_ANAT;
+    im.quatern_b = qb, im.quatern_c = qc, im.quatern_d = qd;
+    im.qoffset_x = qx, im.qoffset_y = qy, im.qoffset_z = qz;
+    im.qfac = qfac;
+    im.qto_xyz = toNifti(q);
+    im.qto_ijk = nifti_dmat44_inverse(im.qto_xyz);
+  } else {
+    im.qform_code = NIFTI_XFORM_UNKNOWN;
+    im.qfac = 1.0;
+  }
+  im.dx = im.pixdim[1] = spacing.x;
+  im.dy = im.pixdim[2] = spacing.y;
+  im.dz = im.pixdim[3] = spacing.z;
+}
+
+}  // namespace
+
 void writeNifti(std::span<const Volume> vols, const fs::path& path, const NiftiWriteOptions& options) {
   if (vols.empty())
     throw ArgumentError("writeNifti: no volume to write", ErrorContext{path.string(), "", ""});
@@ -636,34 +672,7 @@ void writeNifti(std::span<const Volume> vols, const fs::path& path, const NiftiW
     imgPath.replace_filename(path.filename().string().substr(0, cut) + ".img");
   }
 
-  // The affine goes to the sform exactly; the qform holds it only when nifticlib's quaternion
-  // (nearest rotation, spacing, qfac) reproduces it, i.e. when there is no shear.
-  const nifti_dmat44 sto = toNifti(ras);
-  nim->sform_code = NIFTI_XFORM_SCANNER_ANAT;
-  nim->sto_xyz = sto;
-  nim->sto_ijk = nifti_dmat44_inverse(sto);
-  double qb, qc, qd, qx, qy, qz, dx, dy, dz, qfac;
-  nifti_dmat44_to_quatern(sto, &qb, &qc, &qd, &qx, &qy, &qz, &dx, &dy, &dz, &qfac);
-  const dmat4 q = toGlm(nifti_quatern_to_dmat44(qb, qc, qd, qx, qy, qz, dx, dy, dz, qfac));
-  const dvec3 spacing = columnLengths(ras);
-  bool rigid = true;
-  for (int c = 0; c < 3; ++c)
-    for (int r = 0; r < 3; ++r)
-      rigid = rigid && std::abs(q[c][r] - ras[c][r]) <= 1e-6 * std::max(1.0, spacing[c]);
-  if (rigid) {
-    nim->qform_code = NIFTI_XFORM_SCANNER_ANAT;
-    nim->quatern_b = qb, nim->quatern_c = qc, nim->quatern_d = qd;
-    nim->qoffset_x = qx, nim->qoffset_y = qy, nim->qoffset_z = qz;
-    nim->qfac = qfac;
-    nim->qto_xyz = toNifti(q);
-    nim->qto_ijk = nifti_dmat44_inverse(nim->qto_xyz);
-  } else {
-    nim->qform_code = NIFTI_XFORM_UNKNOWN;
-    nim->qfac = 1.0;
-  }
-  nim->dx = nim->pixdim[1] = spacing.x;
-  nim->dy = nim->pixdim[2] = spacing.y;
-  nim->dz = nim->pixdim[3] = spacing.z;
+  setOrientation(*nim, ras);
   nim->dt = nim->pixdim[4] = dtMs;
   nim->toffset = t0Ms;
   nim->xyz_units = NIFTI_UNITS_MM;
