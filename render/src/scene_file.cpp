@@ -117,11 +117,6 @@ class Reader {
     }
     return d;
   }
-  double positive(const json& v, const std::string& ptr, const char* what) const {
-    const double d = number(v, ptr);
-    if (!(d > 0.0)) fail(ptr, std::string(what) + " must be positive");
-    return d;
-  }
   long long integer(const json& v, const std::string& ptr, long long lo, long long hi) const {
     if (!v.is_number_integer() && !(v.is_number_float() && std::floor(v.get<double>()) == v.get<double>()))
       fail(ptr, std::string("expected an integer, found ") + typeName(v));
@@ -477,17 +472,10 @@ Camera parseCamera(const Reader& r, const json& c) {
   }
   if (const json* x = r.opt(c, "position")) cam.position = r.vec3(*x, "/camera/position");
   if (const json* x = r.opt(c, "target")) cam.target = r.vec3(*x, "/camera/target");
-  if (const json* x = r.opt(c, "up")) cam.up = r.nonZeroVec3(*x, "/camera/up", "up vector");
-  if (const json* x = r.opt(c, "fov_degrees")) {
-    cam.fovDegrees = r.number(*x, "/camera/fov_degrees");
-    if (!(cam.fovDegrees > 0.0 && cam.fovDegrees < 180.0))
-      r.fail("/camera/fov_degrees", "fov_degrees must be in (0, 180)");
-  }
-  if (const json* x = r.opt(c, "height_mm")) cam.heightMm = r.positive(*x, "/camera/height_mm", "height_mm");
-  if (!(glm::length(cam.target - cam.position) > 0.0)) r.fail("/camera/target", "camera target equals its position");
-  if (!(glm::length(glm::cross(cam.target - cam.position, cam.up)) >
-        1e-9 * glm::length(cam.target - cam.position) * glm::length(cam.up)))
-    r.fail("/camera/up", "camera up is parallel to the view direction");
+  if (const json* x = r.opt(c, "up")) cam.up = r.vec3(*x, "/camera/up");
+  if (const json* x = r.opt(c, "fov_degrees")) cam.fovDegrees = r.number(*x, "/camera/fov_degrees");
+  if (const json* x = r.opt(c, "height_mm")) cam.heightMm = r.number(*x, "/camera/height_mm");
+  if (const auto p = check(cam)) r.fail(child("/camera", p->key), p->message);
   return cam;
 }
 

@@ -52,6 +52,24 @@ std::optional<Problem> check(const RenderSettings& s) {
   return checkEarlyTermination(s.earlyTermination);
 }
 
+std::optional<Problem> check(const Camera& c) {
+  const auto finite = [](const dvec3& v) {
+    return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+  };
+  if (!finite(c.position)) return Problem{"position", "position of the camera is not finite"};
+  if (!finite(c.target)) return Problem{"target", "target of the camera is not finite"};
+  const dvec3 view = c.target - c.position;
+  if (!(glm::length(view) > 0.0)) return Problem{"target", "target of the camera equals its position"};
+  // Relative to both lengths, so that micrometre and kilometre scenes are judged alike.
+  if (!finite(c.up) || !(glm::length(glm::cross(view, c.up)) > 1e-9 * glm::length(view) * glm::length(c.up)))
+    return Problem{"up", "up of the camera is zero or parallel to the view direction"};
+  if (!(c.fovDegrees > 0.0 && c.fovDegrees < 180.0))
+    return problem("fov_degrees", c.fovDegrees, "a number of degrees in (0, 180)");
+  if (!(c.heightMm > 0.0) || !std::isfinite(c.heightMm))
+    return problem("height_mm", c.heightMm, "a positive number of mm");
+  return std::nullopt;
+}
+
 std::optional<Problem> check(const ClipPlane& c) {
   const dvec3 n = c.normal;
   if (!std::isfinite(n.x) || !std::isfinite(n.y) || !std::isfinite(n.z) || n == dvec3(0.0))
@@ -73,6 +91,10 @@ void validate(const RenderSettings& s) {
   if (const auto p = check(s)) throw ArgumentError("render " + p->message);
 }
 
+void validate(const Camera& c) {
+  if (const auto p = check(c)) throw GeometryError("camera " + p->message);
+}
+
 void validate(const VObject& o) {
   if (const auto p = checkWorldFromObject(o.worldFromObject))
     throw GeometryError("object '" + o.id + "': " + p->message);
@@ -83,6 +105,7 @@ void validate(const VObject& o) {
 
 void validate(const Scene& s) {
   validate(s.render);
+  validate(s.camera);
   for (const VObject& o : s.objects) validate(o);
 }
 

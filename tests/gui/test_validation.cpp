@@ -258,3 +258,41 @@ TEST(Validation, TransformsAreRefusedAlikeByParserRenderersAndViewModel) {
     EXPECT_FALSE(vm.canUndo());  // nothing stored
   }
 }
+
+TEST(Validation, CamerasAreRefusedAlikeByParserAndRenderers) {
+  struct Case {
+    const char* what;
+    std::function<void(Camera&)> edit;
+    bool inJson;  // expressible in a scene file (finite numbers)
+  };
+  const Case cases[] = {
+      {"target at the position", [](Camera& c) { c.target = c.position; }, true},
+      {"up along the view", [](Camera& c) { c.up = c.target - c.position; }, true},
+      {"zero up", [](Camera& c) { c.up = dvec3(0.0); }, true},
+      {"field of view 180", [](Camera& c) { c.fovDegrees = 180.0; }, true},
+      {"zero height", [](Camera& c) { c.heightMm = 0.0; }, true},
+      {"NaN position", [](Camera& c) { c.position.x = kNan; }, false},
+  };
+  for (const Case& k : cases) {
+    SCOPED_TRACE(k.what);
+    Scene s = baseScene();
+    k.edit(s.camera);
+    const auto p = check(s.camera);
+    ASSERT_TRUE(p);
+    if (k.inJson) {
+      json doc = phantomScene();
+      const Camera& c = s.camera;
+      doc["camera"] = {{"position", {c.position.x, c.position.y, c.position.z}},
+                       {"target", {c.target.x, c.target.y, c.target.z}},
+                       {"up", {c.up.x, c.up.y, c.up.z}},
+                       {"fov_degrees", c.fovDegrees},
+                       {"height_mm", c.heightMm}};
+      EXPECT_EQ(parserMessage(doc, "/camera/" + p->key), p->message);
+    }
+    EXPECT_THROW(ReferenceRenderer().render(s), GeometryError);
+    const auto [ref, seg] = rendererMessages(s);
+    EXPECT_EQ(ref, "camera " + p->message);
+    EXPECT_EQ(seg, "camera " + p->message);
+  }
+  EXPECT_FALSE(check(baseScene().camera));
+}

@@ -1,9 +1,9 @@
 #pragma once
-// One rule and one message for every value of a scene that a user sets: render settings, object
-// transforms and clip planes. The scene parser, both renderers, the command line and the viewer's
-// view-model all call these, so a value one front end refuses is refused by every front end with
-// the same words. A message names the value as the scene file spells it ("step_mm") and says what
-// is allowed; the caller adds where the value came from (a JSON pointer, an option, an object).
+// One rule and one message for every value of a scene that a user sets: render settings, the
+// camera, object transforms and clip planes. The scene parser, both renderers, the command line and the
+// viewer's view-model all call these, so a value one front end refuses is refused by every front end with the
+// same words. A message names the value as the scene file spells it ("step_mm") and says what is allowed; the
+// caller adds where the value came from (a JSON pointer, an option, an object).
 #include <optional>
 #include <string>
 
@@ -33,16 +33,21 @@ std::optional<Problem> checkOpacityUnitMm(double mm);
 std::optional<Problem> checkEarlyTermination(double opacity);
 // The first problem of all render settings, in the scene file's order.
 std::optional<Problem> check(const RenderSettings& s);
+// A camera needs a finite position and a target apart from it, an up vector not parallel to the
+// view direction, fov_degrees in (0, 180) and a positive height_mm (both checked whatever the
+// projection, as a scene file states both).
+std::optional<Problem> check(const Camera& c);
 // A clip plane needs a finite non-zero normal and a finite offset.
 std::optional<Problem> check(const ClipPlane& c);
 // worldFromObject must be finite, affine and invertible (key "transform").
 std::optional<Problem> checkWorldFromObject(const dmat4& worldFromObject);
 
-// Throw the first problem: ArgumentError for settings and clip planes, GeometryError for
-// transforms; problems of an object are prefixed "object '<id>': " (clip planes also with their
-// index), those of the settings "render ".
+// Throw the first problem: ArgumentError for settings and clip planes, GeometryError for the
+// camera and transforms; problems of an object are prefixed "object '<id>': " (clip planes also
+// with their index), those of the settings "render ", those of the camera "camera ".
 void validate(const RenderSettings& s);
+void validate(const Camera& c);
 void validate(const VObject& o);
-void validate(const Scene& s);  // settings, then every object in order
+void validate(const Scene& s);  // settings, camera, then every object in order
 
 }  // namespace vobj::render
