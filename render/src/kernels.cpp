@@ -3,32 +3,22 @@
 #include <cmath>
 
 #include "vobj/core/error.h"
+#include "vobj/render/validate.h"
 
 namespace vobj::render {
 
 RayGenerator::RayGenerator(const Camera& c, int width, int height)
     : projection_(c.projection), position_(c.position), width_(width), height_(height) {
-  if (width <= 0 || height <= 0) throw ArgumentError("image size must be positive");
+  for (const auto& [key, edge] : {std::pair{"width", width}, std::pair{"height", height}})
+    if (const auto p = checkImageEdge(key, edge)) throw ArgumentError("render " + p->message);
+  validate(c);  // the rule of scene files and renderers (validate.h)
   const dvec3 f = c.target - c.position;
-  const double fl = glm::length(f);
-  if (!std::isfinite(fl) || fl <= 0.0)
-    throw GeometryError("camera position equals its target or is not finite");
-  forward_ = f / fl;
+  forward_ = f / glm::length(f);
   const dvec3 r = glm::cross(forward_, c.up);
-  const double rl = glm::length(r);
-  if (!std::isfinite(rl) || rl < 1e-9 * std::max(1.0, glm::length(c.up)))
-    throw GeometryError("camera up vector is parallel to the view direction or not finite");
-  right_ = r / rl;
+  right_ = r / glm::length(r);
   up_ = glm::cross(right_, forward_);
-  if (projection_ == Camera::Projection::Perspective) {
-    if (!(c.fovDegrees > 0.0 && c.fovDegrees < 180.0))
-      throw GeometryError("camera fov_degrees must be in (0, 180)");
-    halfHeight_ = std::tan(glm::radians(c.fovDegrees) * 0.5);
-  } else {
-    if (!(c.heightMm > 0.0) || !std::isfinite(c.heightMm))
-      throw GeometryError("camera height_mm must be positive");
-    halfHeight_ = c.heightMm * 0.5;
-  }
+  halfHeight_ = projection_ == Camera::Projection::Perspective ? std::tan(glm::radians(c.fovDegrees) * 0.5)
+                                                               : c.heightMm * 0.5;
   halfWidth_ = halfHeight_ * double(width) / double(height);
 }
 

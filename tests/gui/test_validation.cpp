@@ -17,6 +17,7 @@
 
 #include "vobj/core/error.h"
 #include "vobj/gui/view_model.h"
+#include "vobj/render/kernels.h"
 #include "vobj/render/reference_renderer.h"
 #include "vobj/render/scene_file.h"
 #include "vobj/render/segmented_renderer.h"
@@ -293,6 +294,12 @@ TEST(Validation, CamerasAreRefusedAlikeByParserAndRenderers) {
     const auto [ref, seg] = rendererMessages(s);
     EXPECT_EQ(ref, "camera " + p->message);
     EXPECT_EQ(seg, "camera " + p->message);
+    try {  // the renderers' ray generator, used directly, applies the same rule
+      RayGenerator(s.camera, 8, 8);
+      ADD_FAILURE() << "the ray generator accepted the camera";
+    } catch (const GeometryError& e) {
+      EXPECT_EQ(e.message(), "camera " + p->message);
+    }
   }
   EXPECT_FALSE(check(baseScene().camera));
 }
