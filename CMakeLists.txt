@@ -15,6 +15,7 @@ option(VOBJ_BUILD_BENCH "Build the benchmarks" ON)
 option(VOBJ_BUILD_GUI "Build the Qt6 viewer" ON)
 option(VOBJ_WARNINGS_AS_ERRORS "Treat warnings as errors" OFF)
 option(VOBJ_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(VOBJ_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the fuzz preset)" OFF)
 
 find_program(VOBJ_CCACHE ccache)
 if(VOBJ_CCACHE)
@@ -26,7 +27,7 @@ endif()
 add_library(vobj_warnings INTERFACE)
 add_library(vobj::warnings ALIAS vobj_warnings)
 # -Wno-restrict: GCC 12 reports false overlaps inside std::string's operator+ at -O2 (GCC bug 105329).
-target_compile_options(vobj_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor
+target_compile_options(vobj_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local> -Wnon-virtual-dtor
                                                $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
                                                # GCC 12 with ASan reports std::regex/std::function
                                                # members as maybe-uninitialized (false positive).
@@ -35,6 +36,10 @@ target_compile_options(vobj_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
 if(VOBJ_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(VOBJ_FUZZ)
+  # Coverage instrumentation everywhere; only the fuzz targets link libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(glm REQUIRED)
@@ -58,6 +63,9 @@ endforeach()
 if(VOBJ_BUILD_GUI AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gui/CMakeLists.txt)
   add_subdirectory(gui)
 endif()
+if(VOBJ_FUZZ AND TARGET vobj_io AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  include(tests/fuzz/itk_clang.cmake)
+endif()
 foreach(dir apps sample_data)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
@@ -69,4 +77,6 @@ endif()
 if(VOBJ_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+elseif(VOBJ_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -37,6 +37,10 @@ case "$cmd" in
     # barrier while the thread they wait for is descheduled slow every test down several times
     # on a busy machine. Sleeping waits instead.
     export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
+    # Tests write under the temporary folder with fixed names: one per build, so that suites run
+    # at the same time from other clones or presets never share (and delete) each other's files.
+    export TMPDIR="$build/tmp"
+    mkdir -p "$TMPDIR"
     cd "$build"
     QT_QPA_PLATFORM=offscreen ctest --output-on-failure -j "$(nproc)" --timeout 900 "$@"
     ;;

@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cstdio>
 #include <ctime>
-#include <fstream>
 #include <map>
 
 #include "bench.h"
+#include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 
 namespace vobj::bench {
@@ -51,9 +51,7 @@ void addCommonOptions(CLI::App& c, CommonOpts& o, const std::string& runs, bool 
 
 void writeJson(const std::string& path, const nlohmann::json& j) {
   if (path.empty()) return;
-  std::ofstream f(path);
-  if (!f) throw IoError("cannot write", {path});
-  f << j.dump(2) << "\n";
+  writeFileAtomically(path, j.dump(2) + "\n");
   std::printf("wrote %s\n", path.c_str());
 }
 

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "command.h"
+#include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 #include "vobj/io/load.h"
 #include "vobj/io/nifti.h"
@@ -21,6 +22,7 @@ struct Opts {
 };
 
 int run(const Opts& o) {
+  vobj::refuseOutputOverInput(o.output, {o.input});
   vobj::io::LoadRequest request;
   request.seriesUid = o.series;
   request.timeIndex = o.time;

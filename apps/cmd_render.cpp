@@ -2,7 +2,6 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <memory>
 #include <optional>
 #include <string>
@@ -11,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 
@@ -81,9 +81,7 @@ void writeStats(const std::string& path, const std::string& renderer, const vobj
   for (const auto& [k, v] : st.phaseMs) phases[k] = v;
   j["phase_ms"] = phases;
   j["total_ms"] = st.totalMs;
-  std::ofstream out(path);
-  if (!out) throw vobj::IoError("cannot write stats file", {path, "", ""});
-  out << j.dump(2) << "\n";
+  vobj::writeFileAtomically(path, j.dump(2) + "\n");
 }
 
 int run(const Options& o) {
@@ -95,6 +93,11 @@ int run(const Options& o) {
   const double loadMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   Scene& scene = loaded.scene;
+  // No output may replace the scene or a file it reads.
+  std::vector<std::filesystem::path> inputs{o.scene};
+  for (const SourceSpec& s : loaded.sources) inputs.insert(inputs.end(), {s.resolved, s.labelResolved});
+  for (const std::string* out : {&o.output, &o.floatOutput, &o.statsOutput})
+    if (!out->empty()) vobj::refuseOutputOverInput(*out, inputs);
   if (o.width > 0) scene.render.width = o.width;
   if (o.height > 0) scene.render.height = o.height;
   if (o.stepMm > 0.0) scene.render.stepMm = o.stepMm;

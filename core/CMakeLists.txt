@@ -1,5 +1,6 @@
 add_library(vobj_core
   src/affine.cpp
+  src/atomic_file.cpp
   src/error.cpp
   src/huge_buffer.cpp
   src/parallel.cpp

@@ -5,6 +5,7 @@
 #include <QDockWidget>
 #include <QDoubleSpinBox>
 #include <QFileDialog>
+#include <QFileInfo>
 #include <QFormLayout>
 #include <QLabel>
 #include <QListWidget>
@@ -12,9 +13,20 @@
 #include <QStatusBar>
 #include <QVBoxLayout>
 
+#include "vobj/core/atomic_file.h"
+#include "vobj/core/error.h"
 #include "vobj/render/renderer.h"
 
 namespace vobj::gui {
+
+void saveImageFile(const QImage& image, const QString& path) {
+  const QByteArray suffix = QFileInfo(path).suffix().toLatin1();
+  const std::string target = path.toStdString();
+  writeFileAtomically(target, [&](const std::filesystem::path& tmp) {
+    if (!image.save(QString::fromStdString(tmp.string()), suffix.isEmpty() ? "PNG" : suffix.constData()))
+      throw IoError("cannot write image", ErrorContext{target});
+  });
+}
 
 MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
     : QMainWindow(parent), model_(model), loader_(std::move(loader)) {
@@ -56,7 +68,12 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
   });
   file->addAction("&Save image...", QKeySequence::Save, [this] {
     const QString path = QFileDialog::getSaveFileName(this, "Save image", "vobjects.png", "PNG (*.png)");
-    if (!path.isEmpty() && !view_->image().save(path)) statusBar()->showMessage("could not write " + path);
+    if (path.isEmpty()) return;
+    try {
+      saveImageFile(view_->image(), path);
+    } catch (const Error& e) {
+      statusBar()->showMessage(QString::fromStdString(e.what()));
+    }
   });
   file->addSeparator();
   file->addAction("&Quit", QKeySequence::Quit, this, &QWidget::close);

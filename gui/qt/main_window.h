@@ -8,6 +8,7 @@
 #include "render_view.h"
 #include "vobj/gui/view_model.h"
 
+class QImage;
 class QListWidget;
 class QComboBox;
 class QDoubleSpinBox;
@@ -17,6 +18,10 @@ namespace vobj::gui {
 
 // Loads a scene file; supplied by the application (it knows the file readers).
 using SceneLoader = std::function<render::Scene(const std::string& path)>;
+
+// Writes image to path in the format its suffix names (PNG when none) through
+// writeFileAtomically; throws IoError naming path when it cannot be written.
+void saveImageFile(const QImage& image, const QString& path);
 
 class MainWindow : public QMainWindow {
   Q_OBJECT

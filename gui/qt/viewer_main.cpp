@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "main_window.h"
+#include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 #include "vobj/render/scene_file.h"
 #include "vobj/render/synthetic.h"
@@ -53,13 +54,15 @@ int main(int argc, char** argv) {
     if (cli.isSet(renderer)) window.view().setRenderer(cli.value(renderer).toStdString());
     window.show();
     if (cli.isSet(screenshot)) {
+      if (!cli.positionalArguments().isEmpty())
+        for (const QString& out : {cli.value(screenshot), cli.value(windowShot)})
+          if (!out.isEmpty())
+            vobj::refuseOutputOverInput(out.toStdString(), {cli.positionalArguments().front().toStdString()});
       app.processEvents();
       window.view().renderNow();
       if (window.view().image().isNull()) throw vobj::Error("rendering failed");
-      if (!window.view().image().save(cli.value(screenshot)))
-        throw vobj::IoError("cannot write image", {cli.value(screenshot).toStdString(), "", ""});
-      if (cli.isSet(windowShot) && !window.grab().save(cli.value(windowShot)))
-        throw vobj::IoError("cannot write image", {cli.value(windowShot).toStdString(), "", ""});
+      vobj::gui::saveImageFile(window.view().image(), cli.value(screenshot));
+      if (cli.isSet(windowShot)) vobj::gui::saveImageFile(window.grab().toImage(), cli.value(windowShot));
       std::printf("vobj-viewer: %s (%s, %.0f ms)\n", cli.value(screenshot).toUtf8().constData(),
                   window.view().rendererName().c_str(), window.view().lastStats().totalMs);
       return 0;

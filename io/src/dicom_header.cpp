@@ -221,6 +221,8 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
     return readHeader(path);
   } catch (const MalformedValue& m) {
     fail(path, m.key, m.text);
+  } catch (const std::bad_alloc&) {
+    throw DicomError("not enough memory to read the header", ErrorContext{path.string()});
   }
 }
 
@@ -272,6 +274,12 @@ DicomFile readHeader(const std::filesystem::path& path) {
   if (out.rows <= 0 || out.columns <= 0) fail(path, DCM_Rows, "Rows and Columns must be positive");
   out.numberOfFrames = integer(ds, DCM_NumberOfFrames).value_or(1);
   if (out.numberOfFrames <= 0) fail(path, DCM_NumberOfFrames, "must be positive");
+  // Each frame costs a DicomFrame before any pixel is read; the longest real multi-frame files
+  // (cine, 3D ultrasound) have some 10^4 frames.
+  constexpr int kMaxFrames = 1 << 20;
+  if (out.numberOfFrames > kMaxFrames)
+    fail(path, DCM_NumberOfFrames, std::to_string(out.numberOfFrames) + " frames: more than the " +
+                                       std::to_string(kMaxFrames) + " VObjects reads");
   out.samplesPerPixel = integer(ds, DCM_SamplesPerPixel).value_or(1);
   out.bitsAllocated = integer(ds, DCM_BitsAllocated).value_or(0);
   out.bitsStored = integer(ds, DCM_BitsStored).value_or(out.bitsAllocated);
@@ -311,6 +319,12 @@ DicomFile readHeader(const std::filesystem::path& path) {
     fail(path, DCM_PixelData,
          "Rows x Columns x NumberOfFrames needs " + std::to_string(std::uint64_t(needed)) + " bytes but the file has " +
              std::to_string(out.fileSize));
+  // Every encapsulated frame takes at least one fragment, 8 bytes of item header (PS3.5 A.4): a
+  // NumberOfFrames beyond that is not in the file, and sizes the per-frame tables below.
+  if (xfer.isEncapsulated() && double(out.numberOfFrames) * 8.0 > double(out.fileSize))
+    fail(path, DCM_NumberOfFrames,
+         std::to_string(out.numberOfFrames) + " frames cannot fit in a file of " + std::to_string(out.fileSize) +
+             " bytes (each compressed frame needs an 8-byte fragment header at least)");
 
   // Padding voxels (outside the reconstructed field of view) keep their value, as every other
   // converter does; the warning says which value is padding so nobody reads it as tissue. With
@@ -403,9 +417,14 @@ DicomFile readHeader(const std::filesystem::path& path) {
         // first offset, both read the same.
         const double first = num(ds, DCM_GridFrameOffsetVector, 0).value_or(0.0);
         for (int i = 0; i < n; ++i) offsets.push_back(num(ds, DCM_GridFrameOffsetVector, unsigned(i)).value_or(i) - first);
+        for (double o : offsets)
+          if (!std::isfinite(o) || std::abs(o) > 1e7)  // the 10 km of validateFrame()
+            fail(path, DCM_GridFrameOffsetVector, "value is not finite or more than 10 km from the first frame");
       } else {
         double step = num(ds, DCM_SpacingBetweenSlices).value_or(base.sliceThickness.value_or(1.0));
         if (!std::isfinite(step) || step == 0.0) step = 1.0;
+        if (std::abs(step) > 1e5)
+          fail(path, DCM_SpacingBetweenSlices, "value is not a spacing up to 100 m");
         for (int i = 0; i < n; ++i) offsets.push_back(i * step);
       }
       out.warnings.push_back("multi-frame image without per-frame positions: frames stacked along the normal");

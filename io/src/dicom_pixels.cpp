@@ -287,6 +287,8 @@ std::vector<double> decodeWithItk(const DicomFile& f) {
     return out;
   } catch (const itk::ExceptionObject& e) {
     fail(f, std::string("JPEG 2000 decode failed: ") + e.GetDescription());
+  } catch (const std::bad_alloc&) {
+    fail(f, "JPEG 2000 decode failed: not enough memory");
   }
 }
 
@@ -651,7 +653,11 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
         const std::vector<FrameTarget>& targets = jobs[std::size_t(j)].second;
         std::vector<std::string>& warnings = jobWarnings[std::size_t(j)];
         try {
-          decodeInto(f, targets, &warnings);
+          try {
+            decodeInto(f, targets, &warnings);
+          } catch (const std::bad_alloc&) {
+            fail(f, "not enough memory to decode the pixel data");
+          }
         } catch (const DicomError& e) {
           // A copy of the instance with the same header (DicomFile::alternates) rewrites every target.
           for (const DicomFile& a : f.alternates) {

@@ -137,7 +137,15 @@ DicomVolumePlan buildPlan(const DicomScan& scan, std::vector<FrameRef> frames, s
                          " x the median slice step " + fmt("%.3f", med) + " mm: missing slices");
     double step = extent / (ns - 1);
     if (!uniform) {
-      outSlices = std::max(2, int(std::lround(extent / med)) + 1);
+      // At most 4 x the source slices + 64: positions far apart (two stacks in one series, a stray
+      // position) would otherwise ask for millions of slices at the median step. A capped grid is
+      // coarser than the median step, never misplaced.
+      const int cap = 4 * ns + 64;
+      const double want = med > 0.0 ? std::round(extent / med) + 1.0 : double(cap);
+      outSlices = int(std::clamp(want, 2.0, double(cap)));
+      if (want > cap)
+        warnings.push_back("slices span " + fmt("%.1f", extent) + " mm, " + fmt("%.0f", want) +
+                           " median steps: resampled onto " + std::to_string(cap) + " slices only");
       step = extent / (outSlices - 1);
       warnings.push_back("slice spacing not uniform (steps " + fmt("%.3f", *mn) + " to " + fmt("%.3f", *mx) +
                          " mm, tolerance max(1 % of median, 0.01 mm)): resampled by linear interpolation onto " +

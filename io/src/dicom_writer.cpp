@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 
@@ -387,11 +388,12 @@ void writeSlice(const SeriesWriter& w, const Volume& v, int t, int k, int instan
   if (pc.bad())
     throw IoError(std::string("cannot store pixel data: ") + pc.text(),
                   ErrorContext{path.string(), "(7FE0,0010) PixelData", ""});
-  const OFCondition sc =
-      file.saveFile(path.c_str(), EXS_LittleEndianExplicit, EET_ExplicitLength, EGL_recalcGL, EPD_noChange);
-  if (sc.bad())
-    throw IoError(std::string("cannot write DICOM file: ") + sc.text(),
-                  ErrorContext{path.string(), "", ""});
+  writeFileAtomically(path, [&](const fs::path& tmp) {
+    const OFCondition sc =
+        file.saveFile(tmp.c_str(), EXS_LittleEndianExplicit, EET_ExplicitLength, EGL_recalcGL, EPD_noChange);
+    if (sc.bad())
+      throw IoError(std::string("cannot write DICOM file: ") + sc.text(), ErrorContext{path.string(), "", ""});
+  });
 }
 
 }  // namespace

@@ -40,7 +40,20 @@ std::string listing(const std::vector<const DicomSeries*>& series) {
 }
 }  // namespace
 
+namespace {
+std::vector<Volume> loadPath(const std::filesystem::path& path, const LoadRequest& request);
+}  // namespace
+
 std::vector<Volume> load(const std::filesystem::path& path, const LoadRequest& request) {
+  try {
+    return loadPath(path, request);
+  } catch (const std::bad_alloc&) {
+    throw IoError("not enough memory to load it", ErrorContext{path.string()});
+  }
+}
+
+namespace {
+std::vector<Volume> loadPath(const std::filesystem::path& path, const LoadRequest& request) {
   const ErrorContext where{path.string(), "", ""};
   if (!std::filesystem::exists(path)) throw IoError("no such file or folder", where);
   if (isNiftiPath(path) && std::filesystem::is_regular_file(path)) {
@@ -114,5 +127,6 @@ std::vector<Volume> load(const std::filesystem::path& path, const LoadRequest& r
   }
   return out;
 }
+}  // namespace
 
 }  // namespace vobj::io

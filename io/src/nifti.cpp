@@ -28,6 +28,7 @@
 #include <sstream>
 #include <string>
 
+#include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 
 namespace vobj::io {
@@ -517,7 +518,20 @@ std::vector<NiftiVolumeInfo> readNiftiInfo(const fs::path& path) {
   return out;
 }
 
+namespace {
+std::vector<Volume> readNiftiFile(const fs::path& path);
+}  // namespace
+
 std::vector<Volume> readNifti(const fs::path& path) {
+  try {
+    return readNiftiFile(path);
+  } catch (const std::bad_alloc&) {
+    fail(path, "not enough memory for the volume its header describes");
+  }
+}
+
+namespace {
+std::vector<Volume> readNiftiFile(const fs::path& path) {
   const Plan p = plan(path);
   const bool swap = p.nim->swapsize > 1 && p.nim->byteorder != nifti_short_order();
   // Voxels: znzlib streams them one time point at a time; nifticlib's swap fixes the byte order.
@@ -548,6 +562,7 @@ std::vector<Volume> readNifti(const fs::path& path) {
   }
   return out;
 }
+}  // namespace
 
 // ---- writing ------------------------------------------------------------------------------------
 
@@ -567,11 +582,12 @@ int niftiDatatype(VoxelType t) {
   return 0;
 }
 
-// Writes through znzlib (gzip by name, as nifticlib decides) and notices every failed write.
+// Writes through znzlib to `tmp` (gzip when the target's name says so, as nifticlib decides) and
+// notices every failed write; errors name the target.
 class ZnzWriter {
  public:
-  ZnzWriter(const fs::path& path, const std::string& mode) : path_(path) {
-    file_.reset(znzopen(path.c_str(), mode.c_str(), nifti_is_gzfile(path.c_str())));
+  ZnzWriter(const fs::path& path, const fs::path& tmp, const std::string& mode) : path_(path) {
+    file_.reset(znzopen(tmp.c_str(), mode.c_str(), nifti_is_gzfile(path.c_str())));
     if (!file_) fail(path, "cannot open for writing");
   }
   void write(const void* data, std::size_t n) {
@@ -712,18 +728,24 @@ void writeNifti(std::span<const Volume> vols, const fs::path& path, const NiftiW
   if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
   const std::string mode =
       compress ? "wb" + std::to_string(std::clamp(options.compressionLevel, 1, 9)) : "wb";
-  ZnzWriter w(path, mode);
-  w.write(header, headerSize);
-  w.write(kExtensionFlag, sizeof kExtensionFlag);
-  if (pair) {
-    w.close();
-    ZnzWriter img(imgPath, mode);
-    for (const Volume& v : vols) img.write(v.rawBytes().data(), v.rawBytes().size());
-    img.close();
-  } else {
+  // Each file replaces its previous version only once complete (writeFileAtomically); a pair
+  // writes the image first, so a header never describes voxels that are not there yet.
+  const auto writeVoxels = [&](ZnzWriter& w) {
     for (const Volume& v : vols) w.write(v.rawBytes().data(), v.rawBytes().size());
+  };
+  if (pair)
+    writeFileAtomically(imgPath, [&](const fs::path& tmp) {
+      ZnzWriter img(imgPath, tmp, mode);
+      writeVoxels(img);
+      img.close();
+    });
+  writeFileAtomically(path, [&](const fs::path& tmp) {
+    ZnzWriter w(path, tmp, mode);
+    w.write(header, headerSize);
+    w.write(kExtensionFlag, sizeof kExtensionFlag);
+    if (!pair) writeVoxels(w);
     w.close();
-  }
+  });
 }
 
 }  // namespace vobj::io

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <string>
 
+#include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 
 namespace vobj::render {
@@ -58,11 +59,13 @@ void writePng(const std::filesystem::path& path, const Rgba8Image& image) {
   p.width = png_uint_32(image.width);
   p.height = png_uint_32(image.height);
   p.format = PNG_FORMAT_RGBA;
-  if (!png_image_write_to_file(&p, path.string().c_str(), 0, image.rgba.data(), 0, nullptr)) {
-    const std::string msg = p.message;
-    png_image_free(&p);
-    ioFail(path, "cannot write PNG: " + msg);
-  }
+  writeFileAtomically(path, [&](const std::filesystem::path& tmp) {
+    if (!png_image_write_to_file(&p, tmp.c_str(), 0, image.rgba.data(), 0, nullptr)) {
+      const std::string msg = p.message;
+      png_image_free(&p);
+      ioFail(path, "cannot write PNG: " + msg);
+    }
+  });
 }
 
 Rgba8Image readPng(const std::filesystem::path& path) {
@@ -90,16 +93,12 @@ void writeNpy(const std::filesystem::path& path, const Image& image) {
   const std::size_t total = 10 + header.size() + 1;  // magic(6) + version(2) + len(2) + header + '\n'
   header.append((64 - total % 64) % 64, ' ');
   header += '\n';
-  std::ofstream out(path, std::ios::binary);
-  if (!out) ioFail(path, "cannot write npy file");
-  const char magic[8] = {'\x93', 'N', 'U', 'M', 'P', 'Y', 1, 0};
-  out.write(magic, 8);
+  std::string bytes = {'\x93', 'N', 'U', 'M', 'P', 'Y', 1, 0};
   const std::uint16_t len = std::uint16_t(header.size());
-  out.write(reinterpret_cast<const char*>(&len), 2);
-  out.write(header.data(), std::streamsize(header.size()));
-  out.write(reinterpret_cast<const char*>(image.pixels.data()),
-            std::streamsize(image.pixels.size() * sizeof(glm::vec4)));
-  if (!out) ioFail(path, "error while writing npy file");
+  bytes.append(reinterpret_cast<const char*>(&len), 2);
+  bytes += header;
+  bytes.append(reinterpret_cast<const char*>(image.pixels.data()), image.pixels.size() * sizeof(glm::vec4));
+  writeFileAtomically(path, bytes);
 }
 
 Image readNpy(const std::filesystem::path& path) {

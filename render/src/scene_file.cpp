@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 #include "vobj/render/validate.h"
 
@@ -820,11 +821,7 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
 
 void saveScene(const std::filesystem::path& file, const Scene& scene,
                const std::vector<SourceSpec>& sources) {
-  const std::string text = sceneToJson(scene, sources);
-  std::ofstream out(file, std::ios::binary);
-  if (!out) throw IoError("cannot write scene file", ErrorContext{file.string(), "", ""});
-  out << text;
-  if (!out) throw IoError("error while writing scene file", ErrorContext{file.string(), "", ""});
+  writeFileAtomically(file, sceneToJson(scene, sources));
 }
 
 }  // namespace vobj::render

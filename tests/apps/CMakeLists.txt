@@ -24,3 +24,11 @@ set_tests_properties(Cli.BadOptionValueExitsTwo PROPERTIES PASS_REGULAR_EXPRESSI
 add_test(NAME Cli.NanStepIsRefused
          COMMAND sh -c "$<TARGET_FILE:vobj> render none.json -o none.png --step nan 2>&1; test $? -eq 2")
 set_tests_properties(Cli.NanStepIsRefused PROPERTIES PASS_REGULAR_EXPRESSION "step_mm nan is not a number")
+# Nothing lost: a write killed or stopped by a full disk keeps the previous file; an output equal
+# to an input is refused (tests/apps/nothing_lost.sh says what each case checks).
+foreach(case killed full scene convert)
+  add_test(NAME Cli.NothingLost.${case}
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/nothing_lost.sh ${case} $<TARGET_FILE:vobj>
+                   ${PROJECT_SOURCE_DIR}/tests/regression/scenes/ball_shaded.json)
+  set_tests_properties(Cli.NothingLost.${case} PROPERTIES PASS_REGULAR_EXPRESSION "ok: ${case}" FAIL_REGULAR_EXPRESSION "FAIL:")
+endforeach()

@@ -94,6 +94,22 @@ TEST(DicomSynthetic, NonUniformSpacingIsResampledAndSaid) {
   EXPECT_TRUE(hasWarning(v[0].metadata, "resampled"));
 }
 
+// Four slices 1 mm apart and one 9 km away: at the median step resampling would make 9 million
+// slices (72 GB of float); the grid is capped at 4 x 5 + 64 slices, the values at the slices that
+// land on a source position stay exact, and the warning says so.
+TEST(DicomSynthetic, ResamplingAStrayPositionIsCappedNotMillionsOfSlices) {
+  const auto dir = freshDir("stray");
+  const double z[] = {0, 1, 2, 3, 9e6};
+  for (int k = 0; k < 5; ++k) writeFile(dir / std::to_string(k), synthDicomBytes(slice(k, z[k], std::uint16_t(10 + k))));
+  const auto v = io::load(dir);
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0].dims().z, 4 * 5 + 64);
+  EXPECT_NEAR(v[0].spacing().z, 9e6 / (4 * 5 + 63), 1e-6);
+  EXPECT_NEAR(v[0].value(0, 0, 0), 10.0, 1e-4);
+  EXPECT_NEAR(v[0].value(0, 0, 4 * 5 + 63), 14.0, 1e-4);
+  EXPECT_TRUE(hasWarning(v[0].metadata, "resampled onto 84 slices only"));
+}
+
 TEST(DicomSynthetic, SpacingWithinToleranceIsUniform) {
   const auto dir = freshDir("jitter");
   // Steps 2.0 +- 0.5 % (DS rounding): under the stated 1 % tolerance, no resampling.
@@ -234,6 +250,10 @@ TEST(DicomBadInput, HeaderProblemsNameFileAndTag) {
       {"absurd_spacing", [](SynthSlice& s) { s.pixelSpacing = "1e308\\1"; }, "(0028,0030)"},
       {"frames_not_an_integer", [](SynthSlice& s) { s.extra[0x00280008] = {"IS", "1A"}; }, "(0028,0008)"},
       {"rgb_with_one_sample", [](SynthSlice& s) { s.photometric = "RGB"; }, "(0028,0004)"},
+      // Sizes of per-frame tables, before any pixel is read: the frame cap, offsets beyond 10 km.
+      {"frames_beyond_cap", [](SynthSlice& s) { s.rows = 1; s.columns = 1; s.frames = 2000000; s.pixels.clear(); s.pixelWords = 12; }, "(0028,0008)"},
+      {"grid_offset_beyond_10km", [](SynthSlice& s) { s.frames = 2; s.extra[0x3004000C] = {"DS", "0\\1e300"}; }, "(3004,000C)"},
+      {"slice_spacing_beyond_100m", [](SynthSlice& s) { s.frames = 2; s.extra[0x00180088] = {"DS", "1e300"}; }, "(0018,0088)"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.name);

@@ -1,0 +1,29 @@
+// One DICOM file's pixel data, in whatever transfer syntax it names: decodeFrames() and the
+// volume path (scanDicom, groupDicom, loadPlan). Oracle: a typed error, or exactly the voxels the
+// header describes. What a decode may allocate is capped by the header check (the file's bytes,
+// a compression ratio, Volume::maxVoxels).
+#include "fuzz_support.h"
+#include "vobj/core/error.h"
+#include "vobj/io/dicom.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const auto path = vobj::fuzz::writeScratch("pixels.dcm", data, size);
+  try {
+    const vobj::io::DicomFile f = vobj::io::readDicomHeader(path);
+    std::vector<std::string> warnings;
+    const std::vector<double> v = vobj::io::decodeFrames(f, &warnings);
+    VOBJ_FUZZ_CHECK(v.size() == std::size_t(f.rows) * std::size_t(f.columns) * std::size_t(f.numberOfFrames),
+                    "decodeFrames gives Rows x Columns x NumberOfFrames values");
+  } catch (const vobj::Error&) {
+  }
+  try {
+    vobj::io::DicomScan scan = vobj::io::scanDicom({path}, 1);
+    for (const vobj::io::DicomSeries& s : vobj::io::groupDicom(scan))
+      for (const vobj::io::DicomVolumePlan& plan : s.volumes) {
+        const vobj::Volume vol = vobj::io::loadPlan(scan, plan, 1);
+        VOBJ_FUZZ_CHECK(vol.dims() == plan.dims, "the volume has the plan's dimensions");
+      }
+  } catch (const vobj::Error&) {
+  }
+  return 0;
+}
