@@ -77,10 +77,8 @@ int runLayout(const Opts& o) {
        true},
       {"bricked/brick-wise+simd", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise,
        false, true},
-      {"bricked/brick-wise+avx512", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise,
-       false, true, true, 16},
-      {"bricked/brick-wise+avx2", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise,
-       false, true, true, 8},
+      {"bricked/brick-wise+simd1", SegmentedOptions::Layout::Bricked, SegmentedOptions::Traversal::BrickWise,
+       false, true, true, SegmentedRenderer::packetLanesAvailable() / 2},
       {"bricked/brick-wise+simd+gather", SegmentedOptions::Layout::Bricked,
        SegmentedOptions::Traversal::BrickWise, false, true, false}};
   std::printf("%-7s %6s %-30s %9s %9s %12s %14s %14s\n", "view", "brick", "mode", "frame ms", "cpu ms",
@@ -105,9 +103,7 @@ int runLayout(const Opts& o) {
         so.gradientRecords = m.records;
         so.simdLanes = m.lanes;
         if (o.tile > 0) so.tileSize = o.tile;
-        if (m.simd && !SegmentedRenderer::packetKernelAvailable()) continue;  // no AVX2 here
-        // A narrower kernel only where +simd (the widest) is wider: otherwise it is +simd again.
-        if (m.lanes > 0 && SegmentedRenderer::packetLanesAvailable() <= m.lanes) continue;
+        if (m.simd && !SegmentedRenderer::packetKernelAvailable()) continue;  // no SIMD target here
         SegmentedRenderer r(so);
         RenderStats st;
         r.render(s, &st);  // warm-up and one-time builds
@@ -164,8 +160,8 @@ const Registrar reg{
       sub.add_option("--modes", o->modes,
                      "modes to run (linear/per-ray bricked/per-ray bricked/brick-wise "
                      "bricked/brick-wise+cache bricked/brick-wise+simd (the widest packet kernels, gradient "
-                     "records; 32 lanes with AVX-512) bricked/brick-wise+avx512 (16 lanes) "
-                     "bricked/brick-wise+avx2 (8 lanes) "
+                     "records; 32 lanes with AVX-512, 16 with AVX2) bricked/brick-wise+simd1 (one vector "
+                     "per value) "
                      "bricked/brick-wise+simd+gather (no gradient records); default all)");
       return [o] { return runLayout(*o); };
     }};

@@ -23,14 +23,16 @@ vobj::cli::Registrar reg{"about", "Print version, build options and thread count
 #endif
 #ifdef VOBJ_HAVE_RENDER
                              {
-                               const std::string k = vobj::render::SegmentedRenderer::packetKernelName();
-                               std::printf("render: yes; segmented renderer kernels: %s\n",
-                                           k == "avx512x2-packet"
-                                               ? "AVX-512 packets, 32 lanes as two vectors (VOBJ_SIMD=avx512 for 16 lanes, "
-                                                 "avx2 for AVX2, 0 for scalar)"
-                                           : k == "avx512-packet" ? "AVX-512 packets, 16 lanes (VOBJ_SIMD=avx2 for AVX2, 0 for scalar)"
-                                           : k == "avx2x2-packet" ? "AVX2 packets, 16 lanes as two vectors (VOBJ_SIMD=0 for scalar)"
-                                                                  : "scalar");
+                               using vobj::render::SegmentedRenderer;
+                               const int lanes = SegmentedRenderer::packetLanesAvailable();
+                               if (lanes > 0)
+                                 std::printf("render: yes; segmented renderer kernels: %s, %d lanes as two vectors of %d\n",
+                                             SegmentedRenderer::packetKernelName().c_str(), lanes, lanes / 2);
+                               else
+                                 std::printf("render: yes; segmented renderer kernels: scalar\n");
+                               std::printf("SIMD targets: %s; VOBJ_SIMD=avx2 (or another of them) limits the target, "
+                                           "0 runs the scalar kernel\n",
+                                           SegmentedRenderer::packetTargets().c_str());
                              }
 #endif
                              return 0;

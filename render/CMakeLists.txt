@@ -3,7 +3,15 @@ file(GLOB VOBJ_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/
 add_library(vobj_render ${VOBJ_RENDER_SOURCES})
 add_library(vobj::render ALIAS vobj_render)
 target_include_directories(vobj_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(vobj_render PUBLIC vobj::core PRIVATE nlohmann_json::nlohmann_json PNG::PNG vobj::warnings)
-# The packet kernels repeat the scalar kernels' float operations bit for bit: no fused
-# multiply-adds (AVX-512 implies FMA), whatever the build's flags.
-set_source_files_properties(src/packet_avx2.cpp src/packet_avx2x2.cpp src/packet_avx512.cpp src/packet_avx512x2.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+# src/: foreach_target.h includes the per-target sources by their names.
+target_include_directories(vobj_render PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+find_package(hwy REQUIRED)
+target_link_libraries(vobj_render PUBLIC vobj::core PRIVATE nlohmann_json::nlohmann_json PNG::PNG hwy::hwy vobj::warnings)
+# The packet kernels (Highway, compiled per target) repeat the scalar kernels' float operations
+# bit for bit: no fused multiply-adds (Highway's AVX2 and AVX-512 targets have FMA), whatever the
+# build's flags.
+# Targets left out: SSSE3 (SSE4 covers the same CPUs but a few, and each target costs compile
+# time) and the scalable-vector ones (SVE, RVV: the kernels size their lane state at compile time).
+set_source_files_properties(src/packet_kernel.cpp src/kernel_bound_packet.cpp PROPERTIES COMPILE_DEFINITIONS
+  "HWY_DISABLED_TARGETS=(HWY_SSSE3|HWY_SVE|HWY_SVE2|HWY_SVE_256|HWY_SVE2_128|HWY_RVV)")
+set_source_files_properties(src/packet_kernel.cpp src/kernel_bound_packet.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")

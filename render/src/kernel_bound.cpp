@@ -1,5 +1,5 @@
-// measureKernelBound() (kernel_bound.h): the data of a case, then the packet kernel's
-// shadeBound() (packet_kernel.inc) for the widest kernel this CPU runs.
+// measureKernelBound() (kernel_bound.h): the data of a case, then the packet kernels'
+// shadeBound() (kernel_bound_packet.cpp) for the widest kernel this CPU runs.
 #include "vobj/render/kernel_bound.h"
 
 #include <algorithm>
@@ -7,7 +7,7 @@
 #include <random>
 #include <vector>
 
-#include "mono_packet.h"
+#include "kernel_bound_packet.h"
 #include "vobj/core/error.h"
 #include "vobj/render/segmented_renderer.h"
 

@@ -1,100 +1,17 @@
-// Packet kernels of the segmented renderer (mono_packet.h): which instruction set runs them,
-// what of an object they read, and the dispatch to the kernels compiled per instruction set
-// (packet_avx2.cpp, packet_avx2x2.cpp, packet_avx512.cpp, packet_avx512x2.cpp, all from
-// packet_kernel.inc).
+// Packet kernels of the segmented renderer (mono_packet.h): what of an object they read. The
+// kernels and the choice of target are in packet_kernel.cpp.
 #include "mono_packet.h"
 
 #include <algorithm>
-#include <cstdlib>
-#include <cstring>
 
 namespace vobj::render::detail {
 
-namespace {
-
-// What the CPU has, limited by VOBJ_SIMD (read once): 0 none, 1 AVX2, 2 AVX2 and AVX-512
-// F/BW/DQ/VL; `cap16` true when VOBJ_SIMD=avx512 asks for at most 16 lanes.
-struct Isa {
-  int level = 0;
-  bool cap16 = false;
-};
-const Isa& isa() {
-  static const Isa v = [] {
-    Isa r;
-#if defined(__x86_64__)
-    __builtin_cpu_init();
-    const bool avx2 = __builtin_cpu_supports("avx2") != 0;
-    const bool avx512 = avx2 && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-                        __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl");
-    r.level = avx512 ? 2 : avx2 ? 1 : 0;
-    const char* env = std::getenv("VOBJ_SIMD");
-    if (env && std::strcmp(env, "0") == 0) r.level = 0;
-    if (env && std::strcmp(env, "avx2") == 0) r.level = std::min(r.level, 1);
-    if (env && std::strcmp(env, "avx512") == 0) r.cap16 = true;
-#endif
-    return r;
-  }();
-  return v;
-}
-
-}  // namespace
-
-int packetLanesAvailable() {
-  const Isa& i = isa();
-  return i.level == 2 ? (i.cap16 ? 16 : 32) : i.level == 1 ? 16 : 0;
-}
-
-bool packetAvx512() { return isa().level == 2; }
-
-bool packetKernelAvailable() { return packetLanesAvailable() > 0; }
-
-int packetLanes(int requested) {
-  const int best = packetLanesAvailable();
-  return (requested == 8 || requested == 16) && best >= requested ? requested : best;
-}
-
-void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick, const std::uint32_t* queue,
-                     std::size_t count, PacketCounters& counters, const PacketHooks& hooks) {
-  if (o.lanes == 32)
-    avx512x2::monoPacketBrick(o, rays, brick, queue, count, counters, hooks);
-  else if (o.lanes == 16 && packetAvx512())
-    avx512::monoPacketBrick(o, rays, brick, queue, count, counters, hooks);
-  else if (o.lanes == 16)
-    avx2x2::monoPacketBrick(o, rays, brick, queue, count, counters, hooks);
-  else
-    avx2::monoPacketBrick(o, rays, brick, queue, count, counters, hooks);
-}
-
-void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
-                 const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
-                 const PacketHooks& hooks) {
-  if (objects[0]->lanes == 32)
-    avx512x2::multiPacket(objects, objectIndex, objectCount, rays, segs, count, counters, hooks);
-  else if (objects[0]->lanes == 16 && packetAvx512())
-    avx512::multiPacket(objects, objectIndex, objectCount, rays, segs, count, counters, hooks);
-  else if (objects[0]->lanes == 16)
-    avx2x2::multiPacket(objects, objectIndex, objectCount, rays, segs, count, counters, hooks);
-  else
-    avx2::multiPacket(objects, objectIndex, objectCount, rays, segs, count, counters, hooks);
-}
-
-void shadeBound(const PacketObject& o, const BoundCase& c, BoundCounts& out) {
-  if (o.lanes == 32)
-    avx512x2::shadeBound(o, c, out);
-  else if (o.lanes == 16 && packetAvx512())
-    avx512::shadeBound(o, c, out);
-  else if (o.lanes == 16)
-    avx2x2::shadeBound(o, c, out);
-  else
-    avx2::shadeBound(o, c, out);
-}
-
 bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
                   bool skipEmpty, const FrameLights& lights, int lanes, PacketObject& out) {
-  if (lanes != 8 && lanes != 16 && lanes != 32) return false;
+  if (lanes < 4 || lanes > 32) return false;
   out.lanes = lanes;
   if (o.regions.empty() || o.regions.size() > 65535) return false;
-  if (bricked.offX32() == nullptr) return false;
+  if (bricked.offX32() == nullptr || bricked.byteSize() >= (std::size_t(1) << 31)) return false;
   if (lights.lights.size() > 8) return false;
   out.regions.clear();
   for (const PreparedRegion& r : o.regions) {

@@ -2,22 +2,23 @@
 // Packet kernels of the segmented renderer (internal header): the brick-wise mono renderer
 // (monoPacketBrick) and the multi-object renderer (multiPacket).
 //
-// The segments queued at one brick are marched 8 or 16 (AVX2) or 16 or 32 (AVX-512) at a time,
-// one segment per SIMD lane; the wider of each pair keeps two vectors per value, so two halves'
-// dependency chains overlap:
-// every lane computes its sample position, cell, leaf visibility, the 8 + 32 voxel gather of the
-// trilinear value and gradient, the transfer table lookup, Blinn-Phong shading and Eq. 1
-// compositing with the very operations of kernels.h's scalar sampleObject() / classifyShade() /
-// shadeInline() / compositeOver(), in the same order and without FMA contraction, so each lane
-// produces the scalar code's bits. A lane whose segment leaves the brick, ends or terminates is
-// refilled with the next queued segment, so lanes stay busy while the brick is in cache.
+// The segments queued at one brick are marched N at a time, one segment per SIMD lane, where N
+// is one or two Highway vectors of floats (with two, each operation is issued for two
+// independent halves, so their dependency chains overlap): 32 lanes on AVX-512, 16 on AVX2, 8 on
+// 128-bit targets. Every lane computes its sample position, cell, leaf visibility, the 8 + 32
+// voxel gather of the trilinear value and gradient, the transfer table lookup, Blinn-Phong
+// shading and Eq. 1 compositing with the very operations of kernels.h's scalar sampleObject() /
+// classifyShade() / shadeInline() / compositeOver(), in the same order and without fused
+// multiply-adds, so each lane produces the scalar code's bits. A lane whose segment leaves the
+// brick, ends or terminates is refilled with the next queued segment, so lanes stay busy while
+// the brick is in cache.
 //
-// Used when the CPU has AVX2 or AVX-512 F/BW/DQ/VL (checked once at run time) and the object
-// qualifies (packetObject()); everything else runs the scalar path. The kernels are written once
-// (packet_kernel.inc) and compiled per instruction set and width (packet_avx2.cpp,
-// packet_avx2x2.cpp, packet_avx512.cpp, packet_avx512x2.cpp).
+// The kernels are written once (packet_kernel-inl.h) and compiled for every Highway target
+// (packet_kernel.cpp); the target is chosen once per process from the CPU and VOBJ_SIMD. Objects
+// the kernels do not take (packetObject()) and CPUs without a SIMD target run the scalar path.
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -36,8 +37,7 @@ struct MonoSeg {
 
 // What the kernel reads of one object (built by packetObject()).
 struct PacketObject {
-  // 8: AVX2; 16: AVX-512, or AVX2 with two vectors per value where the CPU (or VOBJ_SIMD=avx2)
-  // has no AVX-512; 32: AVX-512 with two vectors per value (packetKernelFor()).
+  // One or two vectors of the chosen target (packetLanes()).
   int lanes = 8;
   VoxelType type = VoxelType::Int16;
   const void* voxels = nullptr;
@@ -100,21 +100,27 @@ struct PacketHooks {
   void (*recordObject)(void* ctx, std::uint32_t pixel, std::size_t object, std::int64_t k) = nullptr;
 };
 
-// Lanes of the widest packet kernel this CPU runs: 32 (AVX-512 F, BW, DQ, VL), 16 (AVX2), 0
-// (none). Environment VOBJ_SIMD=0: 0; VOBJ_SIMD=avx2: AVX2 only (16); VOBJ_SIMD=avx512: at most 16.
+// The packet kernels' Highway target, chosen on first use: the best one this CPU supports among
+// those compiled, except the emulated ones. Environment VOBJ_SIMD=0 (or scalar): none, the
+// scalar kernel runs; VOBJ_SIMD=avx512 (avx3), avx2, sse4, ...: that target or a lower one;
+// VOBJ_SIMD=emu128: Highway's portable C++ target. Another value throws ArgumentError.
+// Lanes of the widest kernel (two vectors): 32 (AVX-512), 16 (AVX2), 8 (128-bit), 0 (none).
 int packetLanesAvailable();
-// Whether 16 lanes are the AVX-512 kernels (else the AVX2 ones with two vectors per value).
-bool packetAvx512();
 // True when packetLanesAvailable() > 0.
 bool packetKernelAvailable();
-// The lanes to run for a request (0: the widest available; 8 or 16: that kernel where the CPU has
-// it and it is not wider than packetLanesAvailable()).
+// The lanes to run for a request: one vector's lanes when `requested` is exactly that, else the
+// widest.
 int packetLanes(int requested);
+// The chosen target's name ("avx3", "avx2", "sse4", "emu128", ...; "scalar": none), and every
+// compiled target, those this CPU lacks marked.
+std::string packetTargetName();
+std::string packetTargets();
 
 // Fills `out` for object `o` over `bricked` storage when the kernel handles it: integer
-// shininess in [0, 1024] in every region, at most 8 lights, 32-bit offsets (voxels and labels),
-// sample indices that fit in 31 bits. False: use the scalar path.
-// `lanes` (8, 16 or 32) selects the kernels (packetLanes()); gradient records are added by useRecords().
+// shininess in [0, 1024] in every region, at most 8 lights, 32-bit offsets (voxels and labels;
+// voxel storage under 2 GiB, for byte-offset gathers), sample indices that fit in 31 bits.
+// False: use the scalar path. `lanes` comes from packetLanes(); gradient records are added by
+// useRecords().
 bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,
                   bool skipEmpty, const FrameLights& lights, int lanes, PacketObject& out);
 
@@ -138,49 +144,5 @@ void useRecords(PacketObject& out, const GradientRecords& records);
 void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
                      const std::uint32_t* queue, std::size_t count, PacketCounters& counters,
                      const PacketHooks& hooks);
-
-// The per-sample work alone (render/kernel_bound.h): the kernel's own position(), shade() and
-// Lanes::composite() with no traversal, over `o` (gradient records, one uniform region, 32^3
-// bricks). BoundCase::streaming false: the rays of one brick cycle over 21 samples, cache
-// resident; true: `bricks` bricks in storage order, 1024 rays along +x per brick, N at a time, 31
-// samples each, the records streaming from memory. workLanes of the N lanes are working.
-struct BoundCase {
-  bool streaming = false;
-  int workLanes = 0;
-  bool prefetch = true;
-  std::uint64_t steps = 0;  // resident
-  glm::ivec3 bricks{1};     // streaming
-};
-struct BoundCounts {
-  std::uint64_t steps = 0, shaded = 0;
-  std::uint64_t recordSamples = 0;  // working-lane samples reconstructed from the records
-  double seconds = 0.0;
-  float sink = 0.0f;  // accumulated colour, so the work is not optimised away
-};
-void shadeBound(const PacketObject& o, const BoundCase& c, BoundCounts& out);
-
-// The kernels of each instruction set and width (the dispatchers above call them by
-// PacketObject::lanes and packetAvx512()): the same two entry points in each namespace.
-#define VOBJ_PACKET_ENTRY_POINTS                                                                          \
-  void monoPacketBrick(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,          \
-                       const std::uint32_t* queue, std::size_t count, PacketCounters& counters,         \
-                       const PacketHooks& hooks);                                                       \
-  void multiPacket(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount, \
-                   const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters, \
-                   const PacketHooks& hooks);                                                       \
-  void shadeBound(const PacketObject& o, const BoundCase& c, BoundCounts& out);
-namespace avx2 {
-VOBJ_PACKET_ENTRY_POINTS
-}  // namespace avx2
-namespace avx2x2 {
-VOBJ_PACKET_ENTRY_POINTS
-}  // namespace avx2x2
-namespace avx512 {
-VOBJ_PACKET_ENTRY_POINTS
-}  // namespace avx512
-namespace avx512x2 {
-VOBJ_PACKET_ENTRY_POINTS
-}  // namespace avx512x2
-#undef VOBJ_PACKET_ENTRY_POINTS
 
 }  // namespace vobj::render::detail

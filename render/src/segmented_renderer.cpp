@@ -687,12 +687,10 @@ SegmentedRenderer::SegmentedRenderer(SegmentedOptions options) : options_(option
 int SegmentedRenderer::packetLanesAvailable() { return detail::packetLanesAvailable(); }
 
 std::string SegmentedRenderer::packetKernelName() {
-  const int lanes = detail::packetLanesAvailable();
-  return lanes == 32 ? "avx512x2-packet"
-         : lanes == 16 ? (detail::packetAvx512() ? "avx512-packet" : "avx2x2-packet")
-         : lanes == 8 ? "avx2-packet"
-                      : "scalar";
+  return detail::packetKernelAvailable() ? detail::packetTargetName() + "-packet" : "scalar";
 }
+
+std::string SegmentedRenderer::packetTargets() { return detail::packetTargets(); }
 
 bool SegmentedRenderer::packetKernelAvailable() {
   return detail::packetKernelAvailable();

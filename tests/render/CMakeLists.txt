@@ -4,10 +4,13 @@ foreach(src ${VOBJ_RENDER_TESTS})
   get_filename_component(name ${src} NAME_WE)
   vobj_add_test(${name} SOURCES ${src} LIBS vobj::render)
 endforeach()
-# The segmented renderer's tests once more with the AVX2 kernels only (16 lanes as two vectors,
-# and 8), so that on an AVX-512 machine the AVX2 kernels are compared with the scalar ones too.
-add_test(NAME Segmented.AllTestsWithAvx2Only COMMAND test_segmented)
-set_tests_properties(Segmented.AllTestsWithAvx2Only PROPERTIES ENVIRONMENT "VOBJ_SIMD=avx2;QT_QPA_PLATFORM=offscreen")
-# The kernel bound with the AVX2 kernels (16 lanes as two vectors) on an AVX-512 machine too.
-add_test(NAME KernelBound.AllTestsWithAvx2Only COMMAND test_kernel_bound)
-set_tests_properties(KernelBound.AllTestsWithAvx2Only PROPERTIES ENVIRONMENT "VOBJ_SIMD=avx2")
+# The tests of the renderers and of the kernel bound once more per Highway target the packet
+# kernels may take (VOBJ_SIMD: the named target or the best one below it that this CPU has;
+# SegmentedRenderer::packetKernelName() says which ran) and with the scalar kernel alone, so
+# every target's images are compared with the scalar kernel's on a machine that has them all.
+foreach(simd avx512 avx2 sse4 0)
+  foreach(t test_segmented test_segmented_random test_reference test_visibility test_kernel_bound)
+    add_test(NAME ${t}.VOBJ_SIMD=${simd} COMMAND ${t})
+    set_tests_properties(${t}.VOBJ_SIMD=${simd} PROPERTIES ENVIRONMENT "VOBJ_SIMD=${simd};QT_QPA_PLATFORM=offscreen")
+  endforeach()
+endforeach()

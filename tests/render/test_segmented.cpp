@@ -88,20 +88,22 @@ PacketAndScalar renderBoth(const Scene& s, int brick = 8, int leaf = 2) {
   if (counterOf(r.sp, "packet_brick_passes") > 0.0) {
     const double lanes = double(SegmentedRenderer::packetLanesAvailable());
     EXPECT_EQ(counterOf(r.sp, "packet_lanes"), lanes);
-    // One shade call per mono step with a working lane, each with at most `lanes` of them.
+    // One shade call per mono step with a working lane, each with at most `lanes` of them (record
+    // samples count the multi kernel's too: the bound holds without multi segments).
     const double calls = counterOf(r.sp, "packet_shade_calls");
     EXPECT_LE(calls, counterOf(r.sp, "packet_steps"));
-    EXPECT_GE(calls * lanes, counterOf(r.sp, "packet_record_samples"));
+    if (r.sp.multiSamples == 0) {
+      EXPECT_GE(calls * lanes, counterOf(r.sp, "packet_record_samples"));
+    }
     if (counterOf(r.sp, "packet_record_samples") > 0.0) {
       EXPECT_GT(calls, 0.0);
     }
   }
   EXPECT_EQ(counterOf(r.ss, "packet_shade_calls"), 0.0);
-  // Where the CPU has AVX-512, the 32-lane kernels ran above; the 16-lane AVX-512 and the 8-lane
-  // AVX2 ones must give the same bits and counts (the same operations in the same order, lane by
-  // lane).
-  for (const int lanes : {16, 8}) {
-    if (SegmentedRenderer::packetLanesAvailable() <= lanes) continue;
+  // The widest kernels (two vectors per value) ran above; the one-vector ones must give the same
+  // bits and counts (the same operations in the same order, lane by lane). Other targets: the
+  // VOBJ_SIMD variants of this test (tests/render/CMakeLists.txt).
+  if (const int lanes = SegmentedRenderer::packetLanesAvailable() / 2; lanes > 0) {
     SegmentedOptions on;
     on.brickSize = brick;
     on.leafSize = leaf;
@@ -138,7 +140,7 @@ constexpr float kPacketTolerance = 1e-6f;
 constexpr float kPacketTolerance = 0.0f;
 #endif
 TEST(Segmented, PacketKernelGivesTheScalarKernelsImage) {
-  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "no SIMD target for the packet kernels here (or VOBJ_SIMD=0)";
   for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32}) {
     SCOPED_TRACE(toString(t));
     Scene s = synth::singleObjectScene(t, 40, 48, 40);
@@ -178,7 +180,7 @@ TEST(Segmented, PacketKernelGivesTheScalarKernelsImage) {
 // Label regions with their own tables and materials (shininess differing per lane, 0 included):
 // the packet kernel's per-lane regions give the scalar kernel's image.
 TEST(Segmented, PacketKernelWithLabelRegions) {
-  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "no SIMD target for the packet kernels here (or VOBJ_SIMD=0)";
   Scene s = synth::torsoScene({48, 32, 40}, {8.0, 8.0, 8.0}, 48, 40);
   ASSERT_GE(s.objects[0].regions.size(), 4u);
   const float shininess[] = {8.0f, 64.0f, 0.0f, 5.0f, 1.0f, 17.0f, 32.0f, 3.0f};
@@ -202,7 +204,7 @@ TEST(Segmented, PacketKernelWithLabelRegions) {
 // Multi-object segments: the packet kernel samples every active object of 8 rays per step and
 // composites them in scene order, giving the scalar multi renderer's image.
 TEST(Segmented, PacketKernelForMultiObjectSegments) {
-  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "no SIMD target for the packet kernels here (or VOBJ_SIMD=0)";
   Scene pair = synth::overlappingPair(0.6, VoxelType::Int16, 36, 48, 40);
   Scene three = synth::manyObjects(3, VoxelType::Float32, 32, 48, 48);
   for (Scene* s : {&pair, &three}) {
@@ -224,7 +226,7 @@ TEST(Segmented, PacketKernelForMultiObjectSegments) {
 // Odd grid sizes (1 voxel thick, not a multiple of the brick): clamped borders, bricks cut by the
 // volume edge, voxel pairs that are not adjacent in memory. Every voxel type.
 TEST(Segmented, PacketKernelOnOddGrids) {
-  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "no SIMD target for the packet kernels here (or VOBJ_SIMD=0)";
   for (const glm::ivec3 dims : {glm::ivec3(37, 19, 5), glm::ivec3(1, 9, 7), glm::ivec3(2, 40, 3), glm::ivec3(17, 17, 17)})
     for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32}) {
       SCOPED_TRACE(testing::Message() << dims.x << "x" << dims.y << "x" << dims.z << " " << toString(t));
@@ -263,7 +265,7 @@ TEST(Segmented, PacketKernelOnOddGrids) {
 // Gradient records for unsigned 16-bit values above 32767 (read back unsigned) and in multi
 // segments; a source whose central differences exceed 16 bits has none, and the kernel gathers.
 TEST(Segmented, PacketKernelWithAndWithoutGradientRecords) {
-  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "this CPU has no AVX2 (or VOBJ_SIMD=0)";
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "no SIMD target for the packet kernels here (or VOBJ_SIMD=0)";
   Scene s = synth::singleObjectScene(VoxelType::UInt16, 36, 40, 40);
   Volume high = s.sources[0]->volume();
   for (std::int64_t n = 0; n < high.voxelCount(); ++n)

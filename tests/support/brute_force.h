@@ -84,15 +84,15 @@ inline float maxAlpha(const Image& a) {
 }
 
 // The segmented renderer's kernels the tests compare: brick-wise mono segments with the packet
-// kernel (the widest this CPU runs, then 16 and 8 lanes), the scalar one, the scalar one over the
-// per-brick corner cache, and per-ray traversal.
+// kernel (the widest this CPU runs, two vectors per value, then one vector), the scalar one, the
+// scalar one over the per-brick corner cache, and per-ray traversal. Other Highway targets run
+// these tests through VOBJ_SIMD (tests/render/CMakeLists.txt).
 struct KernelVariant {
   const char* name;
   SegmentedOptions::Traversal traversal;
   bool simd, cache;
-  int lanes;
-  // Narrower packet kernels only where the widest is wider.
-  bool runsHere() const { return lanes == 0 || SegmentedRenderer::packetLanesAvailable() > lanes; }
+  bool oneVector;  // SegmentedOptions::simdLanes: one vector's lanes instead of the widest
+  bool runsHere() const { return !oneVector || SegmentedRenderer::packetLanesAvailable() > 0; }
   SegmentedOptions options(int brickSize, int tileSize) const {
     SegmentedOptions o;
     o.brickSize = brickSize;
@@ -101,16 +101,15 @@ struct KernelVariant {
     o.traversal = traversal;
     o.simd = simd;
     o.brickCache = cache;
-    o.simdLanes = lanes;
+    o.simdLanes = oneVector ? SegmentedRenderer::packetLanesAvailable() / 2 : 0;
     return o;
   }
 };
 inline constexpr KernelVariant kKernelVariants[] = {
-    {"widest packet", SegmentedOptions::Traversal::BrickWise, true, false, 0},
-    {"16-lane packet", SegmentedOptions::Traversal::BrickWise, true, false, 16},
-    {"8-lane packet", SegmentedOptions::Traversal::BrickWise, true, false, 8},
-    {"scalar", SegmentedOptions::Traversal::BrickWise, false, false, 0},
-    {"scalar cache", SegmentedOptions::Traversal::BrickWise, false, true, 0},
-    {"per ray", SegmentedOptions::Traversal::PerRay, false, false, 0}};
+    {"widest packet", SegmentedOptions::Traversal::BrickWise, true, false, false},
+    {"one-vector packet", SegmentedOptions::Traversal::BrickWise, true, false, true},
+    {"scalar", SegmentedOptions::Traversal::BrickWise, false, false, false},
+    {"scalar cache", SegmentedOptions::Traversal::BrickWise, false, true, false},
+    {"per ray", SegmentedOptions::Traversal::PerRay, false, false, false}};
 
 }  // namespace vobj::render::test

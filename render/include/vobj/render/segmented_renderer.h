@@ -13,8 +13,8 @@
 // rays that terminated skip their remaining segments: the image equals the reference's to float
 // round-off for any earlyTermination threshold, not just within 1 - threshold.
 //
-// Kernels: on CPUs with AVX-512 (32 rays per step, two vectors of 16) or AVX2 (16, two vectors of
-// 8), mono and multi segments of qualifying objects run packet kernels (render/src/mono_packet.h)
+// Kernels: mono and multi segments of qualifying objects run packet kernels on Google Highway
+// vectors (render/src/mono_packet.h; AVX-512: 32 rays per step as two vectors of 16, AVX2: 16)
 // with the scalar kernels' float operations lane by lane, so the image is the same bits either way
 // (SegmentedOptions::simd, simdLanes, VOBJ_SIMD).
 //
@@ -48,12 +48,12 @@ struct SegmentedOptions {
   // its voxels like the reference. Same image either way.
   bool brickCache = false;
   // Brick-wise mono segments and multi segments of qualifying objects run the packet kernels
-  // when the CPU has AVX2 (16 lanes, or 8) or AVX-512 (32 lanes, or 16) (render/src/mono_packet.h;
-  // environment VOBJ_SIMD=0 turns them off, VOBJ_SIMD=avx2 limits them to AVX2, VOBJ_SIMD=avx512
-  // to 16 lanes). Same image.
+  // (render/src/mono_packet.h) on the best Highway target of this CPU: AVX-512 (32 lanes as two
+  // vectors), AVX2 (16), SSE4 or NEON (8). Environment VOBJ_SIMD=avx2 (or another target name)
+  // limits the target, VOBJ_SIMD=0 turns them off. Same image.
   bool simd = true;
-  // 0: the widest kernel this CPU runs; 8: AVX2, one vector per value; 16: AVX-512 with one
-  // vector per value where the CPU has it, else AVX2 with two.
+  // 0: the widest kernel (two vectors per value); one vector's lanes (16 on AVX-512, 8 on AVX2):
+  // one vector per value.
   int simdLanes = 0;
 
   // The packet kernel reads interior cells' values and gradients from per-voxel gradient records
@@ -87,19 +87,22 @@ class SegmentedRenderer : public Renderer {
   // leaf is invisible), contributing_samples (non-zero alpha: classified and
   // shaded), packet_brick_passes, packet_steps, packet_shade_calls (mono packet steps with a working
   // lane: one shade() call each, a fixed cost whatever its lanes), packet_multi_groups, packet_record_samples
-  // (packet-kernel samples read from GradientRecords), packet_lanes (8 AVX2, 16 AVX-512, 0
-  // none), visibility_builds, waves, tiles, threads; phaseMs prepare, march (wall time),
+  // (packet-kernel samples read from GradientRecords), packet_lanes (lanes of the packet
+  // kernel that ran, 0 none), visibility_builds, waves, tiles, threads; phaseMs prepare, march (wall time),
   // segmentation, mono, multi, compositing (CPU time of the worker threads summed over tiles,
   // divided by the thread count, so time lost to other processes on a shared machine is not
   // counted).
   Image render(const Scene& scene, RenderStats* stats = nullptr) override;
 
-  // Whether this CPU runs the packet kernels (AVX2 or AVX-512; SegmentedOptions::simd).
+  // Whether this CPU runs the packet kernels (a Highway SIMD target; SegmentedOptions::simd).
+  // Throws ArgumentError for a VOBJ_SIMD that names no compiled target.
   static bool packetKernelAvailable();
-  // Lanes of the widest packet kernel this CPU runs (32 AVX-512, 16 AVX2, 0 none; fewer under
-  // VOBJ_SIMD) and its name ("avx512x2-packet", "avx512-packet", "avx2x2-packet", "scalar").
+  // Lanes of the widest packet kernel this CPU runs (32 AVX-512, 16 AVX2, 8 on 128-bit targets,
+  // 0 none) and its name: the Highway target's ("avx3-packet", "avx2-packet", ...; "scalar").
   static int packetLanesAvailable();
   static std::string packetKernelName();
+  // The Highway targets compiled in, those this CPU lacks marked (`vobj about`).
+  static std::string packetTargets();
 
   const SegmentedOptions& options() const { return options_; }
   void setOptions(const SegmentedOptions& o) { options_ = o; }
