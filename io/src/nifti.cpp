@@ -23,6 +23,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -426,7 +427,8 @@ void locateVoxels(const fs::path& path, const RawHeader& h, Plan& p) {
     p.offset = headerBytes + 4;
   }
   if (!h.pair && h.voxOffset > double(maxDeliverable(path)))
-    fail(path, "vox_offset " + std::to_string(std::int64_t(h.voxOffset)) + " lies beyond the end of the file");
+    // As a double: a vox_offset of 1e30 has no int64 (the cast was undefined behaviour).
+    fail(path, "vox_offset " + (std::ostringstream() << h.voxOffset).str() + " lies beyond the end of the file");
   p.nim.reset(nifti_image_read(path.c_str(), 0));  // 0: the header only
   if (!p.nim) fail(path, "nifticlib could not read the header");
   if (p.nim->nifti_type == NIFTI_FTYPE_ANALYZE || p.nim->nifti_type == NIFTI_FTYPE_ASCII)
@@ -669,6 +671,19 @@ void writeNifti(std::span<const Volume> vols, const fs::path& path, const NiftiW
   const std::int64_t nt = std::int64_t(vols.size());
   if (options.version == 1 && (d.x > 32767 || d.y > 32767 || d.z > 32767 || nt > 32767))
     fail(path, "dimension above 32767 needs NIfTI-2 (version = 2)");
+  // NIfTI-1 stores the sform in float: an element beyond float's range becomes infinity, a tiny
+  // spacing zero, and the file is one no reader (this one included) accepts. Found by fuzzing the
+  // round trip (tests/fuzz/regressions/nifti).
+  if (options.version == 1) {
+    dmat4 asFloat = ras;
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 3; ++r) asFloat[c][r] = double(float(ras[c][r]));
+    try {
+      (void)invertAffine(asFloat, "the orientation in NIfTI-1's float precision");
+    } catch (const GeometryError& e) {
+      fail(path, e.message() + ": write NIfTI-2 (version = 2)");
+    }
+  }
   double dtMs = 0.0, t0Ms = 0.0;
   bool haveTime = nt > 1;
   for (const Volume& v : vols) haveTime = haveTime && v.metadata.timeValueMs.has_value();

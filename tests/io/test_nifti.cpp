@@ -846,3 +846,17 @@ TEST(NiftiLib, OnlyNifticlibsNifti2InTheProcess) {
         << symbol << " binds to " << lib;
   }
 }
+
+// Found by fuzzing (tests/fuzz/regressions/nifti/vox_offset_1e30_ub): a vox_offset of 1e30 was
+// cast to int64 for the message, undefined behaviour that printed -9223372036854775808.
+TEST(NiftiBadInput, AHugeVoxOffsetIsNamedAsWritten) {
+  const fs::path dir = tempDir("huge_vox_offset");
+  Volume v({2, 2, 2}, VoxelType::UInt8, dmat4(1.0));
+  writeNifti(v, dir / "v.nii");
+  std::fstream f(dir / "v.nii", std::ios::in | std::ios::out | std::ios::binary);
+  const float huge = 1e30f;
+  f.seekp(108);  // vox_offset of a NIfTI-1 header
+  f.write(reinterpret_cast<const char*>(&huge), 4);
+  f.close();
+  expectIoError(dir / "v.nii", "vox_offset 1e+30 lies beyond the end of the file");
+}
