@@ -32,3 +32,31 @@ foreach(case killed full scene convert)
                    ${PROJECT_SOURCE_DIR}/tests/regression/scenes/ball_shaded.json)
   set_tests_properties(Cli.NothingLost.${case} PROPERTIES PASS_REGULAR_EXPRESSION "ok: ${case}" FAIL_REGULAR_EXPRESSION "FAIL:")
 endforeach()
+# vobj register: bad options are one-line errors with exit 2, before anything is loaded.
+add_test(NAME Cli.RegisterBadMetricExitsTwo
+         COMMAND sh -c "$<TARGET_FILE:vobj> register none none -o none.json --metric bogus 2>&1; test $? -eq 2")
+set_tests_properties(Cli.RegisterBadMetricExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "--metric: 'bogus' is not one of mi\\|ms\\|cc")
+add_test(NAME Cli.RegisterNeedsAnOutput
+         COMMAND sh -c "$<TARGET_FILE:vobj> register none none 2>&1; test $? -eq 2")
+set_tests_properties(Cli.RegisterNeedsAnOutput PROPERTIES PASS_REGULAR_EXPRESSION "give -o T.json")
+if(EXISTS ${VOBJ_SAMPLE_DATA_DIR}/phantoms/.complete)
+  set(P ${VOBJ_SAMPLE_DATA_DIR}/phantoms)
+  set(T ${CMAKE_CURRENT_BINARY_DIR}/register)
+  # The phantom PET onto its CT (one Frame of Reference, refined): the transform as JSON, as an ITK
+  # transform file and in a copy of the fusion scene's PET object.
+  add_test(NAME Cli.RegisterPhantomPetOntoCtWritesJsonTfmAndScene
+           COMMAND sh -c "mkdir -p ${T} && cp ${PROJECT_SOURCE_DIR}/sample_data/scenes/ct_pet_fusion.json ${T}/scene.json && \
+$<TARGET_FILE:vobj> register ${P}/ct ${P}/pet -o ${T}/t.json --itk ${T}/t.tfm --apply-to ${T}/scene.json --object pet \
+--refine --levels 2 --samples 4000 && grep -q '\"fixedFromMoving\"' ${T}/t.json && grep -q 'VersorRigid3DTransform_double_3_3' ${T}/t.tfm \
+&& grep -q '\"matrix\"' ${T}/scene.json && echo REGISTER-OK")
+  set_tests_properties(Cli.RegisterPhantomPetOntoCtWritesJsonTfmAndScene PROPERTIES PASS_REGULAR_EXPRESSION "frame \\+ optimised.*REGISTER-OK")
+  add_test(NAME Cli.RegisterApplyToUnknownObjectExitsTwo
+           COMMAND sh -c "mkdir -p ${T} && cp ${PROJECT_SOURCE_DIR}/sample_data/scenes/ct_pet_fusion.json ${T}/scene2.json && \
+$<TARGET_FILE:vobj> register ${P}/ct ${P}/pet -o ${T}/t2.json --apply-to ${T}/scene2.json --object nobody -q 2>&1; test $? -eq 2")
+  set_tests_properties(Cli.RegisterApplyToUnknownObjectExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "/objects: no object with id 'nobody'")
+  # Every cardiac phase onto phase 0: one transform per time point, the chest stays in place.
+  add_test(NAME Cli.RegisterSeriesMotionGivesOneTransformPerPhase
+           COMMAND sh -c "mkdir -p ${T} && $<TARGET_FILE:vobj> register --series-motion ${P}/cardiac --reference 0 \
+-o ${T}/motion.json --levels 1 --samples 2000 --iterations 30 -q && grep -c '\"timeIndex\"' ${T}/motion.json")
+  set_tests_properties(Cli.RegisterSeriesMotionGivesOneTransformPerPhase PROPERTIES PASS_REGULAR_EXPRESSION "time point 9: shift.*\n10\n")
+endif()
