@@ -1,6 +1,7 @@
 // `vobj info PATH... [--json]`: every series and volume found (headers only, no pixel decode), and
 // one line per file that could not be read. The JSON form is documented in docs/info-json.md.
 #ifdef VOBJ_HAVE_IO
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -16,8 +17,11 @@ namespace {
 
 struct Opts {
   std::vector<std::string> paths;
-  bool json = false;
+  bool json = false, allowAmbiguous = false;
 };
+
+// A value that prints as zero at 5 decimals prints "0.00000", never "-0.00000".
+double noNegZero(double v) { return std::abs(v) < 5e-6 ? 0.0 : v; }
 
 nlohmann::json matrixJson(const vobj::dmat4& m) {
   nlohmann::json rows = nlohmann::json::array();
@@ -37,6 +41,8 @@ nlohmann::json volumeJson(const vobj::io::DicomVolumePlan& v) {
                    {"timeIndex", md.timeIndex},
                    {"timeCount", md.timeCount},
                    {"timeValueMs", md.timeValueMs ? nlohmann::json(*md.timeValueMs) : nlohmann::json(nullptr)},
+                   {"echoTimeMs", md.echoTimeMs ? nlohmann::json(*md.echoTimeMs) : nlohmann::json(nullptr)},
+                   {"bValue", md.bValue ? nlohmann::json(*md.bValue) : nlohmann::json(nullptr)},
                    {"suvFactor", md.suvFactor ? nlohmann::json(*md.suvFactor) : nlohmann::json(nullptr)},
                    {"suvReason", md.suvReason},
                    {"monochrome1", md.monochrome1},
@@ -84,7 +90,7 @@ int run(const Opts& o) {
   std::vector<vobj::io::DicomSeries> series;
   if (!dicomPaths.empty()) {
     scan = vobj::io::scanDicom(dicomPaths);
-    series = vobj::io::groupDicom(scan);
+    series = vobj::io::groupDicom(scan, vobj::io::DicomGroupOptions{o.allowAmbiguous});
   }
   for (const auto& s : series) {
     nlohmann::json js{{"format", "dicom"},
@@ -96,6 +102,10 @@ int run(const Opts& o) {
                       {"description", s.description},
                       {"frameOfReferenceUid", s.frameOfReferenceUid},
                       {"timePoints", s.volumes.size()},
+                      {"stack", s.stack},
+                      {"stackCount", s.stackCount},
+                      {"volumeKey", s.volumeKey},
+                      {"volumeMeaning", s.volumeMeaning},
                       {"volumes", nlohmann::json::array()}};
     for (const auto& v : s.volumes) js["volumes"].push_back(volumeJson(v));
     out["series"].push_back(js);
@@ -105,19 +115,24 @@ int run(const Opts& o) {
       std::printf("series %s  %s  #%d '%s'\n", s.seriesUid.c_str(), s.modality.c_str(), s.seriesNumber,
                   s.description.c_str());
       std::printf("  frame of reference %s\n", s.frameOfReferenceUid.c_str());
+      if (s.stackCount > 1) std::printf("  stack %d of %d (vobj convert --stack %d)\n", s.stack, s.stackCount, s.stack);
+      if (s.volumes.size() > 1)
+        std::printf("  %zu volumes, 4th dimension %s, told apart by %s\n", s.volumes.size(), s.volumeMeaning.c_str(),
+                    s.volumeKey.c_str());
       std::printf("  %zu time point(s)%s, %dx%dx%d voxels, spacing %.4g x %.4g x %.4g mm, unit '%s'\n", s.volumes.size(),
                   s.memberSeriesUids.size() > 1 ? " (one series each)" : "", v.dims.x, v.dims.y, v.dims.z, sp.x, sp.y,
                   sp.z, v.metadata.valueUnit.c_str());
       const auto& m = v.worldFromVoxel;
       for (int r = 0; r < 3; ++r)
-        std::printf("  %s [%10.5f %10.5f %10.5f %12.5f]\n", r == 0 ? "worldFromVoxel" : "              ", m[0][r], m[1][r],
-                    m[2][r], m[3][r]);
+        std::printf("  %s [%10.5f %10.5f %10.5f %12.5f]\n", r == 0 ? "worldFromVoxel" : "              ", noNegZero(m[0][r]),
+                    noNegZero(m[1][r]), noNegZero(m[2][r]), noNegZero(m[3][r]));
       if (v.metadata.suvFactor) std::printf("  SUVbw factor %.6g (g/ml per Bq/ml)\n", *v.metadata.suvFactor);
       else if (!v.metadata.suvReason.empty()) std::printf("  no SUV: %s\n", v.metadata.suvReason.c_str());
       if (s.volumes.size() > 1) {
         std::printf("  times (ms):");
         for (const auto& t : s.volumes) {
-          if (t.metadata.timeValueMs) std::printf(" %.0f", *t.metadata.timeValueMs);
+          // + 0.0 after rounding: a time that rounds to zero prints "0", never "-0".
+          if (t.metadata.timeValueMs) std::printf(" %.0f", std::round(*t.metadata.timeValueMs) + 0.0);
           else std::printf(" ?");
         }
         std::printf("\n");
@@ -142,6 +157,8 @@ vobj::cli::Registrar reg{"info", "List series and volumes (headers only) and unr
                            sub.add_option("paths", opts->paths, "DICOM files, folders, DICOMDIR, NIfTI files")
                                ->required();
                            sub.add_flag("--json", opts->json, "Print JSON (see docs/info-json.md)");
+                           sub.add_flag("--allow-ambiguous", opts->allowAmbiguous,
+                                        "List series whose repeated slice positions no key tells apart (one frame kept per position)");
                            return [opts] {
                              try {
                                return run(*opts);

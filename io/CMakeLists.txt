@@ -15,7 +15,8 @@ add_library(vobj_io ${VOBJ_IO_SOURCES})
 add_library(vobj::io ALIAS vobj_io)
 target_include_directories(vobj_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vobj_io PUBLIC vobj::core
-                      PRIVATE ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY} ${DCMTK_LIBRARIES} ${ITK_LIBRARIES} vobj::warnings)
+                      PRIVATE ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY} ${DCMTK_LIBRARIES} ${ITK_LIBRARIES} nlohmann_json::nlohmann_json
+                              vobj::warnings)
 # BEFORE: nifti2_io.h includes <znzlib.h>, and ITK's include directory has its own znzlib.h.
 target_include_directories(vobj_io SYSTEM BEFORE PRIVATE ${NIFTI_INCLUDE_DIR})
 target_include_directories(vobj_io SYSTEM PRIVATE ${DCMTK_INCLUDE_DIRS})

@@ -214,6 +214,73 @@ void validateFrame(const DicomFrame& f, const std::filesystem::path& path) {
 
 namespace {
 DicomFile readHeader(const std::filesystem::path& path);
+
+// Keys that tell volumes at one slice position apart (groupDicom()), from a classic header.
+void readVolumeKeys(DcmItem& ds, DicomFrame& f, DicomFile& file) {
+  f.contentTimeS = parseDicomTime(str(ds, DCM_ContentTime));
+  f.echoNumber = optionalInteger(ds, DCM_EchoNumbers, file.warnings);
+  f.echoTimeMs = file.echoTime;
+  f.frameType = file.imageType;
+  f.bValue = optionalNum(ds, DCM_DiffusionBValue, file.warnings);
+  if (count(ds, DCM_DiffusionGradientOrientation) == 3)
+    f.gradient = dvec3(*num(ds, DCM_DiffusionGradientOrientation, 0), *num(ds, DCM_DiffusionGradientOrientation, 1),
+                       *num(ds, DCM_DiffusionGradientOrientation, 2));
+  detail::readPrivateDiffusion(ds, f);
+}
+
+// DimensionIndexPointer of each index of DimensionIndexValues; the meaning of the first index
+// that is not spatial (in-stack position, image position, stack) goes to file.dimensionMeaning.
+std::vector<DcmTagKey> dimensionPointers(DcmItem& ds, DicomFile& file) {
+  std::vector<DcmTagKey> out;
+  DcmSequenceOfItems* seq = nullptr;
+  if (ds.findAndGetSequence(DCM_DimensionIndexSequence, seq).bad() || !seq) return out;
+  for (unsigned long i = 0; i < seq->card(); ++i) {
+    const Uint16* at = nullptr;
+    unsigned long n = 0;
+    DcmTagKey key;
+    if (seq->getItem(i)->findAndGetUint16Array(DCM_DimensionIndexPointer, at, &n).good() && at && n >= 2)
+      key = DcmTagKey(at[0], at[1]);
+    out.push_back(key);
+    if (!file.dimensionMeaning.empty() || key == DCM_InStackPositionNumber || key == DCM_ImagePositionPatient ||
+        key == DCM_StackID)
+      continue;
+    if (key == DCM_TemporalPositionIndex || key == DCM_TemporalPositionTimeOffset || key == DCM_FrameAcquisitionDateTime)
+      file.dimensionMeaning = "time";
+    else if (key == DCM_NominalCardiacTriggerDelayTime || key == DCM_NominalPercentageOfCardiacPhase)
+      file.dimensionMeaning = "phase";
+    else if (key == DCM_EffectiveEchoTime || key == DCM_EchoNumbers)
+      file.dimensionMeaning = "echo";
+    else if (key == DCM_DiffusionBValue || key == DCM_DiffusionGradientOrientation)
+      file.dimensionMeaning = "b-value";
+    else
+      file.dimensionMeaning = "index";
+  }
+  return out;
+}
+
+// The same keys of one enhanced frame, from its functional groups.
+void readFrameVolumeKeys(DcmItem* pf, DcmItem* shared, const std::vector<DcmTagKey>& dimensions, DicomFrame& f,
+                         DicomFile& file) {
+  if (DcmItem* g = group(pf, shared, DCM_FrameContentSequence)) {
+    f.dimensionIndex.clear();
+    for (std::size_t k = 0; k < dimensions.size(); ++k) {
+      const DcmTagKey& key = dimensions[k];
+      if (key == DCM_InStackPositionNumber || key == DCM_ImagePositionPatient || key == DCM_StackID) continue;
+      Uint32 v = 0;
+      if (g->findAndGetUint32(DCM_DimensionIndexValues, v, unsigned(k)).good()) f.dimensionIndex.push_back(int(v));
+    }
+  }
+  for (const DcmTagKey& seq : {DCM_MRImageFrameTypeSequence, DCM_CTImageFrameTypeSequence})
+    if (DcmItem* g = group(pf, shared, seq)) f.frameType = str(*g, DCM_FrameType);
+  if (DcmItem* g = group(pf, shared, DCM_MREchoSequence))
+    if (auto t = optionalNum(*g, DCM_EffectiveEchoTime, file.warnings)) f.echoTimeMs = *t;
+  if (DcmItem* g = group(pf, shared, DCM_MRDiffusionSequence)) {
+    if (auto b = optionalNum(*g, DCM_DiffusionBValue, file.warnings)) f.bValue = *b;
+    if (DcmItem* d = firstItem(g, DCM_DiffusionGradientDirectionSequence); d && count(*d, DCM_DiffusionGradientOrientation) == 3)
+      f.gradient = dvec3(*num(*d, DCM_DiffusionGradientOrientation, 0), *num(*d, DCM_DiffusionGradientOrientation, 1),
+                         *num(*d, DCM_DiffusionGradientOrientation, 2));
+  }
+}
 }  // namespace
 
 DicomFile readDicomHeader(const std::filesystem::path& path) {
@@ -265,6 +332,10 @@ DicomFile readHeader(const std::filesystem::path& path) {
   out.imageType = str(ds, DCM_ImageType);
   out.seriesNumber = optionalInteger(ds, DCM_SeriesNumber, out.warnings).value_or(0);
   out.echoTime = optionalNum(ds, DCM_EchoTime, out.warnings);
+  out.repetitionTimeMs = optionalNum(ds, DCM_RepetitionTime, out.warnings);
+  out.spacingBetweenSlices = optionalNum(ds, DCM_SpacingBetweenSlices, out.warnings);
+  out.numberOfTemporalPositions = optionalInteger(ds, DCM_NumberOfTemporalPositions, out.warnings);
+  out.manufacturer = str(ds, DCM_Manufacturer);
   out.cardiacNumberOfImages = integer(ds, DCM_CardiacNumberOfImages);
 
   const auto rows = integer(ds, DCM_Rows), cols = integer(ds, DCM_Columns);
@@ -361,6 +432,8 @@ DicomFile readHeader(const std::filesystem::path& path) {
   base.cardiacPhasePercent = num(ds, DCM_NominalPercentageOfCardiacPhase);
   base.acquisitionTimeS = parseDicomTime(out.pet.acquisitionTime);
   base.instanceNumber = optionalInteger(ds, DCM_InstanceNumber, out.warnings);
+  readVolumeKeys(ds, base, out);
+  const std::vector<DcmTagKey> dimensions = dimensionPointers(ds, out);
 
   DcmSequenceOfItems* perFrameSeq = nullptr;
   DcmItem* shared = firstItem(&ds, DCM_SharedFunctionalGroupsSequence);
@@ -383,6 +456,7 @@ DicomFile readHeader(const std::filesystem::path& path) {
         readRescale(*g, f);
         if (out.rescaleType.empty()) out.rescaleType = str(*g, DCM_RescaleType);
       }
+      readFrameVolumeKeys(pf, shared, dimensions, f, out);
       if (DcmItem* g = group(pf, shared, DCM_FrameContentSequence)) {
         if (auto t = integer(*g, DCM_TemporalPositionIndex)) f.temporalPosition = *t;
         if (auto dt = parseDicomDateTime(str(*g, DCM_FrameAcquisitionDateTime))) f.acquisitionTimeS = std::fmod(*dt, 86400.0);
@@ -439,6 +513,7 @@ DicomFile readHeader(const std::filesystem::path& path) {
       }
       out.frames.push_back(f);
     }
+    if (out.imageType.find("MOSAIC") != std::string::npos) detail::applyMosaic(ds, out);
   }
   return out;
 }

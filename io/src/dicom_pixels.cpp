@@ -300,7 +300,30 @@ std::string transferSyntaxName(const std::string& uid) {
   return x.getXferName();
 }
 
+namespace {
+std::vector<double> decodeStoredFrames(const DicomFile& f, std::vector<std::string>* warnings);
+}  // namespace
+
 std::vector<double> decodeFrames(const DicomFile& f, std::vector<std::string>* warnings) {
+  if (!f.mosaic) return decodeStoredFrames(f, warnings);
+  // A mosaic: the stored image is decoded whole, then cut into its tiles, row by row of tiles.
+  DicomFile stored = f;
+  stored.rows = f.mosaic->storedRows;
+  stored.columns = f.mosaic->storedColumns;
+  stored.mosaic.reset();
+  const std::vector<double> image = decodeStoredFrames(stored, warnings);
+  const std::size_t tr = std::size_t(f.rows), tc = std::size_t(f.columns), sc = std::size_t(stored.columns);
+  std::vector<double> out(tr * tc * std::size_t(f.mosaic->tiles));
+  for (int k = 0; k < f.mosaic->tiles; ++k) {
+    const std::size_t row0 = std::size_t(k / f.mosaic->perRow) * tr, col0 = std::size_t(k % f.mosaic->perRow) * tc;
+    for (std::size_t y = 0; y < tr; ++y)
+      std::copy_n(image.data() + (row0 + y) * sc + col0, tc, out.data() + (std::size_t(k) * tr + y) * tc);
+  }
+  return out;
+}
+
+namespace {
+std::vector<double> decodeStoredFrames(const DicomFile& f, std::vector<std::string>* warnings) {
   detail::registerCodecs();
   const std::size_t framePixels = std::size_t(f.rows) * std::size_t(f.columns);
   const std::size_t pixels = framePixels * std::size_t(f.numberOfFrames);
@@ -432,6 +455,7 @@ std::vector<double> decodeFrames(const DicomFile& f, std::vector<std::string>* w
   }
   return out;
 }
+}  // namespace
 
 namespace {
 
@@ -570,7 +594,7 @@ bool decodeGreyDirect(const DicomFile& f, std::vector<FrameTarget> targets, std:
 
 void decodeInto(const DicomFile& f, const std::vector<FrameTarget>& targets, std::vector<std::string>* warnings) {
   detail::registerCodecs();
-  const bool direct = f.samplesPerPixel == 1 && f.bitsAllocated >= 8 && !isJpeg2000(f.transferSyntaxUid);
+  const bool direct = f.samplesPerPixel == 1 && f.bitsAllocated >= 8 && !isJpeg2000(f.transferSyntaxUid) && !f.mosaic;
   // The direct path's warnings stay only when it decodes (else the whole-dataset path repeats them).
   std::vector<std::string> directWarnings;
   if (direct && decodeGreyDirect(f, targets, &directWarnings)) {

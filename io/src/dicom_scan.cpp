@@ -3,6 +3,7 @@
 #include <dcmtk/dcmdata/dcdeftag.h>
 #include <dcmtk/dcmdata/dcfilefo.h>
 #include <dcmtk/dcmdata/dcitem.h>
+#include <dcmtk/dcmdata/dcmetinf.h>
 #include <dcmtk/dcmdata/dcsequen.h>
 #include <dcmtk/dcmdata/dcuid.h>
 
@@ -26,9 +27,30 @@ bool isDicomDirName(const fs::path& p) {
   return n == "DICOMDIR";
 }
 
-// Files referenced by a DICOMDIR's records (ReferencedFileID, relative to the DICOMDIR's folder).
-std::vector<fs::path> dicomDirFiles(const fs::path& dicomdir, std::vector<DicomProblem>& problems) {
+// A DICOMDIR by content (Media Storage Directory Storage), whatever its name: Philips DIRFILE
+// trees nest one per folder. Reads the meta header only.
+bool isDirectoryFile(const fs::path& p) {
+  std::error_code ec;
+  if (!fs::is_regular_file(p, ec) || !detail::looksLikeDicom(p, fs::file_size(p, ec))) return false;
+  DcmFileFormat ff;
+  if (ff.loadFile(p.c_str(), EXS_Unknown, EGL_noChange, DCM_MaxReadLength, ERM_metaOnly).bad()) return false;
+  OFString uid;
+  ff.getMetaInfo()->findAndGetOFString(DCM_MediaStorageSOPClassUID, uid);
+  return uid == UID_MediaStorageDirectoryStorage;
+}
+
+// Nested directory files deeper than this are a loop or a corrupt tree.
+constexpr int kMaxDicomDirDepth = 8;
+
+// Files referenced by a DICOMDIR's records (ReferencedFileID, relative to the DICOMDIR's folder);
+// a referenced directory file is followed in turn.
+std::vector<fs::path> dicomDirFiles(const fs::path& dicomdir, std::vector<DicomProblem>& problems, int depth = 0) {
   std::vector<fs::path> out;
+  if (depth > kMaxDicomDirDepth) {
+    problems.push_back({dicomdir.string(), "(0004,1500) ReferencedFileID",
+                        "DICOMDIRs nested more than " + std::to_string(kMaxDicomDirDepth) + " deep: not followed"});
+    return out;
+  }
   DcmFileFormat ff;
   if (ff.loadFile(dicomdir.c_str()).bad()) {
     problems.push_back({dicomdir.string(), "", "unreadable DICOMDIR"});
@@ -53,7 +75,11 @@ std::vector<fs::path> dicomDirFiles(const fs::path& dicomdir, std::vector<DicomP
       }
     }
     p /= detail::trim(part.c_str());
-    out.push_back(p);
+    if (isDirectoryFile(p)) {
+      for (auto& f : dicomDirFiles(p, problems, depth + 1)) out.push_back(std::move(f));
+    } else {
+      out.push_back(p);
+    }
   }
   return out;
 }
@@ -78,7 +104,7 @@ void collect(const fs::path& p, std::vector<fs::path>& files, std::vector<DicomP
     }
     return;
   }
-  if (isDicomDirName(p)) {
+  if (isDicomDirName(p) || isDirectoryFile(p)) {
     for (auto& f : dicomDirFiles(p, problems)) files.push_back(f);
     return;
   }
@@ -114,6 +140,9 @@ DicomScan scanDicom(const std::vector<fs::path>& paths, int threads) {
   std::map<std::string, std::size_t> bySop;  // SOPInstanceUID -> index into scan.files
   for (std::size_t i = 0; i < files.size(); ++i) {
     if (errors[i]) {
+      // A nested directory file met in a folder walk (Philips DIRFILE): the folder's files are all
+      // read anyway, so it adds nothing and is no problem.
+      if (errors[i]->tag == "(0002,0002) MediaStorageSOPClassUID" && errors[i]->message == "is a DICOMDIR") continue;
       scan.problems.push_back(*errors[i]);
     } else if (headers[i]) {
       const std::string& uid = headers[i]->sopInstanceUid;

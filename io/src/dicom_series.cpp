@@ -5,6 +5,7 @@
 #include <map>
 #include <numeric>
 #include <set>
+#include <tuple>
 
 #include "vobj/core/error.h"
 #include "vobj/io/dicom.h"
@@ -181,6 +182,13 @@ DicomVolumePlan buildPlan(const DicomScan& scan, std::vector<FrameRef> frames, s
   md.seriesDescription = first.seriesDescription;
   md.valueUnit = valueUnitOf(first);
   md.monochrome1 = first.photometric == "MONOCHROME1";
+  md.echoTimeMs = f0.echoTimeMs;
+  md.repetitionTimeMs = first.repetitionTimeMs;
+  md.bValue = f0.bValue;
+  md.diffusionGradient = f0.gradient;
+  md.frameType = f0.frameType;
+  md.manufacturer = first.manufacturer;
+  md.seriesNumber = first.seriesNumber;
   {
     std::set<int> files;
     for (const auto& fr : frames) files.insert(fr.file);
@@ -200,20 +208,206 @@ DicomVolumePlan buildPlan(const DicomScan& scan, std::vector<FrameRef> frames, s
   return plan;
 }
 
-struct TimeKey {
-  const char* name;
-  std::optional<double> (*get)(const DicomFrame&);
-};
-const TimeKey kTimeKeys[] = {
-    {"TemporalPositionIdentifier",
-     [](const DicomFrame& f) { return f.temporalPosition ? std::optional<double>(*f.temporalPosition) : std::nullopt; }},
-    {"TriggerTime", [](const DicomFrame& f) { return f.triggerTimeMs; }},
-    {"NominalPercentageOfCardiacPhase", [](const DicomFrame& f) { return f.cardiacPhasePercent; }},
-    {"AcquisitionTime", [](const DicomFrame& f) { return f.acquisitionTimeS; }},
+// A frame's value of one volume key: numbers compared in order, then text.
+struct KeyValue {
+  std::vector<double> nums;
+  std::string text;
+  auto operator<=>(const KeyValue&) const = default;
 };
 
-// Splits one stack into time points (each one frame per position) and builds their plans.
-std::vector<DicomVolumePlan> planStack(const DicomScan& scan, Stack& st) {
+// Keys that tell volumes at one slice position apart, in order of preference (docs/dicom.md).
+// Rank: a volume is the k-th frame at every position in the key's order (times that differ from
+// slice to slice). Value: the volumes are the key's distinct values, in value order (indices,
+// echo numbers). Acquired: distinct values in acquisition order (the lowest InstanceNumber of each
+// volume), as b-values and image types have no order of their own.
+enum class KeyOrder { Rank, Value, Acquired };
+struct VolumeKey {
+  const char* name;
+  const char* meaning;
+  KeyOrder order;
+  std::optional<KeyValue> (*get)(const DicomFile&, const DicomFrame&);
+};
+std::optional<KeyValue> number(std::optional<double> v) { return v ? std::optional<KeyValue>(KeyValue{{*v}, ""}) : std::nullopt; }
+const VolumeKey kVolumeKeys[] = {
+    {"DimensionIndexValues", "index", KeyOrder::Value,
+     [](const DicomFile& f, const DicomFrame& fr) {
+       if (!f.enhanced || fr.dimensionIndex.empty()) return std::optional<KeyValue>();
+       return std::optional<KeyValue>(KeyValue{std::vector<double>(fr.dimensionIndex.begin(), fr.dimensionIndex.end()), ""});
+     }},
+    {"TemporalPositionIdentifier", "time", KeyOrder::Value,
+     [](const DicomFile&, const DicomFrame& fr) {
+       return number(fr.temporalPosition ? std::optional<double>(*fr.temporalPosition) : std::nullopt);
+     }},
+    {"TriggerTime", "phase", KeyOrder::Rank, [](const DicomFile&, const DicomFrame& fr) { return number(fr.triggerTimeMs); }},
+    {"NominalPercentageOfCardiacPhase", "phase", KeyOrder::Value,
+     [](const DicomFile&, const DicomFrame& fr) { return number(fr.cardiacPhasePercent); }},
+    {"AcquisitionTime", "time", KeyOrder::Rank, [](const DicomFile&, const DicomFrame& fr) { return number(fr.acquisitionTimeS); }},
+    {"ContentTime", "time", KeyOrder::Rank, [](const DicomFile&, const DicomFrame& fr) { return number(fr.contentTimeS); }},
+    // InstanceNumber orders volumes only where the series says it holds several time points.
+    {"InstanceNumber", "time", KeyOrder::Rank,
+     [](const DicomFile& f, const DicomFrame& fr) {
+       if (!f.numberOfTemporalPositions || *f.numberOfTemporalPositions < 2 || !fr.instanceNumber)
+         return std::optional<KeyValue>();
+       return number(double(*fr.instanceNumber));
+     }},
+    {"EchoNumbers", "echo", KeyOrder::Value,
+     [](const DicomFile&, const DicomFrame& fr) {
+       return number(fr.echoNumber ? std::optional<double>(*fr.echoNumber) : std::nullopt);
+     }},
+    {"DiffusionBValue", "b-value", KeyOrder::Acquired,
+     [](const DicomFile&, const DicomFrame& fr) {
+       if (!fr.bValue) return std::optional<KeyValue>();
+       KeyValue v{{*fr.bValue}, ""};
+       if (fr.gradient) v.nums.insert(v.nums.end(), {fr.gradient->x, fr.gradient->y, fr.gradient->z});
+       return std::optional<KeyValue>(v);
+     }},
+    {"FrameType", "frame type", KeyOrder::Acquired,
+     [](const DicomFile&, const DicomFrame& fr) {
+       return fr.frameType.empty() ? std::optional<KeyValue>() : std::optional<KeyValue>(KeyValue{{}, fr.frameType});
+     }},
+};
+
+// The first key that gives every frame a value, distinct at each position; nullptr when none does.
+const VolumeKey* separatingKey(const DicomScan& scan, const std::vector<std::vector<FrameRef>>& positions) {
+  for (const auto& k : kVolumeKeys) {
+    bool ok = true;
+    for (const auto& p : positions) {
+      std::set<KeyValue> values;
+      for (const auto& fr : p) {
+        const auto v = k.get(scan.files[std::size_t(fr.file)], frameOf(scan, fr));
+        if (!v || !values.insert(*v).second) {
+          ok = false;
+          break;
+        }
+      }
+      if (!ok) break;
+    }
+    if (ok) return &k;
+  }
+  return nullptr;
+}
+
+// A frame order that never depends on file names: InstanceNumber, SOPInstanceUID, frame number.
+bool beforeInFile(const DicomScan& scan, const FrameRef& a, const FrameRef& b) {
+  const DicomFile &fa = scan.files[std::size_t(a.file)], &fb = scan.files[std::size_t(b.file)];
+  const int ia = frameOf(scan, a).instanceNumber.value_or(0), ib = frameOf(scan, b).instanceNumber.value_or(0);
+  return std::tie(ia, fa.sopInstanceUid, a.frame) < std::tie(ib, fb.sopInstanceUid, b.frame);
+}
+
+// Repeated positions no key tells apart: a problem naming two files, or with allowAmbiguous one
+// frame per position (the first by beforeInFile) and a warning that names the choice.
+bool resolveAmbiguous(DicomScan& scan, std::vector<std::vector<FrameRef>>& positions, bool allow,
+                      std::vector<std::string>& warnings) {
+  std::size_t dup = 0;
+  const std::vector<FrameRef>* example = nullptr;
+  for (auto& p : positions) {
+    std::sort(p.begin(), p.end(), [&](const FrameRef& a, const FrameRef& b) { return beforeInFile(scan, a, b); });
+    if (p.size() > 1 && !example) example = &p;
+    dup += p.size() - 1;
+  }
+  const DicomFile& a = scan.files[std::size_t((*example)[0].file)];
+  const DicomFile& b = scan.files[std::size_t((*example)[1].file)];
+  const std::string where = fmt("%.3f", (*example)[0].d) + " mm along the slice normal";
+  if (!allow) {
+    scan.problems.push_back({a.path.string(), "(0020,0032) ImagePositionPatient",
+                             "same slice position as " + b.path.string() + " (" + where +
+                                 ") and no key tells their volumes apart (TemporalPositionIdentifier, TriggerTime, "
+                                 "AcquisitionTime, ContentTime, InstanceNumber with NumberOfTemporalPositions, "
+                                 "EchoNumbers, b-value, FrameType all fail): series not loaded; --allow-ambiguous "
+                                 "keeps one frame per position"});
+    scan.ambiguous.emplace(a.seriesUid, scan.problems.back());
+    return false;
+  }
+  warnings.push_back(std::to_string(dup) +
+                     " repeated slice position(s) with no key to tell their volumes apart (--allow-ambiguous): the "
+                     "frame with the lowest InstanceNumber was kept at each, e.g. " +
+                     a.path.string() + " over " + b.path.string() + " at " + where);
+  for (auto& p : positions) p.resize(1);
+  return true;
+}
+
+// Frames of each volume in the key's order: by distinct value, or by rank at each position.
+std::vector<std::vector<FrameRef>> splitByKey(const DicomScan& scan, std::vector<std::vector<FrameRef>>& positions,
+                                              const VolumeKey& key) {
+  auto value = [&](const FrameRef& fr) { return *key.get(scan.files[std::size_t(fr.file)], frameOf(scan, fr)); };
+  std::vector<std::vector<FrameRef>> volumes;
+  if (key.order != KeyOrder::Rank) {
+    std::map<KeyValue, std::vector<FrameRef>> byValue;
+    for (const auto& p : positions)
+      for (const auto& fr : p) byValue[value(fr)].push_back(fr);
+    for (auto& [v, frames] : byValue) volumes.push_back(std::move(frames));
+    if (key.order == KeyOrder::Acquired) {
+      auto firstOf = [&](const std::vector<FrameRef>& frames) {
+        return *std::min_element(frames.begin(), frames.end(),
+                                 [&](const FrameRef& a, const FrameRef& b) { return beforeInFile(scan, a, b); });
+      };
+      std::stable_sort(volumes.begin(), volumes.end(), [&](const auto& a, const auto& b) {
+        return beforeInFile(scan, firstOf(a), firstOf(b));
+      });
+    }
+    return volumes;
+  }
+  for (auto& p : positions) {
+    std::sort(p.begin(), p.end(), [&](const FrameRef& a, const FrameRef& b) { return value(a) < value(b); });
+    if (volumes.size() < p.size()) volumes.resize(p.size());
+    for (std::size_t t = 0; t < p.size(); ++t) volumes[t].push_back(p[t]);
+  }
+  return volumes;
+}
+
+std::optional<double> meanOf(const DicomScan& scan, const std::vector<FrameRef>& frames,
+                             std::optional<double> (*get)(const DicomFrame&)) {
+  double sum = 0.0;
+  for (const auto& fr : frames) {
+    const auto v = get(frameOf(scan, fr));
+    if (!v) return std::nullopt;
+    sum += *v;
+  }
+  return frames.empty() ? std::nullopt : std::optional<double>(sum / double(frames.size()));
+}
+std::optional<double> earliest(const DicomScan& scan, const std::vector<FrameRef>& frames,
+                               std::optional<double> (*get)(const DicomFrame&)) {
+  std::optional<double> best;
+  for (const auto& fr : frames) {
+    const auto v = get(frameOf(scan, fr));
+    if (!v) return std::nullopt;
+    if (!best || *v < *best) best = v;
+  }
+  return best;
+}
+
+// Time of each volume in ms: trigger times as they are; acquisition and content times from the
+// first volume's earliest slice (so the first volume starts at exactly 0); InstanceNumber volumes
+// one RepetitionTime apart.
+std::vector<std::optional<double>> volumeTimesMs(const DicomScan& scan, const std::vector<std::vector<FrameRef>>& volumes,
+                                                 const std::string& key) {
+  std::vector<std::optional<double>> out(volumes.size());
+  auto trigger = [](const DicomFrame& f) { return f.triggerTimeMs; };
+  auto acquisition = [](const DicomFrame& f) { return f.acquisitionTimeS; };
+  auto content = [](const DicomFrame& f) { return f.contentTimeS; };
+  const DicomFile& first = scan.files[std::size_t(volumes.front().front().file)];
+  for (std::size_t t = 0; t < volumes.size(); ++t) {
+    if (key == "AcquisitionTime" || key == "ContentTime") {
+      const auto get = key == "AcquisitionTime" ? +acquisition : +content;
+      const auto t0 = earliest(scan, volumes.front(), get), tt = earliest(scan, volumes[t], get);
+      if (t0 && tt) out[t] = (*tt - *t0) * 1000.0;
+    } else if (key == "InstanceNumber") {
+      if (first.repetitionTimeMs) out[t] = double(t) * *first.repetitionTimeMs;
+    } else if (key != "EchoNumbers" && key != "DiffusionBValue" && key != "FrameType") {
+      // TriggerTime, and labels of time or phase: the trigger time when every frame has one.
+      out[t] = meanOf(scan, volumes[t], +trigger);
+    }
+  }
+  return out;
+}
+
+struct StackPlans {
+  std::vector<DicomVolumePlan> plans;
+  std::string key, meaning;
+};
+
+// Splits one stack into volumes (each one frame per position) and builds their plans.
+StackPlans planStack(DicomScan& scan, Stack& st, const DicomGroupOptions& options) {
   dvec3 n(0, 0, 1);
   if (st.orientation) {
     const auto& o = *st.orientation;
@@ -223,7 +417,9 @@ std::vector<DicomVolumePlan> planStack(const DicomScan& scan, Stack& st) {
     const auto& p = frameOf(scan, fr).position;
     fr.d = p ? glm::dot(*p, n) : 0.0;
   }
-  std::stable_sort(st.frames.begin(), st.frames.end(), [](const FrameRef& a, const FrameRef& b) { return a.d < b.d; });
+  std::sort(st.frames.begin(), st.frames.end(), [&](const FrameRef& a, const FrameRef& b) {
+    return a.d != b.d ? a.d < b.d : beforeInFile(scan, a, b);
+  });
   std::vector<std::vector<FrameRef>> positions;
   for (const auto& fr : st.frames) {
     if (positions.empty() || fr.d - positions.back().front().d > kSamePositionMm) positions.emplace_back();
@@ -234,99 +430,45 @@ std::vector<DicomVolumePlan> planStack(const DicomScan& scan, Stack& st) {
     most = std::max(most, p.size());
     least = std::min(least, p.size());
   }
+  StackPlans out;
   std::vector<std::string> warnings;
-  std::vector<std::vector<FrameRef>> times;
+  std::vector<std::vector<FrameRef>> volumes;
   std::vector<std::optional<double>> timeValueMs;
-  if (most == 1) {
-    times.push_back(st.frames);
+  const VolumeKey* key = most > 1 ? separatingKey(scan, positions) : nullptr;
+  if (most == 1 || !key) {
+    if (most > 1 && !resolveAmbiguous(scan, positions, options.allowAmbiguous, warnings)) return out;
+    volumes.emplace_back();
+    for (auto& p : positions) volumes.back().push_back(p.front());
     timeValueMs.push_back(std::nullopt);
   } else {
-    const TimeKey* key = nullptr;
-    for (const auto& k : kTimeKeys) {
-      bool ok = true;
-      for (const auto& p : positions) {
-        std::set<double> values;
-        for (const auto& fr : p) {
-          const auto v = k.get(frameOf(scan, fr));
-          if (!v || !values.insert(*v).second) {
-            ok = false;
-            break;
-          }
-        }
-        if (!ok) break;
-      }
-      if (ok) {
-        key = &k;
-        break;
-      }
-    }
-    if (!key) {
-      std::size_t dup = 0;
-      for (auto& p : positions) {
-        dup += p.size() - 1;
-        p.resize(1);
-      }
-      warnings.push_back(std::to_string(dup) +
-                         " duplicate slice position(s) with no temporal key to tell them apart: the first file of each "
-                         "position (in path order) was kept");
-      std::vector<FrameRef> all;
-      for (auto& p : positions) all.push_back(p.front());
-      times.push_back(all);
-      timeValueMs.push_back(std::nullopt);
-    } else {
-      times.resize(most);
-      std::vector<std::vector<double>> values(most);
-      for (auto& p : positions) {
-        std::sort(p.begin(), p.end(), [&](const FrameRef& a, const FrameRef& b) {
-          return *key->get(frameOf(scan, a)) < *key->get(frameOf(scan, b));
-        });
-        for (std::size_t t = 0; t < p.size(); ++t) {
-          times[t].push_back(p[t]);
-          values[t].push_back(*key->get(frameOf(scan, p[t])));
-        }
-      }
-      if (least != most)
-        warnings.push_back("slice positions hold " + std::to_string(least) + " to " + std::to_string(most) +
-                           " time points: later time points miss slices");
-      for (std::size_t t = 0; t < most; ++t) {
-        const double mean = std::accumulate(values[t].begin(), values[t].end(), 0.0) / double(values[t].size());
-        if (std::string(key->name) == "TriggerTime") {
-          timeValueMs.push_back(mean);
-        } else if (std::string(key->name) == "AcquisitionTime") {
-          timeValueMs.push_back((mean - values[0].front()) * 1000.0);
-        } else {
-          // Ordered by TemporalPositionIdentifier or cardiac phase percentage: the time value is
-          // still the trigger time when every frame of the time point carries one.
-          double sum = 0.0;
-          bool all = true;
-          for (const auto& fr : times[t]) {
-            const auto tt = frameOf(scan, fr).triggerTimeMs;
-            if (!tt) {
-              all = false;
-              break;
-            }
-            sum += *tt;
-          }
-          timeValueMs.push_back(all && !times[t].empty() ? std::optional<double>(sum / double(times[t].size()))
-                                                         : std::nullopt);
-        }
-      }
-      warnings.push_back(std::to_string(most) + " time points told apart by " + key->name);
-      const auto& cni = scan.files[std::size_t(st.frames.front().file)].cardiacNumberOfImages;
-      if (cni && *cni > 0 && std::size_t(*cni) != most && std::string(key->name) != "AcquisitionTime")
-        warnings.push_back("(0018,1090) CardiacNumberOfImages is " + std::to_string(*cni) + " but " + std::to_string(most) +
-                           " time points were found");
-    }
+    volumes = splitByKey(scan, positions, *key);
+    out.key = key->name;
+    const DicomFile& f0 = scan.files[std::size_t(st.frames.front().file)];
+    out.meaning = key->meaning;
+    if (out.key == "DimensionIndexValues" && !f0.dimensionMeaning.empty()) out.meaning = f0.dimensionMeaning;
+    // An ECG-gated series (CardiacNumberOfImages) counts phases; without it a trigger time is a time.
+    if ((out.key == "TriggerTime" || out.key == "TemporalPositionIdentifier") && out.meaning != "index")
+      out.meaning = f0.cardiacNumberOfImages ? "phase" : "time";
+    timeValueMs = volumeTimesMs(scan, volumes, out.key);
+    if (least != most)
+      warnings.push_back("slice positions hold " + std::to_string(least) + " to " + std::to_string(most) +
+                         " volumes: some volumes miss slices");
+    warnings.push_back(std::to_string(volumes.size()) + " volumes (" + out.meaning + ") told apart by " + out.key);
+    const auto& cni = f0.cardiacNumberOfImages;
+    if (cni && *cni > 0 && std::size_t(*cni) != volumes.size() && out.meaning == "phase")
+      warnings.push_back("(0018,1090) CardiacNumberOfImages is " + std::to_string(*cni) + " but " +
+                         std::to_string(volumes.size()) + " time points were found");
   }
-  std::vector<DicomVolumePlan> plans;
-  for (std::size_t t = 0; t < times.size(); ++t) {
-    auto plan = buildPlan(scan, times[t], warnings);
+  for (std::size_t t = 0; t < volumes.size(); ++t) {
+    auto plan = buildPlan(scan, volumes[t], warnings);
     plan.metadata.timeIndex = int(t);
-    plan.metadata.timeCount = int(times.size());
+    plan.metadata.timeCount = int(volumes.size());
     plan.metadata.timeValueMs = timeValueMs[t];
-    plans.push_back(std::move(plan));
+    plan.metadata.timeKey = out.key;
+    plan.metadata.timeMeaning = out.meaning;
+    out.plans.push_back(std::move(plan));
   }
-  return plans;
+  return out;
 }
 
 void applySuv(const DicomScan& scan, DicomSeries& s, const std::vector<int>& files) {
@@ -400,6 +542,8 @@ void mergeDynamic(const DicomScan& scan, std::vector<DicomSeries>& all) {
     DicomSeries merged = all[group.front()];
     merged.volumes.clear();
     merged.memberSeriesUids.clear();
+    merged.volumeKey = "AcquisitionTime";
+    merged.volumeMeaning = "time";
     // Times of day: a series spanning more than 12 h is taken to cross midnight.
     std::vector<double> when;
     for (auto g : group) when.push_back(*acqTime(all[g]));
@@ -427,6 +571,8 @@ void mergeDynamic(const DicomScan& scan, std::vector<DicomSeries>& all) {
       p.metadata.timeIndex = int(t);
       p.metadata.timeCount = int(group.size());
       p.metadata.timeValueMs = (when[t] - t0) * 1000.0;
+      p.metadata.timeKey = "AcquisitionTime";
+      p.metadata.timeMeaning = "time";
       p.metadata.warnings.push_back("time point " + std::to_string(t) + " of a dynamic series of " +
                                     std::to_string(group.size()) + " series ordered by AcquisitionTime");
       merged.volumes.push_back(std::move(p));
@@ -438,7 +584,49 @@ void mergeDynamic(const DicomScan& scan, std::vector<DicomSeries>& all) {
 
 }  // namespace
 
-std::vector<DicomSeries> groupDicom(DicomScan& scan) {
+namespace {
+
+// Frames of one series split by orientation and size, largest stack first, then by orientation and
+// size (never by file order, so --stack K names the same stack whatever the file names).
+std::vector<Stack> stacksOf(DicomScan& scan, const std::vector<int>& files) {
+  int frameCount = 0;
+  for (int fi : files) frameCount += int(scan.files[std::size_t(fi)].frames.size());
+  std::vector<Stack> stacks;
+  for (int fi : files) {
+    const DicomFile& f = scan.files[std::size_t(fi)];
+    for (int k = 0; k < int(f.frames.size()); ++k) {
+      const DicomFrame& fr = f.frames[std::size_t(k)];
+      if (frameCount > 1 && (!fr.orientation || !fr.position)) {
+        scan.problems.push_back({f.path.string(),
+                                 !fr.orientation ? "(0020,0037) ImageOrientationPatient" : "(0020,0032) ImagePositionPatient",
+                                 "missing: the slice cannot be placed in its series"});
+        break;
+      }
+      Stack* st = nullptr;
+      for (auto& s : stacks)
+        if (s.rows == f.rows && s.columns == f.columns && bool(s.orientation) == bool(fr.orientation) &&
+            (!fr.orientation || sameOrientation(*s.orientation, *fr.orientation))) {
+          st = &s;
+          break;
+        }
+      if (!st) {
+        stacks.push_back({f.rows, f.columns, fr.orientation, {}});
+        st = &stacks.back();
+      }
+      st->frames.push_back({fi, k, 0.0});
+    }
+  }
+  std::erase_if(stacks, [](const Stack& s) { return s.frames.empty(); });
+  std::sort(stacks.begin(), stacks.end(), [](const Stack& a, const Stack& b) {
+    const auto oa = a.orientation.value_or(std::array<double, 6>{}), ob = b.orientation.value_or(std::array<double, 6>{});
+    return std::tuple(b.frames.size(), a.rows, a.columns, oa) < std::tuple(a.frames.size(), b.rows, b.columns, ob);
+  });
+  return stacks;
+}
+
+}  // namespace
+
+std::vector<DicomSeries> groupDicom(DicomScan& scan, const DicomGroupOptions& options) {
   // Series in order of first appearance (files are in path order).
   std::map<std::pair<std::string, std::string>, std::vector<int>> bySeries;
   std::vector<std::pair<std::string, std::string>> order;
@@ -451,37 +639,9 @@ std::vector<DicomSeries> groupDicom(DicomScan& scan) {
   }
   std::vector<DicomSeries> all;
   for (const auto& key : order) {
-    const auto& files = bySeries[key];
-    int frameCount = 0;
-    for (int fi : files) frameCount += int(scan.files[std::size_t(fi)].frames.size());
-    std::vector<Stack> stacks;
-    for (int fi : files) {
-      const DicomFile& f = scan.files[std::size_t(fi)];
-      for (int k = 0; k < int(f.frames.size()); ++k) {
-        const DicomFrame& fr = f.frames[std::size_t(k)];
-        if (frameCount > 1 && (!fr.orientation || !fr.position)) {
-          scan.problems.push_back({f.path.string(),
-                                   !fr.orientation ? "(0020,0037) ImageOrientationPatient" : "(0020,0032) ImagePositionPatient",
-                                   "missing: the slice cannot be placed in its series"});
-          break;
-        }
-        Stack* st = nullptr;
-        for (auto& s : stacks)
-          if (s.rows == f.rows && s.columns == f.columns && bool(s.orientation) == bool(fr.orientation) &&
-              (!fr.orientation || sameOrientation(*s.orientation, *fr.orientation))) {
-            st = &s;
-            break;
-          }
-        if (!st) {
-          stacks.push_back({f.rows, f.columns, fr.orientation, {}});
-          st = &stacks.back();
-        }
-        st->frames.push_back({fi, k, 0.0});
-      }
-    }
+    std::vector<Stack> stacks = stacksOf(scan, bySeries[key]);
     for (std::size_t si = 0; si < stacks.size(); ++si) {
       auto& st = stacks[si];
-      if (st.frames.empty()) continue;
       const DicomFile& f = scan.files[std::size_t(st.frames.front().file)];
       DicomSeries s;
       s.studyUid = f.studyUid;
@@ -491,11 +651,13 @@ std::vector<DicomSeries> groupDicom(DicomScan& scan) {
       s.description = f.seriesDescription;
       s.seriesNumber = f.seriesNumber;
       s.memberSeriesUids = {f.seriesUid};
-      s.volumes = planStack(scan, st);
-      if (stacks.size() > 1)
-        for (auto& v : s.volumes)
-          v.metadata.warnings.push_back("series holds " + std::to_string(stacks.size()) +
-                                        " stacks of different orientation or size; this is one of them");
+      s.stack = int(si);
+      s.stackCount = int(stacks.size());
+      StackPlans planned = planStack(scan, st, options);
+      if (planned.plans.empty()) continue;  // ambiguous: a problem names two of its files
+      s.volumes = std::move(planned.plans);
+      s.volumeKey = planned.key;
+      s.volumeMeaning = planned.meaning;
       std::vector<int> stFiles;
       for (const auto& fr : st.frames) stFiles.push_back(fr.file);
       applySuv(scan, s, stFiles);
@@ -504,7 +666,7 @@ std::vector<DicomSeries> groupDicom(DicomScan& scan) {
   }
   mergeDynamic(scan, all);
   std::stable_sort(all.begin(), all.end(), [](const DicomSeries& a, const DicomSeries& b) {
-    return std::tie(a.studyUid, a.seriesNumber) < std::tie(b.studyUid, b.seriesNumber);
+    return std::tie(a.studyUid, a.seriesNumber, a.seriesUid, a.stack) < std::tie(b.studyUid, b.seriesNumber, b.seriesUid, b.stack);
   });
   return all;
 }

@@ -38,6 +38,26 @@ std::string listing(const std::vector<const DicomSeries*>& series) {
   }
   return out;
 }
+// "axial", "coronal", "sagittal" or "oblique" from the slice direction of a plan.
+std::string planeOf(const DicomVolumePlan& v) {
+  const dvec3 n = glm::normalize(glm::cross(dvec3(v.worldFromVoxel[0]), dvec3(v.worldFromVoxel[1])));
+  const dvec3 a = glm::abs(n);
+  if (a.z > 0.9) return "axial";
+  if (a.y > 0.9) return "coronal";
+  if (a.x > 0.9) return "sagittal";
+  return "oblique";
+}
+// How the stacks of one series differ: "stack 0: 30 slices of 64x64 axial, stack 1: ...".
+std::string describeStacks(const std::vector<const DicomSeries*>& stacks) {
+  std::string out;
+  for (const auto* s : stacks) {
+    const auto& v = s->volumes.front();
+    out += std::string(out.empty() ? "" : "; ") + "stack " + std::to_string(s->stack) + ": " + std::to_string(v.dims.z) +
+           " slice(s) of " + std::to_string(v.dims.x) + "x" + std::to_string(v.dims.y) + " " + planeOf(v) +
+           (s->volumes.size() > 1 ? " x " + std::to_string(s->volumes.size()) + " volumes" : "");
+  }
+  return out;
+}
 }  // namespace
 
 namespace {
@@ -75,7 +95,9 @@ std::vector<Volume> loadPath(const std::filesystem::path& path, const LoadReques
   }
 
   DicomScan scan = scanDicom({path});
-  std::vector<DicomSeries> series = groupDicom(scan);
+  std::vector<DicomSeries> series = groupDicom(scan, DicomGroupOptions{request.allowAmbiguous});
+  for (const auto& [uid, p] : scan.ambiguous)
+    if (request.seriesUid.empty() || uid == request.seriesUid) throw DicomError(p.message, ErrorContext{p.path, p.tag, ""});
   if (series.empty()) {
     std::string why = scan.problems.empty() ? "no files" : "";
     for (std::size_t i = 0; i < scan.problems.size() && i < 3; ++i) {
@@ -90,7 +112,7 @@ std::vector<Volume> loadPath(const std::filesystem::path& path, const LoadReques
 
   // Candidates: every series, or those matching the requested UID (a dynamic series matches by any
   // of its member series). Stacks of one series (a localizer beside the axial stack) share a UID;
-  // the largest is the series' volume.
+  // request.stack picks one, else the largest is the series' volume.
   std::vector<const DicomSeries*> matches;
   for (const auto& s : series) {
     if (request.seriesUid.empty() || s.seriesUid == request.seriesUid ||
@@ -104,9 +126,18 @@ std::vector<Volume> loadPath(const std::filesystem::path& path, const LoadReques
   for (const auto* s : matches) uids.insert(s->seriesUid);
   if (uids.size() > 1)
     throw IoError(std::to_string(uids.size()) + " series found; choose one by SeriesInstanceUID:" + listing(matches), where);
+  std::sort(matches.begin(), matches.end(), [](const DicomSeries* a, const DicomSeries* b) { return a->stack < b->stack; });
   const DicomSeries* chosen = *std::max_element(matches.begin(), matches.end(), [](const DicomSeries* a, const DicomSeries* b) {
     return voxelsOf(*a) < voxelsOf(*b);
   });
+  if (request.stack) {
+    const auto it = std::find_if(matches.begin(), matches.end(), [&](const DicomSeries* s) { return s->stack == *request.stack; });
+    if (it == matches.end())
+      throw ArgumentError("stack " + std::to_string(*request.stack) + " outside [0, " + std::to_string(matches.size()) +
+                              ") (" + describeStacks(matches) + ")",
+                          where);
+    chosen = *it;
+  }
 
   std::vector<const DicomVolumePlan*> plans;
   if (request.timeIndex) {
@@ -122,8 +153,9 @@ std::vector<Volume> loadPath(const std::filesystem::path& path, const LoadReques
   for (const auto* p : plans) {
     out.push_back(loadPlan(scan, *p));
     if (matches.size() > 1)
-      out.back().metadata.warnings.push_back("series also holds " + std::to_string(matches.size() - 1) +
-                                             " smaller stack(s) (localizer or other orientation) not loaded");
+      out.back().metadata.warnings.push_back("series holds " + std::to_string(matches.size()) + " stacks (" +
+                                             describeStacks(matches) + "): stack " + std::to_string(chosen->stack) +
+                                             " loaded, choose another with --stack");
   }
   return out;
 }

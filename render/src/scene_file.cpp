@@ -367,7 +367,7 @@ std::filesystem::path resolvedPath(const std::string& path, const std::filesyste
 }
 
 SourceSpec parseSource(const Reader& r, const json& s, const std::string& sp, const std::filesystem::path& base) {
-  r.keys(s, sp, {"id", "path", "series_uid", "time_index", "label_path", "phantom", "label_phantom"});
+  r.keys(s, sp, {"id", "path", "series_uid", "stack", "time_index", "label_path", "phantom", "label_phantom"});
   SourceSpec spec;
   spec.jsonPointer = sp;
   spec.id = r.string(r.req(s, sp, "id"), child(sp, "id"));
@@ -385,6 +385,7 @@ SourceSpec parseSource(const Reader& r, const json& s, const std::string& sp, co
   if (const json* x = r.opt(s, "series_uid")) spec.seriesUid = r.string(*x, child(sp, "series_uid"));
   if (const json* x = r.opt(s, "time_index"))
     spec.timeIndex = int(r.integer(*x, child(sp, "time_index"), 0, 1 << 20));
+  if (const json* x = r.opt(s, "stack")) spec.stack = int(r.integer(*x, child(sp, "stack"), 0, 1 << 20));
   const json* lpath = r.opt(s, "label_path");
   const json* lphantom = r.opt(s, "label_phantom");
   if (lpath && lphantom) r.fail(child(sp, "label_phantom"), "'label_phantom' excludes 'label_path'");
@@ -570,6 +571,7 @@ std::shared_ptr<DataSource> buildSource(const Reader& r, const SourceSpec& spec,
     q.resolved = spec.labelResolved;
     q.seriesUid.clear();
     q.timeIndex.reset();
+    q.stack.reset();
     labels = resolve(q, lp);
   }
   if (labels && labels->dims() == volume->dims()) {
@@ -743,6 +745,7 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
       j["path"] = s.path;
     if (!s.seriesUid.empty()) j["series_uid"] = s.seriesUid;
     if (s.timeIndex) j["time_index"] = *s.timeIndex;
+    if (s.stack) j["stack"] = *s.stack;
     if (s.labelPhantom)
       j["label_phantom"] = phantomJson(*s.labelPhantom);
     else if (!s.labelPath.empty())

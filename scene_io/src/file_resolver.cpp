@@ -8,7 +8,7 @@ namespace vobj::scene_io {
 
 render::SourceResolver fileResolver() {
   return [](const render::SourceSpec& s) -> std::shared_ptr<const Volume> {
-    return std::make_shared<const Volume>(io::loadOne(s.resolved, {s.seriesUid, s.timeIndex}));
+    return std::make_shared<const Volume>(io::loadOne(s.resolved, {s.seriesUid, s.timeIndex, s.stack, false}));
   };
 }
 

@@ -60,3 +60,11 @@ $<TARGET_FILE:vobj> register ${P}/ct ${P}/pet -o ${T}/t2.json --apply-to ${T}/sc
 -o ${T}/motion.json --levels 1 --samples 2000 --iterations 30 -q && grep -c '\"timeIndex\"' ${T}/motion.json")
   set_tests_properties(Cli.RegisterSeriesMotionGivesOneTransformPerPhase PROPERTIES PASS_REGULAR_EXPRESSION "time point 9: shift.*\n10\n")
 endif()
+# vobj convert of a mosaic series: 4D NIfTI plus the dcm2niix-style sidecar naming the 4th dimension
+# (skipped, code 77, without ../shared/data).
+set(mosaic_dir "${VOBJ_SHARED_DATA_DIR}/siemens-mosaic-epi/dicom")
+set(mosaic_out "${CMAKE_CURRENT_BINARY_DIR}/cli_mosaic")
+add_test(NAME Cli.ConvertMosaicSeriesWritesSidecar
+         COMMAND sh -c "test -d '${mosaic_dir}' || exit 77; mkdir -p '${mosaic_out}' && $<TARGET_FILE:vobj> convert '${mosaic_dir}' -o '${mosaic_out}/epi.nii' && cat '${mosaic_out}/epi.json'")
+set_tests_properties(Cli.ConvertMosaicSeriesWritesSidecar PROPERTIES SKIP_RETURN_CODE 77
+                     PASS_REGULAR_EXPRESSION "72x72x5 x 2.*\"FourthDimensionKey\": \"AcquisitionTime\"")

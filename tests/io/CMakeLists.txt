@@ -2,5 +2,5 @@
 file(GLOB VOBJ_IO_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${VOBJ_IO_TESTS})
   get_filename_component(name ${src} NAME_WE)
-  vobj_add_test(${name} SOURCES ${src} LIBS vobj::io)
+  vobj_add_test(${name} SOURCES ${src} LIBS vobj::io nlohmann_json::nlohmann_json)
 endforeach()

@@ -89,7 +89,7 @@ TEST(DicomTransferSyntaxes, NineFilesDecodeToIdenticalPixels) {
   // every decoder is exercised.
   EXPECT_EQ(std::set<std::string>(syntaxes.begin(), syntaxes.end()).size(), 7u);
   const Volume& ref = vols.front();
-  EXPECT_EQ(ref.dims(), glm::ivec3(384, 384, 1));
+  EXPECT_EQ(ref.dims(), glm::ivec3(64, 64, 35));  // a mosaic of 35 tiles in 384x384
   for (std::size_t i = 1; i < vols.size(); ++i) {
     SCOPED_TRACE(syntaxes[i]);
     ASSERT_EQ(vols[i].dims(), ref.dims());

@@ -143,14 +143,19 @@ TEST(DicomSynthetic, CardiacPhasesByTriggerTimeCheckedAgainstCardiacNumberOfImag
   EXPECT_TRUE(hasWarning(v[0].metadata, "CardiacNumberOfImages is 5"));
 }
 
-TEST(DicomSynthetic, DuplicatePositionsAreReported) {
+// A second instance at one slice position with nothing to tell it apart is an error (which one
+// belongs to the volume is unknown), or with allowAmbiguous a warning naming both files.
+TEST(DicomSynthetic, DuplicatePositionsAreAnErrorOrANamedChoice) {
   const auto dir = freshDir("dup");
   for (int k = 0; k < 3; ++k) writeFile(dir / ("a" + std::to_string(k)), synthDicomBytes(slice(k, k, 1)));
   writeFile(dir / "b", synthDicomBytes(slice(7, 1, 2)));
-  const auto v = io::load(dir);
+  EXPECT_THROW(io::load(dir), DicomError);
+  io::LoadRequest allow;
+  allow.allowAmbiguous = true;
+  const auto v = io::load(dir, allow);
   ASSERT_EQ(v.size(), 1u);
   EXPECT_EQ(v[0].dims().z, 3);
-  EXPECT_TRUE(hasWarning(v[0].metadata, "duplicate"));
+  EXPECT_TRUE(hasWarning(v[0].metadata, (dir / "b").string()));
 }
 
 TEST(DicomSynthetic, BitsStoredMaskingSignExtensionRescaleAndMonochrome1) {

@@ -54,6 +54,15 @@ struct VolumeMetadata {
   int timeIndex = 0;       // position in a time series, 0 for a static volume
   int timeCount = 1;       // number of time points in its series
   std::optional<double> timeValueMs;  // trigger time or acquisition time offset, when known
+  // The fourth dimension of a series of several volumes: the DICOM key that told them apart
+  // ("InstanceNumber", "EchoNumbers", ...) and what it means ("time", "phase", "echo", "b-value",
+  // "frame type", "index"); both "" for a static volume.
+  std::string timeKey, timeMeaning;
+  std::optional<double> echoTimeMs, repetitionTimeMs, bValue;
+  std::optional<dvec3> diffusionGradient;
+  std::string frameType;     // ImageType / FrameType, values joined by '\'
+  std::string manufacturer;  // for the BIDS sidecar
+  int seriesNumber = 0;
   std::optional<double> suvFactor;    // value() * suvFactor = body-weight SUV (g/ml)
   std::string suvReason;              // why there is no SUV factor, when there is none
   bool monochrome1 = false;           // display inverted (values are not changed)

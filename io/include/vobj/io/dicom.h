@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -28,7 +29,22 @@ struct DicomFrame {
   std::optional<int> temporalPosition;       // TemporalPositionIdentifier / TemporalPositionIndex
   std::optional<double> cardiacPhasePercent; // NominalPercentageOfCardiacPhase
   std::optional<double> acquisitionTimeS;    // AcquisitionTime (or FrameAcquisitionDateTime), s of day
-  std::optional<int> instanceNumber;         // reported only; never used to sort
+  std::optional<double> contentTimeS;        // ContentTime, s of day
+  std::optional<int> instanceNumber;         // sorts volumes only with NumberOfTemporalPositions
+  std::optional<int> echoNumber;             // EchoNumbers (0018,0086)
+  std::optional<double> echoTimeMs;          // EchoTime, or EffectiveEchoTime of an enhanced frame
+  std::optional<double> bValue;              // (0018,9087) DiffusionBValue or the vendor's private one
+  std::optional<dvec3> gradient;             // (0018,9089) DiffusionGradientOrientation or private
+  std::string frameType;                     // FrameType (enhanced) or ImageType, values joined by '\\'
+  std::vector<int> dimensionIndex;           // DimensionIndexValues without the spatial indices
+};
+
+// A Siemens mosaic: one stored image holding a whole volume as tiles (ImageType MOSAIC). The file's
+// rows/columns are one tile's and its frames are the tiles; decodeFrames() cuts them.
+struct DicomMosaic {
+  int tiles = 0;         // NumberOfImagesInMosaic
+  int perRow = 0;        // tiles across (and down) the stored image: ceil(sqrt(tiles))
+  int storedRows = 0, storedColumns = 0;
 };
 
 // Radiopharmaceutical and timing fields a PET SUV needs (raw strings where the format matters).
@@ -56,6 +72,12 @@ struct DicomFile {
   std::optional<int> cardiacNumberOfImages;
   std::optional<double> pixelPaddingValue;  // (0028,0120), stored units, signed per PixelRepresentation
   std::optional<double> echoTime;
+  std::optional<double> repetitionTimeMs;         // (0018,0080) RepetitionTime
+  std::optional<double> spacingBetweenSlices;     // (0018,0088)
+  std::optional<int> numberOfTemporalPositions;   // (0020,0105)
+  std::string manufacturer;
+  std::string dimensionMeaning;  // what the non-spatial DimensionIndexValues index ("time", "echo", ...)
+  std::optional<DicomMosaic> mosaic;
   DicomPetInfo pet;
   std::vector<DicomFrame> frames;
   std::vector<std::string> warnings;  // header caveats carried into the volume's warnings
@@ -76,6 +98,9 @@ struct DicomProblem {
 struct DicomScan {
   std::vector<DicomFile> files;        // image files, in path order
   std::vector<DicomProblem> problems;  // unreadable or unusable files, in path order
+  // Series (by SeriesInstanceUID) left out by groupDicom() for repeated slice positions that no key
+  // tells apart; each problem (also in `problems`) names two files. load() turns it into a DicomError.
+  std::map<std::string, DicomProblem> ambiguous;
 };
 
 // Where one slice of a plan comes from.
@@ -98,6 +123,10 @@ struct DicomVolumePlan {
 
 struct DicomSeries {
   std::string studyUid, seriesUid, frameOfReferenceUid, modality, description;
+  int stack = 0, stackCount = 1;  // several stacks of one SeriesInstanceUID (other orientation or size)
+  // What tells the volumes apart (a DICOM keyword such as "InstanceNumber", "" for one volume) and
+  // what the fourth dimension means: "time", "phase", "echo", "b-value", "frame type" or "index".
+  std::string volumeKey, volumeMeaning;
   std::vector<std::string> memberSeriesUids;  // several for a dynamic series (one series per time)
   int seriesNumber = 0;
   std::vector<DicomVolumePlan> volumes;       // one per time point, in time order
@@ -115,9 +144,22 @@ std::string sameImageDifference(const DicomFile& a, const DicomFile& b);
 // Header of one file; throws DicomError naming the file and tag when it is not a usable image.
 DicomFile readDicomHeader(const std::filesystem::path& path);
 
-// Studies and series of a scan, each split into volumes by orientation, size and time. Files that
-// cannot join a volume (missing orientation, NaN spacing, ...) are added to scan.problems.
-std::vector<DicomSeries> groupDicom(DicomScan& scan);
+struct DicomGroupOptions {
+  // Repeated slice positions that no key tells apart: false makes the series a problem naming two
+  // of its files (DicomScan::ambiguous); true keeps, at each position, the frame with the lowest
+  // InstanceNumber (then SOPInstanceUID) and says so in a warning.
+  bool allowAmbiguous = false;
+};
+
+// Studies and series of a scan, each split into stacks (orientation, size) and volumes. Volumes at
+// repeated slice positions are told apart by the first of these keys that gives every frame at a
+// position a distinct value (docs/dicom.md): DimensionIndexValues (enhanced, without the spatial
+// indices), TemporalPositionIdentifier / TemporalPositionIndex, TriggerTime,
+// NominalPercentageOfCardiacPhase, AcquisitionTime, ContentTime, InstanceNumber (only with
+// NumberOfTemporalPositions > 1), EchoNumbers, diffusion b-value and gradient, FrameType/ImageType.
+// The result never depends on file names or directory order. Files that cannot join a volume
+// (missing orientation, NaN spacing, ambiguous positions) are added to scan.problems.
+std::vector<DicomSeries> groupDicom(DicomScan& scan, const DicomGroupOptions& options = {});
 
 // Decodes the voxels of one plan, in parallel over slices. Throws DicomError for undecodable pixel
 // data (the message names the file, the tag and the transfer syntax).

@@ -12,12 +12,17 @@ namespace vobj::io {
 struct LoadRequest {
   std::string seriesUid;          // SeriesInstanceUID to pick; "" when the path holds one series
   std::optional<int> timeIndex;   // one time point of a time series; all of them when empty
+  // One stack of a series with several (other orientation or size, DicomSeries::stack); the
+  // largest when empty.
+  std::optional<int> stack;
+  bool allowAmbiguous = false;    // DicomGroupOptions::allowAmbiguous
 };
 
 // Volumes at `path` (a NIfTI file, a DICOM file, a DICOMDIR or a folder), one per time point, in
 // time order. .nii / .nii.gz / .hdr go to readNifti; everything else is scanned as DICOM.
 // Throws IoError / DicomError (with path and tag) when nothing loadable is found or the request is
-// ambiguous (several series and no seriesUid: the message lists the series UIDs and descriptions).
+// ambiguous (several series and no seriesUid: the message lists the series UIDs and descriptions;
+// repeated slice positions that no key tells apart: the message names two files).
 std::vector<Volume> load(const std::filesystem::path& path, const LoadRequest& request = {});
 
 // Exactly one volume at `path`: as load(), and an IoError naming the path when the request

@@ -30,12 +30,13 @@ struct SourceSpec {
   std::filesystem::path resolved;  // path made absolute against the scene file's folder
   std::string seriesUid;           // "series_uid", "" when the path holds one series
   std::optional<int> timeIndex;    // "time_index"
+  std::optional<int> stack;        // "stack": one stack of a series with several (io::LoadRequest::stack)
   std::string labelPath;           // "label_path" as written, "" when none
   std::filesystem::path labelResolved;
   std::optional<synth::PhantomSpec> phantom;       // "phantom" instead of "path"
   std::optional<synth::PhantomSpec> labelPhantom;  // "label_phantom" instead of "label_path"
   // Set when the resolver is asked for this source's label volume (path/resolved then hold the
-  // label path and seriesUid/timeIndex are cleared).
+  // label path and seriesUid/timeIndex/stack are cleared).
   Role role = Role::Volume;
   std::string jsonPointer;  // "/sources/<i>", for error messages
 };
