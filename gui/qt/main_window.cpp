@@ -30,7 +30,6 @@ void saveImageFile(const QImage& image, const QString& path) {
 
 MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
     : QMainWindow(parent), model_(model), loader_(std::move(loader)) {
-  setWindowTitle("VObjects");
   view_ = new RenderView(model_, this);
   setCentralWidget(view_);
 
@@ -66,8 +65,20 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
     const QString path = QFileDialog::getOpenFileName(this, "Open scene", {}, "Scenes (*.json)");
     if (!path.isEmpty()) openScene(path);
   });
-  file->addAction("&Save image...", QKeySequence::Save, [this] {
-    const QString path = QFileDialog::getSaveFileName(this, "Save image", "vobjects.png", "PNG (*.png)");
+  file->addAction("&Save scene", QKeySequence::Save, [this] {
+    if (model_.filePath().empty()) {
+      const QString path = QFileDialog::getSaveFileName(this, "Save scene", "scene.json", "Scenes (*.json)");
+      if (!path.isEmpty()) saveScene(path);
+    } else {
+      saveScene(QString::fromStdString(model_.filePath().string()));
+    }
+  });
+  file->addAction("Save scene &as...", QKeySequence::SaveAs, [this] {
+    const QString path = QFileDialog::getSaveFileName(this, "Save scene as", "scene.json", "Scenes (*.json)");
+    if (!path.isEmpty()) saveScene(path);
+  });
+  file->addAction("&Export image...", QKeySequence(Qt::CTRL | Qt::Key_E), [this] {
+    const QString path = QFileDialog::getSaveFileName(this, "Export image", "vobjects.png", "PNG (*.png)");
     if (path.isEmpty()) return;
     try {
       saveImageFile(view_->image(), path);
@@ -102,8 +113,29 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
                         .arg(interactive ? " (interactive)" : ""));
   });
   connect(view_, &RenderView::renderFailed, this, [this](const QString& m) { statusBar()->showMessage(m); });
-  model_.onChanged([this] { syncObjectList(); });
+  model_.onChanged([this] {
+    syncObjectList();
+    updateTitle();
+  });
   rebuildObjectList();
+  updateTitle();
+}
+
+void MainWindow::updateTitle() {
+  const QString name = model_.filePath().empty() ? QString("untitled")
+                                                 : QString::fromStdString(model_.filePath().filename().string());
+  setWindowTitle(QString("VObjects - %1%2").arg(name, model_.dirty() ? " *" : ""));
+}
+
+bool MainWindow::saveScene(const QString& path) {
+  try {
+    model_.save(path.toStdString());
+    statusBar()->showMessage("Saved " + path, 5000);
+    return true;
+  } catch (const std::exception& e) {
+    statusBar()->showMessage(QString::fromStdString(e.what()));
+    return false;
+  }
 }
 
 void MainWindow::rebuildObjectList() {
@@ -133,9 +165,10 @@ void MainWindow::syncObjectList() {
 
 bool MainWindow::openScene(const QString& path) {
   try {
-    model_.setScene(loader_(path.toStdString()));
+    render::LoadedScene loaded = loader_(path.toStdString());
+    model_.setScene(std::move(loaded.scene), std::move(loaded.sources), path.toStdString(),
+                    std::move(loaded.bookmarks));
     rebuildObjectList();
-    setWindowTitle("VObjects - " + path);
     return true;
   } catch (const std::exception& e) {
     statusBar()->showMessage(QString::fromStdString(e.what()));

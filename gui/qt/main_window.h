@@ -17,7 +17,7 @@ class QLabel;
 namespace vobj::gui {
 
 // Loads a scene file; supplied by the application (it knows the file readers).
-using SceneLoader = std::function<render::Scene(const std::string& path)>;
+using SceneLoader = std::function<render::LoadedScene(const std::string& path)>;
 
 // Writes image to path in the format its suffix names (PNG when none) through
 // writeFileAtomically; throws IoError naming path when it cannot be written.
@@ -30,10 +30,13 @@ class MainWindow : public QMainWindow {
   RenderView& view() { return *view_; }
   QListWidget& objectList() { return *objects_; }
   bool openScene(const QString& path);  // false (and a message in the status bar) on error
+  // Saves the document as a scene file; false (and the error in the status bar) when it fails.
+  bool saveScene(const QString& path);
 
  private:
   void rebuildObjectList();
   void syncObjectList();
+  void updateTitle();
   ViewModel& model_;
   SceneLoader loader_;
   RenderView* view_ = nullptr;

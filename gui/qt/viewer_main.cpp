@@ -16,12 +16,12 @@
 #endif
 
 namespace {
-vobj::render::Scene loadSceneFile(const std::string& path) {
+vobj::render::LoadedScene loadSceneFile(const std::string& path) {
 #ifdef VOBJ_HAVE_SCENE_IO
-  return vobj::scene_io::loadScene(path).scene;
+  return vobj::scene_io::loadScene(path);
 #else
   // Phantom sources only: a file source is a SceneError naming it.
-  return vobj::render::loadScene(path).scene;
+  return vobj::render::loadScene(path);
 #endif
 }
 }  // namespace
@@ -43,9 +43,14 @@ int main(int argc, char** argv) {
   cli.process(app);
 
   try {
-    vobj::gui::ViewModel model(cli.positionalArguments().isEmpty()
-                                   ? vobj::render::synth::torsoScene()
-                                   : loadSceneFile(cli.positionalArguments().front().toStdString()));
+    vobj::gui::ViewModel model;
+    if (cli.positionalArguments().isEmpty()) {
+      model.setScene(vobj::render::synth::torsoScene());
+    } else {
+      const std::string path = cli.positionalArguments().front().toStdString();
+      vobj::render::LoadedScene loaded = loadSceneFile(path);
+      model.setScene(std::move(loaded.scene), std::move(loaded.sources), path, std::move(loaded.bookmarks));
+    }
     vobj::gui::MainWindow window(model, loadSceneFile);
     const QStringList wh = cli.value(size).split('x');
     const int w = wh.size() == 2 ? wh[0].toInt() : 0, h = wh.size() == 2 ? wh[1].toInt() : 0;

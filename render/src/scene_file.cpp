@@ -460,25 +460,41 @@ ObjectSpec parseObject(const Reader& r, const json& o, const std::string& op, co
   return spec;
 }
 
-Camera parseCamera(const Reader& r, const json& c) {
-  r.keys(c, "/camera", {"projection", "position", "target", "up", "fov_degrees", "height_mm"});
+Camera parseCamera(const Reader& r, const json& c, const std::string& ptr) {
+  r.keys(c, ptr, {"projection", "position", "target", "up", "fov_degrees", "height_mm"});
   Camera cam;
   if (const json* x = r.opt(c, "projection")) {
-    const std::string p = r.string(*x, "/camera/projection");
+    const std::string p = r.string(*x, child(ptr, "projection"));
     if (p == "perspective")
       cam.projection = Camera::Projection::Perspective;
     else if (p == "orthographic")
       cam.projection = Camera::Projection::Orthographic;
     else
-      r.fail("/camera/projection", "unknown projection '" + p + "' (known: perspective, orthographic)");
+      r.fail(child(ptr, "projection"), "unknown projection '" + p + "' (known: perspective, orthographic)");
   }
-  if (const json* x = r.opt(c, "position")) cam.position = r.vec3(*x, "/camera/position");
-  if (const json* x = r.opt(c, "target")) cam.target = r.vec3(*x, "/camera/target");
-  if (const json* x = r.opt(c, "up")) cam.up = r.vec3(*x, "/camera/up");
-  if (const json* x = r.opt(c, "fov_degrees")) cam.fovDegrees = r.number(*x, "/camera/fov_degrees");
-  if (const json* x = r.opt(c, "height_mm")) cam.heightMm = r.number(*x, "/camera/height_mm");
-  if (const auto p = check(cam)) r.fail(child("/camera", p->key), p->message);
+  if (const json* x = r.opt(c, "position")) cam.position = r.vec3(*x, child(ptr, "position"));
+  if (const json* x = r.opt(c, "target")) cam.target = r.vec3(*x, child(ptr, "target"));
+  if (const json* x = r.opt(c, "up")) cam.up = r.vec3(*x, child(ptr, "up"));
+  if (const json* x = r.opt(c, "fov_degrees")) cam.fovDegrees = r.number(*x, child(ptr, "fov_degrees"));
+  if (const json* x = r.opt(c, "height_mm")) cam.heightMm = r.number(*x, child(ptr, "height_mm"));
+  if (const auto p = check(cam)) r.fail(child(ptr, p->key), p->message);
   return cam;
+}
+
+// "bookmarks": named cameras, [{"name": "...", "camera": {...}}].
+std::vector<CameraBookmark> parseBookmarks(const Reader& r, const json& b) {
+  r.array(b, "/bookmarks");
+  std::vector<CameraBookmark> out;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    const std::string bp = child("/bookmarks", i);
+    r.keys(b[i], bp, {"name", "camera"});
+    CameraBookmark m;
+    m.name = r.string(r.req(b[i], bp, "name"), child(bp, "name"));
+    if (m.name.empty()) r.fail(child(bp, "name"), "a bookmark needs a name");
+    m.camera = parseCamera(r, r.req(b[i], bp, "camera"), child(bp, "camera"));
+    out.push_back(std::move(m));
+  }
+  return out;
 }
 
 std::vector<Light> parseLights(const Reader& r, const json& ls) {
@@ -613,7 +629,8 @@ const char* toJsonName(VoxelType t) {
 SceneSpec parseSceneSpec(std::string_view text, const std::filesystem::path& file) {
   const Reader r(file);
   const json doc = parseJson(r, text, file);
-  r.keys(doc, "", {"version", "description", "sources", "objects", "camera", "lights", "background", "render"});
+  r.keys(doc, "", {"version", "description", "sources", "objects", "camera", "lights", "background", "render",
+                   "bookmarks"});
   const long long version = r.integer(r.req(doc, "", "version"), "/version", 0, 1000000);
   if (version != sceneFormatVersion)
     r.fail("/version", "unsupported scene format version " + std::to_string(version) + " (this build reads " +
@@ -639,7 +656,8 @@ SceneSpec parseSceneSpec(std::string_view text, const std::filesystem::path& fil
       r.fail(child(o.jsonPointer, "id"), "duplicate object id '" + o.object.id + "'");
     spec.objects.push_back(std::move(o));
   }
-  if (const json* x = r.opt(doc, "camera")) spec.camera = parseCamera(r, *x);
+  if (const json* x = r.opt(doc, "camera")) spec.camera = parseCamera(r, *x, "/camera");
+  if (const json* x = r.opt(doc, "bookmarks")) spec.bookmarks = parseBookmarks(r, *x);
   if (const json* x = r.opt(doc, "lights")) spec.lights = parseLights(r, *x);
   if (const json* x = r.opt(doc, "background")) spec.background = parseBackground(r, *x);
   if (const json* x = r.opt(doc, "render")) spec.render = parseRender(r, *x);
@@ -667,6 +685,7 @@ LoadedScene buildScene(const SceneSpec& spec, const std::filesystem::path& file,
   scene.lights = spec.lights;
   scene.background = spec.background;
   scene.render = spec.render;
+  out.bookmarks = spec.bookmarks;
   return out;
 }
 
@@ -718,9 +737,19 @@ json vecJson(const dvec3& v) {
   return {v.x, v.y, v.z};
 }
 
+json cameraJson(const Camera& c) {
+  return {{"projection", c.projection == Camera::Projection::Perspective ? "perspective" : "orthographic"},
+          {"position", vecJson(c.position)},
+          {"target", vecJson(c.target)},
+          {"up", vecJson(c.up)},
+          {"fov_degrees", c.fovDegrees},
+          {"height_mm", c.heightMm}};
+}
+
 }  // namespace
 
-std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs) {
+std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs,
+                        const std::vector<CameraBookmark>& bookmarks) {
   const auto specOf = [&](const std::string& id) -> const SourceSpec& {
     for (const SourceSpec& s : specs)
       if (s.id == id) return s;
@@ -795,14 +824,12 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
   }
   doc["objects"] = objects;
 
-  const Camera& c = scene.camera;
-  doc["camera"] = {
-      {"projection", c.projection == Camera::Projection::Perspective ? "perspective" : "orthographic"},
-      {"position", vecJson(c.position)},
-      {"target", vecJson(c.target)},
-      {"up", vecJson(c.up)},
-      {"fov_degrees", c.fovDegrees},
-      {"height_mm", c.heightMm}};
+  doc["camera"] = cameraJson(scene.camera);
+  if (!bookmarks.empty()) {
+    json marks = json::array();
+    for (const CameraBookmark& b : bookmarks) marks.push_back({{"name", b.name}, {"camera", cameraJson(b.camera)}});
+    doc["bookmarks"] = marks;
+  }
   json lights = json::array();
   for (const Light& l : scene.lights) {
     json j;
@@ -823,8 +850,8 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
 }
 
 void saveScene(const std::filesystem::path& file, const Scene& scene,
-               const std::vector<SourceSpec>& sources) {
-  writeFileAtomically(file, sceneToJson(scene, sources));
+               const std::vector<SourceSpec>& sources, const std::vector<CameraBookmark>& bookmarks) {
+  writeFileAtomically(file, sceneToJson(scene, sources, bookmarks));
 }
 
 }  // namespace vobj::render

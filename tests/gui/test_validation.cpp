@@ -254,7 +254,7 @@ TEST(Validation, TransformsAreRefusedAlikeByParserRenderersAndViewModel) {
       vm.setWorldFromObject(0, bad);
       ADD_FAILURE() << "the view-model accepted the transform";
     } catch (const GeometryError& e) {
-      EXPECT_EQ(e.message(), p->message);
+      EXPECT_EQ(e.message(), expected);  // the renderers' words, object named
     }
     EXPECT_FALSE(vm.canUndo());  // nothing stored
   }

@@ -73,7 +73,7 @@ TEST(ViewerWindow, RendersAndFollowsTheObjectList) {
   scene.objects[1].transfer = render::synth::rampTransfer(40.0f, 160.0f, {0, 0, 1}, 0.15f);
   for (auto& o : scene.objects) o.material.specular = 0.0f;
   ViewModel vm(scene);
-  MainWindow w(vm, [](const std::string& p) -> render::Scene { throw IoError("cannot open", {p, "", ""}); });
+  MainWindow w(vm, [](const std::string& p) -> render::LoadedScene { throw IoError("cannot open", {p, "", ""}); });
   w.resize(500, 400);
   w.show();
   app().processEvents();
@@ -100,7 +100,7 @@ TEST(ViewerWindow, RendersAndFollowsTheObjectList) {
 TEST(ViewerWindow, CameraMovesRenderAsynchronously) {
   app();
   ViewModel vm(render::synth::overlappingPair(0.0));
-  MainWindow w(vm, [](const std::string& p) -> render::Scene { throw IoError("cannot open", {p, "", ""}); });
+  MainWindow w(vm, [](const std::string& p) -> render::LoadedScene { throw IoError("cannot open", {p, "", ""}); });
   w.resize(300, 300);
   w.show();
   w.view().renderNow();
@@ -118,7 +118,7 @@ TEST(ViewerWindow, CameraMovesRenderAsynchronously) {
 TEST(ViewerWindow, CameraMovesReuseTheRenderersVisibility) {
   app();
   ViewModel vm(render::synth::overlappingPair(0.25));
-  MainWindow w(vm, [](const std::string& p) -> render::Scene { throw IoError("cannot open", {p, "", ""}); });
+  MainWindow w(vm, [](const std::string& p) -> render::LoadedScene { throw IoError("cannot open", {p, "", ""}); });
   w.resize(200, 200);
   w.show();
   w.view().setRenderer("segmented");
@@ -141,7 +141,7 @@ TEST(ViewerWindow, CameraMovesReuseTheRenderersVisibility) {
 TEST(ViewerWindow, BadSceneFileIsReportedNotFatal) {
   app();
   ViewModel vm(render::synth::overlappingPair(0.0));
-  MainWindow w(vm, [](const std::string& p) -> render::Scene { throw IoError("cannot open", {p, "", ""}); });
+  MainWindow w(vm, [](const std::string& p) -> render::LoadedScene { throw IoError("cannot open", {p, "", ""}); });
   EXPECT_FALSE(w.openScene("/nonexistent/scene.json"));
   EXPECT_TRUE(w.statusBar()->currentMessage().contains("/nonexistent/scene.json"));
   EXPECT_EQ(vm.objectCount(), 2);  // the scene shown before is kept

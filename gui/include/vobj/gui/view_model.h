@@ -1,67 +1,198 @@
 #pragma once
-// Qt-free view-model of the viewer (ITK-SNAP's GUI/Model tier): the scene being shown, the
-// selection, undoable edits and the camera. Widgets in gui/qt bind to it; tests drive it directly.
+// Qt-free view-model of the viewer (ITK-SNAP's GUI/Model tier): the scene document, where its
+// sources come from, the selection, camera bookmarks, undoable edits, dirty tracking and
+// save/load through the scene file format. Widgets in gui/qt bind to it; tests drive it directly.
+//
+// Every edit is a command on the undo stack that stores the document before and after it (the
+// objects, sources, settings and bookmarks; never the camera, which, as in every viewer, is
+// navigation and not an edit). An edit is checked before it is stored: a refused value throws
+// (ArgumentError / GeometryError with the render/validate.h message) and changes nothing.
+// Consecutive edits with the same merge key (one drag of a transfer-function point, of an object,
+// of a clip plane) become one undo step until endInteraction(), another edit, undo, redo or save.
+#include <cstddef>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "vobj/render/scene.h"
+#include "vobj/render/scene_file.h"
 
 namespace vobj::gui {
 
+// A named camera, for teaching tours and returning to a view (saved as the scene file's "bookmarks").
+using render::CameraBookmark;
+
+// The six standard views, named by the patient side the camera looks from (LPS world):
+// Anterior looks from the front (-y) towards +y, Superior from above looking down (-z), ...
+enum class StandardView { Anterior, Posterior, Left, Right, Superior, Inferior };
+
+// Which transfer function and material of an object an edit is about: the object's own
+// (for voxels of no listed region) or one of its regions.
+inline constexpr int kObjectTransfer = -1;
+
 class ViewModel {
  public:
-  explicit ViewModel(render::Scene scene = {});
+  explicit ViewModel(render::Scene scene = {}, std::vector<render::SourceSpec> sources = {});
 
   const render::Scene& scene() const { return scene_; }
-  // Replaces the scene (e.g. File > Open); clears the undo history.
-  void setScene(render::Scene scene);
-  // Increases on every change that alters the image.
+  // Where each source of scene().sources comes from (same order), as the scene file writes it.
+  // Sources without one (built in code) cannot be saved: save() then throws ArgumentError.
+  const std::vector<render::SourceSpec>& sourceSpecs() const { return specs_; }
+  const std::vector<CameraBookmark>& bookmarks() const { return bookmarks_; }
+
+  // ---- The document -----------------------------------------------------------------------
+  // Replaces the document (a new scene); clears the undo history; the document is clean.
+  void setScene(render::Scene scene, std::vector<render::SourceSpec> sources = {},
+                std::filesystem::path file = {}, std::vector<CameraBookmark> bookmarks = {});
+  // Reads a scene file (render::loadScene with `resolver` for file sources). Throws what the
+  // loader throws (SceneError naming the file and JSON pointer); the document is then unchanged.
+  void load(const std::filesystem::path& file, const render::SourceResolver& resolver = {});
+  // Writes the document as a scene file (atomically; the previous file survives a failure).
+  // Source paths are written relative to the file's folder, so a folder moved as a whole still
+  // opens. Afterwards filePath() is `file` and the document is clean. Throws IoError /
+  // ArgumentError (a source with no file or phantom description) and then changes nothing.
+  void save(const std::filesystem::path& file);
+  const std::filesystem::path& filePath() const { return file_; }
+  // True when the document differs from what was last loaded or saved: undoing back to that
+  // state makes it clean again.
+  bool dirty() const { return undo_.size() != cleanDepth_; }
+
+  // Increases on every change that alters the image (edits, undo, redo, camera).
   std::uint64_t revision() const { return revision_; }
   void onChanged(std::function<void()> callback) { listeners_.push_back(std::move(callback)); }
 
+  // ---- Selection --------------------------------------------------------------------------
   int objectCount() const { return int(scene_.objects.size()); }
-  int selected() const { return selected_; }  // -1: none
-  void select(int index);                      // throws ArgumentError when out of range
+  const render::VObject& object(int index) const;  // throws ArgumentError out of range
+  int indexOf(const std::string& objectId) const;  // -1 when no object has that id
+  int selected() const { return selected_; }       // -1: none
+  void select(int index);                          // throws ArgumentError when out of range
 
-  // Undoable edits. Each throws ArgumentError for an index out of range.
+  // ---- Undoable edits: objects (each throws ArgumentError for an index out of range) --------
+  // Adds a source read from `spec` (its id made unique) and one object showing it with `transfer`
+  // (an empty function: the preset of the volume's modality, presets.h). Returns the object's
+  // index; the new object is selected.
+  int addVolume(std::shared_ptr<const Volume> volume, render::SourceSpec spec,
+                render::TransferFunction transfer = {});
+  // Appends `object` (its id made unique); its source must be one of scene().sources.
+  int addObject(render::VObject object);
+  // A copy of the object on the same DataSource (no voxel copied), placed after it, selected.
+  int duplicateObject(int index);
+  // Removes the object, and its source when no other object uses it (undo restores both).
+  void removeObject(int index);
+  // Ids are what scene files and bookmarks refer to: non-empty and unique.
+  void renameObject(int index, const std::string& id);
+  // Moves an object to position `to` of the compositing order.
+  void moveObject(int from, int to);
   void setVisible(int index, bool visible);
+  void setShading(int index, bool shading);
   void setWorldFromObject(int index, const dmat4& worldFromObject);
-  void translateObject(int index, const dvec3& deltaWorldMm);
+  void translateObject(int index, const dvec3& deltaWorldMm);  // merges while one drag lasts
+  // Any change to one object as one undoable step (validated as the scene file validates it):
+  // what the named edits below are made of, and the way to edit fields they do not name.
+  void editObject(int index, const std::string& text, const std::function<void(render::VObject&)>& change,
+                  const std::string& mergeKey = {});
+
+  // Transfer functions, of the object (region = kObjectTransfer) or of one of its regions.
+  const render::TransferFunction& transfer(int index, int region = kObjectTransfer) const;
+  void setTransfer(int index, int region, render::TransferFunction tf);
+  // Adds a point; returns its index in the sorted function.
+  int addTransferPoint(int index, int region, const render::TransferPoint& point);
+  // Moves / recolours point `point`; points stay sorted, so the returned index is where the point
+  // went (it passes its neighbours when dragged past them). Merges while one drag lasts.
+  int setTransferPoint(int index, int region, int point, const render::TransferPoint& value);
+  void removeTransferPoint(int index, int region, int point);
+
+  // Regions of a label volume: each with its own transfer function and material.
+  int addRegion(int index, int label);  // starts with the object's transfer function and material
+  void removeRegion(int index, int region);
+  void setMaterial(int index, int region, const render::Material& material);
+
+  // Clip planes (object space, render::ClipPlane).
+  int addClipPlane(int index, const render::ClipPlane& plane);
+  void setClipPlane(int index, int plane, const render::ClipPlane& value);  // merges while one drag lasts
+  void flipClipPlane(int index, int plane);  // keeps the other side
+  void removeClipPlane(int index, int plane);
+
+  // ---- Undoable edits: the scene ------------------------------------------------------------
+  // Compositing settings: step, opacity unit, early ray termination (image size and threads are
+  // the view's). Throws ArgumentError with render::check's message.
+  void setRenderSettings(const render::RenderSettings& settings);
+  void setStep(double stepMm);
+  void setBackground(const glm::vec4& straightRgba);
+
+  // Camera bookmarks (undoable like edits; moving to one is navigation).
+  int addBookmark(const std::string& name);  // the current camera
+  void removeBookmark(int bookmark);
+  void renameBookmark(int bookmark, const std::string& name);
+  void goToBookmark(int bookmark);
+
+  // ---- Undo -----------------------------------------------------------------------------------
   bool canUndo() const { return !undo_.empty(); }
   bool canRedo() const { return !redo_.empty(); }
   std::string undoText() const { return undo_.empty() ? "" : undo_.back().text; }
+  std::string redoText() const { return redo_.empty() ? "" : redo_.back().text; }
   void undo();
   void redo();
+  // Ends the current drag: the next edit starts a new undo step even with the same merge key.
+  void endInteraction() { mergeOpen_ = false; }
 
-  // Camera navigation (not recorded for undo, like every viewer's). Orbit turns the camera about
-  // its target: yaw about the up vector, pitch about the camera's right vector.
+  // ---- Camera navigation (not recorded for undo) ------------------------------------------------
+  // Orbit turns the camera about its target: yaw about the up vector, pitch about the camera's
+  // right vector.
+  void setCamera(const render::Camera& camera);  // throws GeometryError (render::check)
   void orbit(double yawDegrees, double pitchDegrees);
-  void zoom(double factor);                  // distance to the target divided by factor (> 0)
-  void pan(double rightMm, double upMm);     // moves position and target together
+  void zoom(double factor);               // distance to the target divided by factor (> 0)
+  void pan(double rightMm, double upMm);  // moves position and target together
   // Frames every visible object: target at the centre of their world bounding box, distance such
   // that its bounding sphere fills the view.
   void fitCamera();
-
-  void setStep(double stepMm);  // throws ArgumentError with render::checkStepMm's message
+  // Looks at the visible objects from one side of the patient, framed as fitCamera() frames.
+  void standardView(StandardView view);
 
   // World-space axis-aligned bounds of the visible objects' voxel boxes (min, max); both zero
   // when nothing is visible.
   std::pair<dvec3, dvec3> visibleBounds() const;
 
  private:
-  struct Edit {
-    std::string text;
-    std::function<void(render::Scene&)> apply, revert;
+  // Everything an edit may change and undo restores.
+  struct State {
+    std::vector<std::shared_ptr<render::DataSource>> sources;
+    std::vector<render::SourceSpec> specs;
+    std::vector<render::VObject> objects;
+    std::vector<render::Light> lights;
+    glm::vec4 background{0.0f};
+    render::RenderSettings render;
+    std::vector<CameraBookmark> bookmarks;
+    int selected = -1;
   };
-  void push(Edit e);
+  struct Command {
+    std::string text;
+    State before, after;
+    std::string mergeKey;
+  };
+  State state() const;
+  void restore(const State& s);
+  // Applies `change` to a copy of the state, validates it and records it as one command.
+  void edit(const std::string& text, const std::function<void(State&)>& change, const std::string& mergeKey = {});
   void changed();
   void checkIndex(int index) const;
+  std::string uniqueObjectId(const std::string& base, int ignore = -1) const;
+  std::string uniqueSourceId(const std::string& base) const;
+  void frame(const dvec3& viewDir, const dvec3& up);
 
   render::Scene scene_;
+  std::vector<render::SourceSpec> specs_;
+  std::vector<CameraBookmark> bookmarks_;
+  std::filesystem::path file_;
   int selected_ = -1;
-  std::vector<Edit> undo_, redo_;
+  std::vector<Command> undo_, redo_;
+  // undo_.size() of the clean document; SIZE_MAX once that state can no longer be reached.
+  std::size_t cleanDepth_ = 0;
+  bool mergeOpen_ = false;
   std::uint64_t revision_ = 0;
   std::vector<std::function<void()>> listeners_;
 };

@@ -52,6 +52,12 @@ struct ObjectSpec {
   std::string jsonPointer;  // "/objects/<i>", for error messages
 };
 
+// A named camera ("bookmarks" of a scene file): a view to return to, a step of a teaching tour.
+struct CameraBookmark {
+  std::string name;
+  Camera camera;
+};
+
 // A scene file parsed and checked, before any source is read or generated.
 struct SceneSpec {
   std::vector<SourceSpec> sources;
@@ -60,11 +66,13 @@ struct SceneSpec {
   std::vector<Light> lights = Scene{}.lights;
   glm::vec4 background = Scene{}.background;
   RenderSettings render;
+  std::vector<CameraBookmark> bookmarks;
 };
 
 struct LoadedScene {
   Scene scene;
   std::vector<SourceSpec> sources;  // parallel to scene.sources
+  std::vector<CameraBookmark> bookmarks;
 };
 
 inline constexpr int sceneFormatVersion = 1;
@@ -84,9 +92,11 @@ LoadedScene buildScene(const SceneSpec& spec, const std::filesystem::path& file,
 // Scene -> JSON text (version 1). Every DataSource of the scene (and of its objects) needs a
 // SourceSpec with the same id in `sources`; throws ArgumentError naming the source otherwise.
 // Transforms are written as matrices, so a load of the result reproduces the scene exactly.
-std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& sources);
+std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& sources,
+                        const std::vector<CameraBookmark>& bookmarks = {});
 // Writes sceneToJson to `file`; throws IoError when it cannot be written.
-void saveScene(const std::filesystem::path& file, const Scene& scene, const std::vector<SourceSpec>& sources);
+void saveScene(const std::filesystem::path& file, const Scene& scene, const std::vector<SourceSpec>& sources,
+               const std::vector<CameraBookmark>& bookmarks = {});
 
 const char* toJsonName(VoxelType t);  // "uint8", "int16", "uint16", "float32"
 
