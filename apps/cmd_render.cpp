@@ -15,6 +15,7 @@
 #include "vobj/core/parallel.h"
 
 #if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_SCENE_IO)
+#include "vobj/render/brick_slots.h"
 #include "vobj/render/image_io.h"
 #include "vobj/render/renderer.h"
 #include "vobj/render/scene_file.h"
@@ -32,6 +33,7 @@ struct Options {
   int width = 0, height = 0;
   int threads = 0;
   double stepMm = 0.0;
+  double memoryBudgetMb = 0.0;
 };
 
 // An option checked by the library's rule (vobj/render/validate.h), so the command line refuses
@@ -81,6 +83,9 @@ void writeStats(const std::string& path, const std::string& renderer, const vobj
   for (const auto& [k, v] : st.phaseMs) phases[k] = v;
   j["phase_ms"] = phases;
   j["total_ms"] = st.totalMs;
+  // The whole process's peak resident memory (loading, derived data, image), either renderer.
+  j["peak_rss_bytes"] = vobj::render::peakResidentBytes();
+  j["memory_budget_bytes"] = vobj::render::defaultMemoryBudget();
   vobj::writeFileAtomically(path, j.dump(2) + "\n");
 }
 
@@ -102,6 +107,7 @@ int run(const Options& o) {
   if (o.height > 0) scene.render.height = o.height;
   if (o.stepMm > 0.0) scene.render.stepMm = o.stepMm;
   scene.render.threads = o.threads > 0 ? o.threads : vobj::defaultThreadCount();
+  if (o.memoryBudgetMb > 0.0) setDefaultMemoryBudget(std::size_t(o.memoryBudgetMb * 1048576.0));
   const std::string name = o.renderer.empty() ? defaultRenderer() : o.renderer;
   const auto renderer = makeRenderer(name);
   RenderStats stats;
@@ -109,9 +115,10 @@ int run(const Options& o) {
   if (!o.output.empty()) writePng(o.output, toRgba8(img, scene.background));
   if (!o.floatOutput.empty()) writeNpy(o.floatOutput, img);
   if (!o.statsOutput.empty()) writeStats(o.statsOutput, name, scene, stats, loadMs, scene.render.threads);
-  std::printf("%s: %dx%d, %s, %.1f ms render, %llu samples\n",
+  std::printf("%s: %dx%d, %s, %.1f ms render, %llu samples, peak memory %.0f MB\n",
               o.output.empty() ? o.floatOutput.c_str() : o.output.c_str(), img.width, img.height,
-              name.c_str(), stats.totalMs, static_cast<unsigned long long>(stats.samples));
+              name.c_str(), stats.totalMs, static_cast<unsigned long long>(stats.samples),
+              double(peakResidentBytes()) / 1048576.0);
   return 0;
 }
 
@@ -135,6 +142,10 @@ vobj::cli::Registrar reg{
       for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;
       sub.add_option("--renderer", o->renderer,
                      "Renderer: " + names + " (default: " + defaultRenderer() + ")");
+      sub.add_option("--memory-budget", o->memoryBudgetMb,
+                     "MB of derived brick data (bricks, gradient records) the segmented renderer may keep "
+                     "(default: VOBJ_MEMORY_BUDGET_MB, else half the machine's memory)")
+          ->check(CLI::PositiveNumber);
       sub.add_option("--threads", o->threads,
                      "Worker threads for this render (default: the global --threads)")
           ->check(CLI::NonNegativeNumber);

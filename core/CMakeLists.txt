@@ -4,6 +4,7 @@ add_library(vobj_core
   src/error.cpp
   src/huge_buffer.cpp
   src/parallel.cpp
+  src/reserved_pages.cpp
   src/volume.cpp)
 add_library(vobj::core ALIAS vobj_core)
 target_include_directories(vobj_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

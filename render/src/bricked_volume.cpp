@@ -9,12 +9,13 @@
 
 namespace vobj::render {
 
-BrickedVolume::BrickedVolume(const Volume& v, int brickSize)
-    : type_(v.type()), dims_(v.dims()), brickSize_(brickSize) {
-  brickShift_ = log2Exact(brickSize);
-  if (brickShift_ < 1 || brickSize > 256)
-    throw ArgumentError("brick size must be a power of two in [2, 256], got " + std::to_string(brickSize));
-  const int b = brickSize;
+void BrickedVolume::layout(const Volume& v) {
+  type_ = v.type();
+  dims_ = v.dims();
+  brickShift_ = log2Exact(brickSize_);
+  if (brickShift_ < 1 || brickSize_ > 256)
+    throw ArgumentError("brick size must be a power of two in [2, 256], got " + std::to_string(brickSize_));
+  const int b = brickSize_;
   bricks_ = (dims_ + glm::ivec3(b - 1)) / b;
   const std::size_t b3 = std::size_t(b) * b * b;
   offX_.resize(std::size_t(dims_.x));
@@ -29,40 +30,57 @@ BrickedVolume::BrickedVolume(const Volume& v, int brickSize)
     offZ_[std::size_t(k)] =
         std::size_t(k >> brickShift_) * std::size_t(bricks_.x) * std::size_t(bricks_.y) * b3 +
         std::size_t(k & (b - 1)) * std::size_t(b) * b;
-  const std::size_t es = voxelSize(type_);
   const std::size_t voxels = std::size_t(brickCount()) * b3;
   if (voxels < (std::size_t(1) << 31)) {
     offX32_.assign(offX_.begin(), offX_.end());
     offY32_.assign(offY_.begin(), offY_.end());
     offZ32_.assign(offZ_.begin(), offZ_.end());
   }
-  // Uninitialised huge-page storage: every voxel of every brick is written below (border bricks
-  // replicate the edge voxels), the 8 bytes of padding (see offX32()) here.
-  bytes_ = HugeBuffer<std::byte>(voxels * es + 8);
-  std::fill(bytes_.data() + voxels * es, bytes_.data() + voxels * es + 8, std::byte{0});
+  // Zero pages: the 8 bytes of padding (see offX32()) read as zeros without being written.
+  slots_ = std::make_unique<BrickSlots>(brickCount(), b3 * voxelSize(type_), 8, true);
+}
+
+// One row of voxels per copy; padding of border bricks replicates the clamped edge voxels.
+bool BrickedVolume::fill(std::int64_t bi, std::byte* dst) const {
+  const Volume& v = *source_;
+  const int b = brickSize_;
+  const std::size_t es = voxelSize(type_);
+  const int bx = int(bi % bricks_.x), by = int((bi / bricks_.x) % bricks_.y),
+            bz = int(bi / (std::int64_t(bricks_.x) * bricks_.y));
+  const int i0 = bx * b, run = std::min(b, dims_.x - i0);
   const std::byte* src = v.rawBytes().data();
-  std::byte* dst = bytes_.data();
-  // One brick per work item, one row of voxels per copy; padding of border bricks replicates the
-  // clamped edge voxels.
-  parallelFor(0, brickCount(), [&](std::int64_t bi) {
-    const int bx = int(bi % bricks_.x), by = int((bi / bricks_.x) % bricks_.y),
-              bz = int(bi / (std::int64_t(bricks_.x) * bricks_.y));
-    const int i0 = bx * b, run = std::min(b, dims_.x - i0);
-    for (int lz = 0; lz < b; ++lz)
-      for (int ly = 0; ly < b; ++ly) {
-        const int j = std::min(by * b + ly, dims_.y - 1), k = std::min(bz * b + lz, dims_.z - 1);
-        std::byte* row =
-            dst + (std::size_t(bi) * b3 + std::size_t(b) * (std::size_t(ly) + std::size_t(b) * lz)) * es;
-        std::memcpy(row, src + v.index(i0, j, k) * es, std::size_t(run) * es);
-        for (int lx = run; lx < b; ++lx)
-          std::memcpy(row + std::size_t(lx) * es, row + std::size_t(run - 1) * es, es);
-      }
-  });
+  for (int lz = 0; lz < b; ++lz)
+    for (int ly = 0; ly < b; ++ly) {
+      const int j = std::min(by * b + ly, dims_.y - 1), k = std::min(bz * b + lz, dims_.z - 1);
+      std::byte* row = dst + std::size_t(b) * (std::size_t(ly) + std::size_t(b) * std::size_t(lz)) * es;
+      std::memcpy(row, src + v.index(i0, j, k) * es, std::size_t(run) * es);
+      for (int lx = run; lx < b; ++lx) std::memcpy(row + std::size_t(lx) * es, row + std::size_t(run - 1) * es, es);
+    }
+  return true;
+}
+
+BrickedVolume::BrickedVolume(const Volume& v, int brickSize) : brickSize_(brickSize) {
+  layout(v);
+  source_ = &v;
+  parallelFor(0, brickCount(), [&](std::int64_t bi) { ensure(bi, 0); });
+  source_ = nullptr;
+  slots_->pin();
+}
+
+BrickedVolume::BrickedVolume(std::shared_ptr<const Volume> v, int brickSize)
+    : brickSize_(brickSize), keep_(std::move(v)) {
+  layout(*keep_);
+  source_ = keep_.get();
+}
+
+bool BrickedVolume::ensure(std::int64_t b, std::uint32_t frame, std::size_t budget, bool* filledNow) const {
+  if (!source_) return true;  // eager: every brick was filled by the constructor
+  return slots_->ensure(b, frame, [&](std::byte* dst) { return fill(b, dst); }, budget, filledNow);
 }
 
 const BrickedVolume& BrickedVolume::of(const DataSource& source, int brickSize) {
   return source.derived<BrickedVolume>("bricked/" + std::to_string(brickSize),
-                                       [&] { return BrickedVolume(source.volume(), brickSize); });
+                                       [&] { return BrickedVolume(source.volumePtr(), brickSize); });
 }
 
 }  // namespace vobj::render

@@ -9,48 +9,70 @@
 
 namespace vobj::render {
 
-namespace {
-std::atomic<std::size_t> gLiveBytes{0};
-}
-
-std::size_t GradientRecords::liveBytes() { return gLiveBytes.load(std::memory_order_relaxed); }
-
-std::size_t GradientRecords::bytesFor(const BrickedVolume& bricked) {
-  return (std::size_t(bricked.brickCount()) << (3 * bricked.brickShift())) * 8 + 16;
-}
-
-GradientRecords::~GradientRecords() { gLiveBytes.fetch_sub(byteSize(), std::memory_order_relaxed); }
-
-GradientRecords::GradientRecords(GradientRecords&& o) noexcept
-    : records_(std::move(o.records_)), unsignedValue_(o.unsignedValue_), reason_(std::move(o.reason_)) {}
-
-GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) {
-  if (v.type() == VoxelType::Float32) {
+GradientRecords::GradientRecords(std::shared_ptr<const Volume> v, const BrickedVolume& bricked) : keep_(std::move(v)) {
+  const Volume& vol = *keep_;
+  dims_ = vol.dims();
+  bricks_ = bricked.bricks();
+  brickSize_ = bricked.brickSize();
+  unsignedValue_ = vol.type() == VoxelType::UInt16;
+  if (!supports(vol.type())) {
     reason_ = "float voxels";
     return;
   }
-  unsignedValue_ = v.type() == VoxelType::UInt16;
-  const glm::ivec3 d = v.dims();
-  const int b = bricked.brickSize();
-  const std::size_t b3 = std::size_t(b) * b * b;
-  // Uninitialised: the bricks are written in parallel, each record once (padding records of
-  // border bricks as zeros), so the pages are first touched by the threads that fill them.
-  const std::size_t count = std::size_t(bricked.brickCount()) * b3 * 4 + 8;  // + 16 bytes of padding
-  records_ = HugeBuffer<std::int16_t>(count);
-  std::fill(records_.data() + count - 8, records_.data() + count, std::int16_t(0));
+  source_ = &vol;
+  const std::size_t b3 = std::size_t(brickSize_) * std::size_t(brickSize_) * std::size_t(brickSize_);
+  slots_ = std::make_unique<BrickSlots>(bricked.brickCount(), b3 * 8, 16, true);
+}
+
+GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked)
+    : GradientRecords(std::shared_ptr<const Volume>(&v, [](const Volume*) {}), bricked) {
+  if (!slots_) return;
   std::atomic<bool> fits{true};
+  parallelFor(0, bricked.brickCount(), [&](std::int64_t b) {
+    if (fits.load(std::memory_order_relaxed) && !ensure(b, 0)) fits.store(false, std::memory_order_relaxed);
+  });
+  keep_.reset();
+  source_ = nullptr;
+  if (!fits) {
+    slots_.reset();
+    reason_ = "a central difference exceeds 16 bits";
+    return;
+  }
+  slots_->pin();
+}
+
+bool GradientRecords::ensure(std::int64_t b, std::uint32_t frame, std::size_t budget, bool* filledNow) const {
+  if (!slots_) return false;
+  if (!source_) return true;  // eager: every brick was filled and fits
+  return slots_->ensure(
+      b, frame, [&](std::byte* dst) { return fill(b, reinterpret_cast<std::int16_t*>(dst)); }, budget, filledNow);
+}
+
+bool GradientRecords::ensureReused(std::int64_t b, std::uint32_t frame, std::size_t budget, bool* filledNow) const {
+  if (!slots_) return false;
+  if (!source_) return true;
+  if (!slots_->ready(b) && !slots_->usedBefore(b, frame)) return false;
+  return ensure(b, frame, budget, filledNow);
+}
+
+// The brick's records, one brick row of records (consecutive in the bricked layout) from the row
+// (j, k) of the linear volume and its four neighbour rows; padding records of border bricks zero.
+bool GradientRecords::fill(std::int64_t bi, std::int16_t* brickRecords) const {
+  const Volume& v = *source_;
+  const glm::ivec3 d = dims_;
+  const int b = brickSize_;
+  bool ok = true;
   visitVoxelType(v.type(), [&](auto tag) {
     using T = decltype(tag);
-    const T* src = reinterpret_cast<const T*>(v.rawBytes().data());
-    const glm::ivec3 nb = bricked.bricks();
-    parallelFor(0, bricked.brickCount(), [&](std::int64_t bi) {
-      if (!fits.load(std::memory_order_relaxed)) return;
+    if constexpr (std::is_floating_point_v<T>) {
+      ok = false;
+    } else {
+      const T* src = reinterpret_cast<const T*>(v.rawBytes().data());
+      const glm::ivec3 nb = bricks_;
       const int bx = int(bi % nb.x), by = int((bi / nb.x) % nb.y), bz = int(bi / (std::int64_t(nb.x) * nb.y));
-      bool ok = true;
       constexpr std::int32_t lo = std::numeric_limits<std::int16_t>::min();
       constexpr std::int32_t hi = std::numeric_limits<std::int16_t>::max();
       const int i0 = bx * b, run = std::min(b, d.x - i0);
-      std::int16_t* const brickRecords = records_.data() + std::size_t(bi) * b3 * 4;
       for (int lz = 0; lz < b; ++lz) {
         const int k = bz * b + lz;
         const int km = std::max(k - 1, 0), kp = std::min(k + 1, d.z - 1);
@@ -62,8 +84,6 @@ GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) 
             continue;
           }
           const int jm = std::max(j - 1, 0), jp = std::min(j + 1, d.y - 1);
-          // The row (j, k) and its four neighbour rows in the linear volume; one brick row of
-          // records (consecutive in the bricked layout).
           const T* row = src + v.index(0, j, k);
           const T* rowYm = src + v.index(0, jm, k);
           const T* rowYp = src + v.index(0, jp, k);
@@ -85,19 +105,14 @@ GradientRecords::GradientRecords(const Volume& v, const BrickedVolume& bricked) 
           std::fill(r, r + 4 * (b - run), std::int16_t(0));  // padding voxels of the row
         }
       }
-      if (!ok) fits.store(false, std::memory_order_relaxed);
-    });
+    }
   });
-  if (fits) gLiveBytes.fetch_add(byteSize(), std::memory_order_relaxed);
-  if (!fits) {
-    records_.reset();
-    reason_ = "a central difference exceeds 16 bits";
-  }
+  return ok;
 }
 
 const GradientRecords& GradientRecords::of(const DataSource& source, int brickSize) {
   return source.derived<GradientRecords>(key(brickSize), [&] {
-    return GradientRecords(source.volume(), BrickedVolume::of(source, brickSize));
+    return GradientRecords(source.volumePtr(), BrickedVolume::of(source, brickSize));
   });
 }
 

@@ -4,6 +4,9 @@
 
 #include <algorithm>
 
+#include "vobj/render/bricked_volume.h"
+#include "vobj/render/gradient_records.h"
+
 namespace vobj::render::detail {
 
 bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const ObjectVisibility& vis,

@@ -23,10 +23,15 @@
 
 #include <glm/glm.hpp>
 
-#include "vobj/render/bricked_volume.h"
-#include "vobj/render/gradient_records.h"
 #include "vobj/render/kernels.h"
 #include "vobj/render/visibility.h"
+
+// Declared only: the kernels read the raw pointers packetObject() and useRecords() copy, so
+// changes to these classes do not recompile the per-target kernel files.
+namespace vobj::render {
+class BrickedVolume;
+class GradientRecords;
+}  // namespace vobj::render
 
 namespace vobj::render::detail {
 

@@ -10,7 +10,9 @@
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 #include "vobj/render/brick_octree.h"
+#include "vobj/render/brick_slots.h"
 #include "vobj/render/bricked_volume.h"
+#include "vobj/render/gradient_records.h"
 #include "vobj/render/segmentation.h"
 #include "vobj/render/validate.h"
 #include "brick_cache.h"
@@ -39,12 +41,11 @@ using AnyAccessor =
                  BrickedAccessor<std::uint16_t>, BrickedAccessor<float>, LinearAccessor<std::uint8_t>,
                  LinearAccessor<std::int16_t>, LinearAccessor<std::uint16_t>, LinearAccessor<float>>;
 
-AnyAccessor makeAccessor(const DataSource& src, const SegmentedOptions& o) {
+AnyAccessor makeAccessor(const DataSource& src, const BrickedVolume* bricked) {
   const Volume& v = src.volume();
-  if (o.layout == SegmentedOptions::Layout::Linear)
+  if (!bricked)
     return visitVoxelType(v.type(), [&](auto tag) -> AnyAccessor { return LinearAccessor<decltype(tag)>(v); });
-  const BrickedVolume& b = BrickedVolume::of(src, o.brickSize);
-  return visitVoxelType(v.type(), [&](auto tag) -> AnyAccessor { return BrickedAccessor<decltype(tag)>(b); });
+  return visitVoxelType(v.type(), [&](auto tag) -> AnyAccessor { return BrickedAccessor<decltype(tag)>(*bricked); });
 }
 
 struct FrameObject {
@@ -68,9 +69,14 @@ struct FrameObject {
     }
     return sign.x * x.x + sign.y * x.y + sign.z * x.z;
   }
-  // Packet kernel (mono_packet.h) for this object's brick-wise mono segments, when it qualifies.
+  // The bricked voxels (null: the source's linear voxels) and, when the packet kernel may read
+  // them, the lazily filled gradient records.
+  const BrickedVolume* bricked = nullptr;
+  const GradientRecords* records = nullptr;
+  // Packet kernel (mono_packet.h) for this object's brick-wise mono segments, when it qualifies:
+  // reading the records (packetObject, when `records`) or gathering voxels (packetPlain).
   bool packet = false;
-  detail::PacketObject packetObject;
+  detail::PacketObject packetObject, packetPlain;
   std::uint32_t brickIndex(const glm::ivec3& b) const {
     return std::uint32_t(b.x + bricks.x * (b.y + bricks.y * b.z));
   }
@@ -80,6 +86,11 @@ struct Frame : detail::FrameSettings {
   std::vector<FrameObject> objects;
   SegmentedOptions options;
   bool record = false;
+  std::uint32_t frame = 0;  // FrameLease::frame(): the stamp of the bricks this frame uses
+  std::size_t budget = SIZE_MAX;
+  // Preparation's counts (RenderStats counters).
+  std::uint64_t bricksNeeded = 0, bricksFilled = 0, bricksEvicted = 0, linearObjects = 0;
+  double bricksMs = 0.0;
 };
 
 // Every counter of a tile: its TileStats member and its name in RenderStats::counters (nullptr:
@@ -104,6 +115,7 @@ struct Frame : detail::FrameSettings {
   X(packetShadeCalls, "packet_shade_calls")        \
   X(packetMultiGroups, "packet_multi_groups")      \
   X(recordSamples, "packet_record_samples")        \
+  X(recordBricksFilled, "record_bricks_filled")    \
   X(shaded, "contributing_samples")
 
 struct TileStats {
@@ -197,6 +209,25 @@ struct TileContext {
     if (!(s.acc[pixel].a >= f.earlyTermination)) return false;
     s.done[pixel] = 1;
     ++st.earlyTerminations;
+    return true;
+  }
+
+  // Whether the gradient records a packet kernel reads in brick b are there: the records of b and
+  // of its neighbours on the high side (a cell's corners reach one voxel further), filled now
+  // when missing and the budget allows.
+  bool recordsReady(const FrameObject& o, const glm::ivec3& b) {
+    for (int dz = 0; dz < 2; ++dz)
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx) {
+          const glm::ivec3 c = b + glm::ivec3(dx, dy, dz);
+          if (c.x >= o.bricks.x || c.y >= o.bricks.y || c.z >= o.bricks.z) continue;
+          bool filled = false;
+          const std::int64_t bi = o.brickIndex(c);
+          const bool ok = f.options.recordsFromFirstUse ? o.records->ensure(bi, f.frame, f.budget, &filled)
+                                                        : o.records->ensureReused(bi, f.frame, f.budget, &filled);
+          st.recordBricksFilled += filled ? 1 : 0;
+          if (!ok) return false;
+        }
     return true;
   }
 
@@ -330,7 +361,9 @@ struct MonoStage : TileContext {
         x.tile->record(pixel, x.a, k);
       };
     detail::PacketCounters c;
-    detail::monoPacketBrick(o.packetObject, packetRays(a), b, q.data(), q.size(), c, hooks);
+    const bool records = o.records && recordsReady(o, b);
+    detail::monoPacketBrick(records ? o.packetObject : o.packetPlain, packetRays(a), b, q.data(), q.size(), c,
+                            hooks);
     st.perObject[a] += c.samples;
     st.monoSamples += c.samples;
     st.shaded += c.shaded;
@@ -415,8 +448,24 @@ struct MultiStage : TileContext {
   struct MultiGroup {
     const std::uint16_t* active;
     std::uint32_t count;
+    bool records;  // every active object reads its gradient records
     std::vector<detail::MultiSeg> segs;
   };
+  // Whether object a's gradient records are there for every visible brick segment seg passes
+  // (filled now where missing, within the budget).
+  bool segmentRecords(std::size_t a, std::uint32_t pixel, const RaySegment& seg) {
+    const FrameObject& o = f.objects[a];
+    if (!o.records) return false;
+    const ObjectRay& r = objRay(pixel, a);
+    const glm::ivec3 n = o.prep.dims;
+    for (std::int64_t k = seg.kBegin; k <= seg.kEnd;) {
+      const glm::ivec3 b = cellOf(samplePosition(r, k, f.stepMm), n) >> o.brickShift;
+      if ((!f.options.skipEmpty || o.vis->brickVisible(b.x, b.y, b.z)) && !recordsReady(o, b)) return false;
+      const glm::ivec3 c0 = b << o.brickShift;
+      k = exitSample(r, f.stepMm, k, seg.kEnd, c0, glm::min(c0 + glm::ivec3((1 << o.brickShift) - 1), n - 1), n);
+    }
+    return true;
+  }
   void runPacket(std::vector<std::uint8_t>& taken, std::vector<MultiGroup>& groups) {
     taken.assign(s.multi.size(), 0);
     groups.clear();
@@ -427,10 +476,14 @@ struct MultiStage : TileContext {
       bool ok = true;
       for (std::uint32_t j = 0; j < seg.activeCount; ++j) ok &= f.objects[active[j]].packet;
       if (!ok) continue;
+      const std::uint32_t pixel = s.segPixel[s.multi[i]];
+      bool records = true;
+      for (std::uint32_t j = 0; j < seg.activeCount && records; ++j) records = segmentRecords(active[j], pixel, seg);
       auto g = std::find_if(groups.begin(), groups.end(), [&](const MultiGroup& x) {
-        return x.count == seg.activeCount && std::equal(active, active + seg.activeCount, x.active);
+        return x.count == seg.activeCount && x.records == records &&
+               std::equal(active, active + seg.activeCount, x.active);
       });
-      if (g == groups.end()) g = groups.insert(groups.end(), MultiGroup{active, seg.activeCount, {}});
+      if (g == groups.end()) g = groups.insert(groups.end(), MultiGroup{active, seg.activeCount, records, {}});
       g->segs.push_back({s.segPixel[s.multi[i]], seg.kBegin, seg.kEnd});
       taken[i] = 1;
     }
@@ -439,7 +492,7 @@ struct MultiStage : TileContext {
       std::size_t index[8];
       detail::PacketCounters counters[8];
       for (std::uint32_t j = 0; j < g.count; ++j) {
-        objs[j] = &f.objects[g.active[j]].packetObject;
+        objs[j] = g.records ? &f.objects[g.active[j]].packetObject : &f.objects[g.active[j]].packetPlain;
         index[j] = g.active[j];
       }
       struct Ctx {
@@ -520,30 +573,120 @@ void orderBricks(FrameObject& o, const PreparedObject& p, const Camera& camera, 
 // allow it.
 void preparePacket(FrameObject& fo, const DataSource& src, const SegmentedOptions& options,
                    const FrameLights& lights) {
-  if (!options.simd || options.layout != SegmentedOptions::Layout::Bricked ||
-      options.traversal != SegmentedOptions::Traversal::BrickWise || !detail::packetKernelAvailable())
+  if (!options.simd || !fo.bricked || options.traversal != SegmentedOptions::Traversal::BrickWise ||
+      !detail::packetKernelAvailable())
     return;
-  const BrickedVolume& bv = BrickedVolume::of(src, options.brickSize);
-  fo.packet = detail::packetObject(fo.prep, bv, *fo.vis, options.skipEmpty, lights,
+  fo.packet = detail::packetObject(fo.prep, *fo.bricked, *fo.vis, options.skipEmpty, lights,
                                    detail::packetLanes(options.simdLanes), fo.packetObject);
-  // Records only for objects the packet kernels take (built on first use, then shared), and
-  // within the process-wide budget (a source that has them already costs nothing more).
-  if (fo.packet && options.gradientRecords) {
-    const GradientRecords* built = src.find<GradientRecords>(GradientRecords::key(options.brickSize));
-    if (built || GradientRecords::liveBytes() + GradientRecords::bytesFor(bv) <= options.gradientRecordsMaxBytes)
-      detail::useRecords(fo.packetObject, built ? *built : GradientRecords::of(src, options.brickSize));
+  if (!fo.packet) return;
+  fo.packetPlain = fo.packetObject;
+  // Records only for objects the packet kernels take; their bricks are filled as segments enter.
+  if (options.gradientRecords && GradientRecords::supports(src.volume().type())) {
+    fo.records = &GradientRecords::of(src, options.brickSize);
+    if (fo.records->available())
+      detail::useRecords(fo.packetObject, *fo.records);
+    else
+      fo.records = nullptr;
   }
 }
 
+// The bricks of one bricked volume that a frame's objects need: every brick a visible octree
+// node of one of them lies in, and its 26 neighbours (trilinear values and central differences of
+// a cell at a brick's border read voxels of the next brick); all bricks without empty-space
+// skipping.
+struct BrickNeeds {
+  const BrickedVolume* bricked = nullptr;
+  std::vector<std::uint8_t> needed;
+  std::vector<std::size_t> objects;  // indices into Frame::objects
+};
+
+void markNeeded(BrickNeeds& n, const ObjectVisibility& vis, bool skipEmpty) {
+  const glm::ivec3 nb = n.bricked->bricks();
+  if (!skipEmpty) {
+    std::fill(n.needed.begin(), n.needed.end(), std::uint8_t(1));
+    return;
+  }
+  for (int z = 0; z < nb.z; ++z)
+    for (int y = 0; y < nb.y; ++y)
+      for (int x = 0; x < nb.x; ++x) {
+        if (!vis.brickVisible(x, y, z)) continue;
+        for (int dz = std::max(z - 1, 0); dz <= std::min(z + 1, nb.z - 1); ++dz)
+          for (int dy = std::max(y - 1, 0); dy <= std::min(y + 1, nb.y - 1); ++dy)
+            for (int dx = std::max(x - 1, 0); dx <= std::min(x + 1, nb.x - 1); ++dx)
+              n.needed[std::size_t(n.bricked->brickIndex(dx, dy, dz))] = 1;
+      }
+}
+
+// Fills the bricks the frame's objects need, in parallel. Room is made first: least-recently-used
+// bricks no object of this frame needs are evicted until the missing ones fit the budget. Objects
+// of a bricked volume whose missing bricks still do not fit sample the linear voxels instead.
+void prepareBricks(Frame& f, const Scene& scene) {
+  const auto t0 = Clock::now();
+  std::vector<BrickNeeds> needs;
+  for (std::size_t i = 0; i < f.objects.size(); ++i) {
+    FrameObject& o = f.objects[i];
+    if (!o.bricked) continue;
+    auto it = std::find_if(needs.begin(), needs.end(), [&](const BrickNeeds& n) { return n.bricked == o.bricked; });
+    if (it == needs.end()) {
+      it = needs.insert(needs.end(), BrickNeeds{o.bricked, {}, {}});
+      it->needed.assign(std::size_t(o.bricked->brickCount()), 0);
+    }
+    markNeeded(*it, *o.vis, f.options.skipEmpty);
+    it->objects.push_back(i);
+  }
+  std::size_t missingBytes = 0;
+  std::vector<std::vector<std::int64_t>> missing(needs.size());
+  for (std::size_t n = 0; n < needs.size(); ++n) {
+    const BrickSlots& slots = needs[n].bricked->slots();
+    for (std::int64_t b = 0; b < std::int64_t(needs[n].needed.size()); ++b) {
+      if (!needs[n].needed[std::size_t(b)]) continue;
+      ++f.bricksNeeded;
+      if (slots.ready(b))
+        needs[n].bricked->ensure(b, f.frame);  // stamps it: not evicted below
+      else
+        missing[n].push_back(b);
+    }
+    missingBytes += missing[n].size() * slots.brickBytes();
+  }
+  const std::size_t resident = brickMemory().residentBytes;
+  if (resident + missingBytes > f.budget)
+    f.bricksEvicted += evictLeastRecent(f.budget > missingBytes ? f.budget - missingBytes : 0, f.frame);
+  for (std::size_t n = 0; n < needs.size(); ++n) {
+    std::atomic<std::uint64_t> filled{0};
+    std::atomic<bool> fits{true};
+    const BrickedVolume& bv = *needs[n].bricked;
+    parallelFor(
+        0, std::int64_t(missing[n].size()),
+        [&](std::int64_t i) {
+          if (!fits.load(std::memory_order_relaxed)) return;
+          bool now = false;
+          if (!bv.ensure(missing[n][std::size_t(i)], f.frame, f.budget, &now)) fits.store(false);
+          if (now) filled.fetch_add(1, std::memory_order_relaxed);
+        },
+        scene.render.threads, 8);
+    f.bricksFilled += filled.load();
+    if (fits) continue;
+    for (const std::size_t i : needs[n].objects) {
+      FrameObject& o = f.objects[i];
+      o.bricked = nullptr;
+      o.acc = makeAccessor(*o.prep.object->source, nullptr);
+      ++f.linearObjects;
+    }
+  }
+  f.bricksMs = msSince(t0);
+}
+
 // Preparation: every object that can contribute, with its visibility (cached across frames), its
-// accessor, its brick order and, where it qualifies, its packet kernel.
+// accessor, its brick order, the bricks it needs and, where it qualifies, its packet kernel.
 Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const SegmentedOptions& options,
-                   VisibilityCache& cache, bool record) {
+                   VisibilityCache& cache, bool record, std::uint32_t frame) {
   const RenderSettings& rs = scene.render;
   Frame f;
   static_cast<detail::FrameSettings&>(f) = detail::FrameSettings::of(scene);
   f.options = options;
   f.record = record;
+  f.frame = frame;
+  f.budget = options.memoryBudgetBytes > 0 ? options.memoryBudgetBytes : defaultMemoryBudget();
   for (PreparedObject& p : prepareObjects(scene)) {
     if (p.fullyTransparent) continue;  // contributes nothing: no interval, no sample
     FrameObject o;
@@ -551,15 +694,17 @@ Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const Segment
     const MinMaxOctree& tree = MinMaxOctree::of(src, options.brickSize, options.leafSize);
     o.vis = cache.get(p, tree, rs.stepMm, rs.opacityUnitMm);
     if (options.skipEmpty && o.vis->visibleLeaves == 0) continue;
-    o.acc = makeAccessor(src, options);
+    if (options.layout == SegmentedOptions::Layout::Bricked) o.bricked = &BrickedVolume::of(src, options.brickSize);
+    o.acc = makeAccessor(src, o.bricked);
     o.brickShift = tree.bricks().shift;
     o.bricks = tree.bricks().nodes;
     orderBricks(o, p, scene.camera, rayGen);
     o.prep = std::move(p);
     f.objects.push_back(std::move(o));
-    preparePacket(f.objects.back(), src, options, f.lights);
   }
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
+  prepareBricks(f, scene);
+  for (FrameObject& o : f.objects) preparePacket(o, *o.prep.object->source, options, f.lights);
   return f;
 }
 
@@ -703,7 +848,8 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
   if (options_.tileSize < 1) throw ArgumentError("tile size must be positive");
   const RayGenerator rayGen(scene.camera, rs.width, rs.height);
   const std::uint64_t buildsBefore = cache_.buildCount();
-  const Frame f = prepareFrame(scene, rayGen, options_, cache_, recorder_ != nullptr);
+  const FrameLease lease;  // held until the frame's last ray: no brick it reads is evicted meanwhile
+  const Frame f = prepareFrame(scene, rayGen, options_, cache_, recorder_ != nullptr, lease.frame());
   const double prepareMs = msSince(t0);
 
   Image img(rs.width, rs.height);
@@ -748,12 +894,20 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
   stats->earlyTerminations = sum.earlyTerminations;
   const double th = double(std::max<std::int64_t>(1, std::min<std::int64_t>(threads, tiles)));
   stats->phaseMs = {
-      {"prepare", prepareMs},      {"segmentation", sum.segmentationMs / th}, {"mono", sum.monoMs / th},
+      {"prepare", prepareMs},      {"prepare_bricks", f.bricksMs}, {"segmentation", sum.segmentationMs / th}, {"mono", sum.monoMs / th},
       {"multi", sum.multiMs / th}, {"compositing", sum.compositingMs / th},   {"march", marchMs}};
   stats->counters = sum.named();
   stats->counters.insert(stats->counters.end(),
                          {{"packet_lanes", double(packetLanes)},
                           {"visibility_builds", double(cache_.buildCount() - buildsBefore)},
+                          {"bricks_needed", double(f.bricksNeeded)},
+                          {"bricks_filled", double(f.bricksFilled)},
+                          {"bricks_evicted", double(f.bricksEvicted)},
+                          {"linear_objects", double(f.linearObjects)},
+                          {"derived_bytes", double(brickMemory().residentBytes)},
+                          {"derived_peak_bytes", double(brickMemory().peakBytes)},
+                          {"memory_budget_bytes", double(f.budget)},
+                          {"peak_rss_bytes", double(peakResidentBytes())},
                           {"waves", double(sum.waves)},
                           {"tiles", double(tiles)},
                           {"threads", double(threads)},

@@ -7,6 +7,7 @@
 
 #include "vobj/core/parallel.h"
 #include "vobj/render/kernels.h"
+#include "vobj/render/brick_slots.h"
 #include "vobj/render/gradient_records.h"
 #include "vobj/render/segmented_renderer.h"
 #include "vobj/render/synthetic.h"
@@ -70,6 +71,7 @@ PacketAndScalar renderBoth(const Scene& s, int brick = 8, int leaf = 2) {
   SegmentedOptions o;
   o.brickSize = brick;
   o.leafSize = leaf;
+  o.recordsFromFirstUse = true;  // records in the first frame (by default from the second)
   SegmentedRenderer packet(o);
   o.gradientRecords = false;
   SegmentedRenderer gathering(o);
@@ -299,34 +301,31 @@ TEST(Segmented, PacketKernelWithAndWithoutGradientRecords) {
   const auto [a, b, sp, ss] = renderBoth(pair);
   EXPECT_GT(counterOf(sp, "packet_brick_passes"), 0.0);
   EXPECT_EQ(counterOf(sp, "packet_record_samples"), 0.0);
-  // The process-wide records budget: a new source whose records would not fit gets none (built
-  // nor read); with room they are built, counted in liveBytes(), and released with the source.
+  // The memory budget of derived brick data (brick_slots.h): with no room at all, a fresh
+  // source's object gets neither bricks nor records and samples its linear voxels with the scalar
+  // kernel, for the same image; its bricks are released with the source.
   {
     Scene fresh = s;
     fresh.sources[0] = synth::makeSource("fresh", fresh.sources[0]->volume());
     fresh.objects[0].source = fresh.sources[0];
-    const std::size_t before = GradientRecords::liveBytes();
     SegmentedOptions o;
-    o.gradientRecordsMaxBytes = before + 1024;
+    o.memoryBudgetBytes = 1;
     RenderStats st;
-    SegmentedRenderer(o).render(fresh, &st);
-    EXPECT_GT(counterOf(st, "packet_brick_passes"), 0.0);
-    EXPECT_EQ(counterOf(st, "packet_record_samples"), 0.0);
-    EXPECT_EQ(fresh.sources[0]->find<GradientRecords>(GradientRecords::key(o.brickSize)), nullptr);
-    EXPECT_EQ(GradientRecords::liveBytes(), before);
-    o.gradientRecordsMaxBytes = std::size_t(4) << 30;
-    SegmentedRenderer(o).render(fresh, &st);
+    const Image tiny = SegmentedRenderer(o).render(fresh, &st);
+    EXPECT_EQ(counterOf(st, "linear_objects"), 1.0);
+    EXPECT_EQ(counterOf(st, "record_bricks_filled"), 0.0);
+    EXPECT_EQ(counterOf(st, "packet_brick_passes"), 0.0);
+    o.memoryBudgetBytes = 0;
+    o.recordsFromFirstUse = true;
+    const Image full = SegmentedRenderer(o).render(fresh, &st);
+    EXPECT_EQ(counterOf(st, "linear_objects"), 0.0);
     EXPECT_GT(counterOf(st, "packet_record_samples"), 0.0);
-    const GradientRecords* built = fresh.sources[0]->find<GradientRecords>(GradientRecords::key(o.brickSize));
-    ASSERT_NE(built, nullptr);
-    EXPECT_EQ(GradientRecords::liveBytes(), before + built->byteSize());
-    // Once built, a source keeps reading its records even when the budget is now exhausted.
-    o.gradientRecordsMaxBytes = 0;
-    SegmentedRenderer(o).render(fresh, &st);
-    EXPECT_GT(counterOf(st, "packet_record_samples"), 0.0);
+    EXPECT_GT(maxAlpha(full), 0.05f);
+    EXPECT_LE(maxDiff(tiny, full), kPacketTolerance) << "tiny budget";
+    const std::size_t withFresh = brickMemory().residentBytes;
     fresh.sources[0].reset();
     fresh.objects[0].source.reset();
-    EXPECT_EQ(GradientRecords::liveBytes(), before) << "records not released with their source";
+    EXPECT_LT(brickMemory().residentBytes, withFresh) << "bricks not released with their source";
   }
   EXPECT_GT(maxAlpha(a), 0.05f);
   EXPECT_LE(maxDiff(a, b), kPacketTolerance) << "steep";

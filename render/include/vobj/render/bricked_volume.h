@@ -13,15 +13,22 @@
 // three loads and two adds, with no branch on the subset and no memory beyond 3 * n entries.
 // kernels.h's trilinear() gathers a cell's 8 voxels from 6 table entries, gradient() its 32
 // voxels from 12.
+//
+// Bricks are filled on demand (brick_slots.h): a lazily built BrickedVolume reserves the layout for
+// the whole grid but copies a brick from the source volume only when ensure() asks for it, so a
+// scene pays for the bricks its objects can show. The segmented renderer ensures, before a frame,
+// every brick a visible octree node of an object lies in and their neighbours (a sample's value
+// and gradient read one voxel beyond its cell); unfilled bricks read as zeros.
 #include <bit>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <glm/glm.hpp>
 
-#include "vobj/core/huge_buffer.h"
 #include "vobj/core/volume.h"
+#include "vobj/render/brick_slots.h"
 #include "vobj/render/kernels.h"
 #include "vobj/render/scene.h"
 
@@ -34,13 +41,26 @@ inline int log2Exact(int v) {
 
 class BrickedVolume {
  public:
-  // Copies `v` into bricks of brickSize^3 voxels. Throws ArgumentError unless brickSize is a power
-  // of two in [2, 256].
+  // Copies all of `v` into bricks of brickSize^3 voxels. Throws ArgumentError unless brickSize is
+  // a power of two in [2, 256].
   BrickedVolume(const Volume& v, int brickSize);
+  // The same layout, every brick empty until ensure() fills it from `v` (kept alive here).
+  BrickedVolume(std::shared_ptr<const Volume> v, int brickSize);
 
-  // The bricked copy of a source's volume, built once per (source, brick size) and shared by every
-  // object and frame (DataSource::derived, key "bricked/<B>").
+  // The lazily filled bricked copy of a source's volume, one per (source, brick size), shared by
+  // every object and frame (DataSource::derived, key "bricked/<B>").
   static const BrickedVolume& of(const DataSource& source, int brickSize);
+
+  // Fills brick `b` (index x + nbx * (y + nby * z)) when it is empty and the process's derived
+  // data stays within `budget` (brick_slots.h); thread-safe. `frame` stamps it as used
+  // (FrameLease::frame()); `filledNow` is set when this call filled it. False: not filled.
+  bool ensure(std::int64_t b, std::uint32_t frame, std::size_t budget = SIZE_MAX, bool* filledNow = nullptr) const;
+  std::int64_t brickIndex(int bx, int by, int bz) const {
+    return std::int64_t(bx) + std::int64_t(bricks_.x) * (std::int64_t(by) + std::int64_t(bricks_.y) * bz);
+  }
+  bool brickReady(std::int64_t b) const { return slots_->ready(b); }
+  const BrickSlots& slots() const { return *slots_; }
+  BrickSlots& slots() { return *slots_; }
 
   VoxelType type() const { return type_; }
   glm::ivec3 dims() const { return dims_; }
@@ -48,14 +68,15 @@ class BrickedVolume {
   int brickShift() const { return brickShift_; }
   glm::ivec3 bricks() const { return bricks_; }  // bricks per axis
   std::int64_t brickCount() const { return std::int64_t(bricks_.x) * bricks_.y * bricks_.z; }
-  std::size_t byteSize() const { return bytes_.size(); }
+  // Bytes of the layout (all bricks, whether filled or not, and the padding).
+  std::size_t byteSize() const { return std::size_t(slots_->count()) * slots_->brickBytes() + 8; }
 
   std::size_t address(int i, int j, int k) const {
     return offX_[std::size_t(i)] + offY_[std::size_t(j)] + offZ_[std::size_t(k)];
   }
   template <class T>
   const T* data() const {
-    return reinterpret_cast<const T*>(bytes_.data());
+    return reinterpret_cast<const T*>(slots_->data());
   }
   const std::size_t* offX() const { return offX_.data(); }
   const std::size_t* offY() const { return offY_.data(); }
@@ -74,7 +95,12 @@ class BrickedVolume {
   glm::ivec3 bricks_;
   std::vector<std::size_t> offX_, offY_, offZ_;
   std::vector<std::int32_t> offX32_, offY32_, offZ32_;
-  HugeBuffer<std::byte> bytes_;
+  std::shared_ptr<const Volume> keep_;
+  const Volume* source_ = nullptr;  // null once every brick is filled (the eager constructor)
+  std::unique_ptr<BrickSlots> slots_;
+
+  void layout(const Volume& v);
+  bool fill(std::int64_t b, std::byte* dst) const;
 };
 
 // Accessor over a BrickedVolume: the same values as LinearAccessor<T> over the source volume.

@@ -8,19 +8,22 @@
 // four 16-byte loads (corner pairs along x) instead of 32 voxel loads; the images are unchanged
 // bit for bit, because every difference is the same integer converted to the same float.
 //
-// Built once per (source, brick size) (DataSource::derived) and shared by every object and
-// frame; never rebuilt when a transform, the camera or a transfer function changes. Available
-// only for 8- and 16-bit integer voxels whose central differences fit in 16 bits (any 8-bit
-// volume; 16-bit ones within +-16383, i.e. every CT in Hounsfield units); 4x the memory of the
-// bricked voxels (8 bytes per voxel).
+// One lazily filled table per (source, brick size) (DataSource::derived), shared by every object
+// and frame: the records of a brick are filled (brick_slots.h) when the segmented renderer's mono
+// renderer first enters the brick with a packet kernel, and only while the memory budget allows;
+// never rebuilt when a transform, the camera or a transfer function changes. Records exist only
+// for 8- and 16-bit integer voxels, and a brick's only when its central differences fit in 16 bits
+// (any 8-bit volume; 16-bit ones within +-16383, i.e. every CT in Hounsfield units); elsewhere
+// the kernel gathers the voxels. 4x the memory of the bricked voxels (8 bytes per voxel) for
+// the bricks filled.
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "vobj/core/huge_buffer.h"
 #include "vobj/core/volume.h"
+#include "vobj/render/brick_slots.h"
 #include "vobj/render/bricked_volume.h"
 #include "vobj/render/scene.h"
 
@@ -28,32 +31,48 @@ namespace vobj::render {
 
 class GradientRecords {
  public:
-  // Records of `v` in `bricked`'s layout (bricked must be a BrickedVolume of v).
+  // Records of all of `v` in `bricked`'s layout (bricked must be a BrickedVolume of v); not
+  // available() when a difference anywhere does not fit.
   GradientRecords(const Volume& v, const BrickedVolume& bricked);
-  ~GradientRecords();
-  GradientRecords(GradientRecords&& o) noexcept;
+  // The same layout, every brick empty until ensure() fills it from `v` (kept alive here).
+  GradientRecords(std::shared_ptr<const Volume> v, const BrickedVolume& bricked);
+  GradientRecords(GradientRecords&&) noexcept = default;
   GradientRecords& operator=(GradientRecords&&) = delete;
+  // The lazily filled records of a source (key(brickSize)).
   static const GradientRecords& of(const DataSource& source, int brickSize);
   static std::string key(int brickSize) { return "gradient-records/" + std::to_string(brickSize); }
-  // Bytes of all records alive in this process (the renderer's budget across sources: a time
-  // series of many large volumes must not take several times the memory of its voxels).
-  static std::size_t liveBytes();
-  // The records' size for a bricked volume, before building them.
-  static std::size_t bytesFor(const BrickedVolume& bricked);
+  // Whether voxels of type t can have records (8- and 16-bit integers).
+  static bool supports(VoxelType t) { return t != VoxelType::Float32; }
 
-  // False when the voxel type or a central difference does not fit (see above); data() is null.
-  bool available() const { return !records_.empty(); }
+  // False when the voxel type (or, for the eager constructor, a central difference) does not fit
+  // (see above); data() is null.
+  bool available() const { return slots_ != nullptr; }
+  // Fills the records of brick `b` when they are empty and the process's derived data stays within
+  // `budget` (brick_slots.h); true when brick b's records can be read. Thread-safe.
+  bool ensure(std::int64_t b, std::uint32_t frame, std::size_t budget = SIZE_MAX, bool* filledNow = nullptr) const;
+  // The same, but an empty brick is filled only when an earlier frame used it already
+  // (BrickSlots::usedBefore): a single image pays for no records.
+  bool ensureReused(std::int64_t b, std::uint32_t frame, std::size_t budget, bool* filledNow) const;
+  bool brickUsable(std::int64_t b) const { return slots_ && slots_->ready(b); }
   // Record of the voxel at bricked address a: data()[4 a .. 4 a + 3]; the storage is followed by
   // 16 bytes of padding (a 16-byte load at the last record stays inside the allocation).
-  const std::int16_t* data() const { return available() ? records_.data() : nullptr; }
+  const std::int16_t* data() const { return slots_ ? reinterpret_cast<const std::int16_t*>(slots_->data()) : nullptr; }
   // True when v is stored as an unsigned 16-bit value (UInt16 sources), else signed.
   bool unsignedValue() const { return unsignedValue_; }
-  std::size_t byteSize() const { return records_.size() * sizeof(std::int16_t); }
+  // Bytes of the layout (all bricks, filled or not).
+  std::size_t byteSize() const { return slots_ ? std::size_t(slots_->count()) * slots_->brickBytes() + 16 : 0; }
+  const BrickSlots* slots() const { return slots_.get(); }
   // Why records are not available ("" when they are).
   const std::string& reason() const { return reason_; }
 
  private:
-  HugeBuffer<std::int16_t> records_;  // allocated uninitialised, every entry written once
+  bool fill(std::int64_t b, std::int16_t* out) const;
+
+  std::shared_ptr<const Volume> keep_;
+  const Volume* source_ = nullptr;  // null once every brick is filled (the eager constructor)
+  glm::ivec3 dims_{0}, bricks_{0};
+  int brickSize_ = 0;
+  std::unique_ptr<BrickSlots> slots_;
   bool unsignedValue_ = false;
   std::string reason_;
 };

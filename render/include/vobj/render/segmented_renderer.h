@@ -57,12 +57,19 @@ struct SegmentedOptions {
   int simdLanes = 0;
 
   // The packet kernel reads interior cells' values and gradients from per-voxel gradient records
-  // (render/gradient_records.h: 8 bytes per voxel, built once per source) where the source has
-  // them (8/16-bit voxels whose central differences fit 16 bits). Same image. Records are built
-  // only while all records alive in the process (GradientRecords::liveBytes()) stay within
-  // gradientRecordsMaxBytes; a source beyond it gets none (its objects gather their voxels).
+  // (render/gradient_records.h: 8 bytes per voxel) where the source has them (8/16-bit voxels whose
+  // central differences fit 16 bits). Same image. A brick's records are filled when a mono segment
+  // enters it in a frame after the first that used it (a multi segment likewise), while the memory
+  // budget allows: filling a brick's records costs more than the samples one image takes there.
   bool gradientRecords = true;
-  std::size_t gradientRecordsMaxBytes = std::size_t(4) << 30;
+  // Fill a brick's records the first time a frame uses it (one image then pays for them).
+  bool recordsFromFirstUse = false;
+  // Budget for the derived brick data of all sources of the process (bricked voxels, gradient
+  // records; brick_slots.h), bytes; 0: defaultMemoryBudget() (half the machine's memory). Before a
+  // frame, least-recently-used bricks the frame does not need are evicted to make room for the
+  // bricks it does; records are filled only within the budget; an object whose bricked voxels do
+  // not fit samples the source's own (linear) voxels with the scalar kernel. Same image always.
+  std::size_t memoryBudgetBytes = 0;
 };
 
 // One sampleObject() call, recorded when a recorder is set (tests).
@@ -88,7 +95,13 @@ class SegmentedRenderer : public Renderer {
   // shaded), packet_brick_passes, packet_steps, packet_shade_calls (mono packet steps with a working
   // lane: one shade() call each, a fixed cost whatever its lanes), packet_multi_groups, packet_record_samples
   // (packet-kernel samples read from GradientRecords), packet_lanes (lanes of the packet
-  // kernel that ran, 0 none), visibility_builds, waves, tiles, threads; phaseMs prepare, march (wall time),
+  // kernel that ran, 0 none), visibility_builds, waves, tiles, threads; bricks_needed (bricks of
+  // the objects' sources a visible octree node or its neighbour lies in), bricks_filled (of them,
+  // filled by this frame), record_bricks_filled (gradient-record bricks filled by this frame),
+  // bricks_evicted, linear_objects (objects whose bricks did not fit the budget), derived_bytes and
+  // derived_peak_bytes (brick data of the process now and at most), memory_budget_bytes,
+  // peak_rss_bytes (the process's peak resident memory); phaseMs prepare, prepare_bricks (filling
+  // the needed bricks), march (wall time),
   // segmentation, mono, multi, compositing (CPU time of the worker threads summed over tiles,
   // divided by the thread count, so time lost to other processes on a shared machine is not
   // counted).
