@@ -1,6 +1,7 @@
-// vobj-viewer [SCENE.json] [--renderer NAME] [--size WxH] [--screenshot OUT.png]
+// vobj-viewer [SCENE.json] [--renderer NAME] [--size WxH] [--screenshot OUT.png] [--window-screenshot OUT.png]
 // The Qt6 viewer. Without a scene it shows the synthetic torso phantom. With --screenshot it
-// renders once at the given size, saves the window's 3D view and exits (used by tests and docs).
+// renders the 3D view once at the given size, saves it (the pixels `vobj render` writes for the
+// same scene and size) and exits; --window-screenshot saves the whole window (used by tests and docs).
 #include <QApplication>
 #include <QCommandLineParser>
 #include <QTimer>
@@ -38,7 +39,7 @@ int main(int argc, char** argv) {
   QCommandLineOption renderer("renderer", "Renderer: reference or segmented", "name");
   QCommandLineOption size("size", "View size in pixels", "WxH", "640x640");
   QCommandLineOption screenshot("screenshot", "Render once, save the 3D view as PNG and exit", "file");
-  QCommandLineOption windowShot("window-screenshot", "With --screenshot: also save the whole window", "file");
+  QCommandLineOption windowShot("window-screenshot", "Render once, save the whole window as PNG and exit", "file");
   cli.addOptions({renderer, size, screenshot, windowShot});
   cli.process(app);
 
@@ -58,7 +59,7 @@ int main(int argc, char** argv) {
     window.view().setFixedSize(w, h);
     if (cli.isSet(renderer)) window.view().setRenderer(cli.value(renderer).toStdString());
     window.show();
-    if (cli.isSet(screenshot)) {
+    if (cli.isSet(screenshot) || cli.isSet(windowShot)) {
       if (!cli.positionalArguments().isEmpty())
         for (const QString& out : {cli.value(screenshot), cli.value(windowShot)})
           if (!out.isEmpty())
@@ -66,9 +67,11 @@ int main(int argc, char** argv) {
       app.processEvents();
       window.view().renderNow();
       if (window.view().image().isNull()) throw vobj::Error("rendering failed");
-      vobj::gui::saveImageFile(window.view().image(), cli.value(screenshot));
+      if (cli.isSet(screenshot)) vobj::gui::saveImageFile(window.view().image(), cli.value(screenshot));
       if (cli.isSet(windowShot)) vobj::gui::saveImageFile(window.grab().toImage(), cli.value(windowShot));
-      std::printf("vobj-viewer: %s (%s, %.0f ms)\n", cli.value(screenshot).toUtf8().constData(),
+      std::printf("vobj-viewer: %s (%dx%d, %s, %.0f ms)\n",
+                  (cli.isSet(screenshot) ? cli.value(screenshot) : cli.value(windowShot)).toUtf8().constData(),
+                  window.view().image().width(), window.view().image().height(),
                   window.view().rendererName().c_str(), window.view().lastStats().totalMs);
       return 0;
     }

@@ -11,3 +11,8 @@ if(TARGET vobj-viewer)
   set_tests_properties(Viewer.ScreenshotOffscreen Viewer.BadSceneExitsNonZero PROPERTIES ENVIRONMENT QT_QPA_PLATFORM=offscreen)
 endif()
 vobj_add_test(test_validation SOURCES test_validation.cpp LIBS vobj::gui_model)
+if(TARGET vobj-viewer AND TARGET vobj)
+  # Runs both programs: they must be built first.
+  vobj_add_test(test_viewer_screenshot SOURCES test_viewer_screenshot.cpp LIBS vobj::render)
+  add_dependencies(test_viewer_screenshot vobj vobj-viewer)
+endif()
