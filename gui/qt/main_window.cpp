@@ -1,18 +1,32 @@
 #include "main_window.h"
 
 #include <QAction>
+#include <QApplication>
+#include <QCloseEvent>
 #include <QComboBox>
 #include <QDockWidget>
 #include <QDoubleSpinBox>
+#include <QDragEnterEvent>
+#include <QDropEvent>
 #include <QFileDialog>
 #include <QFileInfo>
 #include <QFormLayout>
+#include <QHBoxLayout>
+#include <QInputDialog>
 #include <QLabel>
 #include <QListWidget>
 #include <QMenuBar>
+#include <QMessageBox>
+#include <QMimeData>
+#include <QProgressBar>
+#include <QPushButton>
+#include <QScrollArea>
 #include <QStatusBar>
+#include <QToolButton>
 #include <QVBoxLayout>
 
+#include "properties_panel.h"
+#include "series_browser.h"
 #include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 #include "vobj/render/renderer.h"
@@ -30,15 +44,44 @@ void saveImageFile(const QImage& image, const QString& path) {
 
 MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
     : QMainWindow(parent), model_(model), loader_(std::move(loader)) {
+  setAcceptDrops(true);
   view_ = new RenderView(model_, this);
   setCentralWidget(view_);
+  studies_ = new StudyLoader(this);
 
+  // Objects panel: compositing order top to bottom; check to show, double-click to rename.
   auto* panel = new QWidget;
   auto* layout = new QVBoxLayout(panel);
   objects_ = new QListWidget;
   objects_->setObjectName("objects");
-  layout->addWidget(new QLabel("V-Objects (check to show)"));
+  layout->addWidget(new QLabel("V-Objects (check to show, double-click to rename)"));
   layout->addWidget(objects_);
+  auto* buttons = new QHBoxLayout;
+  const auto button = [&](const QString& text, const QString& tip, auto slot) {
+    auto* b = new QPushButton(text);
+    b->setToolTip(tip);
+    connect(b, &QPushButton::clicked, this, slot);
+    buttons->addWidget(b);
+  };
+  button("Duplicate", "A copy on the same data (Ctrl+D)", [this] {
+    if (model_.selected() >= 0) model_.duplicateObject(model_.selected());
+  });
+  button("Remove", "Remove the object (Del)", [this] {
+    if (model_.selected() >= 0) model_.removeObject(model_.selected());
+  });
+  button("Up", "Earlier in the compositing order", [this] {
+    if (model_.selected() > 0) model_.moveObject(model_.selected(), model_.selected() - 1);
+  });
+  button("Down", "Later in the compositing order", [this] {
+    const int s = model_.selected();
+    if (s >= 0 && s + 1 < model_.objectCount()) model_.moveObject(s, s + 1);
+  });
+  layout->addLayout(buttons);
+  source_ = new QLabel;
+  source_->setObjectName("source");
+  source_->setWordWrap(true);
+  source_->setTextInteractionFlags(Qt::TextSelectableByMouse);
+  layout->addWidget(source_);
   auto* form = new QFormLayout;
   renderer_ = new QComboBox;
   renderer_->setObjectName("renderer");
@@ -53,18 +96,139 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
   form->addRow("Step", step_);
   layout->addLayout(form);
   auto* dock = new QDockWidget("Scene", this);
+  dock->setObjectName("sceneDock");
   dock->setWidget(panel);
   addDockWidget(Qt::LeftDockWidgetArea, dock);
 
+  properties_ = new PropertiesPanel(model_);
+  auto* scroll = new QScrollArea;
+  scroll->setMinimumWidth(340);
+  scroll->setWidget(properties_);
+  scroll->setWidgetResizable(true);
+  auto* propDock = new QDockWidget("Properties", this);
+  propDock->setObjectName("propertiesDock");
+  propDock->setWidget(scroll);
+  addDockWidget(Qt::RightDockWidgetArea, propDock);
+
   stats_ = new QLabel;
   stats_->setMinimumWidth(320);
+  progress_ = new QProgressBar;
+  progress_->setMaximumWidth(200);
+  progress_->hide();
+  cancel_ = new QToolButton;
+  cancel_->setText("Cancel");
+  cancel_->hide();
+  statusBar()->addPermanentWidget(progress_);
+  statusBar()->addPermanentWidget(cancel_);
   statusBar()->addPermanentWidget(stats_);
+  buildMenus();
 
-  QMenu* file = menuBar()->addMenu("&File");
-  file->addAction("&Open scene...", QKeySequence::Open, [this] {
-    const QString path = QFileDialog::getOpenFileName(this, "Open scene", {}, "Scenes (*.json)");
-    if (!path.isEmpty()) openScene(path);
+  connect(objects_, &QListWidget::itemChanged, this, [this](QListWidgetItem* item) {
+    if (syncing_) return;
+    const int row = objects_->row(item);
+    try {
+      model_.setVisible(row, item->checkState() == Qt::Checked);
+      if (item->text().toStdString() != model_.object(row).id) model_.renameObject(row, item->text().toStdString());
+    } catch (const Error& e) {
+      showMessage(QString::fromStdString(e.what()));
+      syncObjectList();
+    }
   });
+  connect(objects_, &QListWidget::currentRowChanged, this, [this](int row) {
+    if (!syncing_) model_.select(row);
+  });
+  connect(renderer_, &QComboBox::currentTextChanged, this,
+          [this](const QString& name) { view_->setRenderer(name.toStdString()); });
+  connect(step_, &QDoubleSpinBox::valueChanged, this, [this](double v) {
+    if (!syncing_) model_.setStep(v);
+  });
+  connect(view_, &RenderView::frameShown, this, [this](double ms, bool interactive) {
+    const auto& s = view_->lastStats();
+    stats_->setText(QString("%1 %2 ms, %3 M samples%4")
+                        .arg(QString::fromStdString(view_->rendererName()))
+                        .arg(ms, 0, 'f', 0)
+                        .arg(double(s.samples) / 1e6, 0, 'f', 2)
+                        .arg(interactive ? " (interactive)" : ""));
+  });
+  connect(view_, &RenderView::renderFailed, this, [this](const QString& m) { showMessage(m); });
+
+  // Background loading: scan -> (browser) -> load, each series added as it arrives.
+  connect(cancel_, &QToolButton::clicked, studies_, &StudyLoader::cancel);
+  connect(studies_, &StudyLoader::progress, this, [this](int done, int total, const QString& what) {
+    progress_->show();
+    cancel_->show();
+    progress_->setRange(0, total);  // 0..0: busy indicator while headers are read
+    progress_->setValue(done);
+    statusBar()->showMessage(what);
+  });
+  connect(studies_, &StudyLoader::scanned, this, [this](const StudyScan& scan) {
+    for (const QString& p : scan.problems) loadErrors_ << p;
+    std::vector<int> which;
+    if (askOnScan_ && !scan.series.empty()) {
+      SeriesBrowser browser(scan, this);
+      if (browser.exec() == QDialog::Accepted) which = browser.checked();
+    } else {
+      for (int i = 0; i < int(scan.series.size()); ++i)
+        if (scan.series[std::size_t(i)].dims.z > 1) which.push_back(i);
+    }
+    if (which.empty()) {
+      progress_->hide();
+      cancel_->hide();
+      showMessage(!scan.problems.isEmpty() ? scan.problems.front()
+                  : scan.series.empty()    ? QString("No image series found")
+                                           : QString("Nothing loaded"));
+      emit opened();
+      return;
+    }
+    // Started after the scan's worker has returned (this runs from its queued signal).
+    QMetaObject::invokeMethod(this, [this, scan, which] { studies_->load(scan, which); }, Qt::QueuedConnection);
+  });
+  connect(studies_, &StudyLoader::seriesLoaded, this,
+          [this](std::shared_ptr<const Volume> volume, const render::SourceSpec& spec) {
+            try {
+              const bool first = model_.objectCount() == 0;
+              model_.addVolume(std::move(volume), spec);
+              if (first) model_.fitCamera();
+            } catch (const Error& e) {
+              loadErrors_ << QString::fromStdString(e.what());
+              showMessage(QString::fromStdString(e.what()));
+            }
+          });
+  connect(studies_, &StudyLoader::seriesFailed, this, [this](const QString& message) {
+    loadErrors_ << message;
+    showMessage(message);
+  });
+  connect(studies_, &StudyLoader::finished, this, [this](bool cancelled) {
+    progress_->hide();
+    cancel_->hide();
+    if (cancelled) showMessage("Loading cancelled");
+    else if (!loadErrors_.isEmpty()) showMessage(loadErrors_.back());
+    emit opened();
+  });
+
+  model_.onChanged([this] {
+    syncObjectList();
+    updateTitle();
+  });
+  rebuildObjectList();
+  updateTitle();
+}
+
+MainWindow::~MainWindow() { studies_->cancel(); }
+
+void MainWindow::buildMenus() {
+  QMenu* file = menuBar()->addMenu("&File");
+  file->addAction("&Open...", QKeySequence::Open, [this] {
+    const QStringList paths = QFileDialog::getOpenFileNames(
+        this, "Open scene, DICOM or NIfTI", {},
+        "Scenes, DICOM and NIfTI (*.json *.dcm *.nii *.nii.gz *.hdr DICOMDIR *);;Scenes (*.json)");
+    if (!paths.isEmpty()) openPaths(paths);
+  });
+  file->addAction("Open DICOM &folder...", QKeySequence(Qt::CTRL | Qt::SHIFT | Qt::Key_O), [this] {
+    const QString dir = QFileDialog::getExistingDirectory(this, "Open DICOM folder");
+    if (!dir.isEmpty()) openPaths({dir});
+  });
+  file->addSeparator();
   file->addAction("&Save scene", QKeySequence::Save, [this] {
     if (model_.filePath().empty()) {
       const QString path = QFileDialog::getSaveFileName(this, "Save scene", "scene.json", "Scenes (*.json)");
@@ -83,42 +247,118 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
     try {
       saveImageFile(view_->image(), path);
     } catch (const Error& e) {
-      statusBar()->showMessage(QString::fromStdString(e.what()));
+      showMessage(QString::fromStdString(e.what()));
+    }
+  });
+  file->addAction("Export &window...", [this] {
+    const QString path = QFileDialog::getSaveFileName(this, "Export window", "vobjects-window.png", "PNG (*.png)");
+    if (path.isEmpty()) return;
+    try {
+      saveImageFile(grab().toImage(), path);
+    } catch (const Error& e) {
+      showMessage(QString::fromStdString(e.what()));
     }
   });
   file->addSeparator();
   file->addAction("&Quit", QKeySequence::Quit, this, &QWidget::close);
+
   QMenu* edit = menuBar()->addMenu("&Edit");
   undo_ = edit->addAction("&Undo", QKeySequence::Undo, [this] { model_.undo(); });
   redo_ = edit->addAction("&Redo", QKeySequence::Redo, [this] { model_.redo(); });
+  edit->addSeparator();
+  edit->addAction("&Duplicate object", QKeySequence(Qt::CTRL | Qt::Key_D), [this] {
+    if (model_.selected() >= 0) model_.duplicateObject(model_.selected());
+  });
+  edit->addAction("&Remove object", QKeySequence::Delete, [this] {
+    if (model_.selected() >= 0) model_.removeObject(model_.selected());
+  });
+
   QMenu* viewMenu = menuBar()->addMenu("&View");
   viewMenu->addAction("&Fit camera", QKeySequence(Qt::Key_F), [this] { model_.fitCamera(); });
+  const struct {
+    const char* text;
+    Qt::Key key;
+    StandardView view;
+  } views[] = {{"From &anterior", Qt::Key_A, StandardView::Anterior},   {"From &posterior", Qt::Key_P, StandardView::Posterior},
+               {"From patient's &left", Qt::Key_L, StandardView::Left},  {"From patient's &right", Qt::Key_R, StandardView::Right},
+               {"From &superior", Qt::Key_S, StandardView::Superior},   {"From &inferior", Qt::Key_I, StandardView::Inferior}};
+  for (const auto& v : views) {
+    const StandardView which = v.view;
+    viewMenu->addAction(v.text, QKeySequence(v.key), [this, which] { model_.standardView(which); });
+  }
+  viewMenu->addSeparator();
+  viewMenu->addAction("Add &bookmark...", QKeySequence(Qt::CTRL | Qt::Key_B), [this] {
+    bool ok = false;
+    const QString name = QInputDialog::getText(this, "Bookmark", "Name of this view", QLineEdit::Normal,
+                                               QString("view %1").arg(model_.bookmarks().size() + 1), &ok);
+    if (ok && !name.isEmpty()) model_.addBookmark(name.toStdString());
+  });
+  bookmarks_ = viewMenu->addMenu("Bookmarks");
 
-  connect(objects_, &QListWidget::itemChanged, this, [this](QListWidgetItem* item) {
-    if (syncing_) return;
-    model_.setVisible(objects_->row(item), item->checkState() == Qt::Checked);
+  QMenu* help = menuBar()->addMenu("&Help");
+  help->addAction("&About VObjects", [this] {
+    QMessageBox::about(this, "About VObjects",
+                       QString("VObjects %1\nDirect volume rendering of scenes of intersecting volumes "
+                               "(Grimm et al. 2004).")
+                           .arg(VOBJ_VERSION));
   });
-  connect(objects_, &QListWidget::currentRowChanged, this, [this](int row) {
-    if (!syncing_) model_.select(row);
-  });
-  connect(renderer_, &QComboBox::currentTextChanged, this,
-          [this](const QString& name) { view_->setRenderer(name.toStdString()); });
-  connect(step_, &QDoubleSpinBox::valueChanged, this, [this](double v) { model_.setStep(v); });
-  connect(view_, &RenderView::frameShown, this, [this](double ms, bool interactive) {
-    const auto& s = view_->lastStats();
-    stats_->setText(QString("%1 %2 ms, %3 M samples%4")
-                        .arg(QString::fromStdString(view_->rendererName()))
-                        .arg(ms, 0, 'f', 0)
-                        .arg(double(s.samples) / 1e6, 0, 'f', 2)
-                        .arg(interactive ? " (interactive)" : ""));
-  });
-  connect(view_, &RenderView::renderFailed, this, [this](const QString& m) { statusBar()->showMessage(m); });
-  model_.onChanged([this] {
-    syncObjectList();
-    updateTitle();
-  });
-  rebuildObjectList();
-  updateTitle();
+}
+
+void MainWindow::showMessage(const QString& text) { statusBar()->showMessage(text); }
+
+void MainWindow::rebuildObjectList() {
+  syncing_ = true;
+  objects_->clear();
+  for (const auto& o : model_.scene().objects) {
+    auto* item = new QListWidgetItem(QString::fromStdString(o.id));
+    item->setFlags(item->flags() | Qt::ItemIsUserCheckable | Qt::ItemIsEditable);
+    item->setCheckState(o.visible ? Qt::Checked : Qt::Unchecked);
+    objects_->addItem(item);
+  }
+  syncing_ = false;
+  syncObjectList();
+}
+
+void MainWindow::syncObjectList() {
+  if (objects_->count() != model_.objectCount()) return rebuildObjectList();
+  syncing_ = true;
+  for (int i = 0; i < model_.objectCount(); ++i) {
+    const auto& o = model_.scene().objects[std::size_t(i)];
+    objects_->item(i)->setText(QString::fromStdString(o.id));
+    objects_->item(i)->setCheckState(o.visible ? Qt::Checked : Qt::Unchecked);
+  }
+  objects_->setCurrentRow(model_.selected());
+  step_->setValue(model_.scene().render.stepMm);
+  // The data source the selected object shows, as a scene file names it.
+  QString source;
+  if (model_.selected() >= 0) {
+    const auto& o = model_.object(model_.selected());
+    for (const auto& s : model_.sourceSpecs())
+      if (s.id == o.source->id()) {
+        source = "Source '" + QString::fromStdString(s.id) + "': " +
+                 (s.phantom ? "phantom " + QString::fromStdString(s.phantom->generator)
+                            : QString::fromStdString(s.resolved.empty() ? s.path : s.resolved.string()));
+        if (!s.seriesUid.empty()) source += "\nseries " + QString::fromStdString(s.seriesUid);
+        if (s.timeIndex) source += QString(", time point %1").arg(*s.timeIndex);
+      }
+    const Volume& v = o.source->volume();
+    source += QString("\n%1 x %2 x %3 voxels, %4 objects use it")
+                  .arg(v.dims().x)
+                  .arg(v.dims().y)
+                  .arg(v.dims().z)
+                  .arg(std::count_if(model_.scene().objects.begin(), model_.scene().objects.end(),
+                                     [&](const auto& x) { return x.source == o.source; }));
+  }
+  source_->setText(source);
+  syncing_ = false;
+  undo_->setEnabled(model_.canUndo());
+  undo_->setText(model_.canUndo() ? "&Undo " + QString::fromStdString(model_.undoText()) : "&Undo");
+  redo_->setEnabled(model_.canRedo());
+  redo_->setText(model_.canRedo() ? "&Redo " + QString::fromStdString(model_.redoText()) : "&Redo");
+  bookmarks_->clear();
+  for (int b = 0; b < int(model_.bookmarks().size()); ++b)
+    bookmarks_->addAction(QString::fromStdString(model_.bookmarks()[std::size_t(b)].name),
+                          [this, b] { model_.goToBookmark(b); });
 }
 
 void MainWindow::updateTitle() {
@@ -133,34 +373,9 @@ bool MainWindow::saveScene(const QString& path) {
     statusBar()->showMessage("Saved " + path, 5000);
     return true;
   } catch (const std::exception& e) {
-    statusBar()->showMessage(QString::fromStdString(e.what()));
+    showMessage(QString::fromStdString(e.what()));
     return false;
   }
-}
-
-void MainWindow::rebuildObjectList() {
-  syncing_ = true;
-  objects_->clear();
-  for (const auto& o : model_.scene().objects) {
-    auto* item = new QListWidgetItem(QString::fromStdString(o.id));
-    item->setFlags(item->flags() | Qt::ItemIsUserCheckable);
-    item->setCheckState(o.visible ? Qt::Checked : Qt::Unchecked);
-    objects_->addItem(item);
-  }
-  syncing_ = false;
-  syncObjectList();
-}
-
-void MainWindow::syncObjectList() {
-  if (objects_->count() != model_.objectCount()) return rebuildObjectList();
-  syncing_ = true;
-  for (int i = 0; i < model_.objectCount(); ++i)
-    objects_->item(i)->setCheckState(model_.scene().objects[std::size_t(i)].visible ? Qt::Checked : Qt::Unchecked);
-  objects_->setCurrentRow(model_.selected());
-  syncing_ = false;
-  undo_->setEnabled(model_.canUndo());
-  undo_->setText(model_.canUndo() ? "&Undo " + QString::fromStdString(model_.undoText()) : "&Undo");
-  redo_->setEnabled(model_.canRedo());
 }
 
 bool MainWindow::openScene(const QString& path) {
@@ -171,9 +386,54 @@ bool MainWindow::openScene(const QString& path) {
     rebuildObjectList();
     return true;
   } catch (const std::exception& e) {
-    statusBar()->showMessage(QString::fromStdString(e.what()));
+    showMessage(QString::fromStdString(e.what()));
     return false;
   }
+}
+
+void MainWindow::openPaths(const QStringList& paths, bool ask) {
+  QStringList studies;
+  for (const QString& p : paths) {
+    if (p.endsWith(".json", Qt::CaseInsensitive)) {
+      openScene(p);
+    } else {
+      studies << p;
+    }
+  }
+  if (studies.isEmpty()) return;
+  loadErrors_.clear();
+  askOnScan_ = ask;
+  studies_->scan(studies);
+}
+
+void MainWindow::dragEnterEvent(QDragEnterEvent* e) {
+  if (e->mimeData()->hasUrls()) e->acceptProposedAction();
+}
+
+void MainWindow::dropEvent(QDropEvent* e) {
+  QStringList paths;
+  for (const QUrl& u : e->mimeData()->urls())
+    if (u.isLocalFile()) paths << u.toLocalFile();
+  if (!paths.isEmpty()) {
+    e->acceptProposedAction();
+    openPaths(paths);
+  }
+}
+
+void MainWindow::closeEvent(QCloseEvent* e) {
+  if (model_.dirty() && isVisible() && QApplication::platformName() != "offscreen") {
+    const auto answer = QMessageBox::question(this, "Unsaved changes", "Save the scene before closing?",
+                                              QMessageBox::Save | QMessageBox::Discard | QMessageBox::Cancel);
+    if (answer == QMessageBox::Cancel) return e->ignore();
+    if (answer == QMessageBox::Save) {
+      const QString path = model_.filePath().empty()
+                               ? QFileDialog::getSaveFileName(this, "Save scene", "scene.json", "Scenes (*.json)")
+                               : QString::fromStdString(model_.filePath().string());
+      if (path.isEmpty() || !saveScene(path)) return e->ignore();
+    }
+  }
+  studies_->cancel();
+  e->accept();
 }
 
 }  // namespace vobj::gui

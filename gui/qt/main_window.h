@@ -1,11 +1,14 @@
 #pragma once
-// Main window: the 3D view, the object list (visibility, selection), renderer and step controls,
-// undo/redo, open scene, save image.
+// Main window: the 3D view, the objects panel (visibility, names, order, duplicate, remove, the
+// source each uses), the properties of the selected object, renderer and step controls, opening
+// studies and scenes (menu, command line, drag and drop) with background loading, undo/redo,
+// save, export.
 #include <QMainWindow>
 #include <functional>
 #include <memory>
 
 #include "render_view.h"
+#include "study_loader.h"
 #include "vobj/gui/view_model.h"
 
 class QImage;
@@ -13,8 +16,13 @@ class QListWidget;
 class QComboBox;
 class QDoubleSpinBox;
 class QLabel;
+class QProgressBar;
+class QToolButton;
+class QMenu;
 
 namespace vobj::gui {
+
+class PropertiesPanel;
 
 // Loads a scene file; supplied by the application (it knows the file readers).
 using SceneLoader = std::function<render::LoadedScene(const std::string& path)>;
@@ -27,25 +35,56 @@ class MainWindow : public QMainWindow {
   Q_OBJECT
  public:
   MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent = nullptr);
+  ~MainWindow() override;
   RenderView& view() { return *view_; }
   QListWidget& objectList() { return *objects_; }
+  PropertiesPanel& properties() { return *properties_; }
+  StudyLoader& loader() { return *studies_; }
+  QLabel& sourceLabel() { return *source_; }
   bool openScene(const QString& path);  // false (and a message in the status bar) on error
   // Saves the document as a scene file; false (and the error in the status bar) when it fails.
   bool saveScene(const QString& path);
+  // Opens what the user named: a scene file (.json) replaces the document; DICOM files, folders,
+  // DICOMDIRs and NIfTI files are scanned in the background and their series added as objects.
+  // With `ask` the series browser lets the user choose; without, every series of more than one
+  // slice is loaded (the command line, tests).
+  void openPaths(const QStringList& paths, bool ask = true);
+  // Errors of the last open (one line each: what, kind, message).
+  const QStringList& loadErrors() const { return loadErrors_; }
+
+ signals:
+  // An openPaths() of studies has ended: everything chosen was loaded or failed, or the user
+  // chose nothing, or loading was cancelled.
+  void opened();
+
+ protected:
+  void dragEnterEvent(QDragEnterEvent* e) override;
+  void dropEvent(QDropEvent* e) override;
+  void closeEvent(QCloseEvent* e) override;
 
  private:
   void rebuildObjectList();
   void syncObjectList();
   void updateTitle();
+  void buildMenus();
+  void showMessage(const QString& text);
   ViewModel& model_;
   SceneLoader loader_;
   RenderView* view_ = nullptr;
   QListWidget* objects_ = nullptr;
+  QLabel* source_ = nullptr;
+  PropertiesPanel* properties_ = nullptr;
   QComboBox* renderer_ = nullptr;
   QDoubleSpinBox* step_ = nullptr;
   QLabel* stats_ = nullptr;
+  QProgressBar* progress_ = nullptr;
+  QToolButton* cancel_ = nullptr;
   QAction* undo_ = nullptr;
   QAction* redo_ = nullptr;
+  QMenu* bookmarks_ = nullptr;
+  StudyLoader* studies_ = nullptr;
+  QStringList loadErrors_;
+  bool askOnScan_ = true;
   bool syncing_ = false;
 };
 

@@ -1,10 +1,15 @@
-// vobj-viewer [SCENE.json] [--renderer NAME] [--size WxH] [--screenshot OUT.png] [--window-screenshot OUT.png]
+// vobj-viewer [SCENE.json | DICOM folder, DICOMDIR, NIfTI ...] [--renderer NAME] [--size WxH]
+//             [--screenshot OUT.png] [--window-screenshot OUT.png]
 // The Qt6 viewer. Without a scene it shows the synthetic torso phantom. With --screenshot it
 // renders the 3D view once at the given size, saves it (the pixels `vobj render` writes for the
 // same scene and size) and exits; --window-screenshot saves the whole window (used by tests and docs).
 #include <QApplication>
 #include <QCommandLineParser>
+#include <QEventLoop>
 #include <QTimer>
+#include <algorithm>
+#include <filesystem>
+#include <vector>
 #include <cstdio>
 
 #include "main_window.h"
@@ -17,6 +22,7 @@
 #endif
 
 namespace {
+std::string in0(const QStringList& inputs) { return inputs.isEmpty() ? "" : inputs.front().toStdString(); }
 vobj::render::LoadedScene loadSceneFile(const std::string& path) {
 #ifdef VOBJ_HAVE_SCENE_IO
   return vobj::scene_io::loadScene(path);
@@ -35,7 +41,10 @@ int main(int argc, char** argv) {
   cli.setApplicationDescription("VObjects viewer: direct volume rendering of scenes of intersecting volumes");
   cli.addHelpOption();
   cli.addVersionOption();
-  cli.addPositionalArgument("scene", "Scene file (JSON, docs/scene-format.md)", "[SCENE.json]");
+  cli.addPositionalArgument("input",
+                            "Scene file (JSON, docs/scene-format.md), or DICOM folders, DICOM files, DICOMDIRs and "
+                            "NIfTI files whose series are added as objects",
+                            "[SCENE.json | STUDY...]");
   QCommandLineOption renderer("renderer", "Renderer: reference or segmented", "name");
   QCommandLineOption size("size", "View size in pixels", "WxH", "640x640");
   QCommandLineOption screenshot("screenshot", "Render once, save the 3D view as PNG and exit", "file");
@@ -45,10 +54,12 @@ int main(int argc, char** argv) {
 
   try {
     vobj::gui::ViewModel model;
-    if (cli.positionalArguments().isEmpty()) {
+    const QStringList inputs = cli.positionalArguments();
+    const bool scene = inputs.size() == 1 && inputs.front().endsWith(".json", Qt::CaseInsensitive);
+    if (inputs.isEmpty()) {
       model.setScene(vobj::render::synth::torsoScene());
-    } else {
-      const std::string path = cli.positionalArguments().front().toStdString();
+    } else if (scene) {
+      const std::string path = inputs.front().toStdString();
       vobj::render::LoadedScene loaded = loadSceneFile(path);
       model.setScene(std::move(loaded.scene), std::move(loaded.sources), path, std::move(loaded.bookmarks));
     }
@@ -58,12 +69,30 @@ int main(int argc, char** argv) {
     if (w <= 0 || h <= 0) throw vobj::ArgumentError("--size must be WxH with positive integers");
     window.view().setFixedSize(w, h);
     if (cli.isSet(renderer)) window.view().setRenderer(cli.value(renderer).toStdString());
+    // The window around a fixed-size view: room for the panels beside it.
+    window.resize(w + 700, std::max(h, 560) + 80);
     window.show();
-    if (cli.isSet(screenshot) || cli.isSet(windowShot)) {
-      if (!cli.positionalArguments().isEmpty())
-        for (const QString& out : {cli.value(screenshot), cli.value(windowShot)})
-          if (!out.isEmpty())
-            vobj::refuseOutputOverInput(out.toStdString(), {cli.positionalArguments().front().toStdString()});
+    const bool once = cli.isSet(screenshot) || cli.isSet(windowShot);
+    if (once) {
+      std::vector<std::filesystem::path> in;
+      for (const QString& i : inputs) in.push_back(i.toStdString());
+      for (const QString& out : {cli.value(screenshot), cli.value(windowShot)})
+        if (!out.isEmpty()) vobj::refuseOutputOverInput(out.toStdString(), in);
+    }
+    if (!inputs.isEmpty() && !scene) {
+      // Studies load in the background; a screenshot waits for them. Every series of more than
+      // one slice is added; files that fail are reported and the rest is shown.
+      QEventLoop wait;
+      QObject::connect(&window, &vobj::gui::MainWindow::opened, &wait, &QEventLoop::quit);
+      window.openPaths(inputs, false);
+      if (once) {
+        wait.exec();
+        for (const QString& e : window.loadErrors()) std::fprintf(stderr, "vobj-viewer: %s\n", e.toUtf8().constData());
+        if (model.objectCount() == 0) throw vobj::IoError("nothing could be loaded", vobj::ErrorContext{in0(inputs)});
+        model.fitCamera();
+      }
+    }
+    if (once) {
       app.processEvents();
       window.view().renderNow();
       if (window.view().image().isNull()) throw vobj::Error("rendering failed");
@@ -77,7 +106,6 @@ int main(int argc, char** argv) {
     }
     window.view().setFixedSize(QWIDGETSIZE_MAX, QWIDGETSIZE_MAX);
     window.view().setMinimumSize(64, 64);
-    window.resize(w + 260, h + 60);
     return app.exec();
   } catch (const vobj::Error& e) {
     std::fprintf(stderr, "vobj-viewer: %s: %s\n", e.kind(), e.what());

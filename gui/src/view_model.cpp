@@ -219,8 +219,8 @@ std::string ViewModel::uniqueSourceId(const std::string& base) const {
 int ViewModel::addVolume(std::shared_ptr<const Volume> volume, render::SourceSpec spec, render::TransferFunction transfer) {
   if (!volume) throw ArgumentError("addVolume: no volume");
   spec.id = uniqueSourceId(spec.id);
-  if (!spec.resolved.empty()) spec.resolved = std::filesystem::absolute(spec.resolved);
-  if (!spec.labelResolved.empty()) spec.labelResolved = std::filesystem::absolute(spec.labelResolved);
+  if (!spec.resolved.empty()) spec.resolved = std::filesystem::absolute(spec.resolved).lexically_normal();
+  if (!spec.labelResolved.empty()) spec.labelResolved = std::filesystem::absolute(spec.labelResolved).lexically_normal();
   auto source = std::make_shared<render::DataSource>(spec.id, volume);
   if (transfer.empty()) transfer = defaultTransfer(*volume, histogramOf(*source));
   render::VObject o;

@@ -1,0 +1,55 @@
+#pragma once
+// Properties of the selected object: transfer function (editor, presets by modality and unit),
+// regions of a label volume, Blinn-Phong material, shading, clip planes, transform. Every change
+// goes through the view-model as an undoable edit.
+#include <QWidget>
+
+#include "vobj/gui/view_model.h"
+
+class QComboBox;
+class QDoubleSpinBox;
+class QCheckBox;
+class QListWidget;
+class QLabel;
+class QSpinBox;
+
+namespace vobj::gui {
+
+class TransferEditor;
+
+class PropertiesPanel : public QWidget {
+  Q_OBJECT
+ public:
+  explicit PropertiesPanel(ViewModel& model, QWidget* parent = nullptr);
+  TransferEditor& transferEditor() { return *editor_; }
+  QComboBox& presetBox() { return *preset_; }
+  QComboBox& regionBox() { return *region_; }
+  QListWidget& clipList() { return *clips_; }
+  QDoubleSpinBox& clipOffset() { return *clipOffset_; }
+  QDoubleSpinBox& translate(int axis) { return *translate_[axis]; }
+  QDoubleSpinBox& material(int which) { return *material_[which]; }  // ambient, diffuse, specular, shininess
+  // Applies the named preset (presets.h) to the edited function.
+  void applyPreset(const QString& name);
+  // Adds a clip plane through the object's centre, normal along patient axis 0 (x), 1 (y) or 2 (z).
+  void addClipPlane(int axis);
+  // Re-reads the model (after any change).
+  void sync();
+
+ private:
+  int region() const;
+  ViewModel& model_;
+  QLabel* title_ = nullptr;
+  QComboBox* region_ = nullptr;
+  QSpinBox* newLabel_ = nullptr;
+  TransferEditor* editor_ = nullptr;
+  QComboBox* preset_ = nullptr;
+  QDoubleSpinBox* material_[4] = {};
+  QCheckBox* shading_ = nullptr;
+  QListWidget* clips_ = nullptr;
+  QDoubleSpinBox* clipOffset_ = nullptr;
+  QDoubleSpinBox* translate_[3] = {};
+  bool syncing_ = false;
+  int shownObject_ = -2;
+};
+
+}  // namespace vobj::gui

@@ -1,0 +1,69 @@
+#include "series_browser.h"
+
+#include <QDialogButtonBox>
+#include <QPushButton>
+#include <QHeaderView>
+#include <QLabel>
+#include <QListWidget>
+#include <QTreeWidget>
+#include <QVBoxLayout>
+
+namespace vobj::gui {
+
+SeriesBrowser::SeriesBrowser(const StudyScan& scan, QWidget* parent) : QDialog(parent) {
+  setWindowTitle("Series");
+  auto* layout = new QVBoxLayout(this);
+  table_ = new QTreeWidget;
+  table_->setObjectName("series");
+  table_->setRootIsDecorated(false);
+  table_->setHeaderLabels({"Patient", "Study", "Date", "Series", "Modality", "Size", "Spacing (mm)", "Time points",
+                           "Warnings"});
+  for (std::size_t i = 0; i < scan.series.size(); ++i) {
+    const SeriesEntry& e = scan.series[i];
+    auto* item = new QTreeWidgetItem(table_);
+    item->setData(0, Qt::UserRole, int(i));
+    item->setText(0, e.patient);
+    item->setText(1, e.study);
+    item->setText(2, e.date);
+    item->setText(3, e.description + (e.stackCount > 1 ? QString(" (stack %1 of %2)").arg(e.stack + 1).arg(e.stackCount) : ""));
+    item->setText(4, e.modality);
+    item->setText(5, QString("%1 x %2 x %3").arg(e.dims.x).arg(e.dims.y).arg(e.dims.z));
+    item->setText(6, QString("%1 x %2 x %3")
+                         .arg(e.spacingMm.x, 0, 'g', 4)
+                         .arg(e.spacingMm.y, 0, 'g', 4)
+                         .arg(e.spacingMm.z, 0, 'g', 4));
+    item->setText(7, QString::number(e.timePoints));
+    item->setText(8, e.warnings.isEmpty() ? "" : QString::number(e.warnings.size()));
+    item->setToolTip(8, e.warnings.join("\n"));
+    // Localizers and single slices are rarely what one wants to render.
+    item->setCheckState(0, e.dims.z > 1 ? Qt::Checked : Qt::Unchecked);
+  }
+  table_->header()->setSectionResizeMode(QHeaderView::ResizeToContents);
+  layout->addWidget(table_);
+  problems_ = new QListWidget;
+  problems_->setObjectName("problems");
+  problems_->addItems(scan.problems);
+  if (!scan.problems.isEmpty()) {
+    layout->addWidget(new QLabel(QString("%1 files could not be used:").arg(scan.problems.size())));
+    layout->addWidget(problems_);
+  } else {
+    problems_->hide();
+  }
+  auto* buttons = new QDialogButtonBox(QDialogButtonBox::Ok | QDialogButtonBox::Cancel);
+  buttons->button(QDialogButtonBox::Ok)->setText("Load");
+  connect(buttons, &QDialogButtonBox::accepted, this, &QDialog::accept);
+  connect(buttons, &QDialogButtonBox::rejected, this, &QDialog::reject);
+  layout->addWidget(buttons);
+  resize(900, 420);
+}
+
+std::vector<int> SeriesBrowser::checked() const {
+  std::vector<int> out;
+  for (int r = 0; r < table_->topLevelItemCount(); ++r) {
+    const QTreeWidgetItem* item = table_->topLevelItem(r);
+    if (item->checkState(0) == Qt::Checked) out.push_back(item->data(0, Qt::UserRole).toInt());
+  }
+  return out;
+}
+
+}  // namespace vobj::gui

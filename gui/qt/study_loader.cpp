@@ -1,0 +1,171 @@
+#include "study_loader.h"
+
+#include <QDir>
+#include <QFileInfo>
+#include <QMetaObject>
+#include <QtConcurrent/QtConcurrent>
+#include <filesystem>
+
+#include "vobj/core/error.h"
+#include "vobj/io/dicom.h"
+#include "vobj/io/load.h"
+#include "vobj/io/nifti.h"
+
+namespace vobj::gui {
+
+namespace {
+QString q(const std::string& s) { return QString::fromStdString(s); }
+
+QString problemLine(const std::string& path, const std::string& tag, const std::string& message) {
+  return q(path) + ": " + (tag.empty() ? QString() : q(tag) + ": ") + q(message);
+}
+
+QString formatDate(const std::string& d) {  // DICOM DA "20070421" -> "2007-04-21"
+  if (d.size() != 8) return q(d);
+  return q(d.substr(0, 4) + "-" + d.substr(4, 2) + "-" + d.substr(6, 2));
+}
+
+void addNifti(StudyScan& out, const std::filesystem::path& path) {
+  try {
+    const auto infos = io::readNiftiInfo(path);
+    if (infos.empty()) throw IoError("no volume in the file", ErrorContext{path.string()});
+    const auto& first = infos.front();
+    SeriesEntry e;
+    e.description = q(path.filename().string());
+    e.modality = q(first.metadata.modality);
+    e.dims = first.dims;
+    e.spacingMm = columnLengths(first.worldFromVoxel);
+    e.timePoints = int(infos.size());
+    for (const auto& w : first.metadata.warnings) e.warnings << q(w);
+    e.path = path.string();
+    out.series.push_back(std::move(e));
+  } catch (const std::exception& ex) {
+    out.problems << problemLine(path.string(), "", ex.what());
+  }
+}
+}  // namespace
+
+StudyScan scanStudy(const QStringList& paths) {
+  StudyScan out;
+  std::vector<std::filesystem::path> dicomPaths;
+  for (const QString& p : paths) {
+    const std::filesystem::path path = p.toStdString();
+    if (!std::filesystem::exists(path)) {
+      out.problems << problemLine(path.string(), "", "no such file or folder");
+    } else if (io::isNiftiPath(path) && std::filesystem::is_regular_file(path)) {
+      addNifti(out, path);
+    } else {
+      dicomPaths.push_back(path);
+    }
+  }
+  if (dicomPaths.empty()) return out;
+  try {
+    out.dicom = std::make_shared<io::DicomScan>(io::scanDicom(dicomPaths));
+    out.groups = std::make_shared<std::vector<io::DicomSeries>>(io::groupDicom(*out.dicom));
+  } catch (const std::exception& ex) {
+    out.problems << problemLine(dicomPaths.front().string(), "", ex.what());
+    return out;
+  }
+  for (const auto& p : out.dicom->problems) out.problems << problemLine(p.path, p.tag, p.message);
+  // What a scene file names to find the series again: the one path the user gave, or the folder
+  // of the series' first file when several were given.
+  for (std::size_t g = 0; g < out.groups->size(); ++g) {
+    const io::DicomSeries& s = (*out.groups)[g];
+    if (s.volumes.empty()) continue;
+    const io::DicomVolumePlan& plan = s.volumes.front();
+    SeriesEntry e;
+    const io::DicomFile* file = plan.slices.empty() ? nullptr : &out.dicom->files[std::size_t(plan.slices.front().file)];
+    if (file) {
+      e.patient = q(file->patientName);
+      e.study = q(file->studyDescription.empty() ? file->studyUid : file->studyDescription);
+      e.date = formatDate(file->pet.seriesDate.empty() ? file->pet.acquisitionDate : file->pet.seriesDate);
+    }
+    e.description = q(s.description);
+    e.modality = q(s.modality);
+    e.dims = plan.dims;
+    e.spacingMm = columnLengths(plan.worldFromVoxel);
+    e.timePoints = int(s.volumes.size());
+    for (const auto& w : plan.metadata.warnings) e.warnings << q(w);
+    e.path = dicomPaths.size() == 1 ? dicomPaths.front().string()
+                                     : (file ? file->path.parent_path().string() : dicomPaths.front().string());
+    e.seriesUid = s.seriesUid;
+    e.stack = s.stack;
+    e.stackCount = s.stackCount;
+    e.group = int(g);
+    out.series.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::shared_ptr<const Volume> loadSeries(const StudyScan& scan, const SeriesEntry& entry, render::SourceSpec* spec) {
+  render::SourceSpec s;
+  s.path = entry.path;
+  s.resolved = std::filesystem::absolute(entry.path).lexically_normal();
+  std::string id = entry.modality.toLower().toStdString();
+  s.id = id.empty() ? "volume" : id;
+  if (entry.timePoints > 1) s.timeIndex = 0;
+  std::shared_ptr<const Volume> volume;
+  if (entry.group >= 0) {
+    if (!scan.dicom || !scan.groups || entry.group >= int(scan.groups->size()))
+      throw ArgumentError("series " + entry.seriesUid + " is not part of this scan");
+    s.seriesUid = entry.seriesUid;
+    if (entry.stackCount > 1) s.stack = entry.stack;
+    volume = std::make_shared<const Volume>(io::loadPlan(*scan.dicom, (*scan.groups)[std::size_t(entry.group)].volumes.front()));
+  } else {
+    volume = std::make_shared<const Volume>(io::loadOne(entry.path, {"", s.timeIndex, std::nullopt, false}));
+  }
+  if (spec) *spec = std::move(s);
+  return volume;
+}
+
+StudyLoader::StudyLoader(QObject* parent) : QObject(parent) {}
+
+StudyLoader::~StudyLoader() {
+  cancel_ = true;
+  watcher_.waitForFinished();
+}
+
+void StudyLoader::scan(const QStringList& paths) {
+  watcher_.waitForFinished();
+  cancel_ = false;
+  emit progress(0, 0, "Reading headers of " + paths.join(", "));
+  watcher_.setFuture(QtConcurrent::run([this, paths] {
+    StudyScan result = scanStudy(paths);
+    QMetaObject::invokeMethod(this, [this, result] { emit scanned(result); }, Qt::QueuedConnection);
+  }));
+}
+
+void StudyLoader::load(const StudyScan& scan, const std::vector<int>& which) {
+  watcher_.waitForFinished();
+  cancel_ = false;
+  watcher_.setFuture(QtConcurrent::run([this, scan, which] {
+    const int total = int(which.size());
+    int done = 0;
+    for (int i : which) {
+      if (cancel_) break;
+      const SeriesEntry& e = scan.series[std::size_t(i)];
+      const QString what = e.modality + " " + e.description;
+      QMetaObject::invokeMethod(this, [this, done, total, what] { emit progress(done, total, "Loading " + what); },
+                                Qt::QueuedConnection);
+      try {
+        render::SourceSpec spec;
+        auto volume = loadSeries(scan, e, &spec);
+        QMetaObject::invokeMethod(this, [this, volume, spec] { emit seriesLoaded(volume, spec); }, Qt::QueuedConnection);
+      } catch (const Error& ex) {
+        const QString message = what + ": " + ex.kind() + ": " + QString::fromStdString(ex.what());
+        QMetaObject::invokeMethod(this, [this, message] { emit seriesFailed(message); }, Qt::QueuedConnection);
+      } catch (const std::exception& ex) {
+        const QString message = what + ": " + QString::fromStdString(ex.what());
+        QMetaObject::invokeMethod(this, [this, message] { emit seriesFailed(message); }, Qt::QueuedConnection);
+      }
+      ++done;
+    }
+    const bool cancelled = cancel_;
+    QMetaObject::invokeMethod(this, [this, done, total, cancelled] {
+      emit progress(done, total, cancelled ? "Cancelled" : "Loaded");
+      emit finished(cancelled);
+    }, Qt::QueuedConnection);
+  }));
+}
+
+}  // namespace vobj::gui

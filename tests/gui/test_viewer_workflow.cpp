@@ -1,0 +1,282 @@
+// What a user does in the window, driven through the widgets (Qt Test, offscreen): open the
+// generated DICOM phantoms in the background, browse their series, edit a transfer-function point
+// with the mouse, move an object, add a clip plane, undo each; drop files on the window.
+#include <gtest/gtest.h>
+
+#include <QApplication>
+#include <QComboBox>
+#include <QDoubleSpinBox>
+#include <QElapsedTimer>
+#include <QLabel>
+#include <QListWidget>
+#include <QMimeData>
+#include <QPushButton>
+#include <QTest>
+#include <QTreeWidget>
+#include <QTimer>
+#include <QUrl>
+#include <filesystem>
+#include <fstream>
+
+#include "main_window.h"
+#include "properties_panel.h"
+#include "render_view.h"
+#include "series_browser.h"
+#include "study_loader.h"
+#include "test_data.h"
+#include "transfer_editor.h"
+#include "vobj/core/error.h"
+#include "vobj/render/synthetic.h"
+
+using namespace vobj;
+using namespace vobj::gui;
+namespace fs = std::filesystem;
+
+namespace {
+QApplication& app() { return *static_cast<QApplication*>(QCoreApplication::instance()); }
+
+bool waitFor(const std::function<bool()>& done, int ms = 120000) {
+  QElapsedTimer t;
+  t.start();
+  while (!done() && t.elapsed() < ms) app().processEvents(QEventLoop::AllEvents, 20);
+  return done();
+}
+
+render::LoadedScene noScenes(const std::string& p) { throw IoError("cannot open", ErrorContext{p}); }
+
+// Sum of one channel over columns [x0, x1) of the image.
+double channelSum(const QImage& img, int channel, int x0, int x1) {
+  const QImage c = img.convertToFormat(QImage::Format_RGBA8888);
+  double s = 0;
+  for (int y = 0; y < c.height(); ++y) {
+    const uchar* row = c.constScanLine(y);
+    for (int x = x0; x < x1; ++x) s += row[4 * x + channel];
+  }
+  return s;
+}
+bool sameColumns(const QImage& a, const QImage& b, int x0, int x1) {
+  for (int y = 0; y < a.height(); ++y)
+    for (int x = x0; x < x1; ++x)
+      if (a.pixel(x, y) != b.pixel(x, y)) return false;
+  return true;
+}
+
+// Two balls in touching boxes, seen from the front (-y, +z up: world -x is the image's left):
+// object 0 red on the left, object 1 blue on the right, each inside its own half of the image.
+render::Scene redLeftBlueRight() {
+  render::Scene s = render::synth::overlappingPair(0.0);
+  s.objects[0].transfer = render::synth::rampTransfer(40.0f, 160.0f, {1, 0, 0}, 0.3f);
+  s.objects[1].transfer = render::synth::rampTransfer(40.0f, 160.0f, {0, 0, 1}, 0.3f);
+  for (auto& o : s.objects) o.material.specular = 0.0f;
+  return s;
+}
+}  // namespace
+
+TEST(ViewerWorkflow, OpensThePhantomDicomFoldersInTheBackground) {
+  VOBJ_REQUIRE_DIR(test::sampleData("phantoms/ct"));
+  ViewModel vm;
+  MainWindow w(vm, noScenes);
+  w.resize(700, 500);
+  w.show();
+  int finished = 0;
+  QObject::connect(&w, &MainWindow::opened, [&] { ++finished; });
+  w.openPaths({QString::fromStdString(test::sampleData("phantoms/ct").string()),
+               QString::fromStdString(test::sampleData("phantoms/pet").string())},
+              false);
+  ASSERT_TRUE(waitFor([&] { return finished == 1 && !w.loader().busy(); }));
+  EXPECT_TRUE(w.loadErrors().isEmpty()) << w.loadErrors().join("\n").toStdString();
+  ASSERT_EQ(vm.objectCount(), 2);
+  EXPECT_EQ(vm.object(0).source->volume().metadata.modality, "CT");
+  EXPECT_EQ(vm.object(1).source->volume().metadata.modality, "PT");
+  EXPECT_EQ(w.objectList().count(), 2);
+  // The sources are named as a scene file names them: the folder and the series UID.
+  for (const auto& s : vm.sourceSpecs()) {
+    EXPECT_FALSE(s.seriesUid.empty());
+    EXPECT_TRUE(fs::is_directory(s.resolved)) << s.resolved;
+  }
+  // Selecting an object shows its source.
+  w.objectList().setCurrentRow(1);
+  EXPECT_TRUE(w.sourceLabel().text().contains("phantoms/pet")) << w.sourceLabel().text().toStdString();
+  EXPECT_TRUE(vm.dirty());
+}
+
+TEST(ViewerWorkflow, ABadFileShowsItsTypedErrorAndTheRestLoads) {
+  VOBJ_REQUIRE_DIR(test::sampleData("phantoms/ct"));
+  const fs::path dir = fs::temp_directory_path() / "vobj_viewer_bad";
+  fs::create_directories(dir);
+  std::ofstream(dir / "broken.nii") << "not a NIfTI header";
+  ViewModel vm;
+  MainWindow w(vm, noScenes);
+  w.show();
+  int finished = 0;
+  QObject::connect(&w, &MainWindow::opened, [&] { ++finished; });
+  w.openPaths({QString::fromStdString((dir / "broken.nii").string()),
+               QString::fromStdString(test::sampleData("phantoms/ct").string()), "/nonexistent/study"},
+              false);
+  ASSERT_TRUE(waitFor([&] { return finished == 1 && !w.loader().busy(); }));
+  ASSERT_EQ(vm.objectCount(), 1);  // the CT
+  const QString errors = w.loadErrors().join("\n");
+  EXPECT_TRUE(errors.contains("broken.nii")) << errors.toStdString();
+  EXPECT_TRUE(errors.contains("/nonexistent/study: no such file or folder")) << errors.toStdString();
+}
+
+TEST(ViewerWorkflow, SeriesBrowserListsWhatTheHeadersSay) {
+  VOBJ_REQUIRE_DIR(test::sampleData("phantoms/ct"));
+  const StudyScan scan = scanStudy({QString::fromStdString(test::sampleData("phantoms").string())});
+  ASSERT_GE(scan.series.size(), 3u);  // CT, PET, cardiac (the label NIfTI is not scanned as DICOM)
+  SeriesBrowser b(scan);
+  ASSERT_EQ(b.table().topLevelItemCount(), int(scan.series.size()));
+  bool sawCardiac = false;
+  for (int r = 0; r < b.table().topLevelItemCount(); ++r) {
+    const QTreeWidgetItem* item = b.table().topLevelItem(r);
+    const SeriesEntry& e = scan.series[std::size_t(item->data(0, Qt::UserRole).toInt())];
+    EXPECT_EQ(item->text(4), e.modality);
+    EXPECT_EQ(item->text(5), QString("%1 x %2 x %3").arg(e.dims.x).arg(e.dims.y).arg(e.dims.z));
+    EXPECT_GT(e.spacingMm.x, 0.0);
+    if (e.timePoints > 1) {
+      sawCardiac = true;
+      EXPECT_EQ(item->text(7), QString::number(e.timePoints));
+    }
+  }
+  EXPECT_TRUE(sawCardiac) << "the cardiac phantom is a time series";
+  EXPECT_EQ(b.checked().size(), scan.series.size());
+}
+
+TEST(ViewerWorkflow, DraggingATransferPointChangesOnlyThatObjectsPixelsAndUndoRestoresThem) {
+  ViewModel vm(redLeftBlueRight());
+  MainWindow w(vm, noScenes);
+  w.resize(900, 600);
+  w.show();
+  app().processEvents();
+  w.view().renderNow();
+  const QImage before = w.view().image();
+  const int half = before.width() / 2;
+  ASSERT_GT(channelSum(before, 2, half, before.width()), 0.0);  // blue on the right
+  ASSERT_GT(channelSum(before, 0, 0, half), 0.0);               // red on the left
+
+  vm.select(1);
+  TransferEditor& ed = w.properties().transferEditor();
+  ASSERT_EQ(ed.objectIndex(), 1);
+  ASSERT_EQ(vm.transfer(1).points().size(), 2u);
+  // Drag the opaque end point (value 160, alpha 0.3) down to the axis: alpha 0.
+  const QPoint from = ed.pointPosition(1).toPoint();
+  const QPoint to(from.x(), ed.height() - 1);
+  QTest::mousePress(&ed, Qt::LeftButton, {}, from);
+  QMouseEvent move(QEvent::MouseMove, QPointF(QPoint(from.x(), (from.y() + to.y()) / 2)), ed.mapToGlobal(QPointF(from)),
+                   Qt::NoButton, Qt::LeftButton, {});
+  QApplication::sendEvent(&ed, &move);
+  QMouseEvent move2(QEvent::MouseMove, QPointF(to), ed.mapToGlobal(QPointF(to)), Qt::NoButton, Qt::LeftButton, {});
+  QApplication::sendEvent(&ed, &move2);
+  QTest::mouseRelease(&ed, Qt::LeftButton, {}, to);
+  EXPECT_EQ(vm.transfer(1).points()[1].alpha, 0.0f);
+  EXPECT_NEAR(vm.transfer(1).points()[1].value, 160.0f, 2.0f);  // moved straight down (a pixel's worth)
+  w.view().renderNow();
+  const QImage after = w.view().image();
+  // The blue ball is gone; the red half did not change by a single pixel.
+  EXPECT_EQ(channelSum(after, 2, half, after.width()), 0.0);
+  EXPECT_TRUE(sameColumns(before, after, 0, half - 1));
+  // The whole drag is one undo step.
+  vm.undo();
+  w.view().renderNow();
+  EXPECT_EQ(w.view().image(), before);
+}
+
+TEST(ViewerWorkflow, AddingAndRemovingTransferPointsWithTheMouse) {
+  ViewModel vm(redLeftBlueRight());
+  MainWindow w(vm, noScenes);
+  w.resize(900, 600);
+  w.show();
+  vm.select(0);
+  TransferEditor& ed = w.properties().transferEditor();
+  const QPoint empty(ed.width() / 2, ed.height() / 4);
+  ASSERT_EQ(ed.pointNear(empty), -1);
+  QTest::mouseDClick(&ed, Qt::LeftButton, {}, empty);
+  ASSERT_EQ(vm.transfer(0).points().size(), 3u);
+  const auto [value, alpha] = ed.valueAt(empty);
+  int added = -1;
+  for (int i = 0; i < 3; ++i)
+    if (vm.transfer(0).points()[std::size_t(i)].value == value) added = i;
+  ASSERT_GE(added, 0);
+  EXPECT_NEAR(vm.transfer(0).points()[std::size_t(added)].alpha, alpha, 1e-6);
+  QTest::mouseClick(&ed, Qt::RightButton, {}, ed.pointPosition(added).toPoint());
+  EXPECT_EQ(vm.transfer(0).points().size(), 2u);
+}
+
+TEST(ViewerWorkflow, PresetMoveAndClipPlaneFromThePanelEachUndo) {
+  ViewModel vm(redLeftBlueRight());
+  MainWindow w(vm, noScenes);
+  w.resize(900, 600);
+  w.show();
+  app().processEvents();
+  w.view().renderNow();
+  const QImage original = w.view().image();
+  vm.select(0);
+  PropertiesPanel& p = w.properties();
+
+  // Move the red ball 30 mm along +x (towards the blue one) in the position fields.
+  const double x0 = vm.object(0).worldFromObject[3][0];
+  p.translate(0).setValue(x0 + 30.0);
+  EXPECT_DOUBLE_EQ(vm.object(0).worldFromObject[3][0], x0 + 30.0);
+  w.view().renderNow();
+  EXPECT_NE(w.view().image(), original);
+  vm.undo();
+  EXPECT_DOUBLE_EQ(p.translate(0).value(), x0);  // the field follows the undo
+  w.view().renderNow();
+  EXPECT_EQ(w.view().image(), original);
+
+  // A clip plane through the red ball's centre, normal +x: its right half stays.
+  p.addClipPlane(0);
+  ASSERT_EQ(vm.object(0).clipPlanes.size(), 1u);
+  w.view().renderNow();
+  const QImage clipped = w.view().image();
+  EXPECT_LT(channelSum(clipped, 0, 0, clipped.width()), 0.8 * channelSum(original, 0, 0, original.width()));
+  // Moving it in the offset field (one undo step however many times it changes).
+  p.clipOffset().setValue(p.clipOffset().value() - 5.0);
+  p.clipOffset().setValue(p.clipOffset().value() - 5.0);
+  vm.undo();
+  EXPECT_EQ(vm.object(0).clipPlanes.size(), 1u);
+  vm.undo();
+  EXPECT_TRUE(vm.object(0).clipPlanes.empty());
+  w.view().renderNow();
+  EXPECT_EQ(w.view().image(), original);
+
+  // A preset replaces the function; undo brings the old one back.
+  const auto tf = vm.transfer(0).points();  // ramp 40..160
+  p.applyPreset("Ramp");                       // placed on the histogram: starts at another value
+  EXPECT_NE(vm.transfer(0).points()[0].value, tf[0].value);
+  EXPECT_EQ(vm.undoText(), "Transfer function of left");
+  vm.undo();
+  EXPECT_EQ(vm.transfer(0).points()[0].value, tf[0].value);
+}
+
+TEST(ViewerWorkflow, DroppedFilesAreOpened) {
+  VOBJ_REQUIRE_DIR(test::sampleData("phantoms/ct"));
+  ViewModel vm;
+  MainWindow w(vm, noScenes);
+  w.show();
+  int finished = 0;
+  QObject::connect(&w, &MainWindow::opened, [&] { ++finished; });
+  QMimeData mime;
+  mime.setUrls({QUrl::fromLocalFile(QString::fromStdString(test::sampleData("phantoms/ct_labels.nii.gz").string()))});
+  QDragEnterEvent enter(QPoint(10, 10), Qt::CopyAction, &mime, Qt::LeftButton, {});
+  QApplication::sendEvent(&w, &enter);
+  EXPECT_TRUE(enter.isAccepted());
+  // The browser is modal: accept it when it appears.
+  QTimer accept;
+  QObject::connect(&accept, &QTimer::timeout, [] {
+    for (QWidget* top : QApplication::topLevelWidgets())
+      if (auto* b = qobject_cast<SeriesBrowser*>(top); b && b->isVisible()) b->accept();
+  });
+  accept.start(50);
+  QDropEvent drop(QPointF(10, 10), Qt::CopyAction, &mime, Qt::LeftButton, {});
+  QApplication::sendEvent(&w, &drop);
+  ASSERT_TRUE(waitFor([&] { return finished == 1 && !w.loader().busy(); }));
+  EXPECT_EQ(vm.objectCount(), 1);
+}
+
+int main(int argc, char** argv) {
+  if (qEnvironmentVariableIsEmpty("QT_QPA_PLATFORM")) qputenv("QT_QPA_PLATFORM", "offscreen");
+  QApplication a(argc, argv);
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
