@@ -1,6 +1,7 @@
 #include "main_window.h"
 
 #include <QAction>
+#include <cmath>
 #include <QApplication>
 #include <QCloseEvent>
 #include <QComboBox>
@@ -26,6 +27,8 @@
 #include <QVBoxLayout>
 
 #include "properties_panel.h"
+#include "slice_view.h"
+#include <QSlider>
 #include "series_browser.h"
 #include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
@@ -110,6 +113,48 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
   propDock->setWidget(scroll);
   addDockWidget(Qt::RightDockWidgetArea, propDock);
 
+  // Slice views through the shared cursor, below the 3D view.
+  auto* slicePanel = new QWidget;
+  auto* sliceLayout = new QVBoxLayout(slicePanel);
+  auto* sliceRow = new QHBoxLayout;
+  for (int a = 0; a < 3; ++a) {
+    slices_[a] = new SliceView(model_, SliceAxis(a));
+    sliceRow->addWidget(slices_[a], 1);
+  }
+  sliceLayout->addLayout(sliceRow, 1);
+  auto* sliceControls = new QHBoxLayout;
+  sliceControls->addWidget(new QLabel("Window/level"));
+  windowPreset_ = new QComboBox;
+  windowPreset_->setObjectName("windowPreset");
+  windowPreset_->addItem("(custom)");
+  for (const auto& p : ctWindowPresets())
+    windowPreset_->addItem(QString("%1 (W %2, L %3)").arg(QString::fromStdString(p.name)).arg(p.wl.window).arg(p.wl.level));
+  sliceControls->addWidget(windowPreset_);
+  sliceControls->addWidget(new QLabel("PET overlay"));
+  auto* opacity = new QSlider(Qt::Horizontal);
+  opacity->setObjectName("overlayOpacity");
+  opacity->setRange(0, 100);
+  opacity->setValue(int(std::lround(100 * model_.overlayOpacity())));
+  opacity->setMaximumWidth(140);
+  sliceControls->addWidget(opacity);
+  hover_ = new QLabel;
+  sliceControls->addWidget(hover_, 1);
+  sliceLayout->addLayout(sliceControls);
+  auto* sliceDock = new QDockWidget("Slices", this);
+  sliceDock->setObjectName("slicesDock");
+  sliceDock->setWidget(slicePanel);
+  addDockWidget(Qt::BottomDockWidgetArea, sliceDock);
+  connect(windowPreset_, &QComboBox::activated, this, [this](int i) {
+    if (i <= 0) return;
+    model_.setWindowLevel(ctWindowPresets()[std::size_t(i - 1)].wl);
+    model_.endInteraction();
+  });
+  connect(opacity, &QSlider::valueChanged, this, [this](int v) {
+    if (!syncing_) model_.setOverlayOpacity(v / 100.0);
+  });
+  connect(opacity, &QSlider::sliderReleased, this, [this] { model_.endInteraction(); });
+  for (auto* v : slices_) connect(v, &SliceView::hovered, hover_, &QLabel::setText);
+
   stats_ = new QLabel;
   stats_->setMinimumWidth(320);
   progress_ = new QProgressBar;
@@ -188,7 +233,11 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
             try {
               const bool first = model_.objectCount() == 0;
               model_.addVolume(std::move(volume), spec);
-              if (first) model_.fitCamera();
+              if (first) {
+                model_.fitCamera();
+                const auto [lo, hi] = model_.visibleBounds();
+                model_.setCursor(0.5 * (lo + hi));
+              }
             } catch (const Error& e) {
               loadErrors_ << QString::fromStdString(e.what());
               showMessage(QString::fromStdString(e.what()));

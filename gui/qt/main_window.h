@@ -23,6 +23,7 @@ class QMenu;
 namespace vobj::gui {
 
 class PropertiesPanel;
+class SliceView;
 
 // Loads a scene file; supplied by the application (it knows the file readers).
 using SceneLoader = std::function<render::LoadedScene(const std::string& path)>;
@@ -41,6 +42,8 @@ class MainWindow : public QMainWindow {
   PropertiesPanel& properties() { return *properties_; }
   StudyLoader& loader() { return *studies_; }
   QLabel& sourceLabel() { return *source_; }
+  SliceView& slice(int axis) { return *slices_[axis]; }  // 0 axial, 1 coronal, 2 sagittal
+  QComboBox& windowPresets() { return *windowPreset_; }
   bool openScene(const QString& path);  // false (and a message in the status bar) on error
   // Saves the document as a scene file; false (and the error in the status bar) when it fails.
   bool saveScene(const QString& path);
@@ -82,6 +85,9 @@ class MainWindow : public QMainWindow {
   QAction* undo_ = nullptr;
   QAction* redo_ = nullptr;
   QMenu* bookmarks_ = nullptr;
+  SliceView* slices_[3] = {};
+  QComboBox* windowPreset_ = nullptr;
+  QLabel* hover_ = nullptr;
   StudyLoader* studies_ = nullptr;
   QStringList loadErrors_;
   bool askOnScan_ = true;

@@ -30,7 +30,12 @@ RenderView::RenderView(ViewModel& model, QWidget* parent) : QWidget(parent), mod
   setMinimumSize(64, 64);
   setFocusPolicy(Qt::StrongFocus);
   connect(&watcher_, &QFutureWatcher<FrameResult>::finished, this, &RenderView::frameDone);
-  model_.onChanged([this] { requestFrame(dragging_); });
+  // Selection and cursor moves notify too; only a new revision changes the image.
+  model_.onChanged([this] {
+    if (model_.revision() == seenRevision_) return;
+    seenRevision_ = model_.revision();
+    requestFrame(dragging_);
+  });
 }
 
 RenderView::~RenderView() { watcher_.waitForFinished(); }

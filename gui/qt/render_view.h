@@ -78,6 +78,7 @@ class RenderView : public QWidget {
   Qt::MouseButton dragButton_ = Qt::NoButton;
   QPoint lastMouse_;
   int interactiveDivisor_ = 3;
+  std::uint64_t seenRevision_ = ~std::uint64_t(0);
 };
 
 }  // namespace vobj::gui

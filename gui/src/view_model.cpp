@@ -74,6 +74,8 @@ void ViewModel::setScene(render::Scene scene, std::vector<render::SourceSpec> so
   redo_.clear();
   cleanDepth_ = 0;
   mergeOpen_ = false;
+  const auto [lo, hi] = visibleBounds();
+  cursor_ = 0.5 * (lo + hi);
   changed();
 }
 
@@ -136,8 +138,8 @@ void ViewModel::select(int index) {
 // ---- Commands ---------------------------------------------------------------------------------
 
 ViewModel::State ViewModel::state() const {
-  return {scene_.sources, specs_, scene_.objects, scene_.lights, scene_.background, scene_.render, bookmarks_,
-          selected_};
+  return {scene_.sources, specs_,     scene_.objects, scene_.lights,  scene_.background,
+          scene_.render,  bookmarks_, selected_,      windowLevel_, overlayOpacity_};
 }
 
 void ViewModel::restore(const State& s) {
@@ -149,6 +151,8 @@ void ViewModel::restore(const State& s) {
   scene_.render = s.render;
   bookmarks_ = s.bookmarks;
   selected_ = std::min(s.selected, objectCount() - 1);
+  windowLevel_ = s.windowLevel;
+  overlayOpacity_ = s.overlayOpacity;
 }
 
 void ViewModel::edit(const std::string& text, const std::function<void(State&)>& change, const std::string& mergeKey) {
@@ -493,6 +497,27 @@ void ViewModel::renameBookmark(int b, const std::string& name) {
 void ViewModel::goToBookmark(int b) {
   if (b < 0 || b >= int(bookmarks_.size())) throw ArgumentError("no bookmark " + str(b));
   setCamera(bookmarks_[std::size_t(b)].camera);
+}
+
+// ---- Slices -----------------------------------------------------------------------------------------
+
+void ViewModel::setCursor(const dvec3& world) {
+  if (!std::isfinite(world.x) || !std::isfinite(world.y) || !std::isfinite(world.z))
+    throw ArgumentError("the cursor needs finite coordinates");
+  if (world == cursor_) return;
+  cursor_ = world;
+  for (auto& l : listeners_) l();  // the image of the 3D view does not change: no new revision
+}
+
+void ViewModel::setWindowLevel(const WindowLevel& wl) {
+  if (!(wl.window > 0.0) || !std::isfinite(wl.window) || !std::isfinite(wl.level))
+    throw ArgumentError("window must be positive and level finite");
+  edit("Window/level", [&](State& s) { s.windowLevel = wl; }, "windowLevel");
+}
+
+void ViewModel::setOverlayOpacity(double opacity) {
+  if (!(opacity >= 0.0 && opacity <= 1.0)) throw ArgumentError("overlay opacity must lie in [0, 1]");
+  edit("Overlay opacity", [&](State& s) { s.overlayOpacity = opacity; }, "overlayOpacity");
 }
 
 // ---- Camera -----------------------------------------------------------------------------------------

@@ -22,6 +22,7 @@
 #include "properties_panel.h"
 #include "render_view.h"
 #include "series_browser.h"
+#include "slice_view.h"
 #include "study_loader.h"
 #include "test_data.h"
 #include "transfer_editor.h"
@@ -272,6 +273,47 @@ TEST(ViewerWorkflow, DroppedFilesAreOpened) {
   QApplication::sendEvent(&w, &drop);
   ASSERT_TRUE(waitFor([&] { return finished == 1 && !w.loader().busy(); }));
   EXPECT_EQ(vm.objectCount(), 1);
+}
+
+TEST(ViewerWorkflow, SliceViewsShareTheCursorAndWindowLevelUndoes) {
+  ViewModel vm(redLeftBlueRight());  // balls of value 200 in 0 (float volumes)
+  MainWindow w(vm, noScenes);
+  w.resize(1000, 800);
+  w.show();
+  app().processEvents();
+  SliceView& axial = w.slice(0);
+  SliceView& coronal = w.slice(1);
+  ASSERT_GT(axial.width(), 50);
+  const QImage before = axial.image().copy();
+  // Soft tissue (W 400, L 40): 200 maps to grey (200 - (-160)) / 400 = 0.9; bone (W 2000, L 300)
+  // to (200 - (-700)) / 2000 = 0.45: the balls get darker, the background (0) too.
+  w.windowPresets().setCurrentIndex(3);
+  emit w.windowPresets().activated(3);  // as a user's choice does
+  EXPECT_EQ(vm.windowLevel().window, 2000.0);
+  const QImage bone = axial.image().copy();
+  EXPECT_NE(bone, before);
+  // A pixel at the centre of the left ball: find it from the geometry.
+  const dvec3 leftCentre = transformPoint(vm.object(0).worldFromVoxel(), dvec3(31.5));
+  vm.setCursor(leftCentre);
+  const glm::dvec2 px = axial.geometry().pixelOf(leftCentre);
+  const QColor c = axial.image().pixelColor(int(px.x), int(px.y));
+  EXPECT_NEAR(c.red(), 0.45 * 255, 1.5);
+  EXPECT_TRUE(axial.valueAt(QPointF(px.x + 0.5, px.y + 0.5)).contains("left 200")) << axial.valueAt(QPointF(px.x, px.y)).toStdString();
+  vm.undo();  // the window/level
+  EXPECT_EQ(vm.windowLevel().window, 400.0);
+  vm.setCursor(vm.cursor());  // no change
+  const QColor soft = axial.image().pixelColor(int(px.x), int(px.y));
+  EXPECT_NEAR(soft.red(), 0.9 * 255, 1.5);
+
+  // A click on the coronal view moves the cursor there; the axial view's plane follows its z.
+  const QPoint click(coronal.width() / 3, coronal.height() / 3);
+  QTest::mouseClick(&coronal, Qt::LeftButton, {}, click);
+  const dvec3 at = coronal.geometry().worldAt(click.x() - 0.5, click.y() - 0.5);
+  EXPECT_NEAR(glm::length(vm.cursor() - at), 0.0, 1e-9);
+  EXPECT_NEAR(axial.geometry().worldAt(0, 0).z, at.z, 1e-9);
+  // The click recorded no edit: the undone window/level can still be redone.
+  EXPECT_TRUE(vm.canRedo());
+  EXPECT_EQ(vm.redoText(), "Window/level");
 }
 
 int main(int argc, char** argv) {

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "vobj/gui/slice.h"
 #include "vobj/render/scene.h"
 #include "vobj/render/scene_file.h"
 
@@ -130,6 +131,17 @@ class ViewModel {
   void renameBookmark(int bookmark, const std::string& name);
   void goToBookmark(int bookmark);
 
+  // ---- Slice views ----------------------------------------------------------------------------
+  // The crosshair the slice views and the 3D view share (world mm); moving it is navigation.
+  const dvec3& cursor() const { return cursor_; }
+  void setCursor(const dvec3& world);
+  // Window/level of the slices' greyscale and the opacity of a PET overlay: undoable (one step
+  // per drag), not part of the scene file.
+  const WindowLevel& windowLevel() const { return windowLevel_; }
+  void setWindowLevel(const WindowLevel& wl);  // throws ArgumentError for a window <= 0 or NaN
+  double overlayOpacity() const { return overlayOpacity_; }
+  void setOverlayOpacity(double opacity);  // in [0, 1]
+
   // ---- Undo -----------------------------------------------------------------------------------
   bool canUndo() const { return !undo_.empty(); }
   bool canRedo() const { return !redo_.empty(); }
@@ -168,6 +180,8 @@ class ViewModel {
     render::RenderSettings render;
     std::vector<CameraBookmark> bookmarks;
     int selected = -1;
+    WindowLevel windowLevel;
+    double overlayOpacity = 0.5;
   };
   struct Command {
     std::string text;
@@ -187,6 +201,9 @@ class ViewModel {
   render::Scene scene_;
   std::vector<render::SourceSpec> specs_;
   std::vector<CameraBookmark> bookmarks_;
+  dvec3 cursor_{0.0};
+  WindowLevel windowLevel_;
+  double overlayOpacity_ = 0.5;
   std::filesystem::path file_;
   int selected_ = -1;
   std::vector<Command> undo_, redo_;
