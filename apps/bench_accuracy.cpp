@@ -127,6 +127,7 @@ int runAccuracy(const Opts& o) {
     RenderStats rst, sst;
     const Image ri = ref->render(s, &rst);
     const Image si = seg->render(s, &sst);
+    seg->render(s);  // fills the gradient records of the bricks entered again
     const double segRef = compareFloat(si, ri).maxAbs;
     Timings tr, ts;
     for (int r = 0; r < o.runs; ++r) {

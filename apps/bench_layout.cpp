@@ -106,7 +106,8 @@ int runLayout(const Opts& o) {
         if (m.simd && !SegmentedRenderer::packetKernelAvailable()) continue;  // no SIMD target here
         SegmentedRenderer r(so);
         RenderStats st;
-        r.render(s, &st);  // warm-up and one-time builds
+        r.render(s, &st);  // warm-up: one-time builds and bricks
+        r.render(s, &st);  // the gradient records of the bricks entered again
         Timings frames;
         std::vector<double> mono, segmentation;
         for (int i = 0; i < o.runs; ++i) {

@@ -1,6 +1,7 @@
 #include "vobj/render/brick_slots.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <mutex>
 #include <string>
@@ -67,6 +68,17 @@ std::size_t defaultMemoryBudget() {
 
 std::size_t peakResidentBytes() {
 #if defined(__linux__)
+  // VmHWM: the high-water mark of this process's own memory. getrusage's ru_maxrss also counts
+  // the memory of the process that started this one (it survives exec), so a benchmark that
+  // spawns cases would see its own size in every case.
+  if (FILE* f = std::fopen("/proc/self/status", "r")) {
+    char line[256];
+    std::size_t kb = 0;
+    while (std::fgets(line, sizeof line, f))
+      if (std::sscanf(line, "VmHWM: %zu kB", &kb) == 1) break;
+    std::fclose(f);
+    if (kb > 0) return kb * 1024;
+  }
   rusage u{};
   if (getrusage(RUSAGE_SELF, &u) == 0) return std::size_t(u.ru_maxrss) * 1024;  // kilobytes on Linux
 #endif

@@ -48,13 +48,6 @@ bool GradientRecords::ensure(std::int64_t b, std::uint32_t frame, std::size_t bu
       b, frame, [&](std::byte* dst) { return fill(b, reinterpret_cast<std::int16_t*>(dst)); }, budget, filledNow);
 }
 
-bool GradientRecords::ensureReused(std::int64_t b, std::uint32_t frame, std::size_t budget, bool* filledNow) const {
-  if (!slots_) return false;
-  if (!source_) return true;
-  if (!slots_->ready(b) && !slots_->usedBefore(b, frame)) return false;
-  return ensure(b, frame, budget, filledNow);
-}
-
 // The brick's records, one brick row of records (consecutive in the bricked layout) from the row
 // (j, k) of the linear volume and its four neighbour rows; padding records of border bricks zero.
 bool GradientRecords::fill(std::int64_t bi, std::int16_t* brickRecords) const {

@@ -1,9 +1,11 @@
 #include "vobj/render/segmented_renderer.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <memory>
 #include <queue>
 #include <variant>
 
@@ -91,6 +93,8 @@ struct Frame : detail::FrameSettings {
   // Preparation's counts (RenderStats counters).
   std::uint64_t bricksNeeded = 0, bricksFilled = 0, bricksEvicted = 0, linearObjects = 0;
   double bricksMs = 0.0;
+  // Record bricks this frame may still fill (SegmentedOptions::recordBricksPerFrame); null: any.
+  std::unique_ptr<std::atomic<std::int64_t>> recordQuota;
 };
 
 // Every counter of a tile: its TileStats member and its name in RenderStats::counters (nullptr:
@@ -223,8 +227,13 @@ struct TileContext {
           if (c.x >= o.bricks.x || c.y >= o.bricks.y || c.z >= o.bricks.z) continue;
           bool filled = false;
           const std::int64_t bi = o.brickIndex(c);
-          const bool ok = f.options.recordsFromFirstUse ? o.records->ensure(bi, f.frame, f.budget, &filled)
-                                                        : o.records->ensureReused(bi, f.frame, f.budget, &filled);
+          if (!o.records->brickUsable(bi) && !f.options.recordsFromFirstUse) {
+            // Gradually: a brick some earlier frame used, and at most so many per frame.
+            const BrickSlots* slots = o.records->slots();
+            if (slots && !slots->usedBefore(bi, f.frame)) return false;
+            if (f.recordQuota && f.recordQuota->fetch_sub(1, std::memory_order_relaxed) <= 0) return false;
+          }
+          const bool ok = o.records->ensure(bi, f.frame, f.budget, &filled);
           st.recordBricksFilled += filled ? 1 : 0;
           if (!ok) return false;
         }
@@ -687,6 +696,8 @@ Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const Segment
   f.record = record;
   f.frame = frame;
   f.budget = options.memoryBudgetBytes > 0 ? options.memoryBudgetBytes : defaultMemoryBudget();
+  if (!options.recordsFromFirstUse && options.recordBricksPerFrame > 0)
+    f.recordQuota = std::make_unique<std::atomic<std::int64_t>>(options.recordBricksPerFrame);
   for (PreparedObject& p : prepareObjects(scene)) {
     if (p.fullyTransparent) continue;  // contributes nothing: no interval, no sample
     FrameObject o;

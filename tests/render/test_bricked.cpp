@@ -196,3 +196,27 @@ TEST(Bricked, NonFiniteVoxelsMakeRangesUnknown) {
   EXPECT_TRUE(std::isnan(leaves.lo[leaves.index(1, 2, 2)]) == false);
   EXPECT_TRUE(std::isnan(tree.bricks().lo[0]));
 }
+
+// Leaf ranges are exactly the min and max of the stored values in [c0, c0 + L] per axis, clamped
+// to the grid (the separable passes of integer volumes and the direct loop of float ones alike).
+TEST(Bricked, LeafRangesAreExactClampedBoxes) {
+  for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::UInt16, VoxelType::Float32})
+    for (const int leaf : {2, 4, 8}) {
+      const Volume v = noiseVolume({37, 21, 11}, t);
+      const MinMaxOctree tree(v, nullptr, 8, leaf);
+      const MinMaxOctree::Level& l = tree.leaves();
+      for (int z = 0; z < l.nodes.z; ++z)
+        for (int y = 0; y < l.nodes.y; ++y)
+          for (int x = 0; x < l.nodes.x; ++x) {
+            float lo = INFINITY, hi = -INFINITY;
+            for (int k = z * leaf; k <= std::min(z * leaf + leaf, v.dims().z - 1); ++k)
+              for (int j = y * leaf; j <= std::min(y * leaf + leaf, v.dims().y - 1); ++j)
+                for (int i = x * leaf; i <= std::min(x * leaf + leaf, v.dims().x - 1); ++i) {
+                  lo = std::min(lo, float(v.storedValue(v.index(i, j, k))));
+                  hi = std::max(hi, float(v.storedValue(v.index(i, j, k))));
+                }
+            ASSERT_EQ(l.lo[l.index(x, y, z)], lo) << toString(t) << " leaf " << leaf << " at " << x << " " << y << " " << z;
+            ASSERT_EQ(l.hi[l.index(x, y, z)], hi) << toString(t) << " leaf " << leaf << " at " << x << " " << y << " " << z;
+          }
+    }
+}

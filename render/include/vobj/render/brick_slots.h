@@ -36,7 +36,7 @@ BrickMemoryStats brickMemory();
 // environment VOBJ_MEMORY_BUDGET_MB, else half of the machine's physical memory.
 std::size_t defaultMemoryBudget();
 void setDefaultMemoryBudget(std::size_t bytes);  // 0 restores the environment / machine default
-// Peak resident memory of this process (getrusage), bytes; 0 where unknown.
+// Peak resident memory of this process (Linux: VmHWM of /proc/self/status), bytes; 0 where unknown.
 std::size_t peakResidentBytes();
 
 class BrickSlots {

@@ -50,9 +50,6 @@ class GradientRecords {
   // Fills the records of brick `b` when they are empty and the process's derived data stays within
   // `budget` (brick_slots.h); true when brick b's records can be read. Thread-safe.
   bool ensure(std::int64_t b, std::uint32_t frame, std::size_t budget = SIZE_MAX, bool* filledNow = nullptr) const;
-  // The same, but an empty brick is filled only when an earlier frame used it already
-  // (BrickSlots::usedBefore): a single image pays for no records.
-  bool ensureReused(std::int64_t b, std::uint32_t frame, std::size_t budget, bool* filledNow) const;
   bool brickUsable(std::int64_t b) const { return slots_ && slots_->ready(b); }
   // Record of the voxel at bricked address a: data()[4 a .. 4 a + 3]; the storage is followed by
   // 16 bytes of padding (a 16-byte load at the last record stays inside the allocation).

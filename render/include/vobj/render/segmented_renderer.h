@@ -59,10 +59,13 @@ struct SegmentedOptions {
   // The packet kernel reads interior cells' values and gradients from per-voxel gradient records
   // (render/gradient_records.h: 8 bytes per voxel) where the source has them (8/16-bit voxels whose
   // central differences fit 16 bits). Same image. A brick's records are filled when a mono segment
-  // enters it in a frame after the first that used it (a multi segment likewise), while the memory
-  // budget allows: filling a brick's records costs more than the samples one image takes there.
+  // enters it in a frame after the first that used it (a multi segment likewise), at most
+  // recordBricksPerFrame bricks a frame, while the memory budget allows: filling a brick's records
+  // costs more than the samples one image takes there (they save about a tenth of a mono sample's
+  // time), so interactive frames take them on gradually and a single image pays for none.
   bool gradientRecords = true;
-  // Fill a brick's records the first time a frame uses it (one image then pays for them).
+  int recordBricksPerFrame = 64;  // 0: no limit
+  // Fill every brick's records the first time a frame uses it (that frame pays for them all).
   bool recordsFromFirstUse = false;
   // Budget for the derived brick data of all sources of the process (bricked voxels, gradient
   // records; brick_slots.h), bytes; 0: defaultMemoryBudget() (half the machine's memory). Before a
