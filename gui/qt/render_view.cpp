@@ -129,24 +129,54 @@ void RenderView::resizeEvent(QResizeEvent*) { requestFrame(false); }
 void RenderView::mousePressEvent(QMouseEvent* e) {
   dragging_ = true;
   dragButton_ = e->button();
+  dragModifiers_ = e->modifiers();
   lastMouse_ = e->position().toPoint();
+}
+
+double RenderView::mmPerPixel() const {
+  const auto& c = model_.scene().camera;
+  if (c.projection == render::Camera::Projection::Orthographic) return c.heightMm / std::max(1, height());
+  // At the target's depth the view is 2 d tan(fov / 2) high.
+  return 2.0 * glm::length(c.position - c.target) * std::tan(glm::radians(c.fovDegrees) * 0.5) / std::max(1, height());
 }
 
 void RenderView::mouseMoveEvent(QMouseEvent* e) {
   if (!dragging_) return;
   const QPoint d = e->position().toPoint() - lastMouse_;
   lastMouse_ = e->position().toPoint();
-  if (dragButton_ == Qt::LeftButton) {
+  const auto& c = model_.scene().camera;
+  const dvec3 forward = glm::normalize(c.target - c.position);
+  const dvec3 right = glm::normalize(glm::cross(forward, c.up));
+  const dvec3 up = glm::cross(right, forward);
+  const int selected = model_.selected();
+  if (dragButton_ == Qt::LeftButton && (dragModifiers_ & Qt::ShiftModifier) && selected >= 0) {
+    // Shift + drag moves the selected object in the view plane, with the mouse.
+    model_.translateObject(selected, (right * double(d.x()) - up * double(d.y())) * mmPerPixel());
+  } else if (dragButton_ == Qt::LeftButton && (dragModifiers_ & Qt::ControlModifier) && selected >= 0 &&
+             !model_.object(selected).clipPlanes.empty()) {
+    // Ctrl + drag pushes the selected object's last clip plane along its normal: the mouse's
+    // motion projected on the normal as seen on screen, in mm.
+    const auto& o = model_.object(selected);
+    const int p = int(o.clipPlanes.size()) - 1;
+    render::ClipPlane plane = o.clipPlanes[std::size_t(p)];
+    const dvec3 nWorld = glm::normalize(transformVector(glm::transpose(invertAffine(o.worldFromObject)), plane.normal));
+    const dvec3 moveWorld = (right * double(d.x()) - up * double(d.y())) * mmPerPixel();
+    const double along = glm::dot(moveWorld, nWorld);
+    // Offset is in object space: the world shift along the normal maps back through the transform.
+    const dvec3 nObject = glm::normalize(plane.normal);
+    const dvec3 shiftObject = transformVector(invertAffine(o.worldFromObject), nWorld * along);
+    plane.offset += glm::dot(shiftObject, nObject) * glm::length(plane.normal);
+    model_.setClipPlane(selected, p, plane);
+  } else if (dragButton_ == Qt::LeftButton) {
     model_.orbit(d.x() * 0.5, d.y() * 0.5);
   } else {
-    const auto& c = model_.scene().camera;
-    const double mmPerPixel = glm::length(c.position - c.target) / std::max(1, height());
-    model_.pan(-d.x() * mmPerPixel, d.y() * mmPerPixel);
+    model_.pan(-d.x() * mmPerPixel(), d.y() * mmPerPixel());
   }
 }
 
 void RenderView::mouseReleaseEvent(QMouseEvent*) {
   dragging_ = false;
+  model_.endInteraction();
   requestFrame(false);
 }
 

@@ -1,6 +1,9 @@
 #pragma once
 // The 3D view: shows the view-model's scene, rendered off the GUI thread. While the user drags,
 // frames are rendered at a reduced resolution; a full-resolution frame follows when they stop.
+// Left drag orbits, right or middle drag pans, the wheel zooms; Shift + left drag moves the
+// selected object in the view plane and Ctrl + left drag its last clip plane along its normal
+// (each drag one undo step).
 #include <QElapsedTimer>
 #include <QFutureWatcher>
 #include <QImage>
@@ -57,6 +60,7 @@ class RenderView : public QWidget {
 
  private:
   void requestFrame(bool interactive);
+  double mmPerPixel() const;  // world mm per widget pixel at the target's depth
   void startFrame();
   void frameDone();
   static FrameResult renderScene(render::Renderer& renderer, const render::Scene& scene, std::uint64_t revision,
@@ -76,6 +80,7 @@ class RenderView : public QWidget {
   bool pendingInteractive_ = false;
   bool dragging_ = false;
   Qt::MouseButton dragButton_ = Qt::NoButton;
+  Qt::KeyboardModifiers dragModifiers_;
   QPoint lastMouse_;
   int interactiveDivisor_ = 3;
   std::uint64_t seenRevision_ = ~std::uint64_t(0);

@@ -96,7 +96,8 @@ void SliceView::rebuild() {
         const float x = v[std::size_t(j) * std::size_t(geometry_.width) + std::size_t(i)];
         if (std::isnan(x)) continue;
         const double t = double(x) * scale;
-        row[i] = hotIron(t, a * std::clamp(t * 4.0, 0.0, 1.0));  // background uptake stays see-through
+        // Below SUV 1.5 (blood, muscle) see-through, fully coloured from SUV 4 (lesions) up.
+        row[i] = hotIron(t, a * std::clamp((t - 0.15) * 4.0, 0.0, 1.0));
       }
     }
     p.drawImage(0, 0, layer);

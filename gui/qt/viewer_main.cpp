@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
     window.view().setFixedSize(w, h);
     if (cli.isSet(renderer)) window.view().setRenderer(cli.value(renderer).toStdString());
     // The window around a fixed-size view: room for the panels beside it.
-    window.resize(w + 700, std::max(h, 560) + 80);
+    window.resize(w + 720, std::max(h, 420) + 340);
     window.show();
     const bool once = cli.isSet(screenshot) || cli.isSet(windowShot);
     if (once) {

@@ -132,8 +132,9 @@ render::TransferFunction makePreset(const std::string& name, const Histogram& h,
                                      P{600.0f, ivory, 0.6f}});
   // PET values in SUV (g/ml): background below 1, liver about 2, lesions 4 and up.
   if (name == "PET hot iron")
-    return scaled({P{0.5f, {0, 0, 0}, 0.0f}, P{1.5f, {0.5f, 0, 0}, 0.01f}, P{3.0f, {0.9f, 0.1f, 0}, 0.08f},
-                   P{6.0f, {1.0f, 0.6f, 0}, 0.3f}, P{10.0f, {1, 1, 0.2f}, 0.6f}, P{20.0f, {1, 1, 1}, 0.9f}},
+    // Liver and blood pool (SUV 2-2.5) stay a faint haze; lesions (4 and up) stand out.
+    return scaled({P{0.5f, {0, 0, 0}, 0.0f}, P{2.0f, {0.5f, 0, 0}, 0.0f}, P{3.0f, {0.9f, 0.1f, 0}, 0.03f},
+                   P{5.0f, {1.0f, 0.5f, 0}, 0.2f}, P{10.0f, {1, 1, 0.2f}, 0.6f}, P{20.0f, {1, 1, 1}, 0.9f}},
                   suvFactor);
   if (name == "PET rainbow")
     return scaled({P{0.5f, {0.1f, 0, 0.5f}, 0.0f}, P{2.0f, {0, 0.2f, 1}, 0.02f}, P{4.0f, {0, 0.9f, 0.3f}, 0.1f},

@@ -15,6 +15,7 @@
 #include <QTreeWidget>
 #include <QTimer>
 #include <QUrl>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -314,6 +315,49 @@ TEST(ViewerWorkflow, SliceViewsShareTheCursorAndWindowLevelUndoes) {
   // The click recorded no edit: the undone window/level can still be redone.
   EXPECT_TRUE(vm.canRedo());
   EXPECT_EQ(vm.redoText(), "Window/level");
+}
+
+namespace {
+void drag(QWidget& w, Qt::KeyboardModifiers mods, QPoint from, QPoint to) {
+  QTest::mousePress(&w, Qt::LeftButton, mods, from);
+  QMouseEvent move(QEvent::MouseMove, QPointF(to), w.mapToGlobal(QPointF(to)), Qt::NoButton, Qt::LeftButton, mods);
+  QApplication::sendEvent(&w, &move);
+  QTest::mouseRelease(&w, Qt::LeftButton, mods, to);
+}
+}  // namespace
+
+// Shift + drag moves the selected object with the mouse; Ctrl + drag pushes its clip plane. The
+// camera looks from the front at the objects' depth: a pixel is 2 d tan(fov / 2) / height mm there.
+TEST(ViewerWorkflow, DirectManipulationInThe3DViewMovesTheObjectAndItsClipPlane) {
+  ViewModel vm(redLeftBlueRight());
+  MainWindow w(vm, noScenes);
+  w.resize(900, 700);
+  w.show();
+  app().processEvents();
+  RenderView& view = w.view();
+  const auto& cam = vm.scene().camera;
+  const double mmPerPixel =
+      2.0 * glm::length(cam.position - cam.target) * std::tan(glm::radians(cam.fovDegrees) / 2) / view.height();
+  vm.select(1);
+  const dvec3 before = transformPoint(vm.object(1).worldFromObject, dvec3(0.0));
+  const QPoint c(view.width() / 2, view.height() / 2);
+  drag(view, Qt::ShiftModifier, c, c + QPoint(40, -10));
+  const dvec3 after = transformPoint(vm.object(1).worldFromObject, dvec3(0.0));
+  EXPECT_NEAR(after.x - before.x, 40 * mmPerPixel, 1e-9);  // screen right is +x from the front
+  EXPECT_NEAR(after.z - before.z, 10 * mmPerPixel, 1e-9);  // screen up is +z
+  EXPECT_NEAR(after.y, before.y, 1e-9);
+  EXPECT_EQ(cam.position, vm.scene().camera.position);  // the camera stayed
+  vm.undo();
+  EXPECT_EQ(transformPoint(vm.object(1).worldFromObject, dvec3(0.0)), before);
+
+  // A plane with normal +x through the blue ball's centre, pushed 25 pixels to the right.
+  w.properties().addClipPlane(0);
+  const double d0 = vm.object(1).clipPlanes[0].offset;
+  drag(view, Qt::ControlModifier, c, c + QPoint(25, 0));
+  EXPECT_NEAR(vm.object(1).clipPlanes[0].offset - d0, 25 * mmPerPixel, 1e-9);
+  EXPECT_EQ(vm.undoText(), "Move clip plane of right");
+  vm.undo();
+  EXPECT_EQ(vm.object(1).clipPlanes[0].offset, d0);
 }
 
 int main(int argc, char** argv) {
