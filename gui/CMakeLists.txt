@@ -13,7 +13,7 @@ add_library(vobj_gui qt/render_view.cpp qt/render_view.h qt/main_window.cpp qt/m
             qt/slice_view.cpp qt/slice_view.h)
 add_library(vobj::gui ALIAS vobj_gui)
 target_include_directories(vobj_gui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/qt)
-target_link_libraries(vobj_gui PUBLIC vobj::gui_model Qt6::Widgets Qt6::Concurrent PRIVATE vobj::io vobj::warnings)
+target_link_libraries(vobj_gui PUBLIC vobj::gui_model Qt6::Widgets Qt6::Concurrent PRIVATE vobj::io vobj::registration vobj::warnings)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/qt/viewer_main.cpp)
   add_executable(vobj-viewer qt/viewer_main.cpp)

@@ -32,7 +32,9 @@
 #include "series_browser.h"
 #include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
+#include "vobj/registration/register.h"
 #include "vobj/render/renderer.h"
+#include <QtConcurrent/QtConcurrent>
 
 namespace vobj::gui {
 
@@ -199,6 +201,7 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
 
   // Background loading: scan -> (browser) -> load, each series added as it arrives.
   connect(cancel_, &QToolButton::clicked, studies_, &StudyLoader::cancel);
+  connect(cancel_, &QToolButton::clicked, this, [this] { cancelRegistration_ = true; });
   connect(studies_, &StudyLoader::progress, this, [this](int done, int total, const QString& what) {
     progress_->show();
     cancel_->show();
@@ -263,7 +266,80 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
   updateTitle();
 }
 
-MainWindow::~MainWindow() { studies_->cancel(); }
+MainWindow::~MainWindow() {
+  studies_->cancel();
+  cancelRegistration_ = true;
+  registration_.waitForFinished();
+}
+
+void MainWindow::registerObject(int moving, int fixed) {
+  if (registration_.isRunning()) return showMessage("A registration is running");
+  if (moving == fixed) return showMessage("Choose another object to register onto");
+  const auto& m = model_.object(moving);
+  const auto& f = model_.object(fixed);
+  const std::string movingId = m.id, fixedId = f.id;
+  const std::shared_ptr<const render::DataSource> ms = m.source, fs = f.source;
+  registration::RegistrationParams params;
+  params.mode = registration::Mode::Rigid;
+  params.metric = ms->volume().metadata.modality == fs->volume().metadata.modality && !ms->volume().metadata.modality.empty()
+                      ? registration::Metric::MeanSquares
+                      : registration::Metric::MattesMI;
+  params.cancel = &cancelRegistration_;
+  params.progress = [this](const registration::Progress& p) {
+    QMetaObject::invokeMethod(this, [this, p] {
+      progress_->show();
+      cancel_->show();
+      progress_->setRange(0, std::max(1, p.levelCount));
+      progress_->setValue(p.level);
+      statusBar()->showMessage(QString("Registering: level %1 of %2, iteration %3, metric %4")
+                                   .arg(p.level + 1).arg(p.levelCount).arg(p.iteration + 1).arg(p.metric, 0, 'g', 5));
+    }, Qt::QueuedConnection);
+    return true;
+  };
+  cancelRegistration_ = false;
+  progress_->show();
+  cancel_->show();
+  progress_->setRange(0, 0);
+  statusBar()->showMessage(QString("Registering %1 onto %2").arg(QString::fromStdString(movingId), QString::fromStdString(fixedId)));
+  registration_.setFuture(QtConcurrent::run([this, ms, fs, params, movingId, fixedId] {
+    bool ok = false;
+    QString message;
+    dmat4 fixedFromMoving(1.0);
+    try {
+      const auto result = registration::registerVolumes(fs->volume(), ms->volume(), params);
+      fixedFromMoving = result.fixedFromMoving;
+      ok = !result.suspect;
+      message = ok ? QString("Registered %1 onto %2 (%3, %4 s)")
+                         .arg(QString::fromStdString(movingId), QString::fromStdString(fixedId),
+                              QString::fromStdString(result.init.note))
+                         .arg(result.seconds, 0, 'f', 1)
+                   : QString("Registration of %1 moved it further than its own size: not applied")
+                         .arg(QString::fromStdString(movingId));
+    } catch (const Error& e) {
+      message = QString("%1: %2").arg(e.kind(), QString::fromStdString(e.what()));
+    } catch (const std::exception& e) {
+      message = QString::fromStdString(e.what());
+    }
+    QMetaObject::invokeMethod(this, [this, ok, message, fixedFromMoving, movingId, fixedId] {
+      progress_->hide();
+      cancel_->hide();
+      // The objects may have been edited meanwhile: find them again by id.
+      const int mi = model_.indexOf(movingId), fi = model_.indexOf(fixedId);
+      bool applied = false;
+      QString text = message;
+      if (ok && mi >= 0 && fi >= 0) {
+        const dmat4 worldFromFixed = model_.object(fi).worldFromObject;
+        model_.editObject(mi, "Register " + movingId + " onto " + fixedId,
+                          [&](render::VObject& o) { o.worldFromObject = worldFromFixed * fixedFromMoving; });
+        applied = true;
+      } else if (ok) {
+        text = "The registered objects were removed meanwhile: nothing applied";
+      }
+      showMessage(text);
+      emit registered(applied, text);
+    }, Qt::QueuedConnection);
+  }));
+}
 
 void MainWindow::buildMenus() {
   QMenu* file = menuBar()->addMenu("&File");
@@ -321,6 +397,7 @@ void MainWindow::buildMenus() {
   edit->addAction("&Remove object", QKeySequence::Delete, [this] {
     if (model_.selected() >= 0) model_.removeObject(model_.selected());
   });
+  registerMenu_ = edit->addMenu("Re&gister selected onto");
 
   QMenu* viewMenu = menuBar()->addMenu("&View");
   viewMenu->addAction("&Fit camera", QKeySequence(Qt::Key_F), [this] { model_.fitCamera(); });
@@ -335,6 +412,9 @@ void MainWindow::buildMenus() {
     const StandardView which = v.view;
     viewMenu->addAction(v.text, QKeySequence(v.key), [this, which] { model_.standardView(which); });
   }
+  QAction* marker = viewMenu->addAction("&Orientation marker", [this](bool on) { view_->setOrientationMarker(on); });
+  marker->setCheckable(true);
+  marker->setChecked(true);
   viewMenu->addSeparator();
   viewMenu->addAction("Add &bookmark...", QKeySequence(Qt::CTRL | Qt::Key_B), [this] {
     bool ok = false;
@@ -404,6 +484,13 @@ void MainWindow::syncObjectList() {
   undo_->setText(model_.canUndo() ? "&Undo " + QString::fromStdString(model_.undoText()) : "&Undo");
   redo_->setEnabled(model_.canRedo());
   redo_->setText(model_.canRedo() ? "&Redo " + QString::fromStdString(model_.redoText()) : "&Redo");
+  registerMenu_->clear();
+  for (int i = 0; i < model_.objectCount(); ++i)
+    if (i != model_.selected())
+      registerMenu_->addAction(QString::fromStdString(model_.object(i).id), [this, i] {
+        if (model_.selected() >= 0) registerObject(model_.selected(), i);
+      });
+  registerMenu_->setEnabled(model_.selected() >= 0 && model_.objectCount() > 1);
   bookmarks_->clear();
   for (int b = 0; b < int(model_.bookmarks().size()); ++b)
     bookmarks_->addAction(QString::fromStdString(model_.bookmarks()[std::size_t(b)].name),

@@ -3,7 +3,9 @@
 // source each uses), the properties of the selected object, renderer and step controls, opening
 // studies and scenes (menu, command line, drag and drop) with background loading, undo/redo,
 // save, export.
+#include <QFutureWatcher>
 #include <QMainWindow>
+#include <atomic>
 #include <functional>
 #include <memory>
 
@@ -52,6 +54,11 @@ class MainWindow : public QMainWindow {
   // With `ask` the series browser lets the user choose; without, every series of more than one
   // slice is loaded (the command line, tests).
   void openPaths(const QStringList& paths, bool ask = true);
+  // Registers object `moving` onto object `fixed` in a worker (registration/: rigid, Mattes mutual
+  // information across modalities, mean squares within one), with progress and Cancel; the result
+  // becomes the moving object's transform as one undoable edit. Emits registered().
+  void registerObject(int moving, int fixed);
+  bool registering() const { return registration_.isRunning(); }
   // Errors of the last open (one line each: what, kind, message).
   const QStringList& loadErrors() const { return loadErrors_; }
 
@@ -59,6 +66,8 @@ class MainWindow : public QMainWindow {
   // An openPaths() of studies has ended: everything chosen was loaded or failed, or the user
   // chose nothing, or loading was cancelled.
   void opened();
+  // A registration ended: ok with the transform applied, or the typed error / cancellation.
+  void registered(bool ok, const QString& message);
 
  protected:
   void dragEnterEvent(QDragEnterEvent* e) override;
@@ -90,6 +99,9 @@ class MainWindow : public QMainWindow {
   QLabel* hover_ = nullptr;
   StudyLoader* studies_ = nullptr;
   QStringList loadErrors_;
+  QMenu* registerMenu_ = nullptr;
+  QFutureWatcher<void> registration_;
+  std::atomic<bool> cancelRegistration_{false};
   bool askOnScan_ = true;
   bool syncing_ = false;
 };

@@ -122,6 +122,26 @@ void RenderView::paintEvent(QPaintEvent*) {
     p.setRenderHint(QPainter::SmoothPixmapTransform, true);
     p.drawImage(rect(), image_);
   }
+  if (!showMarker_) return;
+  // Orientation marker: the patient axes as the camera sees them (LPS: +x left, +y posterior,
+  // +z superior), in the lower left corner. Drawn over the view, never into the rendered image.
+  const auto& c = model_.scene().camera;
+  const dvec3 forward = glm::normalize(c.target - c.position);
+  const dvec3 right = glm::normalize(glm::cross(forward, c.up));
+  const dvec3 up = glm::cross(right, forward);
+  const QPointF origin(34.0, height() - 34.0);
+  const struct {
+    dvec3 axis;
+    const char* label;
+    QColor colour;
+  } axes[] = {{{1, 0, 0}, "L", QColor(255, 90, 90)}, {{0, 1, 0}, "P", QColor(90, 230, 90)}, {{0, 0, 1}, "S", QColor(110, 150, 255)}};
+  p.setRenderHint(QPainter::Antialiasing, true);
+  for (const auto& a : axes) {
+    const QPointF d(24.0 * glm::dot(a.axis, right), -24.0 * glm::dot(a.axis, up));
+    p.setPen(QPen(a.colour, 2));
+    p.drawLine(origin, origin + d);
+    p.drawText(origin + d * 1.3 - QPointF(4, -4), a.label);
+  }
 }
 
 void RenderView::resizeEvent(QResizeEvent*) { requestFrame(false); }

@@ -44,6 +44,12 @@ class RenderView : public QWidget {
   void renderNow();
   const QImage& image() const { return image_; }
   const render::RenderStats& lastStats() const { return stats_; }
+  // The orientation marker (patient axes L, P, S) drawn over the image (not into it: --screenshot
+  // and Export image save the rendered pixels alone).
+  void setOrientationMarker(bool on) {
+    showMarker_ = on;
+    update();
+  }
   QSize sizeHint() const override { return {640, 640}; }
 
  signals:
@@ -84,6 +90,7 @@ class RenderView : public QWidget {
   QPoint lastMouse_;
   int interactiveDivisor_ = 3;
   std::uint64_t seenRevision_ = ~std::uint64_t(0);
+  bool showMarker_ = true;
 };
 
 }  // namespace vobj::gui

@@ -28,6 +28,7 @@
 #include "test_data.h"
 #include "transfer_editor.h"
 #include "vobj/core/error.h"
+#include "vobj/registration/evaluation.h"
 #include "vobj/render/synthetic.h"
 
 using namespace vobj;
@@ -358,6 +359,46 @@ TEST(ViewerWorkflow, DirectManipulationInThe3DViewMovesTheObjectAndItsClipPlane)
   EXPECT_EQ(vm.undoText(), "Move clip plane of right");
   vm.undo();
   EXPECT_EQ(vm.object(1).clipPlanes[0].offset, d0);
+}
+
+// The moving object is the fixed one's voxels with their geometry moved by a known rigid motion:
+// the registration's answer is the motion's inverse, applied as one undoable edit.
+TEST(ViewerWorkflow, RegistrationRunsInTheBackgroundAndIsOneUndoStep) {
+  const Volume fixedVolume = render::synth::makeGradientBlob({40, 40, 40}, dvec3(2.0));
+  const dmat4 motion = registration::rigidMotion({0, 0, 1}, 6.0, dvec3(0.0), {5.0, -4.0, 3.0});
+  render::Scene s;
+  s.sources.push_back(render::synth::makeSource("fixed", fixedVolume));
+  s.sources.push_back(render::synth::makeSource("moving", registration::withMovedGeometry(fixedVolume, motion)));
+  for (int i = 0; i < 2; ++i) {
+    render::VObject o;
+    o.id = i == 0 ? "fixed" : "moving";
+    o.source = s.sources[std::size_t(i)];
+    o.transfer = render::synth::rampTransfer(50.0f, 200.0f, {1, 1, 1}, 0.2f);
+    s.objects.push_back(o);
+  }
+  s.camera = render::synth::framingCamera(dvec3(0.0), 60.0);
+  ViewModel vm(std::move(s));
+  MainWindow w(vm, noScenes);
+  w.show();
+  bool ok = false;
+  QString message;
+  int done = 0;
+  QObject::connect(&w, &MainWindow::registered, [&](bool o, const QString& m) {
+    ok = o;
+    message = m;
+    ++done;
+  });
+  w.registerObject(1, 0);
+  EXPECT_TRUE(w.registering());
+  ASSERT_TRUE(waitFor([&] { return done == 1; }));
+  ASSERT_TRUE(ok) << message.toStdString();
+  // Points of the moving volume land where the motion took them from, within a millimetre.
+  const dmat4 worldFromMoving = vm.object(1).worldFromObject;
+  for (const dvec3 p : {dvec3(0.0), dvec3(20, 0, 0), dvec3(0, -20, 10), dvec3(-15, 15, -15)})
+    EXPECT_LT(glm::length(transformPoint(worldFromMoving * motion, p) - p), 1.0) << p.x << "," << p.y << "," << p.z;
+  EXPECT_EQ(vm.undoText(), "Register moving onto fixed");
+  vm.undo();
+  EXPECT_EQ(vm.object(1).worldFromObject, dmat4(1.0));
 }
 
 int main(int argc, char** argv) {
