@@ -122,6 +122,19 @@ PropertiesPanel::PropertiesPanel(ViewModel& model, QWidget* parent) : QWidget(pa
       model_.endInteraction();
     });
   }
+  auto* rotateRow = new QHBoxLayout;
+  auto* rotateAxis = new QComboBox;
+  rotateAxis->addItems({"about x", "about y", "about z"});
+  rotateAxis->setCurrentIndex(2);
+  auto* rotateDegrees = spin(-360.0, 360.0, 5.0, 1, QString::fromUtf8("\u00b0"));
+  rotateDegrees->setValue(15.0);
+  auto* rotateButton = new QPushButton("Rotate");
+  rotateRow->addWidget(rotateAxis);
+  rotateRow->addWidget(rotateDegrees);
+  rotateRow->addWidget(rotateButton);
+  xfForm->addRow("Turn", rotateRow);
+  connect(rotateButton, &QPushButton::clicked, this,
+          [this, rotateAxis, rotateDegrees] { rotate(rotateAxis->currentIndex(), rotateDegrees->value()); });
   auto* reset = new QPushButton("Reset transform");
   xfForm->addRow(reset);
   layout->addWidget(xfBox);
@@ -181,6 +194,18 @@ void PropertiesPanel::applyPreset(const QString& name) {
   const bool suvValues = QString::fromStdString(meta.valueUnit).compare("SUV", Qt::CaseInsensitive) == 0;
   const double factor = !suvValues && meta.suvFactor && *meta.suvFactor > 0.0 ? *meta.suvFactor : 1.0;
   model_.setTransfer(i, region(), makePreset(name.toStdString(), histogramOf(*o.source), factor));
+}
+
+void PropertiesPanel::rotate(int axis, double degrees) {
+  const int i = model_.selected();
+  if (i < 0) return;
+  const auto& o = model_.object(i);
+  const Volume& v = o.source->volume();
+  const dvec3 centre = transformPoint(o.worldFromVoxel(), (dvec3(v.dims()) - 1.0) * 0.5);
+  dvec3 a(0.0);
+  a[axis] = 1.0;
+  model_.setWorldFromObject(i, translation(centre) * rotation(a, degrees) * translation(-centre) * o.worldFromObject);
+  model_.endInteraction();
 }
 
 void PropertiesPanel::addClipPlane(int axis) {

@@ -32,6 +32,9 @@ class PropertiesPanel : public QWidget {
   void applyPreset(const QString& name);
   // Adds a clip plane through the object's centre, normal along patient axis 0 (x), 1 (y) or 2 (z).
   void addClipPlane(int axis);
+  // Turns the selected object by `degrees` about world axis 0 (x), 1 (y) or 2 (z) through the
+  // centre of its voxel box (one undoable edit).
+  void rotate(int axis, double degrees);
   // Re-reads the model (after any change).
   void sync();
 

@@ -3,6 +3,8 @@
 #include <QDialogButtonBox>
 #include <QPushButton>
 #include <QHeaderView>
+#include <QIcon>
+#include <QPixmap>
 #include <QLabel>
 #include <QListWidget>
 #include <QTreeWidget>
@@ -25,6 +27,7 @@ SeriesBrowser::SeriesBrowser(const StudyScan& scan, QWidget* parent) : QDialog(p
     item->setText(0, e.patient);
     item->setText(1, e.study);
     item->setText(2, e.date);
+    if (!e.thumbnail.isNull()) item->setIcon(3, QIcon(QPixmap::fromImage(e.thumbnail)));
     item->setText(3, e.description + (e.stackCount > 1 ? QString(" (stack %1 of %2)").arg(e.stack + 1).arg(e.stackCount) : ""));
     item->setText(4, e.modality);
     item->setText(5, QString("%1 x %2 x %3").arg(e.dims.x).arg(e.dims.y).arg(e.dims.z));
@@ -38,6 +41,7 @@ SeriesBrowser::SeriesBrowser(const StudyScan& scan, QWidget* parent) : QDialog(p
     // Localizers and single slices are rarely what one wants to render.
     item->setCheckState(0, e.dims.z > 1 ? Qt::Checked : Qt::Unchecked);
   }
+  table_->setIconSize(QSize(64, 64));
   table_->header()->setSectionResizeMode(QHeaderView::ResizeToContents);
   layout->addWidget(table_);
   problems_ = new QListWidget;

@@ -1,6 +1,6 @@
 #pragma once
 // The series browser: what a scan of a folder found (patient, study, date, series, modality,
-// size, spacing, time points, warnings) and the files it could not use; the user ticks the
+// size, spacing, time points, warnings, a thumbnail of the middle slice) and the files it could not use; the user ticks the
 // series to load.
 #include <QDialog>
 #include <vector>

@@ -4,6 +4,8 @@
 #include <QFileInfo>
 #include <QMetaObject>
 #include <QtConcurrent/QtConcurrent>
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "vobj/core/error.h"
@@ -41,6 +43,32 @@ void addNifti(StudyScan& out, const std::filesystem::path& path) {
     out.series.push_back(std::move(e));
   } catch (const std::exception& ex) {
     out.problems << problemLine(path.string(), "", ex.what());
+  }
+}
+// The middle slice of a plan, decoded alone (one file), windowed between its 1st and 99th
+// percentile. A file that cannot be decoded gives no thumbnail: loading reports the error.
+QImage thumbnailOf(const io::DicomScan& scan, const io::DicomVolumePlan& plan) {
+  if (plan.slices.empty()) return {};
+  const io::DicomSliceRef& ref = plan.slices[plan.slices.size() / 2];
+  const io::DicomFile& file = scan.files[std::size_t(ref.file)];
+  try {
+    const std::vector<double> stored = io::decodeFrames(file);
+    const std::size_t n = std::size_t(file.rows) * std::size_t(file.columns);
+    if (file.rows <= 0 || file.columns <= 0 || stored.size() < n * std::size_t(ref.frame + 1)) return {};
+    std::vector<double> v(stored.begin() + std::ptrdiff_t(n * std::size_t(ref.frame)),
+                          stored.begin() + std::ptrdiff_t(n * std::size_t(ref.frame + 1)));
+    std::vector<double> sorted = v;
+    std::sort(sorted.begin(), sorted.end());
+    const double lo = sorted[sorted.size() / 100], hi = std::max(sorted[sorted.size() * 99 / 100], lo + 1e-9);
+    QImage img(file.columns, file.rows, QImage::Format_Grayscale8);
+    for (int y = 0; y < file.rows; ++y) {
+      uchar* row = img.scanLine(y);
+      for (int x = 0; x < file.columns; ++x)
+        row[x] = uchar(std::lround(255.0 * std::clamp((v[std::size_t(y) * std::size_t(file.columns) + std::size_t(x)] - lo) / (hi - lo), 0.0, 1.0)));
+    }
+    return img.scaled(64, 64, Qt::KeepAspectRatio, Qt::SmoothTransformation);
+  } catch (const std::exception&) {
+    return {};
   }
 }
 }  // namespace
@@ -86,6 +114,7 @@ StudyScan scanStudy(const QStringList& paths) {
     e.spacingMm = columnLengths(plan.worldFromVoxel);
     e.timePoints = int(s.volumes.size());
     for (const auto& w : plan.metadata.warnings) e.warnings << q(w);
+    e.thumbnail = thumbnailOf(*out.dicom, plan);
     e.path = dicomPaths.size() == 1 ? dicomPaths.front().string()
                                      : (file ? file->path.parent_path().string() : dicomPaths.front().string());
     e.seriesUid = s.seriesUid;

@@ -3,6 +3,7 @@
 // only) into a list of series, and the series a user picks are loaded in a background thread,
 // one after the other, with progress and cancel. A series that fails reports its typed error and
 // the others still load. No DCMTK or ITK type appears here (io/ hides them).
+#include <QImage>
 #include <QObject>
 #include <QString>
 #include <QStringList>
@@ -30,6 +31,7 @@ struct SeriesEntry {
   dvec3 spacingMm{0.0};
   int timePoints = 1;
   QStringList warnings;
+  QImage thumbnail;  // the middle slice as stored (greyscale, at most 64 pixels), null when unknown
   // Where a scene file finds it again: path, series UID, stack (io::LoadRequest).
   std::string path;
   std::string seriesUid;

@@ -136,6 +136,17 @@ TEST(ViewerWorkflow, SeriesBrowserListsWhatTheHeadersSay) {
     EXPECT_EQ(item->text(4), e.modality);
     EXPECT_EQ(item->text(5), QString("%1 x %2 x %3").arg(e.dims.x).arg(e.dims.y).arg(e.dims.z));
     EXPECT_GT(e.spacingMm.x, 0.0);
+    // A thumbnail of the middle slice, with contrast (not one flat grey).
+    ASSERT_FALSE(e.thumbnail.isNull()) << e.description.toStdString();
+    EXPECT_LE(std::max(e.thumbnail.width(), e.thumbnail.height()), 64);
+    const QImage t = e.thumbnail.convertToFormat(QImage::Format_Grayscale8);
+    int darkest = 255, brightest = 0;
+    for (int y = 0; y < t.height(); ++y)
+      for (int x = 0; x < t.width(); ++x) {
+        darkest = std::min(darkest, int(t.constScanLine(y)[x]));
+        brightest = std::max(brightest, int(t.constScanLine(y)[x]));
+      }
+    EXPECT_GT(brightest - darkest, 100) << e.description.toStdString();
     if (e.timePoints > 1) {
       sawCardiac = true;
       EXPECT_EQ(item->text(7), QString::number(e.timePoints));
@@ -226,6 +237,15 @@ TEST(ViewerWorkflow, PresetMoveAndClipPlaneFromThePanelEachUndo) {
   EXPECT_DOUBLE_EQ(p.translate(0).value(), x0);  // the field follows the undo
   w.view().renderNow();
   EXPECT_EQ(w.view().image(), original);
+
+  // Turning the ball about z through its centre keeps the centre where it is.
+  const dvec3 centre = transformPoint(vm.object(0).worldFromVoxel(), dvec3(31.5));
+  p.rotate(2, 90.0);
+  EXPECT_NEAR(glm::length(transformPoint(vm.object(0).worldFromVoxel(), dvec3(31.5)) - centre), 0.0, 1e-9);
+  const dvec3 xAxis = transformVector(vm.object(0).worldFromObject, dvec3(1, 0, 0));
+  EXPECT_NEAR(glm::length(xAxis - dvec3(0, 1, 0)), 0.0, 1e-12);  // +x turned onto +y
+  vm.undo();
+  EXPECT_EQ(vm.object(0).worldFromObject[0], glm::dvec4(1, 0, 0, 0));
 
   // A clip plane through the red ball's centre, normal +x: its right half stays.
   p.addClipPlane(0);
