@@ -68,6 +68,7 @@ void ViewModel::setScene(render::Scene scene, std::vector<render::SourceSpec> so
     specs_.push_back(std::move(spec));
   }
   bookmarks_ = std::move(bookmarks);
+  animation_ = {};
   file_ = std::move(file);
   selected_ = -1;
   undo_.clear();
@@ -82,6 +83,7 @@ void ViewModel::setScene(render::Scene scene, std::vector<render::SourceSpec> so
 void ViewModel::load(const std::filesystem::path& file, const render::SourceResolver& resolver) {
   render::LoadedScene loaded = render::loadScene(file, resolver);
   setScene(std::move(loaded.scene), std::move(loaded.sources), file, std::move(loaded.bookmarks));
+  animation_ = std::move(loaded.animation);
 }
 
 void ViewModel::save(const std::filesystem::path& file) {
@@ -96,7 +98,7 @@ void ViewModel::save(const std::filesystem::path& file) {
     if (!s.phantom && !s.resolved.empty()) s.path = relative(s.resolved);
     if (!s.labelPhantom && !s.labelResolved.empty()) s.labelPath = relative(s.labelResolved);
   }
-  render::saveScene(file, scene_, specs, bookmarks_);
+  render::saveScene(file, scene_, specs, bookmarks_, animation_);
   specs_ = std::move(specs);
   file_ = file;
   cleanDepth_ = undo_.size();

@@ -8,6 +8,7 @@
 #include "vobj/core/parallel.h"
 #include "vobj/render/validate.h"
 #include "frame_settings.h"
+#include "mip.h"
 
 namespace vobj::render {
 
@@ -28,6 +29,8 @@ AnyAccessor makeAccessor(const Volume& v) {
 struct Frame : detail::FrameSettings {
   std::vector<PreparedObject> objects;  // only objects that can contribute (not fully transparent)
   std::vector<AnyAccessor> accessors;
+  std::vector<std::uint8_t> mip;              // by position in objects: Compositing::Mip
+  std::vector<PreparedObject> mipPrepared;    // detail::mipPrepared() of MIP objects (else unused)
 };
 
 struct TileStats {
@@ -40,16 +43,26 @@ struct RayScratch {
   std::vector<ObjectRay> rays;
   std::vector<int> byStart;  // objects with a non-empty range, sorted by kFirst
   std::vector<int> current;  // objects whose range holds k, in scene order
+  std::vector<detail::MipHit> mip;  // by object: a MIP object's sample on this ray
 };
 
-// Marches one ray. `sample(a, p, toViewer, out)` samples object a of the frame.
-template <class Sample>
-glm::vec4 marchRay(const Frame& f, const Ray& ray, RayScratch& s, TileStats& st, const Sample& sample) {
+// Marches one ray. `sample(a, p, toViewer, out)` samples object a of the frame; `scanMip(a, r,
+// toViewer)` finds MIP object a's sample on its object ray r: the object is then defined at that
+// one sample, where it contributes the projected maximum.
+template <class Sample, class ScanMip>
+glm::vec4 marchRay(const Frame& f, const Ray& ray, RayScratch& s, TileStats& st, const Sample& sample,
+                   const ScanMip& scanMip) {
   const std::size_t n = f.objects.size();
   s.byStart.clear();
   s.current.clear();
   for (std::size_t a = 0; a < n; ++a) {
     s.rays[a] = intersect(f.objects[a], ray, f.stepMm);
+    if (f.mip[a] && !s.rays[a].empty()) {
+      s.mip[a] = scanMip(int(a), s.rays[a], -glm::vec3(ray.direction));
+      st.perObject[a] += s.mip[a].samples;
+      s.rays[a].kFirst = s.mip[a].k;
+      s.rays[a].kLast = s.mip[a].visible ? s.mip[a].k : s.mip[a].k - 1;
+    }
     if (!s.rays[a].empty()) s.byStart.push_back(int(a));
   }
   glm::vec4 acc(0.0f);
@@ -74,6 +87,10 @@ glm::vec4 marchRay(const Frame& f, const Ray& ray, RayScratch& s, TileStats& st,
       continue;
     }
     for (const int a : s.current) {
+      if (f.mip[std::size_t(a)]) {
+        compositeOver(acc, s.mip[std::size_t(a)].contribution);  // its scan counted its samples
+        continue;
+      }
       const glm::vec3 p = samplePosition(s.rays[std::size_t(a)], k, f.stepMm);
       glm::vec4 c;
       ++st.perObject[std::size_t(a)];
@@ -100,7 +117,12 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
   static_cast<detail::FrameSettings&>(f) = detail::FrameSettings::of(scene);
   for (PreparedObject& p : prepareObjects(scene))
     if (!p.fullyTransparent) f.objects.push_back(std::move(p));
-  for (const PreparedObject& p : f.objects) f.accessors.push_back(makeAccessor(*p.volume));
+  for (const PreparedObject& p : f.objects) {
+    f.accessors.push_back(makeAccessor(*p.volume));
+    const bool mip = p.object->compositing == Compositing::Mip;
+    f.mip.push_back(mip ? 1 : 0);
+    f.mipPrepared.push_back(mip ? detail::mipPrepared(p, rs.opacityUnitMm) : PreparedObject{});
+  }
   bool uniform = true;
   for (const PreparedObject& p : f.objects)
     uniform = uniform && p.volume->type() == f.objects[0].volume->type();
@@ -112,6 +134,13 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
   const std::int64_t tiles = std::int64_t(tilesX) * tilesY;
   std::vector<TileStats> tileStats(static_cast<std::size_t>(tiles));
 
+  const auto scanMip = [&](int a, const ObjectRay& r, const glm::vec3& toViewer) {
+    return std::visit(
+        [&](const auto& acc) {
+          return detail::mipScan(f.mipPrepared[std::size_t(a)], acc, r, f.stepMm, toViewer, f.lights);
+        },
+        f.accessors[std::size_t(a)]);
+  };
   const auto run = [&](const auto& sample) {
     parallelFor(
         0, tiles,
@@ -120,12 +149,13 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
           st.perObject.assign(f.objects.size(), 0);
           RayScratch s;
           s.rays.resize(f.objects.size());
+          s.mip.resize(f.objects.size());
           const int x0 = int(t % tilesX) * tileSize, y0 = int(t / tilesX) * tileSize;
           const int x1 = std::min(x0 + tileSize, rs.width), y1 = std::min(y0 + tileSize, rs.height);
           for (int y = y0; y < y1; ++y)
             for (int x = x0; x < x1; ++x) {
               ++st.rays;
-              img.at(x, y) = marchRay(f, rayGen.ray(x, y), s, st, sample);
+              img.at(x, y) = marchRay(f, rayGen.ray(x, y), s, st, sample, scanMip);
             }
         },
         rs.threads, 1);

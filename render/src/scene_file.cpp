@@ -13,6 +13,7 @@
 #include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 #include "vobj/render/validate.h"
+#include "scene_json.h"
 
 namespace vobj::render {
 
@@ -20,150 +21,7 @@ using nlohmann::json;
 
 namespace {
 
-std::string escapeToken(const std::string& key) {
-  std::string out;
-  for (char c : key) {
-    if (c == '~')
-      out += "~0";
-    else if (c == '/')
-      out += "~1";
-    else
-      out += c;
-  }
-  return out;
-}
-// A name as error messages show it: at most 64 characters (a 100 000-character key must not make
-// a 200 kB error line).
-std::string shown(const std::string& name) {
-  return name.size() <= 64 ? name : name.substr(0, 64) + "... (" + std::to_string(name.size()) + " characters)";
-}
-
-std::string child(const std::string& ptr, const std::string& key) {
-  return ptr + "/" + escapeToken(shown(key));
-}
-std::string child(const std::string& ptr, std::size_t i) {
-  return ptr + "/" + std::to_string(i);
-}
-
-const char* typeName(const json& v) {
-  switch (v.type()) {
-    case json::value_t::null:
-      return "null";
-    case json::value_t::boolean:
-      return "a boolean";
-    case json::value_t::string:
-      return "a string";
-    case json::value_t::array:
-      return "an array";
-    case json::value_t::object:
-      return "an object";
-    case json::value_t::number_integer:
-    case json::value_t::number_unsigned:
-      return "an integer";
-    case json::value_t::number_float:
-      return "a number";
-    default:
-      return "an unsupported value";
-  }
-}
-
-// Parsing helpers bound to one document: every failure names the file and the JSON pointer.
-class Reader {
- public:
-  explicit Reader(std::filesystem::path file) : file_(std::move(file)) {}
-
-  [[noreturn]] void fail(const std::string& ptr, const std::string& msg) const {
-    throw SceneError(msg, ErrorContext{file_.string(), "", ptr.empty() ? "/" : ptr});
-  }
-
-  void object(const json& v, const std::string& ptr) const {
-    if (!v.is_object()) fail(ptr, std::string("expected an object, found ") + typeName(v));
-  }
-  void array(const json& v, const std::string& ptr) const {
-    if (!v.is_array()) fail(ptr, std::string("expected an array, found ") + typeName(v));
-  }
-  void keys(const json& v, const std::string& ptr, std::initializer_list<const char*> allowed) const {
-    object(v, ptr);
-    for (auto it = v.begin(); it != v.end(); ++it) {
-      bool ok = false;
-      for (const char* a : allowed) ok = ok || it.key() == a;
-      if (!ok) {
-        std::string list;
-        for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-        fail(child(ptr, it.key()), "unknown key '" + shown(it.key()) + "' (allowed: " + list + ")");
-      }
-    }
-  }
-  const json* opt(const json& obj, const char* key) const {
-    const auto it = obj.find(key);
-    return it == obj.end() ? nullptr : &*it;
-  }
-  const json& req(const json& obj, const std::string& ptr, const char* key) const {
-    const json* v = opt(obj, key);
-    if (!v) fail(ptr, std::string("missing required key '") + key + "'");
-    return *v;
-  }
-  double number(const json& v, const std::string& ptr) const {
-    if (!v.is_number()) fail(ptr, std::string("expected a number, found ") + typeName(v));
-    const double d = v.get<double>();
-    if (!std::isfinite(d)) fail(ptr, "number is not finite");
-    return d;
-  }
-  double number(const json& v, const std::string& ptr, double lo, double hi, const char* what) const {
-    const double d = number(v, ptr);
-    if (d < lo || d > hi) {
-      std::ostringstream s;
-      s << what << " " << d << " outside [" << lo << ", " << hi << "]";
-      fail(ptr, s.str());
-    }
-    return d;
-  }
-  long long integer(const json& v, const std::string& ptr, long long lo, long long hi) const {
-    if (!v.is_number_integer() && !(v.is_number_float() && std::floor(v.get<double>()) == v.get<double>()))
-      fail(ptr, std::string("expected an integer, found ") + typeName(v));
-    const double d = v.get<double>();
-    if (d < double(lo) || d > double(hi))
-      fail(ptr, "integer " + std::to_string((long long)d) + " outside [" + std::to_string(lo) + ", " +
-                    std::to_string(hi) + "]");
-    return (long long)d;
-  }
-  bool boolean(const json& v, const std::string& ptr) const {
-    if (!v.is_boolean()) fail(ptr, std::string("expected true or false, found ") + typeName(v));
-    return v.get<bool>();
-  }
-  std::string string(const json& v, const std::string& ptr) const {
-    if (!v.is_string()) fail(ptr, std::string("expected a string, found ") + typeName(v));
-    return v.get<std::string>();
-  }
-  std::vector<double> numbers(const json& v, const std::string& ptr, std::size_t n) const {
-    array(v, ptr);
-    if (v.size() != n)
-      fail(ptr, "expected " + std::to_string(n) + " numbers, found " + std::to_string(v.size()));
-    std::vector<double> out;
-    for (std::size_t i = 0; i < n; ++i) out.push_back(number(v[i], child(ptr, i)));
-    return out;
-  }
-  dvec3 vec3(const json& v, const std::string& ptr) const {
-    const auto n = numbers(v, ptr, 3);
-    return {n[0], n[1], n[2]};
-  }
-  dvec3 nonZeroVec3(const json& v, const std::string& ptr, const char* what) const {
-    const dvec3 d = vec3(v, ptr);
-    if (!(glm::length(d) > 0.0)) fail(ptr, std::string(what) + " must not be the zero vector");
-    return d;
-  }
-  glm::vec3 color(const json& v, const std::string& ptr) const {
-    array(v, ptr);
-    if (v.size() != 3) fail(ptr, "expected 3 numbers [r, g, b], found " + std::to_string(v.size()));
-    glm::vec3 c;
-    for (int i = 0; i < 3; ++i)
-      c[i] = float(number(v[std::size_t(i)], child(ptr, std::size_t(i)), 0.0, 1e6, "colour"));
-    return c;
-  }
-
- private:
-  std::filesystem::path file_;
-};
+using namespace detail;
 
 // -- parsing -------------------------------------------------------------------------------------
 
@@ -219,7 +77,9 @@ synth::PhantomSpec parsePhantom(const Reader& r, const json& v, const std::strin
   return p;
 }
 
-TransferFunction parseTransfer(const Reader& r, const json& v, const std::string& ptr) {
+}  // namespace
+
+TransferFunction detail::parseTransfer(const Reader& r, const json& v, const std::string& ptr) {
   r.array(v, ptr);
   std::vector<TransferPoint> pts;
   for (std::size_t i = 0; i < v.size(); ++i) {
@@ -239,8 +99,7 @@ TransferFunction parseTransfer(const Reader& r, const json& v, const std::string
   return TransferFunction(std::move(pts));
 }
 
-// Keys not given keep their value in `base` (a region's material starts from its object's).
-Material parseMaterial(const Reader& r, const json& v, const std::string& ptr, Material base = {}) {
+Material detail::parseMaterial(const Reader& r, const json& v, const std::string& ptr, Material base) {
   r.keys(v, ptr, {"ambient", "diffuse", "specular", "shininess", "emissive"});
   Material m = base;
   if (const json* x = r.opt(v, "ambient"))
@@ -255,7 +114,7 @@ Material parseMaterial(const Reader& r, const json& v, const std::string& ptr, M
   return m;
 }
 
-dmat4 parseTransform(const Reader& r, const json& v, const std::string& ptr) {
+dmat4 detail::parseTransform(const Reader& r, const json& v, const std::string& ptr) {
   r.keys(v, ptr, {"translate", "rotate", "scale", "matrix"});
   dmat4 m(1.0);
   if (const json* mat = r.opt(v, "matrix")) {
@@ -296,6 +155,8 @@ dmat4 parseTransform(const Reader& r, const json& v, const std::string& ptr) {
   if (const auto p = checkWorldFromObject(m2)) r.fail(ptr, p->message);
   return m2;
 }
+
+namespace {
 
 // The document as JSON. Duplicate keys are refused (the JSON library would keep the last one
 // silently): the callback tracks the position of every key as a JSON pointer.
@@ -367,7 +228,8 @@ std::filesystem::path resolvedPath(const std::string& path, const std::filesyste
 }
 
 SourceSpec parseSource(const Reader& r, const json& s, const std::string& sp, const std::filesystem::path& base) {
-  r.keys(s, sp, {"id", "path", "series_uid", "stack", "time_index", "label_path", "phantom", "label_phantom"});
+  r.keys(s, sp,
+         {"id", "path", "series_uid", "stack", "time_index", "label_path", "phantom", "label_phantom", "units"});
   SourceSpec spec;
   spec.jsonPointer = sp;
   spec.id = r.string(r.req(s, sp, "id"), child(sp, "id"));
@@ -395,6 +257,13 @@ SourceSpec parseSource(const Reader& r, const json& s, const std::string& sp, co
     spec.labelResolved = resolvedPath(spec.labelPath, base);
   }
   if (lphantom) spec.labelPhantom = parsePhantom(r, *lphantom, child(sp, "label_phantom"));
+  if (const json* x = r.opt(s, "units")) {
+    const std::string u = r.string(*x, child(sp, "units"));
+    if (u == "suv")
+      spec.units = SourceSpec::Units::Suv;
+    else if (u != "native")
+      r.fail(child(sp, "units"), "unknown units '" + shown(u) + "' (known: native, suv)");
+  }
   return spec;
 }
 
@@ -418,7 +287,9 @@ std::vector<Region> parseRegions(const Reader& r, const json& regions, const std
   return out;
 }
 
-std::vector<ClipPlane> parseClipPlanes(const Reader& r, const json& planes, const std::string& cp) {
+}  // namespace
+
+std::vector<ClipPlane> detail::parseClipPlanes(const Reader& r, const json& planes, const std::string& cp) {
   r.array(planes, cp);
   std::vector<ClipPlane> out;
   for (std::size_t k = 0; k < planes.size(); ++k) {
@@ -433,10 +304,13 @@ std::vector<ClipPlane> parseClipPlanes(const Reader& r, const json& planes, cons
   return out;
 }
 
+namespace {
+
 // An object as written; its source is checked against `sources` (ids, and labels for regions).
 ObjectSpec parseObject(const Reader& r, const json& o, const std::string& op, const std::vector<SourceSpec>& sources) {
   r.keys(o, op,
-         {"id", "source", "transfer", "regions", "material", "shading", "clip_planes", "transform", "visible"});
+         {"id", "source", "transfer", "regions", "material", "shading", "clip_planes", "transform", "visible",
+          "compositing"});
   ObjectSpec spec;
   spec.jsonPointer = op;
   VObject& obj = spec.object;
@@ -455,6 +329,13 @@ ObjectSpec parseObject(const Reader& r, const json& o, const std::string& op, co
   }
   if (const json* x = r.opt(o, "shading")) obj.shading = r.boolean(*x, child(op, "shading"));
   if (const json* x = r.opt(o, "visible")) obj.visible = r.boolean(*x, child(op, "visible"));
+  if (const json* x = r.opt(o, "compositing")) {
+    const std::string c = r.string(*x, child(op, "compositing"));
+    if (c == "mip")
+      obj.compositing = Compositing::Mip;
+    else if (c != "dvr")
+      r.fail(child(op, "compositing"), "unknown compositing '" + shown(c) + "' (known: dvr, mip)");
+  }
   if (const json* x = r.opt(o, "clip_planes")) obj.clipPlanes = parseClipPlanes(r, *x, child(op, "clip_planes"));
   if (const json* x = r.opt(o, "transform")) obj.worldFromObject = parseTransform(r, *x, child(op, "transform"));
   return spec;
@@ -552,9 +433,36 @@ RenderSettings parseRender(const Reader& r, const json& rs) {
 
 // -- building ------------------------------------------------------------------------------------
 
+// Values already in body-weight SUV (g/ml): the generated PET and DICOM Units GML.
+bool isSuvUnit(const std::string& unit) {
+  return unit == "SUV" || unit == "SUVbw" || unit == "GML" || unit == "G/ML";
+}
+
+// The volume with its values in body-weight SUV: the loader's factor folded into the rescale, so
+// transfer functions, min/max and bricks all see SUV and no voxel is rewritten. A copy (the
+// resolver's volume is shared and immutable).
+std::shared_ptr<const Volume> inSuv(const Reader& r, const SourceSpec& spec, std::shared_ptr<const Volume> v) {
+  const VolumeMetadata& md = v->metadata;
+  if (isSuvUnit(md.valueUnit)) return v;
+  if (!md.suvFactor || !(*md.suvFactor > 0.0) || !std::isfinite(*md.suvFactor)) {
+    const std::string from = spec.phantom ? "phantom '" + spec.phantom->generator + "'" : "'" + spec.path + "'";
+    r.fail(child(spec.jsonPointer, "units"),
+           "source '" + spec.id + "' asks for SUV but " + from + " has no SUV factor (unit '" + md.valueUnit +
+               "'" + (md.suvReason.empty() ? std::string(")") : "; " + md.suvReason + ")"));
+  }
+  auto out = std::make_shared<Volume>(*v);
+  out->rescaleSlope *= *md.suvFactor;
+  out->rescaleIntercept *= *md.suvFactor;
+  out->metadata.valueUnit = "SUVbw";
+  out->metadata.suvFactor = 1.0;
+  return out;
+}
+
 // Builds the volumes of one source: files through the resolver, phantoms generated; labels must
 // sit on the volume's grid.
-std::shared_ptr<DataSource> buildSource(const Reader& r, const SourceSpec& spec, const SourceResolver& resolver) {
+}  // namespace
+
+std::shared_ptr<DataSource> detail::buildSource(const Reader& r, const SourceSpec& spec, const SourceResolver& resolver) {
   const std::string& sp = spec.jsonPointer;
   const auto resolve = [&](const SourceSpec& q, const std::string& ptr) -> std::shared_ptr<const Volume> {
     if (!resolver) r.fail(ptr, "source '" + spec.id + "' names a file but no loader is available");
@@ -574,8 +482,9 @@ std::shared_ptr<DataSource> buildSource(const Reader& r, const SourceSpec& spec,
       r.fail(ptr, e.message());
     }
   };
-  const std::shared_ptr<const Volume> volume =
+  std::shared_ptr<const Volume> volume =
       spec.phantom ? generate(*spec.phantom, child(sp, "phantom")) : resolve(spec, child(sp, "path"));
+  if (spec.units == SourceSpec::Units::Suv) volume = inSuv(r, spec, std::move(volume));
   const std::string lp = child(sp, spec.labelPhantom ? "label_phantom" : "label_path");
   std::shared_ptr<const Volume> labels;
   if (spec.labelPhantom) {
@@ -610,8 +519,6 @@ std::shared_ptr<DataSource> buildSource(const Reader& r, const SourceSpec& spec,
   }
 }
 
-}  // namespace
-
 const char* toJsonName(VoxelType t) {
   switch (t) {
     case VoxelType::UInt8:
@@ -630,7 +537,7 @@ SceneSpec parseSceneSpec(std::string_view text, const std::filesystem::path& fil
   const Reader r(file);
   const json doc = parseJson(r, text, file);
   r.keys(doc, "", {"version", "description", "sources", "objects", "camera", "lights", "background", "render",
-                   "bookmarks"});
+                   "bookmarks", "animation"});
   const long long version = r.integer(r.req(doc, "", "version"), "/version", 0, 1000000);
   if (version != sceneFormatVersion)
     r.fail("/version", "unsupported scene format version " + std::to_string(version) + " (this build reads " +
@@ -661,6 +568,7 @@ SceneSpec parseSceneSpec(std::string_view text, const std::filesystem::path& fil
   if (const json* x = r.opt(doc, "lights")) spec.lights = parseLights(r, *x);
   if (const json* x = r.opt(doc, "background")) spec.background = parseBackground(r, *x);
   if (const json* x = r.opt(doc, "render")) spec.render = parseRender(r, *x);
+  if (const json* x = r.opt(doc, "animation")) spec.animation = parseAnimation(r, *x, spec.objects, spec.lights.size());
   return spec;
 }
 
@@ -686,6 +594,8 @@ LoadedScene buildScene(const SceneSpec& spec, const std::filesystem::path& file,
   scene.background = spec.background;
   scene.render = spec.render;
   out.bookmarks = spec.bookmarks;
+  out.animation = spec.animation;
+  buildAnimationSources(r, out.animation, spec, scene.sources, resolver);
   return out;
 }
 
@@ -749,7 +659,7 @@ json cameraJson(const Camera& c) {
 }  // namespace
 
 std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs,
-                        const std::vector<CameraBookmark>& bookmarks) {
+                        const std::vector<CameraBookmark>& bookmarks, const Animation& animation) {
   const auto specOf = [&](const std::string& id) -> const SourceSpec& {
     for (const SourceSpec& s : specs)
       if (s.id == id) return s;
@@ -775,6 +685,7 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
     if (!s.seriesUid.empty()) j["series_uid"] = s.seriesUid;
     if (s.timeIndex) j["time_index"] = *s.timeIndex;
     if (s.stack) j["stack"] = *s.stack;
+    if (s.units == SourceSpec::Units::Suv) j["units"] = "suv";
     if (s.labelPhantom)
       j["label_phantom"] = phantomJson(*s.labelPhantom);
     else if (!s.labelPath.empty())
@@ -820,6 +731,7 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
       j["transform"] = {{"matrix", m}};
     }
     j["visible"] = o.visible;
+    if (o.compositing == Compositing::Mip) j["compositing"] = "mip";
     objects.push_back(j);
   }
   doc["objects"] = objects;
@@ -840,6 +752,7 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
     lights.push_back(j);
   }
   doc["lights"] = lights;
+  if (!animation.text.empty()) doc["animation"] = json::parse(animation.text);
   doc["background"] = {scene.background.r, scene.background.g, scene.background.b, scene.background.a};
   doc["render"] = {{"width", scene.render.width},
                    {"height", scene.render.height},
@@ -850,8 +763,9 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
 }
 
 void saveScene(const std::filesystem::path& file, const Scene& scene,
-               const std::vector<SourceSpec>& sources, const std::vector<CameraBookmark>& bookmarks) {
-  writeFileAtomically(file, sceneToJson(scene, sources, bookmarks));
+               const std::vector<SourceSpec>& sources, const std::vector<CameraBookmark>& bookmarks,
+               const Animation& animation) {
+  writeFileAtomically(file, sceneToJson(scene, sources, bookmarks, animation));
 }
 
 }  // namespace vobj::render

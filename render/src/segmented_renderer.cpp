@@ -19,6 +19,7 @@
 #include "vobj/render/validate.h"
 #include "brick_cache.h"
 #include "frame_settings.h"
+#include "mip.h"
 #include "mono_packet.h"
 
 namespace vobj::render {
@@ -71,6 +72,10 @@ struct FrameObject {
     }
     return sign.x * x.x + sign.y * x.y + sign.z * x.z;
   }
+  // Compositing::Mip: the object is defined at its maximum's one sample per ray (detail::mipScan
+  // in the segmentation, with mipPrep), where its projected contribution is composited.
+  bool mip = false;
+  PreparedObject mipPrep;
   // The bricked voxels (null: the source's linear voxels) and, when the packet kernel may read
   // them, the lazily filled gradient records.
   const BrickedVolume* bricked = nullptr;
@@ -120,6 +125,7 @@ struct Frame : detail::FrameSettings {
   X(packetMultiGroups, "packet_multi_groups")      \
   X(recordSamples, "packet_record_samples")        \
   X(recordBricksFilled, "record_bricks_filled")    \
+  X(mipSamples, "mip_samples")                     \
   X(shaded, "contributing_samples")
 
 struct TileStats {
@@ -157,6 +163,7 @@ using detail::MonoSeg;
 
 struct TileScratch {
   std::vector<ObjectRay> objRays;  // pixel * objects + object
+  std::vector<detail::MipHit> mipHits;  // pixel * objects + object, for MIP objects
   std::vector<std::int64_t> kf, kl;
   std::vector<RaySegment> segs;
   std::vector<std::uint16_t> pool;
@@ -420,6 +427,14 @@ struct MonoStage : TileContext {
     std::vector<MonoSeg>& segs = s.mono[a];
     if (segs.empty()) return;
     const FrameObject& o = f.objects[a];
+    if (o.mip) {  // each segment is the maximum's one sample, scanned in the segmentation
+      for (const MonoSeg& m : segs) {
+        compositeOver(s.acc[m.pixel], s.mipHits[m.pixel * nObj + a].contribution);
+        ++st.shaded;
+        terminated(m.pixel);
+      }
+      return;
+    }
     std::visit(
         [&](const auto& acc) {
           if constexpr (std::is_same_v<std::decay_t<decltype(acc)>, std::monostate>) {
@@ -542,6 +557,12 @@ struct MultiStage : TileContext {
         for (std::uint32_t i = 0; i < seg.activeCount; ++i) {
           const std::size_t a = active[i];
           const FrameObject& o = f.objects[a];
+          if (o.mip) {
+            compositeOver(s.acc[pixel], s.mipHits[pixel * nObj + a].contribution);
+            ++st.shaded;
+            any = true;
+            continue;
+          }
           const glm::vec3 p = samplePosition(objRay(pixel, a), k, f.stepMm);
           if (skip && !o.vis->leafVisible(cellOf(p, o.prep.dims))) {
             ++st.leafSkipped;
@@ -640,7 +661,7 @@ void prepareBricks(Frame& f, const Scene& scene) {
       it = needs.insert(needs.end(), BrickNeeds{o.bricked, {}, {}});
       it->needed.assign(std::size_t(o.bricked->brickCount()), 0);
     }
-    markNeeded(*it, *o.vis, f.options.skipEmpty);
+    markNeeded(*it, *o.vis, f.options.skipEmpty && !o.mip);  // a MIP scan reads every brick on its rays
     it->objects.push_back(i);
   }
   std::size_t missingBytes = 0;
@@ -710,12 +731,15 @@ Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const Segment
     o.brickShift = tree.bricks().shift;
     o.bricks = tree.bricks().nodes;
     orderBricks(o, p, scene.camera, rayGen);
+    o.mip = p.object->compositing == Compositing::Mip;
+    if (o.mip) o.mipPrep = detail::mipPrepared(p, rs.opacityUnitMm);
     o.prep = std::move(p);
     f.objects.push_back(std::move(o));
   }
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
   prepareBricks(f, scene);
-  for (FrameObject& o : f.objects) preparePacket(o, *o.prep.object->source, options, f.lights);
+  for (FrameObject& o : f.objects)
+    if (!o.mip) preparePacket(o, *o.prep.object->source, options, f.lights);
   return f;
 }
 
@@ -729,6 +753,7 @@ struct TileRect {
 struct SegmentationStage : TileContext {
   void reset(std::size_t pixels) {
     s.objRays.resize(pixels * nObj);
+    s.mipHits.resize(pixels * nObj);
     s.kf.resize(nObj);
     s.kl.resize(nObj);
     s.segs.clear();
@@ -749,6 +774,22 @@ struct SegmentationStage : TileContext {
       s.kf[a] = 1;
       s.kl[a] = 0;
       if (r.empty()) continue;
+      const FrameObject& o = f.objects[a];
+      if (o.mip) {
+        detail::MipHit& h = s.mipHits[pixel * nObj + a];
+        h = std::visit(
+            [&](const auto& acc) {
+              if constexpr (std::is_same_v<std::decay_t<decltype(acc)>, std::monostate>)
+                return detail::MipHit{};
+              else
+                return detail::mipScan(o.mipPrep, acc, r, f.stepMm, -glm::vec3(ray.direction), f.lights);
+            },
+            o.acc);
+        st.perObject[a] += h.samples;
+        st.mipSamples += h.samples;
+        if (h.visible) s.kf[a] = s.kl[a] = h.k;
+        continue;
+      }
       if (f.options.skipEmpty) {
         visibleInterval(r, f.stepMm, *f.objects[a].vis, s.kf[a], s.kl[a], &st.nodesSkipped);
       } else {
@@ -901,7 +942,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
   stats->rays = std::uint64_t(rs.width) * std::uint64_t(rs.height);
   stats->monoSamples = sum.monoSamples;
   stats->multiSamples = sum.multiSamples;
-  stats->samples = sum.monoSamples + sum.multiSamples;
+  stats->samples = sum.monoSamples + sum.multiSamples + sum.mipSamples;
   stats->earlyTerminations = sum.earlyTerminations;
   const double th = double(std::max<std::int64_t>(1, std::min<std::int64_t>(threads, tiles)));
   stats->phaseMs = {

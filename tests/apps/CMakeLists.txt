@@ -68,3 +68,51 @@ add_test(NAME Cli.ConvertMosaicSeriesWritesSidecar
          COMMAND sh -c "test -d '${mosaic_dir}' || exit 77; mkdir -p '${mosaic_out}' && $<TARGET_FILE:vobj> convert '${mosaic_dir}' -o '${mosaic_out}/epi.nii' && cat '${mosaic_out}/epi.json'")
 set_tests_properties(Cli.ConvertMosaicSeriesWritesSidecar PROPERTIES SKIP_RETURN_CODE 77
                      PASS_REGULAR_EXPRESSION "72x72x5 x 2.*\"FourthDimensionKey\": \"AcquisitionTime\"")
+# vobj animate: every frame written, the per-frame stats say a transform-and-camera animation
+# rebuilt nothing after the first frame; --frames outside the animation and --video without
+# ffmpeg are one-line errors with exit 2 (the latter before any frame is rendered).
+set(A ${CMAKE_CURRENT_BINARY_DIR}/animate)
+set(ASCENE ${CMAKE_CURRENT_SOURCE_DIR}/scenes/animate_ball.json)
+add_test(NAME Cli.AnimateWritesEveryFrameAndRebuildsNothing
+         COMMAND sh -c "rm -rf ${A}/frames && $<TARGET_FILE:vobj> animate ${ASCENE} -o ${A}/frames --stats ${A}/stats.json -q && \
+ls ${A}/frames | grep -c '^frame_000[01][0-9].png$' && \
+python3 -c \"import json; f=json.load(open('${A}/stats.json'))['frames']; print('rebuilt', int(sum(x['derived_builds'] + x['visibility_builds'] for x in f[1:])))\"")
+set_tests_properties(Cli.AnimateWritesEveryFrameAndRebuildsNothing PROPERTIES PASS_REGULAR_EXPRESSION "11 frames \\(0 to 10\\) of 48x40 at 10 fps.*\n11\nrebuilt 0\n")
+add_test(NAME Cli.AnimateFramesOutsideExitsTwo
+         COMMAND sh -c "$<TARGET_FILE:vobj> animate ${ASCENE} -o ${A}/f2 --frames 5:11 2>&1; test $? -eq 2")
+set_tests_properties(Cli.AnimateFramesOutsideExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "--frames: '5:11' is not within 0:10")
+add_test(NAME Cli.AnimateVideoWithoutFfmpegExitsTwo
+         COMMAND sh -c "rm -rf ${A}/f3; PATH=/nonexistent $<TARGET_FILE:vobj> animate ${ASCENE} -o ${A}/f3 --video ${A}/v.mp4 2>&1; rc=$?; test ! -e ${A}/f3/frame_00000.png && test $rc -eq 2")
+set_tests_properties(Cli.AnimateVideoWithoutFfmpegExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "--video needs ffmpeg, which is not on PATH")
+# With ffmpeg (scripts/packages.txt): a video of exactly the rendered frames (skipped, 77, without it).
+add_test(NAME Cli.AnimateVideoHasEveryFrame
+         COMMAND sh -c "command -v ffmpeg >/dev/null || exit 77; rm -f ${A}/v.mp4 && $<TARGET_FILE:vobj> animate ${ASCENE} -o ${A}/f4 --frames 2:9 --video ${A}/v.mp4 -q && \
+ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames,width,height -of csv=p=0 ${A}/v.mp4")
+set_tests_properties(Cli.AnimateVideoHasEveryFrame PROPERTIES SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "48,40,8")
+if(EXISTS ${VOBJ_SAMPLE_DATA_DIR}/phantoms/.complete)
+  # vobj scene fan: the time steps where asked. The cardiac phantom has 256 columns of 0.7 mm
+  # (sample_data/phantoms.cpp), so steps sit 179.2 mm + gap apart along x, centred on the series;
+  # on an arc they turn by the asked angle about a vertical axis. The written scene renders.
+  set(F ${CMAKE_CURRENT_BINARY_DIR}/fan)
+  set(C ${VOBJ_SAMPLE_DATA_DIR}/phantoms/cardiac)
+  add_test(NAME Cli.SceneFanPlacesStepsAlongX
+           COMMAND sh -c "mkdir -p ${F} && $<TARGET_FILE:vobj> scene fan ${C} --steps 0,3,6 --gap 10 -o ${F}/x.json && \
+python3 -c \"import json; d=json.load(open('${F}/x.json')); \
+tx=[o.get('transform', {'matrix': [1,0,0,0]})['matrix'][3] for o in d['objects']]; \
+print('steps', [s['time_index'] for s in d['sources']], 'x', [round(t, 3) for t in tx])\" && \
+$<TARGET_FILE:vobj> render ${F}/x.json -o ${F}/x.png --width 96 --height 32")
+  set_tests_properties(Cli.SceneFanPlacesStepsAlongX PROPERTIES PASS_REGULAR_EXPRESSION "steps \\[0, 3, 6\\] x \\[-189.2, 0, 189.2\\]\n.*x.png: 96x32")
+  add_test(NAME Cli.SceneFanPlacesStepsOnAnArc
+           COMMAND sh -c "mkdir -p ${F} && $<TARGET_FILE:vobj> scene fan ${C} --steps 1,2,3,4 --axis arc --arc-degrees 15 --by opacity -o ${F}/arc.json && \
+python3 -c \"import json, math; d=json.load(open('${F}/arc.json')); \
+m=[o['transform']['matrix'] for o in d['objects']]; \
+print('angles', [round(math.degrees(math.atan2(x[4], x[0])), 6) for x in m], 'alpha', [round(o['transfer'][1][4], 3) for o in d['objects']])\"")
+  set_tests_properties(Cli.SceneFanPlacesStepsOnAnArc PROPERTIES PASS_REGULAR_EXPRESSION "angles \\[-22.5, -7.5, 7.5, 22.5\\] alpha \\[0.15, 0.367, 0.583, 0.8\\]")
+  add_test(NAME Cli.SceneFanPlaybackAnimatesTheTimePoint
+           COMMAND sh -c "mkdir -p ${F} && $<TARGET_FILE:vobj> scene fan ${C} --steps 0,2,4,6,8 --playback -o ${F}/play.json && \
+$<TARGET_FILE:vobj> animate ${F}/play.json -o ${F}/play --size 32x32 -q")
+  set_tests_properties(Cli.SceneFanPlaybackAnimatesTheTimePoint PROPERTIES PASS_REGULAR_EXPRESSION "5 frames \\(0 to 4\\) of 32x32 at 10 fps")
+  add_test(NAME Cli.SceneFanStepBeyondTheSeriesExitsTwo
+           COMMAND sh -c "$<TARGET_FILE:vobj> scene fan ${C} --steps 0,10 -o ${F}/bad.json 2>&1; test $? -eq 2")
+  set_tests_properties(Cli.SceneFanStepBeyondTheSeriesExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "time point 10 does not exist .* has 10\\)")
+endif()

@@ -204,6 +204,7 @@ class ViewModel {
   dvec3 cursor_{0.0};
   WindowLevel windowLevel_;
   double overlayOpacity_ = 0.5;
+  render::Animation animation_;  // the loaded file's key-frame animation, written back by save()
   std::filesystem::path file_;
   int selected_ = -1;
   std::vector<Command> undo_, redo_;

@@ -112,6 +112,15 @@ struct Region {
   Material material;
 };
 
+// How an object's samples along a ray become its contribution. Dvr: each sample is classified,
+// shaded and composited (Eq. 1). Mip: the sample of largest value on the object's part of the ray
+// (its whole intersect() interval, first one in depth order on ties) is its only contribution,
+// classified with the transfer function's alpha as is (not corrected for the step: it is the
+// opacity of the one projected sample) and composited at that sample's depth, in scene order with
+// the other objects defined there. So a PET MIP inside a shaded CT is occluded by the CT in front
+// of its maximum and covers what lies behind it.
+enum class Compositing { Dvr, Mip };
+
 // A V-Object: a DataSource, per-region transfer functions and materials, a convex region of
 // interest, an affine transform, visibility. Samples of the source are taken at
 // voxelFromWorld = inverse(worldFromObject * source.worldFromVoxel).
@@ -125,6 +134,7 @@ struct VObject {
   std::vector<ClipPlane> clipPlanes;
   dmat4 worldFromObject{1.0};
   bool visible = true;
+  Compositing compositing = Compositing::Dvr;
 
   dmat4 worldFromVoxel() const { return worldFromObject * source->volume().worldFromVoxel(); }
 };

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "vobj/core/volume.h"
+#include "vobj/render/animation.h"
 #include "vobj/render/scene.h"
 #include "vobj/render/synthetic.h"
 
@@ -35,6 +36,10 @@ struct SourceSpec {
   std::filesystem::path labelResolved;
   std::optional<synth::PhantomSpec> phantom;       // "phantom" instead of "path"
   std::optional<synth::PhantomSpec> labelPhantom;  // "label_phantom" instead of "label_path"
+  // "units": the loader's unit (HU, Bq/ml, ...) or body-weight SUV through the volume's
+  // metadata.suvFactor (a SceneError at "/sources/<i>/units" when the volume has none).
+  enum class Units { Native, Suv };
+  Units units = Units::Native;
   // Set when the resolver is asked for this source's label volume (path/resolved then hold the
   // label path and seriesUid/timeIndex/stack are cleared).
   Role role = Role::Volume;
@@ -67,12 +72,14 @@ struct SceneSpec {
   glm::vec4 background = Scene{}.background;
   RenderSettings render;
   std::vector<CameraBookmark> bookmarks;
+  Animation animation;  // "animation"; empty when the file has none
 };
 
 struct LoadedScene {
   Scene scene;
   std::vector<SourceSpec> sources;  // parallel to scene.sources
   std::vector<CameraBookmark> bookmarks;
+  Animation animation;  // the scene at time t: sceneAt(scene, animation, t)
 };
 
 inline constexpr int sceneFormatVersion = 1;
@@ -91,12 +98,14 @@ LoadedScene buildScene(const SceneSpec& spec, const std::filesystem::path& file,
 
 // Scene -> JSON text (version 1). Every DataSource of the scene (and of its objects) needs a
 // SourceSpec with the same id in `sources`; throws ArgumentError naming the source otherwise.
-// Transforms are written as matrices, so a load of the result reproduces the scene exactly.
+// Transforms are written as matrices, so a load of the result reproduces the scene exactly. The
+// scene is one instant; `animation` is written back as it was read (Animation::text), so saving a
+// loaded scene keeps its tracks.
 std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& sources,
-                        const std::vector<CameraBookmark>& bookmarks = {});
+                        const std::vector<CameraBookmark>& bookmarks = {}, const Animation& animation = {});
 // Writes sceneToJson to `file`; throws IoError when it cannot be written.
 void saveScene(const std::filesystem::path& file, const Scene& scene, const std::vector<SourceSpec>& sources,
-               const std::vector<CameraBookmark>& bookmarks = {});
+               const std::vector<CameraBookmark>& bookmarks = {}, const Animation& animation = {});
 
 const char* toJsonName(VoxelType t);  // "uint8", "int16", "uint16", "float32"
 

@@ -1,0 +1,199 @@
+// `vobj scene fan SERIES --steps 0,2,4 -o SCENE.json`: scene builders that write a scene file a
+// person can edit (docs/scene-format.md). `fan` lays the time steps of a 4D series side by side or
+// on an arc, with time mapped to colour or opacity (Grimm et al. 2004, section 4.2: "fanning in
+// time"), or plays them back in place (--playback: a time_index track).
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "command.h"
+#include "vobj/core/atomic_file.h"
+#include "vobj/core/error.h"
+
+#if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_IO)
+#include "vobj/io/load.h"
+#include "vobj/render/scene_file.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct FanOptions {
+  std::string series;
+  std::string steps = "0";
+  std::string axis = "x";
+  std::string mapping = "color";
+  std::string output;
+  std::string seriesUid;
+  double gapMm = 20.0;
+  double arcDegrees = 20.0;
+  double playbackS = 0.1;
+  bool playback = false;
+};
+
+std::vector<int> parseSteps(const std::string& s) {
+  std::vector<int> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    char* end = nullptr;
+    const long v = std::strtol(item.c_str(), &end, 10);
+    if (item.empty() || *end != '\0' || v < 0 || v > (1 << 20))
+      throw vobj::ArgumentError("--steps: '" + s + "' is not a list of time points such as 0,2,4");
+    out.push_back(int(v));
+  }
+  if (out.empty()) throw vobj::ArgumentError("--steps: no time point given");
+  return out;
+}
+
+// World bounding box of a volume (the outer faces of its edge voxels).
+std::pair<vobj::dvec3, vobj::dvec3> worldBox(const vobj::Volume& v) {
+  const glm::ivec3 n = v.dims();
+  vobj::dvec3 lo(1e300), hi(-1e300);
+  for (int c = 0; c < 8; ++c) {
+    const vobj::dvec3 ijk((c & 1) ? n.x - 0.5 : -0.5, (c & 2) ? n.y - 0.5 : -0.5, (c & 4) ? n.z - 0.5 : -0.5);
+    const vobj::dvec3 p = v.worldPosition(ijk);
+    lo = glm::min(lo, p);
+    hi = glm::max(hi, p);
+  }
+  return {lo, hi};
+}
+
+// Colour of time fraction f in [0, 1]: blue (early) through green to red (late).
+glm::vec3 timeColour(double f) {
+  const double h = (1.0 - f) * 240.0 / 60.0;  // hue in sextants, 4 (blue) to 0 (red)
+  const double x = 1.0 - std::abs(std::fmod(h, 2.0) - 1.0);
+  if (h >= 3.0) return {0.0f, float(x), 1.0f};
+  if (h >= 2.0) return {0.0f, 1.0f, float(x)};
+  if (h >= 1.0) return {float(x), 1.0f, 0.0f};
+  return {1.0f, float(x), 0.0f};
+}
+
+json transferFor(const vobj::Volume& v, const glm::vec3& rgb, double alpha) {
+  double lo, hi;
+  if (v.metadata.valueUnit == "HU") {
+    lo = 150.0, hi = 400.0;  // contrast-filled blood and bone above soft tissue
+  } else {
+    const auto [mn, mx] = v.valueRange();
+    lo = mn + 0.6 * (mx - mn), hi = mn + 0.95 * (mx - mn);
+  }
+  return json::array({json::array({lo, rgb.r, rgb.g, rgb.b, 0.0}), json::array({hi, rgb.r, rgb.g, rgb.b, alpha})});
+}
+
+json matrixJson(const vobj::dmat4& m) {
+  json a = json::array();
+  for (int row = 0; row < 4; ++row)
+    for (int col = 0; col < 4; ++col) a.push_back(std::abs(m[col][row]) < 1e-12 ? 0.0 : m[col][row]);
+  return a;
+}
+
+int runFan(const FanOptions& o) {
+  using namespace vobj;
+  if (o.output.empty()) throw ArgumentError("give -o SCENE.json");
+  if (o.axis != "x" && o.axis != "arc") throw ArgumentError("--axis: '" + o.axis + "' is not one of x|arc");
+  if (o.mapping != "color" && o.mapping != "opacity")
+    throw ArgumentError("--by: '" + o.mapping + "' is not one of color|opacity");
+  if (!(o.gapMm >= 0.0 && o.gapMm < 1e5)) throw ArgumentError("--gap: a distance from 0 to 100000 mm");
+  if (!(o.arcDegrees > 0.0 && o.arcDegrees <= 90.0)) throw ArgumentError("--arc-degrees: from 0 (exclusive) to 90");
+  if (!(o.playbackS > 0.0 && o.playbackS <= 60.0)) throw ArgumentError("--seconds-per-step: from 0 (exclusive) to 60 s");
+  const std::vector<int> steps = parseSteps(o.steps);
+  refuseOutputOverInput(o.output, {o.series});
+  // One time point for the geometry, the unit and the number of time points; the scene loads the rest.
+  const Volume first = io::loadOne(o.series, {o.seriesUid, steps.front(), std::nullopt, false});
+  for (const int s : steps)
+    if (s >= first.metadata.timeCount)
+      throw ArgumentError("--steps: time point " + std::to_string(s) + " does not exist ('" + o.series + "' has " +
+                          std::to_string(first.metadata.timeCount) + ")");
+  const auto [lo, hi] = worldBox(first);
+  const dvec3 centre = 0.5 * (lo + hi), size = hi - lo;
+  const fs::path folder = fs::absolute(o.output).parent_path();
+  const std::string path = fs::absolute(o.series).lexically_relative(folder).generic_string();
+  const int n = o.playback ? 1 : int(steps.size());
+  const double pitch = size.x + o.gapMm;
+  // Arc: the steps on a circle about a vertical axis behind the series, one pitch apart along it.
+  const double arc = glm::radians(o.arcDegrees), radius = pitch / arc;
+
+  json doc;
+  doc["version"] = render::sceneFormatVersion;
+  doc["description"] = std::string("Time steps ") + o.steps + " of " + o.series + (o.playback ? ", played back in place" :
+      std::string(", ") + (o.axis == "x" ? "side by side along x" : "on an arc") + ", " + (o.mapping == "color" ? "colour" : "opacity") +
+      " by time") + " (vobj scene fan)";
+  json sources = json::array(), objects = json::array();
+  for (int i = 0; i < n; ++i) {
+    const int step = steps[std::size_t(i)];
+    json s = {{"id", "t" + std::to_string(step)}, {"path", path}, {"time_index", step}};
+    if (!o.seriesUid.empty()) s["series_uid"] = o.seriesUid;
+    sources.push_back(s);
+    const double f = n > 1 ? double(i) / double(n - 1) : 1.0;
+    const glm::vec3 rgb = o.mapping == "color" && !o.playback ? timeColour(f) : glm::vec3(1.0f, 0.85f, 0.75f);
+    const double alpha = o.mapping == "opacity" && !o.playback ? 0.15 + 0.65 * f : 0.6;
+    json obj = {{"id", "time" + std::to_string(step)}, {"source", s["id"]}, {"transfer", transferFor(first, rgb, alpha)}};
+    const double c = double(i) - 0.5 * double(n - 1);  // position in the fan, 0 in the middle
+    dmat4 m(1.0);
+    if (o.axis == "x") {
+      m = translation(dvec3(c * pitch, 0.0, 0.0));
+    } else {
+      const dvec3 pivot = centre + dvec3(0.0, radius, 0.0);  // behind the series seen from the front (-y)
+      m = translation(pivot) * rotation(dvec3(0.0, 0.0, 1.0), c * o.arcDegrees) * translation(-pivot);
+    }
+    if (!o.playback && m != dmat4(1.0)) obj["transform"] = {{"matrix", matrixJson(m)}};
+    objects.push_back(obj);
+  }
+  doc["sources"] = sources;
+  doc["objects"] = objects;
+  // A perspective camera in front (-y) that frames the whole fan.
+  const double width = o.playback ? size.x : pitch * n, height = std::max(size.z, 0.5 * width);
+  const double distance = 0.6 * std::max(width, height) / std::tan(glm::radians(15.0)) + 0.5 * size.y;
+  doc["camera"] = {{"projection", "perspective"},
+                   {"position", {centre.x, centre.y - distance, centre.z}},
+                   {"target", {centre.x, centre.y, centre.z}},
+                   {"up", {0, 0, 1}},
+                   {"fov_degrees", 30}};
+  doc["lights"] = json::array({{{"type", "headlight"}}});
+  doc["render"] = {{"width", 512}, {"height", int(std::clamp(512.0 * height / std::max(width, 1e-9), 64.0, 1024.0))},
+                   {"step_mm", std::max(0.25, 0.5 * std::min({first.spacing().x, first.spacing().y, first.spacing().z}))}};
+  if (o.playback) {
+    json keys = json::array();
+    for (std::size_t k = 0; k < steps.size(); ++k) keys.push_back({{"time", double(k) * o.playbackS}, {"value", steps[k]}});
+    doc["animation"] = {{"fps", 1.0 / o.playbackS},
+                        // Half a step after the last key: one frame per step at the track's fps.
+                        {"duration", (double(steps.size()) - 0.5) * o.playbackS},
+                        {"tracks", json::array({{{"object", objects[0]["id"]}, {"property", "time_index"}, {"keys", keys}}})}};
+  }
+  const std::string text = doc.dump(2) + "\n";
+  render::parseSceneSpec(text, o.output);  // what is written must read back
+  writeFileAtomically(o.output, text);
+  std::printf("%s: %zu time step%s of %s%s\n", o.output.c_str(), steps.size(), steps.size() == 1 ? "" : "s", o.series.c_str(),
+              o.playback ? ", played back" : (o.axis == "x" ? ", side by side" : ", on an arc"));
+  return 0;
+}
+
+vobj::cli::Registrar reg{"scene", "Write scene files: fan (time steps of a 4D series)", [](CLI::App& sub) {
+                           sub.require_subcommand(1);
+                           auto o = std::make_shared<FanOptions>();
+                           CLI::App* fan = sub.add_subcommand("fan", "Time steps of a 4D series side by side, on an arc, or played back");
+                           fan->add_option("series", o->series, "4D series: DICOM folder or NIfTI file")->required();
+                           fan->add_option("--steps", o->steps, "Time points, e.g. 0,2,4,6,8 (default 0)");
+                           fan->add_option("--axis", o->axis, "x: side by side along x (default); arc: on an arc");
+                           fan->add_option("--by", o->mapping, "Time mapped to color (default) or opacity");
+                           fan->add_option("--gap", o->gapMm, "Space between neighbouring steps, mm (default 20)");
+                           fan->add_option("--arc-degrees", o->arcDegrees, "Angle between neighbours on the arc (default 20)");
+                           fan->add_flag("--playback", o->playback, "One object whose time point is animated instead");
+                           fan->add_option("--seconds-per-step", o->playbackS, "Playback: seconds per time step (default 0.1)");
+                           fan->add_option("--series-uid", o->seriesUid, "SeriesInstanceUID when the folder holds several");
+                           fan->add_option("-o,--output", o->output, "Scene file to write")->required();
+                           return [o, fan] {
+                             if (fan->parsed()) return runFan(*o);
+                             return 2;
+                           };
+                         }};
+
+}  // namespace
+#endif

@@ -1,0 +1,81 @@
+// Scene files over real files: the demo fusion scene's PET, read from the vobj-phantoms DICOM
+// series, is classified in body-weight SUV (the loader's factor), and a PET without a factor is
+// a typed error naming the source's pointer.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "test_data.h"
+#include "vobj/core/error.h"
+#include "vobj/io/load.h"
+#include "vobj/render/scene_file.h"
+#include "vobj/scene_io/file_resolver.h"
+
+using namespace vobj;
+
+namespace {
+
+std::filesystem::path fusionScene() {
+  return std::filesystem::path(VOBJ_TEST_SOURCE_DIR) / "sample_data/scenes/ct_pet_fusion.json";
+}
+
+// The fusion scene with its PET source and object alone (the CT is not needed here).
+render::SceneSpec petOnly(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  render::SceneSpec spec = render::parseSceneSpec(ss.str(), file);
+  std::erase_if(spec.sources, [](const render::SourceSpec& s) { return s.id != "pet"; });
+  std::erase_if(spec.objects, [](const render::ObjectSpec& o) { return o.source != "pet"; });
+  return spec;
+}
+
+}  // namespace
+
+TEST(SceneIo, FusionScenePetIsInSuv) {
+  const auto file = fusionScene();
+  render::SceneSpec spec = petOnly(file);
+  ASSERT_EQ(spec.sources.size(), 1u);
+  ASSERT_EQ(spec.sources[0].units, render::SourceSpec::Units::Suv) << "the demo asks for SUV";
+  VOBJ_REQUIRE_DIR(spec.sources[0].resolved);
+  const render::LoadedScene l = render::buildScene(spec, file, scene_io::fileResolver());
+  const Volume& suv = l.scene.sources[0]->volume();
+  const Volume raw = io::loadOne(spec.sources[0].resolved);
+  ASSERT_EQ(raw.metadata.valueUnit, "BQML");
+  ASSERT_TRUE(raw.metadata.suvFactor.has_value()) << raw.metadata.suvReason;
+  const double factor = *raw.metadata.suvFactor;
+  ASSERT_EQ(suv.dims(), raw.dims());
+  double maxSuv = 0.0;
+  const glm::ivec3 n = raw.dims();
+  for (int k = 0; k < n.z; k += 7)
+    for (int j = 0; j < n.y; j += 5)
+      for (int i = 0; i < n.x; i += 3) {
+        EXPECT_NEAR(suv.value(i, j, k), raw.value(i, j, k) * factor, 1e-6 * (1.0 + raw.value(i, j, k) * factor));
+        maxSuv = std::max(maxSuv, suv.value(i, j, k));
+      }
+  // The phantom's FDG uptake lies in the range a reader expects of SUV (liver 2.2, lesions 8,
+  // bladder 30, plus 10 % noise), not in Bq/ml (thousands): the transfer function's SUV 3-9 ramp
+  // applies.
+  EXPECT_GT(maxSuv, 5.0);
+  EXPECT_LT(maxSuv, 50.0);
+  EXPECT_EQ(suv.metadata.valueUnit, "SUVbw");
+}
+
+TEST(SceneIo, CtAskedForSuvIsAnErrorAtItsUnits) {
+  const auto file = fusionScene();
+  render::SceneSpec spec = render::parseSceneSpec(R"({"version": 1,
+      "sources": [{"id": "ct", "path": "../out/phantoms/ct", "units": "suv"}],
+      "objects": [{"id": "ct", "source": "ct", "transfer": [[0, 1, 1, 1, 0], [400, 1, 1, 1, 0.5]]}]})",
+                                                  file);
+  VOBJ_REQUIRE_DIR(spec.sources[0].resolved);
+  try {
+    render::buildScene(spec, file, scene_io::fileResolver());
+    FAIL() << "no error";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.context().jsonPointer, "/sources/0/units");
+    EXPECT_EQ(e.context().path, file.string());
+    EXPECT_NE(std::string(e.what()).find("no SUV factor (unit 'HU'"), std::string::npos) << e.what();
+  }
+}
