@@ -198,7 +198,8 @@ int run(const Options& o) {
                       {"render_ms", st.totalMs},
                       {"samples", st.samples},
                       {"derived_builds", builds},
-                      {"visibility_builds", counter(st, "visibility_builds")}});
+                      {"visibility_builds", counter(st, "visibility_builds")},
+                      {"bricks_filled", counter(st, "bricks_filled")}});
     const int done = i - first + 1;
     if (!o.quiet && (tty || done == total || done % std::max(1, total / 10) == 0))
       progress(done, total, std::chrono::duration<double>(Clock::now() - tr).count(), tty);
@@ -240,7 +241,7 @@ vobj::cli::Registrar reg{
       sub.add_option("--frames", o->frames, "Frames A:B to render, inclusive, from 0 (default: all)");
       sub.add_option("--video", o->video, "Also encode the frames as H.264 MP4 with ffmpeg");
       sub.add_option("--stats", o->statsOutput,
-                     "Per-frame counters as JSON (render time, samples, derived_builds, visibility_builds)");
+                     "Per-frame counters as JSON (render time, samples, derived_builds, visibility_builds, bricks_filled)");
       sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene; 0.001 to 1000)");
       std::string names;
       for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;

@@ -1,13 +1,16 @@
 // `vobj scene fan SERIES --steps 0,2,4 -o SCENE.json`: scene builders that write a scene file a
 // person can edit (docs/scene-format.md). `fan` lays the time steps of a 4D series side by side or
 // on an arc, with time mapped to colour or opacity (Grimm et al. 2004, section 4.2: "fanning in
-// time"), or plays them back in place (--playback: a time_index track).
+// time"), or plays them back in place (--playback: a time_index track). `ghost` moves a region
+// (a threshold range's largest connected piece, or a label) out of the body by an animated
+// transform while a transparent copy stays in place (section 4.1).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -18,6 +21,8 @@
 
 #if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_IO)
 #include "vobj/io/load.h"
+#include "vobj/io/nifti.h"
+#include "vobj/io/segment.h"
 #include "vobj/render/scene_file.h"
 
 namespace {
@@ -175,7 +180,158 @@ int runFan(const FanOptions& o) {
   return 0;
 }
 
-vobj::cli::Registrar reg{"scene", "Write scene files: fan (time steps of a 4D series)", [](CLI::App& sub) {
+struct GhostOptions {
+  std::string ct;
+  std::string threshold;
+  std::string labels;
+  int label = -1;
+  std::string move;
+  std::string output;
+  double seconds = 2.0;
+};
+
+std::pair<double, double> parseRange(const std::string& s) {
+  const auto c = s.find(':', s.empty() ? 0 : 1);  // a leading '-' belongs to the number
+  char* end = nullptr;
+  if (c != std::string::npos) {
+    const double lo = std::strtod(s.c_str(), &end);
+    if (end == s.c_str() + c) {
+      const double hi = std::strtod(s.c_str() + c + 1, &end);
+      if (*end == '\0' && end != s.c_str() + c + 1 && std::isfinite(lo) && std::isfinite(hi) && lo <= hi) return {lo, hi};
+    }
+  }
+  throw vobj::ArgumentError("--threshold: '" + s + "' is not LO:HI with LO <= HI (e.g. 300:2000)");
+}
+
+vobj::dvec3 parseVec3(const std::string& s, const char* what) {
+  vobj::dvec3 v;
+  char* end = nullptr;
+  const char* p = s.c_str();
+  for (int i = 0; i < 3; ++i) {
+    v[i] = std::strtod(p, &end);
+    if (end == p || !std::isfinite(v[i]) || (i < 2 ? *end != ',' : *end != '\0'))
+      throw vobj::ArgumentError(std::string(what) + ": '" + s + "' is not X,Y,Z in mm");
+    p = end + 1;
+  }
+  return v;
+}
+
+// World box of the voxels labelled `label`.
+std::pair<vobj::dvec3, vobj::dvec3> labelBox(const vobj::Volume& labels, int label) {
+  const glm::ivec3 n = labels.dims();
+  glm::ivec3 lo(n), hi(-1);
+  for (int k = 0; k < n.z; ++k)
+    for (int j = 0; j < n.y; ++j)
+      for (int i = 0; i < n.x; ++i)
+        if (int(labels.value(i, j, k)) == label) {
+          lo = glm::min(lo, glm::ivec3(i, j, k));
+          hi = glm::max(hi, glm::ivec3(i, j, k));
+        }
+  if (hi.x < 0) throw vobj::ArgumentError("no voxel has label " + std::to_string(label));
+  vobj::dvec3 wlo(1e300), whi(-1e300);
+  for (int c = 0; c < 8; ++c) {
+    const vobj::dvec3 ijk((c & 1) ? hi.x + 0.5 : lo.x - 0.5, (c & 2) ? hi.y + 0.5 : lo.y - 0.5, (c & 4) ? hi.z + 0.5 : lo.z - 0.5);
+    const vobj::dvec3 p = labels.worldPosition(ijk);
+    wlo = glm::min(wlo, p);
+    whi = glm::max(whi, p);
+  }
+  return {wlo, whi};
+}
+
+int runGhost(const GhostOptions& o) {
+  using namespace vobj;
+  if (o.output.empty()) throw ArgumentError("give -o SCENE.json");
+  if (o.threshold.empty() == o.labels.empty())
+    throw ArgumentError("give either --threshold LO:HI or --labels FILE --label N");
+  if (!o.labels.empty() && o.label < 0) throw ArgumentError("--labels needs --label N (the region's label)");
+  if (!(o.seconds > 0.0 && o.seconds <= 600.0)) throw ArgumentError("--seconds: from 0 (exclusive) to 600");
+  refuseOutputOverInput(o.output, {o.ct, o.labels});
+  const fs::path folder = fs::absolute(o.output).parent_path();
+  const auto relative = [&](const fs::path& p) { return fs::absolute(p).lexically_relative(folder).generic_string(); };
+  const Volume ct = io::loadOne(o.ct);
+  std::string labelPath;
+  int label = o.label;
+  double lo = -1e30, hi = 1e30;
+  Volume labels = [&] {
+    if (!o.threshold.empty()) {
+      std::tie(lo, hi) = parseRange(o.threshold);
+      io::ThresholdRegions r = io::thresholdRegions(ct, lo, hi, 1);
+      const fs::path out = fs::path(o.output).replace_extension("").string() + "_region.nii.gz";
+      refuseOutputOverInput(out, {o.ct});
+      io::writeNifti(r.labels, out);
+      labelPath = relative(out);
+      label = 1;
+      std::printf("%s: %lld voxels in %s to %s, the largest of %lld pieces\n", out.string().c_str(),
+                  static_cast<long long>(r.voxels.at(0)), o.threshold.substr(0, o.threshold.find(':', 1)).c_str(),
+                  o.threshold.substr(o.threshold.find(':', 1) + 1).c_str(), static_cast<long long>(r.components));
+      return std::move(r.labels);
+    }
+    labelPath = relative(o.labels);
+    return io::loadOne(o.labels);
+  }();
+  if (labels.dims() != ct.dims()) throw ArgumentError("--labels: '" + o.labels + "' is not on the CT's grid");
+  const auto [rlo, rhi] = labelBox(labels, label);
+  const dvec3 size = rhi - rlo;
+  const dvec3 move = o.move.empty() ? dvec3(-(1.2 * size.x + 40.0), -0.3 * size.y, 0.0) : parseVec3(o.move, "--move");
+  const auto [blo, bhi] = worldBox(ct);
+  const dvec3 centre = 0.5 * (blo + bhi) + 0.5 * move;
+  const dvec3 extent = (bhi - blo) + glm::abs(move);
+
+  const bool hu = ct.metadata.valueUnit == "HU";
+  // The region's own values: the threshold range, or (labels) the soft-tissue-to-bone range of a CT.
+  const double rlo2 = !o.threshold.empty() ? lo : (hu ? 20.0 : ct.valueRange().first);
+  const double rhi2 = !o.threshold.empty() ? std::min(hi, ct.valueRange().second) : (hu ? 400.0 : ct.valueRange().second);
+  const double ramp = rlo2 + 0.25 * (rhi2 - rlo2);
+  json context = {{"id", "context"}, {"source", "ct"}};
+  context["transfer"] = hu ? json::parse("[[-300, 0.8, 0.8, 0.8, 0], [-100, 0.8, 0.8, 0.8, 0.002], [150, 0.8, 0.8, 0.8, 0.002], "
+                                         "[250, 1, 1, 0.95, 0], [400, 1, 1, 0.95, 0.4]]")
+                           : transferFor(ct, glm::vec3(0.8f), 0.2);
+  context["regions"] = json::array({{{"label", label},
+                                     {"transfer", json::array({json::array({rlo2, 0.5, 0.7, 1.0, 0.0}),
+                                                               json::array({ramp, 0.5, 0.7, 1.0, 0.015})})},
+                                     {"material", {{"ambient", 1.0}, {"diffuse", 0.0}, {"specular", 0.0},
+                                                   {"emissive", {0.0, 0.03, 0.08}}}}}});
+  json region = {{"id", "region"}, {"source", "ct"}, {"transfer", json::array()}};
+  region["regions"] = json::array({{{"label", label},
+                                    {"transfer", json::array({json::array({rlo2, 0.9, 0.5, 0.35, 0.0}),
+                                                              json::array({ramp, 0.9, 0.5, 0.35, 0.35})})},
+                                    {"material", {{"specular", 0.4}, {"shininess", 20}}}}});
+  json doc;
+  doc["version"] = render::sceneFormatVersion;
+  doc["description"] = "A region of " + o.ct + (o.threshold.empty() ? " (label " + std::to_string(label) + " of " + o.labels + ")"
+                                                                     : " (values " + o.threshold + ", largest connected piece)") +
+                       " moved out of the body by an animated transform while a transparent ghost of it stays in place (vobj scene ghost)";
+  doc["sources"] = json::array({{{"id", "ct"}, {"path", relative(o.ct)}, {"label_path", labelPath}}});
+  doc["objects"] = json::array({context, region});
+  const double distance = 0.6 * std::max(extent.x, extent.z) / std::tan(glm::radians(14.0)) + 0.5 * extent.y;
+  doc["camera"] = {{"projection", "perspective"},
+                   {"position", {centre.x, centre.y - distance, centre.z}},
+                   {"target", {centre.x, centre.y, centre.z}},
+                   {"up", {0, 0, 1}},
+                   {"fov_degrees", 28}};
+  doc["lights"] = json::parse(R"([{"type": "headlight", "intensity": 0.85}, {"type": "directional", "direction": [1, 1, -1], "intensity": 0.35}])");
+  doc["background"] = {0.04, 0.04, 0.06, 1};
+  doc["render"] = {{"width", 384},
+                   {"height", int(std::clamp(384.0 * extent.z / std::max(extent.x, 1e-9), 64.0, 768.0))},
+                   {"step_mm", std::max(1.0, 0.5 * std::min({ct.spacing().x, ct.spacing().y, ct.spacing().z}))},
+                   {"early_termination", 0.98}};
+  const double t0 = 0.2 * o.seconds, t1 = 0.9 * o.seconds;
+  doc["animation"] = {{"fps", 12},
+                      {"duration", o.seconds},
+                      {"tracks", json::array({{{"object", "region"},
+                                               {"property", "transform"},
+                                               {"interpolation", "smooth"},
+                                               {"keys", json::array({{{"time", t0}, {"value", json::object()}},
+                                                                     {{"time", t1}, {"value", {{"translate", {move.x, move.y, move.z}}}}}})}}})}};
+  const std::string text = doc.dump(2) + "\n";
+  render::parseSceneSpec(text, o.output);  // what is written must read back
+  writeFileAtomically(o.output, text);
+  std::printf("%s: region of %.0f x %.0f x %.0f mm, moved by (%.0f, %.0f, %.0f) mm from %.2f s to %.2f s\n", o.output.c_str(),
+              size.x, size.y, size.z, move.x, move.y, move.z, t0, t1);
+  return 0;
+}
+
+vobj::cli::Registrar reg{"scene", "Write scene files: fan (time steps of a 4D series), ghost (a region moved out)", [](CLI::App& sub) {
                            sub.require_subcommand(1);
                            auto o = std::make_shared<FanOptions>();
                            CLI::App* fan = sub.add_subcommand("fan", "Time steps of a 4D series side by side, on an arc, or played back");
@@ -189,8 +345,20 @@ vobj::cli::Registrar reg{"scene", "Write scene files: fan (time steps of a 4D se
                            fan->add_option("--seconds-per-step", o->playbackS, "Playback: seconds per time step (default 0.1)");
                            fan->add_option("--series-uid", o->seriesUid, "SeriesInstanceUID when the folder holds several");
                            fan->add_option("-o,--output", o->output, "Scene file to write")->required();
-                           return [o, fan] {
+                           auto g = std::make_shared<GhostOptions>();
+                           CLI::App* ghost = sub.add_subcommand(
+                               "ghost", "A region moved out by an animated transform, a transparent ghost of it in place");
+                           ghost->add_option("ct", g->ct, "Volume: DICOM folder or NIfTI file")->required();
+                           ghost->add_option("--threshold", g->threshold,
+                                             "LO:HI: the largest connected piece of values in the range (ITK)");
+                           ghost->add_option("--labels", g->labels, "Label volume on the same grid (NIfTI or DICOM)");
+                           ghost->add_option("--label", g->label, "The region's label in --labels");
+                           ghost->add_option("--move", g->move, "X,Y,Z mm the region moves (default: out to the right)");
+                           ghost->add_option("--seconds", g->seconds, "Length of the animation (default 2 s)");
+                           ghost->add_option("-o,--output", g->output, "Scene file to write")->required();
+                           return [o, fan, g, ghost] {
                              if (fan->parsed()) return runFan(*o);
+                             if (ghost->parsed()) return runGhost(*g);
                              return 2;
                            };
                          }};

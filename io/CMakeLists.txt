@@ -1,9 +1,9 @@
-# vobj::io: DICOM through DCMTK, JPEG 2000 through ITK, NIfTI through nifticlib. ITK headers stay in
-# .cpp files.
+# vobj::io: DICOM through DCMTK, JPEG 2000 through ITK, NIfTI through nifticlib, threshold regions
+# (connected components) through ITK. ITK headers stay in .cpp files.
 find_package(DCMTK REQUIRED)
 # No ITKIONIFTI: its libITKniftiio exports nifticlib's symbol names with NIfTI-1-only structs and
 # would clash with libnifti2 in the same process (see io/src/nifti.cpp).
-find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIOGDCM ITKIOMeta)
+find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIOGDCM ITKIOMeta ITKConnectedComponents)
 include(${ITK_USE_FILE})
 # nifticlib (libnifti2-dev, libznz-dev). Debian's NIFTIConfig.cmake names files it does not ship
 # (/usr/lib/libznz.so.3.0.0, the nifti_tool binaries), so the library is found directly.

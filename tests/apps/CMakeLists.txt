@@ -76,7 +76,7 @@ set(ASCENE ${CMAKE_CURRENT_SOURCE_DIR}/scenes/animate_ball.json)
 add_test(NAME Cli.AnimateWritesEveryFrameAndRebuildsNothing
          COMMAND sh -c "rm -rf ${A}/frames && $<TARGET_FILE:vobj> animate ${ASCENE} -o ${A}/frames --stats ${A}/stats.json -q && \
 ls ${A}/frames | grep -c '^frame_000[01][0-9].png$' && \
-python3 -c \"import json; f=json.load(open('${A}/stats.json'))['frames']; print('rebuilt', int(sum(x['derived_builds'] + x['visibility_builds'] for x in f[1:])))\"")
+python3 -c \"import json; f=json.load(open('${A}/stats.json'))['frames']; print('rebuilt', int(sum(x['derived_builds'] + x['visibility_builds'] + x['bricks_filled'] for x in f[1:])))\"")
 set_tests_properties(Cli.AnimateWritesEveryFrameAndRebuildsNothing PROPERTIES PASS_REGULAR_EXPRESSION "11 frames \\(0 to 10\\) of 48x40 at 10 fps.*\n11\nrebuilt 0\n")
 add_test(NAME Cli.AnimateFramesOutsideExitsTwo
          COMMAND sh -c "$<TARGET_FILE:vobj> animate ${ASCENE} -o ${A}/f2 --frames 5:11 2>&1; test $? -eq 2")
@@ -115,4 +115,20 @@ $<TARGET_FILE:vobj> animate ${F}/play.json -o ${F}/play --size 32x32 -q")
   add_test(NAME Cli.SceneFanStepBeyondTheSeriesExitsTwo
            COMMAND sh -c "$<TARGET_FILE:vobj> scene fan ${C} --steps 0,10 -o ${F}/bad.json 2>&1; test $? -eq 2")
   set_tests_properties(Cli.SceneFanStepBeyondTheSeriesExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "time point 10 does not exist .* has 10\\)")
+endif()
+if(EXISTS ${VOBJ_SAMPLE_DATA_DIR}/phantoms/.complete)
+  # vobj scene ghost --threshold: the phantom CT's bone and contrast (300 HU and up, largest
+  # connected piece) as a label volume beside the scene; the scene moves that region by the asked
+  # vector from 20 % to 90 % of the animation, and its first and last frames render.
+  set(G ${CMAKE_CURRENT_BINARY_DIR}/ghost)
+  add_test(NAME Cli.SceneGhostThresholdMovesTheLargestPiece
+           COMMAND sh -c "rm -rf ${G} && mkdir -p ${G} && $<TARGET_FILE:vobj> scene ghost ${VOBJ_SAMPLE_DATA_DIR}/phantoms/ct --threshold 300:3000 --move -200,0,50 -o ${G}/g.json && \
+python3 -c \"import json; d=json.load(open('${G}/g.json')); t=d['animation']['tracks'][0]; \
+print('label', d['sources'][0]['label_path'], 'keys', [k['time'] for k in t['keys']], t['keys'][1]['value'])\" && \
+$<TARGET_FILE:vobj> animate ${G}/g.json -o ${G}/frames --frames 0:0 --size 48x32 -q && $<TARGET_FILE:vobj> animate ${G}/g.json -o ${G}/frames --frames 24:24 --size 48x32 -q")
+  set_tests_properties(Cli.SceneGhostThresholdMovesTheLargestPiece PROPERTIES PASS_REGULAR_EXPRESSION
+    "g_region.nii.gz: [0-9]+ voxels in 300 to 3000, the largest of [0-9]+ pieces.*label g_region.nii.gz keys \\[0.4, 1.8\\] \\{'translate': \\[-200.0, 0.0, 50.0\\]\\}.*1 frames \\(0 to 0\\).*1 frames \\(24 to 24\\)")
+  add_test(NAME Cli.SceneGhostEmptyRangeExitsTwo
+           COMMAND sh -c "mkdir -p ${G} && $<TARGET_FILE:vobj> scene ghost ${VOBJ_SAMPLE_DATA_DIR}/phantoms/ct --threshold 5000:6000 -o ${G}/none.json 2>&1; test $? -eq 2")
+  set_tests_properties(Cli.SceneGhostEmptyRangeExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "no voxel has a value from 5000")
 endif()

@@ -303,6 +303,8 @@ TEST(Animation, TransformOnlyAnimationRebuildsNothing) {
     for (const auto& [k, v] : st.counters)
       if (k == "visibility_builds") vis = v;
     EXPECT_EQ(vis, 0.0) << "frame " << f;
+    for (const auto& [k, v] : st.counters)
+      if (k == "bricks_filled") EXPECT_EQ(v, 0.0) << "frame " << f;
   }
   EXPECT_GT(test::maxDiff(first, last), 0.05f);  // the object did move
 }
