@@ -22,6 +22,7 @@
 #include <QProgressBar>
 #include <QPushButton>
 #include <QScrollArea>
+#include <QSettings>
 #include <QStatusBar>
 #include <QToolButton>
 #include <QVBoxLayout>
@@ -353,6 +354,8 @@ void MainWindow::buildMenus() {
     const QString dir = QFileDialog::getExistingDirectory(this, "Open DICOM folder");
     if (!dir.isEmpty()) openPaths({dir});
   });
+  recent_ = file->addMenu("Open &recent");
+  rebuildRecentMenu();
   file->addSeparator();
   file->addAction("&Save scene", QKeySequence::Save, [this] {
     if (model_.filePath().empty()) {
@@ -435,6 +438,33 @@ void MainWindow::buildMenus() {
 
 void MainWindow::showMessage(const QString& text) { statusBar()->showMessage(text); }
 
+QStringList MainWindow::recentFiles() const {
+  return QSettings("VObjects", "vobj-viewer").value("recentFiles").toStringList();
+}
+
+void MainWindow::remember(const QStringList& paths) {
+  QStringList list = recentFiles();
+  // One entry per open: the set of paths opened together, as one line.
+  const QString entry = paths.join("\n");
+  list.removeAll(entry);
+  list.prepend(entry);
+  while (list.size() > 10) list.removeLast();
+  QSettings("VObjects", "vobj-viewer").setValue("recentFiles", list);
+  rebuildRecentMenu();
+}
+
+void MainWindow::rebuildRecentMenu() {
+  recent_->clear();
+  for (const QString& entry : recentFiles()) {
+    const QStringList paths = entry.split("\n");
+    QStringList names;
+    for (const QString& p : paths) names << QFileInfo(p).fileName();
+    QAction* a = recent_->addAction(names.join(" + "), [this, paths] { openPaths(paths); });
+    a->setToolTip(paths.join("\n"));
+  }
+  recent_->setEnabled(!recent_->isEmpty());
+}
+
 void MainWindow::rebuildObjectList() {
   syncing_ = true;
   objects_->clear();
@@ -506,6 +536,7 @@ void MainWindow::updateTitle() {
 bool MainWindow::saveScene(const QString& path) {
   try {
     model_.save(path.toStdString());
+    remember({QFileInfo(path).absoluteFilePath()});
     statusBar()->showMessage("Saved " + path, 5000);
     return true;
   } catch (const std::exception& e) {
@@ -520,6 +551,7 @@ bool MainWindow::openScene(const QString& path) {
     model_.setScene(std::move(loaded.scene), std::move(loaded.sources), path.toStdString(),
                     std::move(loaded.bookmarks));
     rebuildObjectList();
+    remember({QFileInfo(path).absoluteFilePath()});
     return true;
   } catch (const std::exception& e) {
     showMessage(QString::fromStdString(e.what()));
@@ -537,6 +569,9 @@ void MainWindow::openPaths(const QStringList& paths, bool ask) {
     }
   }
   if (studies.isEmpty()) return;
+  QStringList absolute;
+  for (const QString& p : studies) absolute << QFileInfo(p).absoluteFilePath();
+  remember(absolute);
   loadErrors_.clear();
   askOnScan_ = ask;
   studies_->scan(studies);

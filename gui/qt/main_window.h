@@ -59,6 +59,8 @@ class MainWindow : public QMainWindow {
   // becomes the moving object's transform as one undoable edit. Emits registered().
   void registerObject(int moving, int fixed);
   bool registering() const { return registration_.isRunning(); }
+  // Scene files and studies opened or saved, most recent first (at most 10; kept in QSettings).
+  QStringList recentFiles() const;
   // Errors of the last open (one line each: what, kind, message).
   const QStringList& loadErrors() const { return loadErrors_; }
 
@@ -79,6 +81,8 @@ class MainWindow : public QMainWindow {
   void syncObjectList();
   void updateTitle();
   void buildMenus();
+  void remember(const QStringList& paths);
+  void rebuildRecentMenu();
   void showMessage(const QString& text);
   ViewModel& model_;
   SceneLoader loader_;
@@ -94,6 +98,7 @@ class MainWindow : public QMainWindow {
   QAction* undo_ = nullptr;
   QAction* redo_ = nullptr;
   QMenu* bookmarks_ = nullptr;
+  QMenu* recent_ = nullptr;
   SliceView* slices_[3] = {};
   QComboBox* windowPreset_ = nullptr;
   QLabel* hover_ = nullptr;

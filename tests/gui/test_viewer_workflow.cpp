@@ -10,7 +10,9 @@
 #include <QLabel>
 #include <QListWidget>
 #include <QMimeData>
+#include <QDir>
 #include <QPushButton>
+#include <QSettings>
 #include <QTest>
 #include <QTreeWidget>
 #include <QTimer>
@@ -73,6 +75,20 @@ render::Scene redLeftBlueRight() {
   for (auto& o : s.objects) o.material.specular = 0.0f;
   return s;
 }
+
+// redLeftBlueRight() in a shown window of the given size, and the view's first frame.
+struct TwoBallsWindow {
+  explicit TwoBallsWindow(int width = 900, int height = 600) {
+    w.resize(width, height);
+    w.show();
+    app().processEvents();
+    w.view().renderNow();
+    first = w.view().image();
+  }
+  ViewModel vm{redLeftBlueRight()};
+  MainWindow w{vm, noScenes};
+  QImage first;
+};
 }  // namespace
 
 TEST(ViewerWorkflow, OpensThePhantomDicomFoldersInTheBackground) {
@@ -157,13 +173,10 @@ TEST(ViewerWorkflow, SeriesBrowserListsWhatTheHeadersSay) {
 }
 
 TEST(ViewerWorkflow, DraggingATransferPointChangesOnlyThatObjectsPixelsAndUndoRestoresThem) {
-  ViewModel vm(redLeftBlueRight());
-  MainWindow w(vm, noScenes);
-  w.resize(900, 600);
-  w.show();
-  app().processEvents();
-  w.view().renderNow();
-  const QImage before = w.view().image();
+  TwoBallsWindow t;
+  ViewModel& vm = t.vm;
+  MainWindow& w = t.w;
+  const QImage before = t.first;
   const int half = before.width() / 2;
   ASSERT_GT(channelSum(before, 2, half, before.width()), 0.0);  // blue on the right
   ASSERT_GT(channelSum(before, 0, 0, half), 0.0);               // red on the left
@@ -196,10 +209,9 @@ TEST(ViewerWorkflow, DraggingATransferPointChangesOnlyThatObjectsPixelsAndUndoRe
 }
 
 TEST(ViewerWorkflow, AddingAndRemovingTransferPointsWithTheMouse) {
-  ViewModel vm(redLeftBlueRight());
-  MainWindow w(vm, noScenes);
-  w.resize(900, 600);
-  w.show();
+  TwoBallsWindow t;
+  ViewModel& vm = t.vm;
+  MainWindow& w = t.w;
   vm.select(0);
   TransferEditor& ed = w.properties().transferEditor();
   const QPoint empty(ed.width() / 2, ed.height() / 4);
@@ -217,13 +229,10 @@ TEST(ViewerWorkflow, AddingAndRemovingTransferPointsWithTheMouse) {
 }
 
 TEST(ViewerWorkflow, PresetMoveAndClipPlaneFromThePanelEachUndo) {
-  ViewModel vm(redLeftBlueRight());
-  MainWindow w(vm, noScenes);
-  w.resize(900, 600);
-  w.show();
-  app().processEvents();
-  w.view().renderNow();
-  const QImage original = w.view().image();
+  TwoBallsWindow t;
+  ViewModel& vm = t.vm;
+  MainWindow& w = t.w;
+  const QImage original = t.first;
   vm.select(0);
   PropertiesPanel& p = w.properties();
 
@@ -298,11 +307,9 @@ TEST(ViewerWorkflow, DroppedFilesAreOpened) {
 }
 
 TEST(ViewerWorkflow, SliceViewsShareTheCursorAndWindowLevelUndoes) {
-  ViewModel vm(redLeftBlueRight());  // balls of value 200 in 0 (float volumes)
-  MainWindow w(vm, noScenes);
-  w.resize(1000, 800);
-  w.show();
-  app().processEvents();
+  TwoBallsWindow t(1000, 800);  // balls of value 200 in 0 (float volumes)
+  ViewModel& vm = t.vm;
+  MainWindow& w = t.w;
   SliceView& axial = w.slice(0);
   SliceView& coronal = w.slice(1);
   ASSERT_GT(axial.width(), 50);
@@ -350,11 +357,9 @@ void drag(QWidget& w, Qt::KeyboardModifiers mods, QPoint from, QPoint to) {
 // Shift + drag moves the selected object with the mouse; Ctrl + drag pushes its clip plane. The
 // camera looks from the front at the objects' depth: a pixel is 2 d tan(fov / 2) / height mm there.
 TEST(ViewerWorkflow, DirectManipulationInThe3DViewMovesTheObjectAndItsClipPlane) {
-  ViewModel vm(redLeftBlueRight());
-  MainWindow w(vm, noScenes);
-  w.resize(900, 700);
-  w.show();
-  app().processEvents();
+  TwoBallsWindow t(900, 700);
+  ViewModel& vm = t.vm;
+  MainWindow& w = t.w;
   RenderView& view = w.view();
   const auto& cam = vm.scene().camera;
   const double mmPerPixel =
@@ -421,9 +426,34 @@ TEST(ViewerWorkflow, RegistrationRunsInTheBackgroundAndIsOneUndoStep) {
   EXPECT_EQ(vm.object(1).worldFromObject, dmat4(1.0));
 }
 
+TEST(ViewerWorkflow, RecentFilesRememberScenesAndStudies) {
+  ViewModel vm;
+  const auto loader = [](const std::string&) {
+    render::LoadedScene l;
+    l.scene = render::synth::overlappingPair(0.0);
+    return l;
+  };
+  {
+    MainWindow w(vm, loader);
+    ASSERT_TRUE(w.openScene("/scenes/a.json"));
+    ASSERT_TRUE(w.openScene("/scenes/b.json"));
+    ASSERT_TRUE(w.openScene("/scenes/a.json"));
+    const QStringList r = w.recentFiles();
+    ASSERT_GE(r.size(), 2);
+    EXPECT_EQ(r[0], "/scenes/a.json");  // most recent first, each once
+    EXPECT_EQ(r[1], "/scenes/b.json");
+    EXPECT_EQ(r.count("/scenes/a.json"), 1);
+  }
+  MainWindow again(vm, loader);  // kept across sessions
+  EXPECT_EQ(again.recentFiles().value(0), "/scenes/a.json");
+}
+
 int main(int argc, char** argv) {
   if (qEnvironmentVariableIsEmpty("QT_QPA_PLATFORM")) qputenv("QT_QPA_PLATFORM", "offscreen");
   QApplication a(argc, argv);
+  // Settings (recent files) of the tests go to the temporary folder, never the user's.
+  QSettings::setPath(QSettings::NativeFormat, QSettings::UserScope, QDir::tempPath() + "/vobj-test-settings");
+  QSettings("VObjects", "vobj-viewer").clear();
   ::testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
 }
