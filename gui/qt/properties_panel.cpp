@@ -82,6 +82,14 @@ PropertiesPanel::PropertiesPanel(ViewModel& model, QWidget* parent) : QWidget(pa
   }
   shading_ = new QCheckBox("Shading");
   matForm->addRow(shading_);
+  compositing_ = new QComboBox;
+  compositing_->setObjectName("compositing");
+  compositing_->addItems({"Direct volume rendering", "Maximum intensity projection"});
+  matForm->addRow("Compositing", compositing_);
+  connect(compositing_, &QComboBox::currentIndexChanged, this, [this](int i) {
+    if (!syncing_ && model_.selected() >= 0)
+      model_.setCompositing(model_.selected(), i == 1 ? render::Compositing::Mip : render::Compositing::Dvr);
+  });
   layout->addWidget(matBox);
 
   auto* clipBox = new QGroupBox("Clip planes (object space)");
@@ -252,6 +260,7 @@ void PropertiesPanel::sync() {
   material_[2]->setValue(m.specular);
   material_[3]->setValue(m.shininess);
   shading_->setChecked(o.shading);
+  compositing_->setCurrentIndex(o.compositing == render::Compositing::Mip ? 1 : 0);
   const int keepClip = shownObject_ == i ? clips_->currentRow() : -1;
   clips_->clear();
   for (const auto& c : o.clipPlanes)

@@ -24,6 +24,7 @@ class PropertiesPanel : public QWidget {
   TransferEditor& transferEditor() { return *editor_; }
   QComboBox& presetBox() { return *preset_; }
   QComboBox& regionBox() { return *region_; }
+  QComboBox& compositingBox() { return *compositing_; }
   QListWidget& clipList() { return *clips_; }
   QDoubleSpinBox& clipOffset() { return *clipOffset_; }
   QDoubleSpinBox& translate(int axis) { return *translate_[axis]; }
@@ -48,6 +49,7 @@ class PropertiesPanel : public QWidget {
   QComboBox* preset_ = nullptr;
   QDoubleSpinBox* material_[4] = {};
   QCheckBox* shading_ = nullptr;
+  QComboBox* compositing_ = nullptr;
   QListWidget* clips_ = nullptr;
   QDoubleSpinBox* clipOffset_ = nullptr;
   QDoubleSpinBox* translate_[3] = {};

@@ -327,6 +327,13 @@ void ViewModel::setShading(int index, bool shading) {
              [&](render::VObject& o) { o.shading = shading; });
 }
 
+void ViewModel::setCompositing(int index, render::Compositing mode) {
+  checkIndex(index);
+  if (scene_.objects[std::size_t(index)].compositing == mode) return;
+  editObject(index, std::string(mode == render::Compositing::Mip ? "MIP for " : "DVR for ") + scene_.objects[std::size_t(index)].id,
+             [&](render::VObject& o) { o.compositing = mode; });
+}
+
 void ViewModel::setWorldFromObject(int index, const dmat4& m) {
   checkIndex(index);
   editObject(index, "Move " + scene_.objects[std::size_t(index)].id, [&](render::VObject& o) { o.worldFromObject = m; },

@@ -92,6 +92,7 @@ void expectSameDocument(const ViewModel& a, const ViewModel& b) {
     EXPECT_EQ(x.source->id(), y.source->id());
     EXPECT_EQ(x.visible, y.visible);
     EXPECT_EQ(x.shading, y.shading);
+    EXPECT_EQ(x.compositing, y.compositing);
     EXPECT_EQ(x.worldFromObject, y.worldFromObject);
     expectSameTransfer(x.transfer, y.transfer);
     expectSameMaterial(x.material, y.material);
@@ -238,6 +239,15 @@ TEST(ViewModelEdits, VisibilityAndShading) {
   roundTrip(
       vm, [&] { vm.setVisible(0, false); }, [&] { EXPECT_TRUE(vm.object(0).visible); },
       [&] { EXPECT_FALSE(vm.object(0).visible); });
+}
+
+TEST(ViewModelEdits, CompositingMode) {
+  ViewModel vm = phantomDocument();
+  roundTrip(
+      vm, [&] { vm.setCompositing(1, render::Compositing::Mip); },
+      [&] { EXPECT_EQ(vm.object(1).compositing, render::Compositing::Dvr); },
+      [&] { EXPECT_EQ(vm.object(1).compositing, render::Compositing::Mip); });
+  EXPECT_EQ(vm.undoText(), "MIP for ball");
 }
 
 TEST(ViewModelEdits, TransferPointsAddMoveRemove) {
@@ -474,6 +484,7 @@ TEST(ViewModelEdits, SaveAndLoadReproduceEveryEdit) {
   vm.moveObject(2, 0);
   vm.setVisible(1, false);
   vm.setShading(2, false);
+  vm.setCompositing(1, render::Compositing::Mip);
   vm.addTransferPoint(2, kObjectTransfer, {90.0f, {0.25f, 0.5f, 0.75f}, 0.125f});
   vm.addRegion(1, 2);
   vm.addTransferPoint(1, 0, {33.0f, {0, 1, 0}, 0.5f});

@@ -90,6 +90,8 @@ class ViewModel {
   void moveObject(int from, int to);
   void setVisible(int index, bool visible);
   void setShading(int index, bool shading);
+  // Direct volume rendering or maximum intensity projection within the object (render::Compositing).
+  void setCompositing(int index, render::Compositing mode);
   void setWorldFromObject(int index, const dmat4& worldFromObject);
   void translateObject(int index, const dvec3& deltaWorldMm);  // merges while one drag lasts
   // Any change to one object as one undoable step (validated as the scene file validates it):
