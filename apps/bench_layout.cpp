@@ -101,13 +101,13 @@ int runLayout(const Opts& o) {
         so.brickCache = m.brickCache;
         so.simd = m.simd;
         so.gradientRecords = m.records;
+        so.recordsFromFirstUse = true;  // the steady state: every record filled by the warm-up
         so.simdLanes = m.lanes;
         if (o.tile > 0) so.tileSize = o.tile;
         if (m.simd && !SegmentedRenderer::packetKernelAvailable()) continue;  // no SIMD target here
         SegmentedRenderer r(so);
         RenderStats st;
-        r.render(s, &st);  // warm-up: one-time builds and bricks
-        r.render(s, &st);  // the gradient records of the bricks entered again
+        r.render(s, &st);  // warm-up and one-time builds (bricks, records: recordsFromFirstUse)
         Timings frames;
         std::vector<double> mono, segmentation;
         for (int i = 0; i < o.runs; ++i) {

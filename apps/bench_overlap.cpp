@@ -36,6 +36,7 @@ int runOverlap(const Opts& o) {
   ReferenceRenderer ref;
   SegmentedOptions so;
   so.simd = !o.scalar;
+  so.recordsFromFirstUse = true;  // the steady state: every record filled by the warm-up
   if (o.brick > 0) so.brickSize = o.brick;
   if (o.tile > 0) so.tileSize = o.tile;
   out["segmented_tile_size"] = so.tileSize;
@@ -49,13 +50,13 @@ int runOverlap(const Opts& o) {
               "seg ms", "speedup", "ref cpu", "seg cpu", "cpu x", "max diff", "setup ms");
   for (const double overlap : {0.0, 0.05, 0.10, 0.25, 0.50, 1.0}) {
     const Scene s = overlapScene(ct, overlap, o);
-    // Warm-up: builds octrees and visibility and fills the bricks (reported as setup), then a
-    // second frame fills the gradient records of the bricks segments enter again.
+    // Warm-up: builds octrees and visibility and fills the bricks and their gradient records
+    // (reported as setup), warms caches; the timed frames are those of an interactive session
+    // once its records are in.
     const auto tw = std::chrono::steady_clock::now();
     RenderStats st;
     const Image a = seg.render(s, &st);
     const double setupMs = msSince(tw);
-    seg.render(s);
     RenderStats rst;
     const Image b = ref.render(s, &rst);
     const double diff = compareFloat(a, b).maxAbs;

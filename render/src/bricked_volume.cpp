@@ -1,7 +1,6 @@
 #include "vobj/render/bricked_volume.h"
 
 #include <algorithm>
-#include <cstring>
 #include <string>
 
 #include "vobj/core/error.h"
@@ -40,22 +39,35 @@ void BrickedVolume::layout(const Volume& v) {
   slots_ = std::make_unique<BrickSlots>(brickCount(), b3 * voxelSize(type_), 8, true);
 }
 
-// One row of voxels per copy; padding of border bricks replicates the clamped edge voxels.
-bool BrickedVolume::fill(std::int64_t bi, std::byte* dst) const {
-  const Volume& v = *source_;
-  const int b = brickSize_;
-  const std::size_t es = voxelSize(type_);
-  const int bx = int(bi % bricks_.x), by = int((bi / bricks_.x) % bricks_.y),
-            bz = int(bi / (std::int64_t(bricks_.x) * bricks_.y));
-  const int i0 = bx * b, run = std::min(b, dims_.x - i0);
-  const std::byte* src = v.rawBytes().data();
+namespace {
+
+// Brick `bi` of `v` into dst, one row of voxels per inner loop (inlined, vectorized: a row is a few
+// dozen bytes, too short for a memcpy call to pay); padding of border bricks replicates the
+// clamped edge voxels.
+template <class T>
+void fillBrick(const Volume& v, glm::ivec3 bricks, int b, std::int64_t bi, T* __restrict dst) {
+  const glm::ivec3 dims = v.dims();
+  const T* src = v.voxels<T>().data();
+  const int bx = int(bi % bricks.x), by = int((bi / bricks.x) % bricks.y),
+            bz = int(bi / (std::int64_t(bricks.x) * bricks.y));
+  const int i0 = bx * b, run = std::min(b, dims.x - i0);
   for (int lz = 0; lz < b; ++lz)
     for (int ly = 0; ly < b; ++ly) {
-      const int j = std::min(by * b + ly, dims_.y - 1), k = std::min(bz * b + lz, dims_.z - 1);
-      std::byte* row = dst + std::size_t(b) * (std::size_t(ly) + std::size_t(b) * std::size_t(lz)) * es;
-      std::memcpy(row, src + v.index(i0, j, k) * es, std::size_t(run) * es);
-      for (int lx = run; lx < b; ++lx) std::memcpy(row + std::size_t(lx) * es, row + std::size_t(run - 1) * es, es);
+      const int j = std::min(by * b + ly, dims.y - 1), k = std::min(bz * b + lz, dims.z - 1);
+      T* __restrict row = dst + std::size_t(b) * (std::size_t(ly) + std::size_t(b) * std::size_t(lz));
+      const T* __restrict in = src + v.index(i0, j, k);
+      for (int lx = 0; lx < run; ++lx) row[lx] = in[lx];
+      for (int lx = run; lx < b; ++lx) row[lx] = in[run - 1];
     }
+}
+
+}  // namespace
+
+bool BrickedVolume::fill(std::int64_t bi, std::byte* dst) const {
+  visitVoxelType(type_, [&](auto tag) {
+    using T = decltype(tag);
+    fillBrick<T>(*source_, bricks_, brickSize_, bi, reinterpret_cast<T*>(dst));
+  });
   return true;
 }
 
