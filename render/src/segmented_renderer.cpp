@@ -80,6 +80,9 @@ struct FrameObject {
   // them, the lazily filled gradient records.
   const BrickedVolume* bricked = nullptr;
   const GradientRecords* records = nullptr;
+  // Every visible brick and its high-side neighbours have their records (checked, and stamped as
+  // used, before the frame): segments read them without asking brick by brick.
+  bool recordsComplete = false;
   // Packet kernel (mono_packet.h) for this object's brick-wise mono segments, when it qualifies:
   // reading the records (packetObject, when `records`) or gathering voxels (packetPlain).
   bool packet = false;
@@ -377,7 +380,7 @@ struct MonoStage : TileContext {
         x.tile->record(pixel, x.a, k);
       };
     detail::PacketCounters c;
-    const bool records = o.records && recordsReady(o, b);
+    const bool records = o.records && (o.recordsComplete || recordsReady(o, b));
     detail::monoPacketBrick(records ? o.packetObject : o.packetPlain, packetRays(a), b, q.data(), q.size(), c,
                             hooks);
     st.perObject[a] += c.samples;
@@ -480,6 +483,7 @@ struct MultiStage : TileContext {
   bool segmentRecords(std::size_t a, std::uint32_t pixel, const RaySegment& seg) {
     const FrameObject& o = f.objects[a];
     if (!o.records) return false;
+    if (o.recordsComplete) return true;
     const ObjectRay& r = objRay(pixel, a);
     const glm::ivec3 n = o.prep.dims;
     for (std::int64_t k = seg.kBegin; k <= seg.kEnd;) {
@@ -620,6 +624,25 @@ void preparePacket(FrameObject& fo, const DataSource& src, const SegmentedOption
   }
 }
 
+// FrameObject::recordsComplete for this frame (after eviction, which may take records away).
+void checkRecords(FrameObject& fo, std::uint32_t frame) {
+  if (!fo.records) return;
+  const glm::ivec3 nb = fo.bricks;
+  for (int z = 0; z < nb.z; ++z)
+    for (int y = 0; y < nb.y; ++y)
+      for (int x = 0; x < nb.x; ++x) {
+        if (!fo.vis->brickVisible(x, y, z)) continue;
+        for (int dz = 0; dz < 2 && z + dz < nb.z; ++dz)
+          for (int dy = 0; dy < 2 && y + dy < nb.y; ++dy)
+            for (int dx = 0; dx < 2 && x + dx < nb.x; ++dx) {
+              const std::int64_t b = fo.brickIndex(glm::ivec3(x + dx, y + dy, z + dz));
+              if (!fo.records->brickUsable(b)) return;
+              fo.records->ensure(b, frame);  // stamps it as used
+            }
+      }
+  fo.recordsComplete = true;
+}
+
 // The bricks of one bricked volume that a frame's objects need: every brick a visible octree
 // node of one of them lies in, and its 26 neighbours (trilinear values and central differences of
 // a cell at a brick's border read voxels of the next brick); all bricks without empty-space
@@ -738,8 +761,11 @@ Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const Segment
   }
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
   prepareBricks(f, scene);
-  for (FrameObject& o : f.objects)
-    if (!o.mip) preparePacket(o, *o.prep.object->source, options, f.lights);
+  for (FrameObject& o : f.objects) {
+    if (o.mip) continue;
+    preparePacket(o, *o.prep.object->source, options, f.lights);
+    if (options.skipEmpty) checkRecords(o, f.frame);
+  }
   return f;
 }
 
