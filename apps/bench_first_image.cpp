@@ -3,8 +3,9 @@
 // runs it): the whole time from the process's start to the first image written as PNG, and the
 // process's peak resident memory then. The same process then renders the second frame after a
 // camera move and after a transfer-function change, the frames of interaction. Scenes: the ACRIN
-// CT (one object, and two objects at 10 % overlap) and the generated torso CT of 512x512x900
-// (written once as NIfTI into the cache folder). Measured, never asserted (docs/performance.md).
+// CT (one object, and two objects at 10 % overlap), the generated torso CT of 512x512x900
+// (written once as NIfTI into the cache folder) and five of twenty generated cardiac phases of
+// 512x512x300 fanned side by side. Measured, never asserted (docs/performance.md).
 #if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_SCENE_IO) && defined(VOBJ_HAVE_IO) && \
     __has_include("vobj/render/reference_renderer.h")
 #include <spawn.h>
@@ -177,6 +178,37 @@ std::vector<Case> prepareCases(const Opts& o, const fs::path& dir) {
     saveScene(f, ctScene(standIn, info.dims, info.worldFromVoxel, 512), {fileSource("ct", nii)});
     cases.push_back({"torso-900", "generated torso CT 512x512x900 (NIfTI), one object, 512x512", f, true});
   }
+  if (wanted("cardiac-fan")) {
+    // Five of twenty phases of a beating heart, side by side (the paper's fanning in time): one
+    // generated source per shown phase, so the scene pays for five.
+    const glm::ivec3 dims(512, 512, 300);
+    const dvec3 spacing(0.4, 0.4, 0.4);
+    Scene s;
+    std::vector<SourceSpec> specs;
+    const double width = spacing.x * dims.x;
+    for (int i = 0; i < 5; ++i) {
+      SourceSpec spec;
+      spec.id = "phase" + std::to_string(4 * i);
+      spec.phantom = synth::PhantomSpec{"cardiac", dims, spacing, VoxelType::Int16,
+                                        {{"phase", double(4 * i)}, {"phase_count", 20.0}}};
+      specs.push_back(spec);
+      auto src = synth::makeSource(spec.id, Volume({1, 1, 1}, VoxelType::Int16, dmat4(1.0)));
+      s.sources.push_back(src);
+      VObject obj;
+      obj.id = spec.id;
+      obj.source = src;
+      obj.transfer = synth::rampTransfer(150.0f, 300.0f, glm::vec3(0.9f, 0.3f + 0.15f * float(i), 0.3f), 0.4f);
+      obj.worldFromObject = translation(dvec3((double(i) - 2.0) * 0.8 * width, 0.0, 0.0));
+      s.objects.push_back(obj);
+    }
+    s.camera = synth::framingCamera(dvec3(0.0), 2.2 * width, dvec3(0.0, 1.0, 0.0));
+    s.render.width = 768;
+    s.render.height = 384;
+    s.render.stepMm = 0.5;
+    const fs::path f = dir / "cardiac_fan.json";
+    saveScene(f, s, specs);
+    cases.push_back({"cardiac-fan", "5 of 20 generated cardiac phases 512x512x300, fanned, 768x384", f, false});
+  }
   return cases;
 }
 
@@ -285,7 +317,7 @@ const Registrar reg{"first-image",
                       sub.add_option("--cache", o->cache,
                                      "folder for the scene files and the generated torso (default: the "
                                      "temporary folder's vobj-bench-first-image)");
-                      sub.add_option("--only", o->only, "cases to run: acrin-ct, acrin-ct-overlap, torso-900");
+                      sub.add_option("--only", o->only, "cases to run: acrin-ct, acrin-ct-overlap, torso-900, cardiac-fan");
                       sub.add_option("--child-scene", o->childScene)->group("");  // one case (internal)
                       sub.add_option("--child-renderer", o->childRenderer)->group("");
                       sub.add_option("--child-out", o->childOut)->group("");
