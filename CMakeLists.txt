@@ -16,6 +16,18 @@ option(VOBJ_BUILD_GUI "Build the Qt6 viewer" ON)
 option(VOBJ_WARNINGS_AS_ERRORS "Treat warnings as errors" OFF)
 option(VOBJ_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VOBJ_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the fuzz preset)" OFF)
+# The Highway targets the packet kernels are compiled for, besides the scalar baseline that
+# Highway always builds (names as VOBJ_SIMD takes them). Sanitizer builds take none: GCC 12 needs
+# over 15 minutes of CPU for the AVX2 target of render/src/packet_kernel.cpp alone under ASan (5 s
+# for the baseline), which a 2-core CI run cannot afford. Their suite then runs the scalar kernels,
+# which the release suite compares bit for bit with every compiled target's.
+if(VOBJ_SANITIZE)
+  set(VOBJ_SIMD_TARGETS_DEFAULT "")
+else()
+  set(VOBJ_SIMD_TARGETS_DEFAULT avx512 avx2 sse4)
+endif()
+set(VOBJ_SIMD_TARGETS "${VOBJ_SIMD_TARGETS_DEFAULT}" CACHE STRING
+    "Highway targets of the packet kernels, a list of avx512, avx2, sse4")
 
 find_program(VOBJ_CCACHE ccache)
 if(VOBJ_CCACHE)

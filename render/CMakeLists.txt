@@ -12,6 +12,21 @@ target_link_libraries(vobj_render PUBLIC vobj::core PRIVATE nlohmann_json::nlohm
 # build's flags.
 # Targets left out: SSSE3 (SSE4 covers the same CPUs but a few, and each target costs compile
 # time) and the scalable-vector ones (SVE, RVV: the kernels size their lane state at compile time).
+# Targets not in VOBJ_SIMD_TARGETS are left out too.
+set(vobj_hwy_disabled "HWY_SSSE3|HWY_SVE|HWY_SVE2|HWY_SVE_256|HWY_SVE2_128|HWY_RVV")
+set(hwy_names_avx512 "HWY_AVX3|HWY_AVX3_DL")
+set(hwy_names_avx2 "HWY_AVX2")
+set(hwy_names_sse4 "HWY_SSE4")
+foreach(simd avx512 avx2 sse4)
+  if(NOT simd IN_LIST VOBJ_SIMD_TARGETS)
+    string(APPEND vobj_hwy_disabled "|${hwy_names_${simd}}")
+  endif()
+endforeach()
+foreach(simd ${VOBJ_SIMD_TARGETS})
+  if(NOT simd MATCHES "^(avx512|avx2|sse4)$")
+    message(FATAL_ERROR "VOBJ_SIMD_TARGETS: '${simd}' is not one of avx512, avx2, sse4")
+  endif()
+endforeach()
 set_source_files_properties(src/packet_kernel.cpp src/kernel_bound_packet.cpp PROPERTIES COMPILE_DEFINITIONS
-  "HWY_DISABLED_TARGETS=(HWY_SSSE3|HWY_SVE|HWY_SVE2|HWY_SVE_256|HWY_SVE2_128|HWY_RVV)")
+  "HWY_DISABLED_TARGETS=(${vobj_hwy_disabled})")
 set_source_files_properties(src/packet_kernel.cpp src/kernel_bound_packet.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")

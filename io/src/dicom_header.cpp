@@ -294,22 +294,8 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
 }
 
 namespace {
-DicomFile readHeader(const std::filesystem::path& path) {
-  detail::registerCodecs();
-  std::error_code ec;
-  DicomFile out;
-  out.path = path;
-  out.fileSize = std::filesystem::file_size(path, ec);
-  if (ec) throw IoError("cannot read: " + ec.message(), ErrorContext{path.string(), "", ""});
-  if (!detail::looksLikeDicom(path, out.fileSize)) throw IoError("not a DICOM file", ErrorContext{path.string(), "", ""});
-
-  DcmFileFormat ff;
-  // Values above 4 KiB (private blobs, icons) stay on disk; parsing stops at Pixel Data.
-  const OFCondition st = ff.loadFileUntilTag(path.c_str(), EXS_Unknown, EGL_noChange, 4096, ERM_autoDetect, DCM_PixelData);
-  if (st.bad()) throw DicomError(std::string("unreadable header: ") + st.text(), ErrorContext{path.string(), "", ""});
-  DcmDataset& ds = *ff.getDataset();
-  DcmMetaInfo& meta = *ff.getMetaInfo();
-
+// Identity, description and acquisition keys of the file and its series.
+void readIdentity(DcmDataset& ds, DcmMetaInfo& meta, const std::filesystem::path& path, DicomFile& out) {
   out.transferSyntaxUid = str(meta, DCM_TransferSyntaxUID);
   if (out.transferSyntaxUid.empty()) {
     DcmXfer x(ds.getOriginalXfer());
@@ -337,7 +323,11 @@ DicomFile readHeader(const std::filesystem::path& path) {
   out.numberOfTemporalPositions = optionalInteger(ds, DCM_NumberOfTemporalPositions, out.warnings);
   out.manufacturer = str(ds, DCM_Manufacturer);
   out.cardiacNumberOfImages = integer(ds, DCM_CardiacNumberOfImages);
+}
 
+// The image pixel module: sizes, bit depths, photometric interpretation, and what a decode may
+// allocate (checked against the bytes the file holds).
+void readPixelModule(DcmDataset& ds, const std::filesystem::path& path, DicomFile& out) {
   const auto rows = integer(ds, DCM_Rows), cols = integer(ds, DCM_Columns);
   if (!rows || !cols) fail(path, DCM_Rows, "no Rows/Columns: not an image (SOP class " + out.sopClassUid + ")");
   out.rows = *rows;
@@ -405,8 +395,10 @@ DicomFile readHeader(const std::filesystem::path& path) {
     if (out.pixelRepresentation == 1 && v > 32767) v -= 65536;
     out.pixelPaddingValue = double(v);
   }
+}
 
-  // PET
+// What the SUV factors need (docs/dicom.md).
+void readPet(DcmDataset& ds, DicomFile& out) {
   out.pet.units = str(ds, DCM_Units);
   out.pet.decayCorrection = str(ds, DCM_DecayCorrection);
   out.pet.correctedImage = str(ds, DCM_CorrectedImage);
@@ -421,6 +413,110 @@ DicomFile readHeader(const std::filesystem::path& path) {
     out.pet.totalDoseBq = optionalNum(*rp, DCM_RadionuclideTotalDose, out.warnings);
     out.pet.halfLifeS = optionalNum(*rp, DCM_RadionuclideHalfLife, out.warnings);
   }
+}
+
+// Enhanced images: each frame from its per-frame functional groups, defaulting to the shared ones.
+void readEnhancedFrames(DcmSequenceOfItems* perFrameSeq, DcmItem* shared, const DicomFrame& base,
+                        const std::vector<DcmTagKey>& dimensions, const std::filesystem::path& path,
+                        DicomFile& out) {
+  const int n = out.numberOfFrames;
+  if (perFrameSeq && int(perFrameSeq->card()) < n)
+    fail(path, DCM_PerFrameFunctionalGroupsSequence,
+         "has " + std::to_string(perFrameSeq->card()) + " items for " + std::to_string(n) + " frames");
+  out.frames.reserve(std::size_t(n));
+  for (int i = 0; i < n; ++i) {
+    DcmItem* pf = perFrameSeq ? perFrameSeq->getItem(unsigned(i)) : nullptr;
+    DicomFrame f = base;
+    f.index = i;
+    if (DcmItem* g = group(pf, shared, DCM_PlanePositionSequence)) readGeometry(*g, f, path);
+    if (DcmItem* g = group(pf, shared, DCM_PlaneOrientationSequence)) readGeometry(*g, f, path);
+    if (DcmItem* g = group(pf, shared, DCM_PixelMeasuresSequence)) readGeometry(*g, f, path);
+    if (DcmItem* g = group(pf, shared, DCM_PixelValueTransformationSequence)) {
+      readRescale(*g, f);
+      if (out.rescaleType.empty()) out.rescaleType = str(*g, DCM_RescaleType);
+    }
+    readFrameVolumeKeys(pf, shared, dimensions, f, out);
+    if (DcmItem* g = group(pf, shared, DCM_FrameContentSequence)) {
+      if (auto t = integer(*g, DCM_TemporalPositionIndex)) f.temporalPosition = *t;
+      if (auto dt = parseDicomDateTime(str(*g, DCM_FrameAcquisitionDateTime))) f.acquisitionTimeS = std::fmod(*dt, 86400.0);
+    }
+    if (DcmItem* g = group(pf, shared, DCM_CardiacSynchronizationSequence)) {
+      if (auto t = num(*g, DCM_NominalCardiacTriggerDelayTime)) f.triggerTimeMs = *t;
+      if (auto p = num(*g, DCM_NominalPercentageOfCardiacPhase)) f.cardiacPhasePercent = *p;
+    }
+    if (DcmItem* g = group(pf, shared, DCM_TemporalPositionSequence))
+      if (auto t = num(*g, DCM_TemporalPositionTimeOffset)) f.triggerTimeMs = *t * 1000.0;
+    validateFrame(f, path);
+    out.frames.push_back(f);
+  }
+}
+
+// Classic images: one frame described at the top level, or classic multi-frame.
+void readClassicFrames(DcmDataset& ds, DicomFrame base, const std::filesystem::path& path, DicomFile& out) {
+  validateFrame(base, path);
+  // Classic multi-frame without functional groups: frames are stacked along the normal at
+  // GridFrameOffsetVector, else SpacingBetweenSlices, else SliceThickness, else 1 mm.
+  const int n = out.numberOfFrames;
+  std::vector<double> offsets;
+  if (n > 1 && (!base.orientation || !base.position)) {
+    // Multi-frame without geometry (stripped or non-patient images): an identity frame is
+    // assumed so the frames still form a volume; the warning says so.
+    if (!base.orientation) out.warnings.push_back("no (0020,0037) ImageOrientationPatient: identity orientation assumed");
+    if (!base.position) out.warnings.push_back("no (0020,0032) ImagePositionPatient: origin at 0 assumed");
+    if (!base.orientation) base.orientation = std::array<double, 6>{1, 0, 0, 0, 1, 0};
+    if (!base.position) base.position = dvec3(0.0);
+  }
+  if (n > 1) {
+    if (count(ds, DCM_GridFrameOffsetVector) >= n) {
+      // PS3.3 C.8.8.3.2: offsets are relative to ImagePositionPatient when the first is 0, and
+      // z coordinates (the first equal to ImagePositionPatient's) otherwise; measured from the
+      // first offset, both read the same.
+      const double first = num(ds, DCM_GridFrameOffsetVector, 0).value_or(0.0);
+      for (int i = 0; i < n; ++i) offsets.push_back(num(ds, DCM_GridFrameOffsetVector, unsigned(i)).value_or(i) - first);
+      for (double o : offsets)
+        if (!std::isfinite(o) || std::abs(o) > 1e7)  // the 10 km of validateFrame()
+          fail(path, DCM_GridFrameOffsetVector, "value is not finite or more than 10 km from the first frame");
+    } else {
+      double step = num(ds, DCM_SpacingBetweenSlices).value_or(base.sliceThickness.value_or(1.0));
+      if (!std::isfinite(step) || step == 0.0) step = 1.0;
+      if (std::abs(step) > 1e5)
+        fail(path, DCM_SpacingBetweenSlices, "value is not a spacing up to 100 m");
+      for (int i = 0; i < n; ++i) offsets.push_back(i * step);
+    }
+    out.warnings.push_back("multi-frame image without per-frame positions: frames stacked along the normal");
+  }
+  for (int i = 0; i < n; ++i) {
+    DicomFrame f = base;
+    f.index = i;
+    if (n > 1 && f.position && f.orientation) {
+      const auto& o = *f.orientation;
+      const dvec3 normal = glm::cross(dvec3(o[0], o[1], o[2]), dvec3(o[3], o[4], o[5]));
+      f.position = *f.position + normal * offsets[std::size_t(i)];
+    }
+    out.frames.push_back(f);
+  }
+  if (out.imageType.find("MOSAIC") != std::string::npos) detail::applyMosaic(ds, out);
+}
+
+DicomFile readHeader(const std::filesystem::path& path) {
+  detail::registerCodecs();
+  std::error_code ec;
+  DicomFile out;
+  out.path = path;
+  out.fileSize = std::filesystem::file_size(path, ec);
+  if (ec) throw IoError("cannot read: " + ec.message(), ErrorContext{path.string(), "", ""});
+  if (!detail::looksLikeDicom(path, out.fileSize)) throw IoError("not a DICOM file", ErrorContext{path.string(), "", ""});
+
+  DcmFileFormat ff;
+  // Values above 4 KiB (private blobs, icons) stay on disk; parsing stops at Pixel Data.
+  const OFCondition st = ff.loadFileUntilTag(path.c_str(), EXS_Unknown, EGL_noChange, 4096, ERM_autoDetect, DCM_PixelData);
+  if (st.bad()) throw DicomError(std::string("unreadable header: ") + st.text(), ErrorContext{path.string(), "", ""});
+  DcmDataset& ds = *ff.getDataset();
+  DcmMetaInfo& meta = *ff.getMetaInfo();
+
+  readIdentity(ds, meta, path, out);
+  readPixelModule(ds, path, out);
+  readPet(ds, out);
 
   // Frames: classic images have one frame described at the top level; enhanced images describe
   // each frame in the per-frame functional groups, defaulting to the shared ones.
@@ -438,83 +534,11 @@ DicomFile readHeader(const std::filesystem::path& path) {
   DcmSequenceOfItems* perFrameSeq = nullptr;
   DcmItem* shared = firstItem(&ds, DCM_SharedFunctionalGroupsSequence);
   ds.findAndGetSequence(DCM_PerFrameFunctionalGroupsSequence, perFrameSeq);
-  if (perFrameSeq || shared) {
-    out.enhanced = true;
-    const int n = out.numberOfFrames;
-    if (perFrameSeq && int(perFrameSeq->card()) < n)
-      fail(path, DCM_PerFrameFunctionalGroupsSequence,
-           "has " + std::to_string(perFrameSeq->card()) + " items for " + std::to_string(n) + " frames");
-    out.frames.reserve(std::size_t(n));
-    for (int i = 0; i < n; ++i) {
-      DcmItem* pf = perFrameSeq ? perFrameSeq->getItem(unsigned(i)) : nullptr;
-      DicomFrame f = base;
-      f.index = i;
-      if (DcmItem* g = group(pf, shared, DCM_PlanePositionSequence)) readGeometry(*g, f, path);
-      if (DcmItem* g = group(pf, shared, DCM_PlaneOrientationSequence)) readGeometry(*g, f, path);
-      if (DcmItem* g = group(pf, shared, DCM_PixelMeasuresSequence)) readGeometry(*g, f, path);
-      if (DcmItem* g = group(pf, shared, DCM_PixelValueTransformationSequence)) {
-        readRescale(*g, f);
-        if (out.rescaleType.empty()) out.rescaleType = str(*g, DCM_RescaleType);
-      }
-      readFrameVolumeKeys(pf, shared, dimensions, f, out);
-      if (DcmItem* g = group(pf, shared, DCM_FrameContentSequence)) {
-        if (auto t = integer(*g, DCM_TemporalPositionIndex)) f.temporalPosition = *t;
-        if (auto dt = parseDicomDateTime(str(*g, DCM_FrameAcquisitionDateTime))) f.acquisitionTimeS = std::fmod(*dt, 86400.0);
-      }
-      if (DcmItem* g = group(pf, shared, DCM_CardiacSynchronizationSequence)) {
-        if (auto t = num(*g, DCM_NominalCardiacTriggerDelayTime)) f.triggerTimeMs = *t;
-        if (auto p = num(*g, DCM_NominalPercentageOfCardiacPhase)) f.cardiacPhasePercent = *p;
-      }
-      if (DcmItem* g = group(pf, shared, DCM_TemporalPositionSequence))
-        if (auto t = num(*g, DCM_TemporalPositionTimeOffset)) f.triggerTimeMs = *t * 1000.0;
-      validateFrame(f, path);
-      out.frames.push_back(f);
-    }
-  } else {
-    validateFrame(base, path);
-    // Classic multi-frame without functional groups: frames are stacked along the normal at
-    // GridFrameOffsetVector, else SpacingBetweenSlices, else SliceThickness, else 1 mm.
-    const int n = out.numberOfFrames;
-    std::vector<double> offsets;
-    if (n > 1 && (!base.orientation || !base.position)) {
-      // Multi-frame without geometry (stripped or non-patient images): an identity frame is
-      // assumed so the frames still form a volume; the warning says so.
-      if (!base.orientation) out.warnings.push_back("no (0020,0037) ImageOrientationPatient: identity orientation assumed");
-      if (!base.position) out.warnings.push_back("no (0020,0032) ImagePositionPatient: origin at 0 assumed");
-      if (!base.orientation) base.orientation = std::array<double, 6>{1, 0, 0, 0, 1, 0};
-      if (!base.position) base.position = dvec3(0.0);
-    }
-    if (n > 1) {
-      if (count(ds, DCM_GridFrameOffsetVector) >= n) {
-        // PS3.3 C.8.8.3.2: offsets are relative to ImagePositionPatient when the first is 0, and
-        // z coordinates (the first equal to ImagePositionPatient's) otherwise; measured from the
-        // first offset, both read the same.
-        const double first = num(ds, DCM_GridFrameOffsetVector, 0).value_or(0.0);
-        for (int i = 0; i < n; ++i) offsets.push_back(num(ds, DCM_GridFrameOffsetVector, unsigned(i)).value_or(i) - first);
-        for (double o : offsets)
-          if (!std::isfinite(o) || std::abs(o) > 1e7)  // the 10 km of validateFrame()
-            fail(path, DCM_GridFrameOffsetVector, "value is not finite or more than 10 km from the first frame");
-      } else {
-        double step = num(ds, DCM_SpacingBetweenSlices).value_or(base.sliceThickness.value_or(1.0));
-        if (!std::isfinite(step) || step == 0.0) step = 1.0;
-        if (std::abs(step) > 1e5)
-          fail(path, DCM_SpacingBetweenSlices, "value is not a spacing up to 100 m");
-        for (int i = 0; i < n; ++i) offsets.push_back(i * step);
-      }
-      out.warnings.push_back("multi-frame image without per-frame positions: frames stacked along the normal");
-    }
-    for (int i = 0; i < n; ++i) {
-      DicomFrame f = base;
-      f.index = i;
-      if (n > 1 && f.position && f.orientation) {
-        const auto& o = *f.orientation;
-        const dvec3 normal = glm::cross(dvec3(o[0], o[1], o[2]), dvec3(o[3], o[4], o[5]));
-        f.position = *f.position + normal * offsets[std::size_t(i)];
-      }
-      out.frames.push_back(f);
-    }
-    if (out.imageType.find("MOSAIC") != std::string::npos) detail::applyMosaic(ds, out);
-  }
+  out.enhanced = perFrameSeq || shared;
+  if (out.enhanced)
+    readEnhancedFrames(perFrameSeq, shared, base, dimensions, path, out);
+  else
+    readClassicFrames(ds, base, path, out);
   return out;
 }
 }  // namespace

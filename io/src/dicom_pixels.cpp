@@ -323,6 +323,88 @@ std::vector<double> decodeFrames(const DicomFile& f, std::vector<std::string>* w
 }
 
 namespace {
+// Stored values (bits unpacked, sign extended) of the first `count` samples of 8-, 16- or 32-bit
+// pixel data, in the order they are stored.
+std::vector<double> unpackSamples(const DicomFile& f, DcmElement* px, const DcmXfer& xfer, std::size_t count) {
+  const BitUnpack unpack(f);
+  std::vector<double> out(count);
+  if (f.bitsAllocated == 8) {
+    Uint8* p = nullptr;
+    if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 8-bit pixel data");
+    for (std::size_t i = 0; i < count; ++i) out[i] = unpack(p[i]);
+  } else if (f.bitsAllocated == 16) {
+    Uint16* p = nullptr;
+    if (px->getUint16Array(p).bad() || !p) fail(f, "cannot access 16-bit pixel data");
+    for (std::size_t i = 0; i < count; ++i) out[i] = unpack(p[i]);
+  } else if (xfer.getByteOrder() == EBO_BigEndian && px->getVR() == EVR_OW) {
+    // DCMTK swapped the big-endian data as 16-bit words: the high word comes first.
+    Uint16* w = nullptr;
+    if (px->getUint16Array(w).bad() || !w) fail(f, "cannot access 32-bit pixel data");
+    for (std::size_t i = 0; i < count; ++i) out[i] = unpack((std::uint32_t(w[2 * i]) << 16) | w[2 * i + 1]);
+  } else {
+    if (xfer.getByteOrder() == EBO_BigEndian) fail(f, "32-bit big-endian pixel data with VR OB is not supported");
+    Uint8* p = nullptr;
+    if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 32-bit pixel data");
+    for (std::size_t i = 0; i < count; ++i) {
+      std::uint32_t v;
+      std::memcpy(&v, p + 4 * i, 4);
+      out[i] = unpack(v);
+    }
+  }
+  return out;
+}
+
+// PS3.5 8.1.1: 1-bit pixels are packed eight to a byte, first pixel in the least significant
+// bit, and frames follow each other without padding (frame k starts at bit k*Rows*Columns).
+// A big-endian OW value was swapped to host order as 16-bit words by DCMTK, which gives the
+// little-endian byte stream the rule is stated for.
+std::vector<double> unpackOneBit(const DicomFile& f, DcmElement* px, const DcmXfer& xfer, std::size_t pixels,
+                                 std::vector<std::string>* warnings) {
+  if (f.samplesPerPixel != 1) fail(f, "1-bit pixel data must have one sample per pixel", "(0028,0002) SamplesPerPixel");
+  const std::size_t have = px->getLength();
+  const std::size_t need = (pixels + 7) / 8;
+  if (have < need)
+    fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames bits need " + std::to_string(need));
+  if (!xfer.isEncapsulated()) checkExtraBytes(f, have, need, 0, warnings);
+  Uint8* p = nullptr;
+  if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 1-bit pixel data");
+  std::vector<double> out(pixels);
+  for (std::size_t i = 0; i < pixels; ++i) out[i] = double((p[i >> 3] >> (i & 7)) & 1u);
+  return out;
+}
+
+// Luminance of three-sample pixels: Y itself for YBR images, Rec. 601 weights for RGB.
+std::vector<double> luminance(const DicomFile& f, const std::vector<double>& raw, const std::string& photometric,
+                              Uint16 planar) {
+  const std::size_t framePixels = std::size_t(f.rows) * std::size_t(f.columns);
+  std::vector<double> out(framePixels * std::size_t(f.numberOfFrames));
+  const bool ybr422 = photometric == "YBR_FULL_422";
+  const bool isYbr = photometric.rfind("YBR", 0) == 0;
+  for (std::size_t fr = 0; fr < std::size_t(f.numberOfFrames); ++fr) {
+    const std::size_t base = fr * framePixels;
+    for (std::size_t p = 0; p < framePixels; ++p) {
+      double a, b, c;
+      if (ybr422) {
+        const std::size_t q = (base + p) / 2 * 4 + (p % 2);
+        out[base + p] = raw[q];
+        continue;
+      } else if (planar == 1) {
+        const std::size_t fb = fr * framePixels * 3;
+        a = raw[fb + p];
+        b = raw[fb + framePixels + p];
+        c = raw[fb + 2 * framePixels + p];
+      } else {
+        const std::size_t q = (base + p) * 3;
+        a = raw[q];
+        b = raw[q + 1];
+        c = raw[q + 2];
+      }
+      out[base + p] = isYbr ? a : 0.299 * a + 0.587 * b + 0.114 * c;
+    }
+  }
+  return out;
+}
+
 std::vector<double> decodeStoredFrames(const DicomFile& f, std::vector<std::string>* warnings) {
   detail::registerCodecs();
   const std::size_t framePixels = std::size_t(f.rows) * std::size_t(f.columns);
@@ -348,6 +430,7 @@ std::vector<double> decodeStoredFrames(const DicomFile& f, std::vector<std::stri
       fail(f, "cannot decode transfer syntax " + tsName + ": " + (c.bad() ? c.text() : "no decoder"));
     if (ds->findAndGetElement(DCM_PixelData, px).bad() || !px) fail(f, "missing after decompression");
   }
+  if (f.bitsAllocated == 1) return unpackOneBit(f, px, xfer, pixels, warnings);
   const std::size_t samples = std::size_t(f.samplesPerPixel);
   // After decompression the dataset states the photometric interpretation of what it now holds.
   OFString pi;
@@ -358,102 +441,12 @@ std::vector<double> decodeStoredFrames(const DicomFile& f, std::vector<std::stri
   const bool ybr422 = samples == 3 && photometric == "YBR_FULL_422";
   const std::size_t needBytes = ybr422 ? pixels * 2 * bytesPer : pixels * samples * bytesPer;
   const std::size_t have = px->getLength();
-  if (f.bitsAllocated == 1) {
-    // PS3.5 8.1.1: 1-bit pixels are packed eight to a byte, first pixel in the least significant
-    // bit, and frames follow each other without padding (frame k starts at bit k*Rows*Columns).
-    // A big-endian OW value was swapped to host order as 16-bit words by DCMTK, which gives the
-    // little-endian byte stream the rule is stated for.
-    if (samples != 1) fail(f, "1-bit pixel data must have one sample per pixel", "(0028,0002) SamplesPerPixel");
-    const std::size_t need1 = (pixels + 7) / 8;
-    if (have < need1)
-      fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames bits need " + std::to_string(need1));
-    if (!xfer.isEncapsulated()) checkExtraBytes(f, have, need1, 0, warnings);
-    Uint8* p = nullptr;
-    if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 1-bit pixel data");
-    std::vector<double> out(pixels);
-    for (std::size_t i = 0; i < pixels; ++i) out[i] = double((p[i >> 3] >> (i & 7)) & 1u);
-    return out;
-  }
   if (have < needBytes)
     fail(f, "has " + std::to_string(have) + " bytes, Rows x Columns x NumberOfFrames x SamplesPerPixel x BitsAllocated/8 needs " +
                 std::to_string(needBytes));
   if (!xfer.isEncapsulated()) checkExtraBytes(f, have, needBytes, needBytes / std::size_t(f.numberOfFrames), warnings);
-
-  const BitUnpack unpack(f);
-  if (samples == 3) {
-    // Luminance: Y itself for YBR images, Rec. 601 weights for RGB.
-    std::vector<double> raw(have / bytesPer);
-    if (f.bitsAllocated == 8) {
-      Uint8* p = nullptr;
-      if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 8-bit pixel data");
-      for (std::size_t i = 0; i < raw.size(); ++i) raw[i] = unpack(p[i]);
-    } else if (f.bitsAllocated == 16) {
-      Uint16* p = nullptr;
-      if (px->getUint16Array(p).bad() || !p) fail(f, "cannot access 16-bit pixel data");
-      for (std::size_t i = 0; i < raw.size(); ++i) raw[i] = unpack(p[i]);
-    } else {
-      Uint8* p = nullptr;
-      if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 32-bit pixel data");
-      for (std::size_t i = 0; i < raw.size(); ++i) {
-        std::uint32_t v;
-        std::memcpy(&v, p + 4 * i, 4);
-        raw[i] = unpack(v);
-      }
-    }
-    std::vector<double> out(pixels);
-    const bool isYbr = photometric.rfind("YBR", 0) == 0;
-    for (std::size_t fr = 0; fr < std::size_t(f.numberOfFrames); ++fr) {
-      const std::size_t base = fr * framePixels;
-      for (std::size_t p = 0; p < framePixels; ++p) {
-        double a, b, c;
-        if (ybr422) {
-          const std::size_t q = (base + p) / 2 * 4 + (p % 2);
-          out[base + p] = raw[q];
-          continue;
-        } else if (planar == 1) {
-          const std::size_t fb = fr * framePixels * 3;
-          a = raw[fb + p];
-          b = raw[fb + framePixels + p];
-          c = raw[fb + 2 * framePixels + p];
-        } else {
-          const std::size_t q = (base + p) * 3;
-          a = raw[q];
-          b = raw[q + 1];
-          c = raw[q + 2];
-        }
-        out[base + p] = isYbr ? a : 0.299 * a + 0.587 * b + 0.114 * c;
-      }
-    }
-    return out;
-  }
-
-  std::vector<double> out(pixels);
-  if (f.bitsAllocated == 8) {
-    Uint8* p = nullptr;
-    if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 8-bit pixel data");
-    for (std::size_t i = 0; i < pixels; ++i) out[i] = unpack(p[i]);
-  } else if (f.bitsAllocated == 16) {
-    Uint16* p = nullptr;
-    if (px->getUint16Array(p).bad() || !p) fail(f, "cannot access 16-bit pixel data");
-    for (std::size_t i = 0; i < pixels; ++i) out[i] = unpack(p[i]);
-  } else {
-    if (xfer.getByteOrder() == EBO_BigEndian && px->getVR() == EVR_OW) {
-      // DCMTK swapped the big-endian data as 16-bit words: the high word comes first.
-      Uint16* w = nullptr;
-      if (px->getUint16Array(w).bad() || !w) fail(f, "cannot access 32-bit pixel data");
-      for (std::size_t i = 0; i < pixels; ++i) out[i] = unpack((std::uint32_t(w[2 * i]) << 16) | w[2 * i + 1]);
-      return out;
-    }
-    if (xfer.getByteOrder() == EBO_BigEndian) fail(f, "32-bit big-endian pixel data with VR OB is not supported");
-    Uint8* p = nullptr;
-    if (px->getUint8Array(p).bad() || !p) fail(f, "cannot access 32-bit pixel data");
-    for (std::size_t i = 0; i < pixels; ++i) {
-      std::uint32_t v;
-      std::memcpy(&v, p + 4 * i, 4);
-      out[i] = unpack(v);
-    }
-  }
-  return out;
+  if (samples == 3) return luminance(f, unpackSamples(f, px, xfer, have / bytesPer), photometric, planar);
+  return unpackSamples(f, px, xfer, pixels);
 }
 }  // namespace
 

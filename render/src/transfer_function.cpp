@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "vobj/core/error.h"
 
@@ -35,11 +36,58 @@ bool TransferFunction::fullyTransparent() const {
   return std::all_of(points_.begin(), points_.end(), [](const TransferPoint& p) { return p.alpha <= 0.0f; });
 }
 
+namespace {
+// The largest h among the grids people write on (decimal steps, their halves, quarters, fifths,
+// and the narrowest segment cut in k <= 64 parts) such that every point lies on lo + k h (within
+// 1e-3 h, which float points' rounding stays under); 0 when none has at most maxCells cells.
+double commonGrid(const std::vector<TransferPoint>& pts, double span, double narrowest, double maxCells) {
+  const double lo = pts.front().value;
+  const auto onGrid = [&](double h) {
+    if (!(h > 0.0) || h > span * (1.0 + 1e-9) || span / h > maxCells + 0.5) return false;
+    for (const TransferPoint& p : pts) {
+      const double x = (double(p.value) - lo) / h;
+      if (std::abs(x - std::round(x)) > 1e-3) return false;
+    }
+    return true;
+  };
+  double best = 0.0;
+  for (int k = 1; k <= 64; ++k)
+    if (narrowest / k > best && onGrid(narrowest / k)) best = narrowest / k;
+  for (double decade = 1e3; decade >= 1e-4; decade /= 10.0)
+    for (const double m : {5.0, 2.5, 2.0, 1.0, 0.5, 0.25, 0.2})
+      if (m * decade > best && onGrid(m * decade)) best = m * decade;
+  return best > 0.0 ? span / std::round(span / best) : 0.0;  // the last point exactly on it
+}
+}  // namespace
+
+int TransferTable::sizeFor(const TransferFunction& tf) {
+  const auto& pts = tf.points();
+  if (pts.size() < 2) return minSize;
+  const double span = double(pts.back().value) - double(pts.front().value);
+  double narrowest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < pts.size(); ++i) {
+    const double d = double(pts[i].value) - double(pts[i - 1].value);
+    if (d > 0.0) narrowest = std::min(narrowest, d);
+  }
+  if (!(span > 0.0) || !std::isfinite(narrowest)) return minSize;
+  const double maxCells = double(maxSize - 1);
+  // Cells wanted: the narrowest segment over at least 8, the table at least minSize entries.
+  const double want = std::max(double(minSize - 1), std::ceil(8.0 * span / narrowest));
+  if (const double h = commonGrid(pts, span, narrowest, maxCells); h > 0.0) {
+    // Refine the points' grid evenly: every point stays on an entry.
+    const double cells = std::round(span / h);
+    double refine = std::ceil(want / cells);
+    if (cells * refine > maxCells) refine = std::floor(maxCells / cells);
+    return int(cells * refine) + 1;
+  }
+  return int(std::min(want, maxCells)) + 1;
+}
+
 TransferTable::TransferTable(const TransferFunction& tf, double stepMm, double opacityUnitMm, int size) {
   if (!(stepMm > 0.0) || !(opacityUnitMm > 0.0) || !std::isfinite(stepMm) || !std::isfinite(opacityUnitMm))
     throw ArgumentError("step and opacity unit must be positive and finite");
   if (tf.empty()) return;
-  size_ = std::max(size, 2);
+  size_ = size == sizedByFunction ? sizeFor(tf) : std::max(size, 2);
   lo_ = tf.points().front().value;
   hi_ = tf.points().back().value;
   if (!(hi_ > lo_)) hi_ = lo_ + 1.0f;  // a single point: constant function
@@ -48,7 +96,7 @@ TransferTable::TransferTable(const TransferFunction& tf, double stepMm, double o
   const double ratio = stepMm / opacityUnitMm;
   transparent_ = true;
   for (int i = 0; i < size_; ++i) {
-    const float v = lo_ + (hi_ - lo_) * float(i) / float(size_ - 1);
+    const float v = float(double(lo_) + (double(hi_) - double(lo_)) * double(i) / double(size_ - 1));
     glm::vec4 e = tf.evaluate(v);
     const double a = std::clamp(double(e.a), 0.0, 1.0);
     e.a = a >= 1.0 ? 1.0f : float(-std::expm1(ratio * std::log1p(-a)));

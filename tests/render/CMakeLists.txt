@@ -7,8 +7,8 @@ endforeach()
 # The tests of the renderers and of the kernel bound once more per Highway target the packet
 # kernels may take (VOBJ_SIMD: the named target or the best one below it that this CPU has;
 # SegmentedRenderer::packetKernelName() says which ran) and with the scalar kernel alone, so
-# every target's images are compared with the scalar kernel's on a machine that has them all.
-foreach(simd avx512 avx2 sse4 0)
+# every compiled target's images are compared with the scalar kernel's on a machine that has them all.
+foreach(simd ${VOBJ_SIMD_TARGETS} 0)
   foreach(t test_segmented test_segmented_random test_reference test_visibility test_kernel_bound)
     add_test(NAME ${t}.VOBJ_SIMD=${simd} COMMAND ${t})
     set_tests_properties(${t}.VOBJ_SIMD=${simd} PROPERTIES ENVIRONMENT "VOBJ_SIMD=${simd};QT_QPA_PLATFORM=offscreen")

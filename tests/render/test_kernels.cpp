@@ -101,7 +101,7 @@ TEST(Kernels, MaxAlphaIsNeverBelowAnyLookupInRange) {
     for (int i = 0; i < n; ++i)
       pts.push_back({-500.0f + 1000.0f * u(rng), glm::vec3(u(rng)), u(rng) < 0.3f ? 0.0f : u(rng)});
     const TransferFunction tf(pts);
-    const TransferTable table(tf, 0.5 + 2.0 * u(rng), 1.0, trial % 2 ? 64 : TransferTable::defaultSize);
+    const TransferTable table(tf, 0.5 + 2.0 * u(rng), 1.0, trial % 2 ? 64 : TransferTable::sizedByFunction);
     for (int r = 0; r < 50; ++r) {
       float lo = -700.0f + 1400.0f * u(rng), hi = -700.0f + 1400.0f * u(rng);
       if (r % 10 == 0) hi = lo;  // degenerate range
@@ -209,4 +209,98 @@ TEST(Kernels, CompositeOverIsAssociative) {
   compositeOver(back, samples[3]);
   compositeOver(front, back);
   for (int c = 0; c < 4; ++c) EXPECT_NEAR(front[c], all[c], 1e-6);
+}
+
+namespace {
+// What a table entry should hold at value v: the function, opacity corrected for the step.
+glm::vec4 correctedEvaluate(const TransferFunction& tf, float v, double ratio) {
+  glm::vec4 e = tf.evaluate(v);
+  e.a = float(1.0 - std::pow(1.0 - double(e.a), ratio));
+  return e;
+}
+TransferFunction narrowFeature(bool farPoint) {
+  // A feature 1 HU wide at 100..101 (the case of the issue: a point far outside the data's range
+  // must change nothing, as docs/scene-format.md promises).
+  std::vector<TransferPoint> pts = {{-1000.0f, glm::vec3(0.0f), 0.0f},
+                                    {100.0f, glm::vec3(1.0f, 0.5f, 0.0f), 0.0f},
+                                    {100.5f, glm::vec3(1.0f), 0.9f},
+                                    {101.0f, glm::vec3(0.0f, 0.5f, 1.0f), 0.0f},
+                                    {1000.0f, glm::vec3(0.0f), 0.0f}};
+  if (farPoint) pts.push_back({4000.0f, glm::vec3(1.0f), 0.0f});
+  return TransferFunction(pts);
+}
+}  // namespace
+
+TEST(Kernels, TransferTableIsExactAtBreakpointsOnACommonGrid) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 30; ++trial) {
+    // Integer HU or tenths of an SUV: the points people write.
+    const float unit = trial % 2 ? 1.0f : 0.1f;
+    std::vector<TransferPoint> pts;
+    const int n = 2 + trial % 7;
+    for (int i = 0; i < n; ++i)
+      pts.push_back({unit * float(std::uniform_int_distribution<int>(-3000, 3000)(rng)),
+                     glm::vec3(std::uniform_real_distribution<float>(0.0f, 1.0f)(rng)),
+                     std::uniform_real_distribution<float>(0.0f, 1.0f)(rng)});
+    const TransferFunction tf(pts);
+    const TransferTable table(tf, 0.5, 1.0);
+    ASSERT_GE(table.size(), TransferTable::minSize);
+    ASSERT_LE(table.size(), TransferTable::maxSize);
+    for (const TransferPoint& p : tf.points()) {
+      const glm::vec4 want = correctedEvaluate(tf, p.value, 0.5);
+      const glm::vec4 got = table.lookup(p.value);
+      // Float rounding of the table coordinate (up to 2^18 entries: a few thousandths of an
+      // entry) times the steepest change between two entries is all that remains.
+      for (int c = 0; c < 4; ++c) ASSERT_NEAR(got[c], want[c], 1e-3) << "trial " << trial << " value " << p.value;
+    }
+  }
+}
+
+TEST(Kernels, APointFarOutsideTheDataChangesNoLookup) {
+  const TransferFunction near = narrowFeature(false), far = narrowFeature(true);
+  const TransferTable a(near, 1.0, 1.0), b(far, 1.0, 1.0);
+  double worst = 0.0, worstExact = 0.0;
+  for (float v = 98.0f; v <= 103.0f; v += 0.01f) {
+    const glm::vec4 x = a.lookup(v), y = b.lookup(v), e = correctedEvaluate(far, v, 1.0);
+    for (int c = 0; c < 4; ++c) {
+      worst = std::max(worst, double(std::abs(x[c] - y[c])));
+      worstExact = std::max(worstExact, double(std::abs(y[c] - e[c])));
+    }
+  }
+  // Both tables put 100, 100.5 and 101 on entries: the lookups differ by float rounding of the
+  // entry coordinate only. Against the exact corrected function, the linear interpolation of the
+  // corrected opacity between entries (0.5 HU / entries per HU apart) is the only error.
+  EXPECT_LT(worst, 1e-3);
+  EXPECT_LT(worstExact, 2e-2);
+  EXPECT_NEAR(b.lookup(100.5f).a, 0.9f, 1e-4);
+}
+
+TEST(Kernels, TransferTableOffGridResolvesTheNarrowestSegment) {
+  // Points on no common grid: the narrowest segment still spans at least 8 entries.
+  const TransferFunction tf({{-1000.0f, glm::vec3(0.0f), 0.0f},
+                             {3.14159f, glm::vec3(1.0f), 0.0f},
+                             {3.14159f + 0.7071f, glm::vec3(1.0f), 0.8f},
+                             {3.14159f + 1.4142f, glm::vec3(1.0f), 0.0f},
+                             {2718.28f, glm::vec3(0.0f), 0.0f}});
+  const int n = TransferTable::sizeFor(tf);
+  const double span = 2718.28 + 1000.0, narrowest = 0.7071;
+  EXPECT_GE(double(n - 1), std::min(8.0 * span / narrowest, double(TransferTable::maxSize - 1)));
+  const TransferTable t(tf, 1.0, 1.0);
+  EXPECT_EQ(t.size(), n);
+  EXPECT_NEAR(t.lookup(3.14159f + 0.7071f).a, 0.8f, 0.8f / 8.0f + 1e-3);
+}
+
+TEST(Kernels, TransferTableSizeStaysInBoundsForAnyPoints) {
+  // Spans far below and above every candidate grid, duplicate values, one point.
+  for (const std::vector<float>& values : std::vector<std::vector<float>>{
+           {0.0f, 1e-4f}, {0.0f, 0.3f, 0.3f, 0.9f}, {-1e6f, 1e6f}, {5.0f}, {1.0f, 1.0f}, {0.0f, 1e-3f, 2e6f}}) {
+    std::vector<TransferPoint> pts;
+    for (const float v : values) pts.push_back({v, glm::vec3(1.0f), 0.5f});
+    const TransferFunction tf(pts);
+    const int n = TransferTable::sizeFor(tf);
+    EXPECT_GE(n, TransferTable::minSize);
+    EXPECT_LE(n, TransferTable::maxSize);
+    const TransferTable t(tf, 1.0, 1.0);
+    EXPECT_NEAR(t.lookup(values.back()).a, 0.5f, 1e-4);
+  }
 }

@@ -397,3 +397,37 @@ TEST(Reference, FarFromTheOriginAndGrazingRaysStayFinite) {
     for (int c = 0; c < 4; ++c) ASSERT_TRUE(std::isfinite(p[c]));
   EXPECT_GT(maxAlpha(g), 0.5);
 }
+
+// A feature 1 HU wide on a ramp (value = 97 + 0.1 x per voxel, constant along each ray): adding a
+// transfer-function point far outside the data's range must not change the image, in either
+// renderer (the table is sized by the function; see TransferTable).
+TEST(Reference, AFarTransferPointLeavesANarrowFeatureAlone) {
+  auto sceneWith = [](bool farPoint) {
+    Scene s;
+    s.sources.push_back(synth::makeSource(
+        "ramp", synth::makeLinearRamp({64, 8, 8}, dvec3(1.0), glm::dvec4(0.1, 0.0, 0.0, 97.0))));
+    VObject o;
+    o.id = "ramp";
+    o.source = s.sources.back();
+    std::vector<TransferPoint> pts = {{-1000.0f, glm::vec3(0.0f), 0.0f},
+                                      {100.0f, glm::vec3(1.0f), 0.0f},
+                                      {100.5f, glm::vec3(1.0f), 0.9f},
+                                      {101.0f, glm::vec3(1.0f), 0.0f}};
+    if (farPoint) pts.push_back({4000.0f, glm::vec3(1.0f), 0.0f});
+    o.transfer = TransferFunction(pts);
+    o.shading = false;
+    s.objects.push_back(o);
+    s.camera = synth::orthographicCamera(dvec3(0.0), 8.0, {0, 0, 1}, 40.0);
+    s.render.width = 128;
+    s.render.height = 16;
+    s.render.stepMm = 0.5;
+    return s;
+  };
+  const Scene a = sceneWith(false), b = sceneWith(true);
+  for (const char* name : {"reference", "segmented"}) {
+    const Image ia = makeRenderer(name)->render(a, nullptr), ib = makeRenderer(name)->render(b, nullptr);
+    EXPECT_GT(maxAlpha(ia), 0.5) << name << ": the feature is in view";
+    // Float rounding of the table coordinate only (the breakpoints fall on entries either way).
+    EXPECT_LT(maxAbsDiff(ia, ib), 1e-3) << name;
+  }
+}

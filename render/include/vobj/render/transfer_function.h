@@ -31,15 +31,29 @@ class TransferFunction {
   std::vector<TransferPoint> points_;
 };
 
-// A TransferFunction baked for one step: `size` entries spanning [lo, hi], each holding rgb and the
-// step-corrected opacity 1 - (1 - alpha)^(stepMm / opacityUnitMm). Lookups interpolate linearly
-// between entries; values outside [lo, hi] clamp. maxAlpha() is conservative for that
-// interpolation: it is the largest corrected opacity lookup() can return for any value in range.
+// A TransferFunction baked for one step: entries spanning [lo, hi] (its first and last point),
+// each holding rgb and the step-corrected opacity 1 - (1 - alpha)^(stepMm / opacityUnitMm).
+// Lookups interpolate linearly between entries; values outside [lo, hi] clamp. maxAlpha() is
+// conservative for that interpolation: it is the largest corrected opacity lookup() can return for
+// any value in range.
+//
+// Size: by default the table is sized by the function, so that a narrow feature keeps its shape
+// however far the other points lie: the narrowest segment spans at least 8 entries, and when
+// every point lies on a common grid (integer HU, tenths of an SUV: what people type) the entries
+// refine that grid, so every point falls on an entry and rgb between entries is the function
+// itself. Never fewer than minSize, never more than maxSize entries (a function whose narrowest
+// segment is below span / maxSize gets fewer entries per segment). Between entries the corrected
+// opacity is interpolated linearly: that, not the breakpoints, is the table's remaining error.
+// An explicit size gives exactly that many evenly spaced entries.
 class TransferTable {
  public:
-  static constexpr int defaultSize = 4096;
+  static constexpr int minSize = 4096;
+  static constexpr int maxSize = 1 << 18;
+  static constexpr int sizedByFunction = 0;
   TransferTable() = default;
-  TransferTable(const TransferFunction& tf, double stepMm, double opacityUnitMm, int size = defaultSize);
+  TransferTable(const TransferFunction& tf, double stepMm, double opacityUnitMm, int size = sizedByFunction);
+  // The entries a table of `tf` gets by default (see above).
+  static int sizeFor(const TransferFunction& tf);
 
   glm::vec4 lookup(float value) const {
     if (size_ == 0) return glm::vec4(0.0f);
