@@ -382,7 +382,10 @@ TEST(DicomProstateX, DceGroupsInto45TimePointsByAcquisitionTime) {
   }
   EXPECT_EQ(*vols.front().metadata.timeValueMs, 0.0);
   // One time point by index, and by a member series UID.
-  const auto one = io::load(dir, {series.front().memberSeriesUids[7], 7});
+  io::LoadRequest request;
+  request.seriesUid = series.front().memberSeriesUids[7];
+  request.timeIndex = 7;
+  const auto one = io::load(dir, request);
   ASSERT_EQ(one.size(), 1u);
   EXPECT_EQ(one.front().metadata.timeIndex, 7);
 }
