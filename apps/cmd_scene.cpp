@@ -3,7 +3,9 @@
 // on an arc, with time mapped to colour or opacity (Grimm et al. 2004, section 4.2: "fanning in
 // time"), or plays them back in place (--playback: a time_index track). `ghost` moves a region
 // (a threshold range's largest connected piece, or a label) out of the body by an animated
-// transform while a transparent copy stays in place (section 4.1).
+// transform while a transparent copy stays in place (section 4.1). `fusion` overlays a PET in
+// SUV on its CT (section 4.1, "multimodal data"), placed by the scanners' shared patient frame,
+// a `vobj register` result, or a registration run here when the Frames of Reference differ.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +14,9 @@
 #include <string>
 #include <tuple>
 #include <vector>
+
+#include <fstream>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -23,7 +28,12 @@
 #include "vobj/io/load.h"
 #include "vobj/io/nifti.h"
 #include "vobj/io/segment.h"
+#include "vobj/render/presets.h"
 #include "vobj/render/scene_file.h"
+#include "vobj/render/synthetic.h"
+#if defined(VOBJ_HAVE_REGISTRATION)
+#include "vobj/registration/register.h"
+#endif
 
 namespace {
 
@@ -331,37 +341,257 @@ int runGhost(const GhostOptions& o) {
   return 0;
 }
 
-vobj::cli::Registrar reg{"scene", "Write scene files: fan (time steps of a 4D series), ghost (a region moved out)", [](CLI::App& sub) {
-                           sub.require_subcommand(1);
-                           auto o = std::make_shared<FanOptions>();
-                           CLI::App* fan = sub.add_subcommand("fan", "Time steps of a 4D series side by side, on an arc, or played back");
-                           fan->add_option("series", o->series, "4D series: DICOM folder or NIfTI file")->required();
-                           fan->add_option("--steps", o->steps, "Time points, e.g. 0,2,4,6,8 (default 0)");
-                           fan->add_option("--axis", o->axis, "x: side by side along x (default); arc: on an arc");
-                           fan->add_option("--by", o->mapping, "Time mapped to color (default) or opacity");
-                           fan->add_option("--gap", o->gapMm, "Space between neighbouring steps, mm (default 20)");
-                           fan->add_option("--arc-degrees", o->arcDegrees, "Angle between neighbours on the arc (default 20)");
-                           fan->add_flag("--playback", o->playback, "One object whose time point is animated instead");
-                           fan->add_option("--seconds-per-step", o->playbackS, "Playback: seconds per time step (default 0.1)");
-                           fan->add_option("--series-uid", o->seriesUid, "SeriesInstanceUID when the folder holds several");
-                           fan->add_option("-o,--output", o->output, "Scene file to write")->required();
-                           auto g = std::make_shared<GhostOptions>();
-                           CLI::App* ghost = sub.add_subcommand(
-                               "ghost", "A region moved out by an animated transform, a transparent ghost of it in place");
-                           ghost->add_option("ct", g->ct, "Volume: DICOM folder or NIfTI file")->required();
-                           ghost->add_option("--threshold", g->threshold,
-                                             "LO:HI: the largest connected piece of values in the range (ITK)");
-                           ghost->add_option("--labels", g->labels, "Label volume on the same grid (NIfTI or DICOM)");
-                           ghost->add_option("--label", g->label, "The region's label in --labels");
-                           ghost->add_option("--move", g->move, "X,Y,Z mm the region moves (default: out to the right)");
-                           ghost->add_option("--seconds", g->seconds, "Length of the animation (default 2 s)");
-                           ghost->add_option("-o,--output", g->output, "Scene file to write")->required();
-                           return [o, fan, g, ghost] {
-                             if (fan->parsed()) return runFan(*o);
-                             if (ghost->parsed()) return runGhost(*g);
-                             return 2;
-                           };
-                         }};
+struct FusionOptions {
+  std::string ct, pet, output;
+  std::string ctSeries, petSeries;
+  std::string mode = "intermixed";
+  std::string place = "auto";
+  std::string registration;
+  int levels = 3, samples = 20000, iterations = 200;
+};
+
+// fixedFromMoving of a `vobj register` result (docs/registration.md): four rows of four numbers,
+// an invertible affine map. Errors name the file and the JSON pointer.
+vobj::dmat4 readRegistration(const std::string& file) {
+  using namespace vobj;
+  std::ifstream in(file);
+  if (!in) throw IoError("cannot read the registration file", {file});
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::exception& e) {
+    throw SceneError(std::string("not JSON: ") + e.what(), {file});
+  }
+  const std::string ptr = "/fixedFromMoving";
+  if (!j.is_object() || !j.contains("fixedFromMoving"))
+    throw SceneError("no \"fixedFromMoving\" (the output of vobj register)", {file, "", ptr});
+  const json& rows = j["fixedFromMoving"];
+  if (!rows.is_array() || rows.size() != 4) throw SceneError("expected 4 rows of 4 numbers", {file, "", ptr});
+  dmat4 m(1.0);
+  for (int r = 0; r < 4; ++r) {
+    const std::string rp = ptr + "/" + std::to_string(r);
+    if (!rows[r].is_array() || rows[r].size() != 4)
+      throw SceneError("expected a row of 4 numbers", {file, "", rp});
+    for (int c = 0; c < 4; ++c) {
+      const json& x = rows[r][c];
+      if (!x.is_number() || !std::isfinite(x.get<double>()))
+        throw SceneError("expected a finite number", {file, "", rp + "/" + std::to_string(c)});
+      m[c][r] = x.get<double>();
+    }
+  }
+  if (!isAffine(m, 1e-9))
+    throw SceneError("the last row is not 0 0 0 1: not an affine map", {file, "", ptr + "/3"});
+  try {
+    invertAffine(m, "fixedFromMoving");
+  } catch (const GeometryError& e) {
+    throw SceneError(e.message(), {file, "", ptr});
+  }
+  return m;
+}
+
+// Where the PET goes in the CT's patient space, and why (printed and kept in the description).
+struct Placement {
+  vobj::dmat4 ctFromPet{1.0};
+  std::string how;
+};
+
+Placement placePet(const FusionOptions& o, const vobj::Volume& ct, const vobj::Volume& pet) {
+  using namespace vobj;
+  const std::string& ctFrame = ct.metadata.frameOfReferenceUid;
+  const bool shared = !ctFrame.empty() && ctFrame == pet.metadata.frameOfReferenceUid;
+  if (!o.registration.empty())
+    return {readRegistration(o.registration), "placed by the registration " + o.registration};
+  if (o.place == "frame" || (o.place == "auto" && shared))
+    return {dmat4(1.0), shared ? "one Frame of Reference: the scanners' patient frame"
+                               : "the scanners' patient coordinates, as asked (--place frame)"};
+#if defined(VOBJ_HAVE_REGISTRATION)
+  namespace reg = vobj::registration;
+  reg::RegistrationParams p;
+  p.levels = reg::defaultLevels(o.levels);
+  p.samples = o.samples;
+  p.maxIterations = o.iterations;
+  p.refineSameFrame = true;  // asked for, or the frames differ
+  std::fprintf(stderr,
+               "scene fusion: %s, registering the PET onto the CT (rigid, Mattes mutual information)\n",
+               shared ? "--place register" : "the Frames of Reference differ or are unknown");
+  // Started from the scanners' coordinates and from the bodies' centres of mass, the better
+  // final metric kept: a NIfTI pair keeps the scanner frame (the centres of mass of a CT and a PET
+  // body can lie centimetres apart), two scanners' frames need not overlap at all.
+  std::optional<reg::RegistrationResult> best;
+  for (const reg::Init init : {reg::Init::Frame, reg::Init::Moments}) {
+    p.init = init;
+    reg::RegistrationResult r;
+    try {
+      r = reg::registerVolumes(ct, pet, p);
+    } catch (const reg::RegistrationError& e) {
+      std::fprintf(stderr, "scene fusion: from the %s initialisation: %s\n", reg::toString(init), e.what());
+      continue;
+    }
+    std::fprintf(stderr, "scene fusion: from the %s initialisation: final metric %.6g, %.1f s\n",
+                 reg::toString(init), r.finalMetric, r.seconds);
+    if (!best || r.finalMetric < best->finalMetric) best = std::move(r);
+  }
+  if (!best)
+    throw ArgumentError(
+        "the PET could not be registered onto the CT (above): give --registration T.json (vobj register) "
+        "or --place frame",
+        {o.pet});
+  for (const auto& w : best->warnings) std::fprintf(stderr, "scene fusion: warning: %s\n", w.c_str());
+  char b[160];
+  std::snprintf(b, sizeof b, "registered here (rigid, from the %s initialisation, final metric %.4g)",
+                reg::toString(best->init.method), best->finalMetric);
+  return {best->fixedFromMoving, b};
+#else
+  throw ArgumentError(
+      "the PET and CT do not share a Frame of Reference and this build has no registration: give "
+      "--registration T.json (vobj register) or --place frame");
+#endif
+}
+
+int runFusion(const FusionOptions& o) {
+  using namespace vobj;
+  if (o.output.empty()) throw ArgumentError("give -o SCENE.json");
+  if (o.mode != "intermixed" && o.mode != "mip")
+    throw ArgumentError("--mode: '" + o.mode + "' is not one of intermixed|mip");
+  if (o.place != "auto" && o.place != "frame" && o.place != "register")
+    throw ArgumentError("--place: '" + o.place + "' is not one of auto|frame|register");
+  if (!o.registration.empty() && o.place != "auto")
+    throw ArgumentError("--registration places the PET: leave --place out");
+  refuseOutputOverInput(o.output, {o.ct, o.pet, o.registration});
+  if (!o.registration.empty()) readRegistration(o.registration);  // a bad file is said before anything loads
+  const Volume ct = io::loadOne(o.ct, {o.ctSeries, std::nullopt, std::nullopt, false});
+  const Volume pet = io::loadOne(o.pet, {o.petSeries, std::nullopt, std::nullopt, false});
+  // NIfTI keeps no unit: a CT from it is taken as HU (dcm2niix writes HU); a known other unit is refused.
+  if (!ct.metadata.valueUnit.empty() && ct.metadata.valueUnit != "HU")
+    throw ArgumentError("the CT's values are not in HU (unit '" + ct.metadata.valueUnit + "', modality '" +
+                            ct.metadata.modality + "'): the CT preset would misclassify them",
+                        {o.ct});
+  if (ct.metadata.valueUnit.empty())
+    std::fprintf(stderr, "scene fusion: %s names no unit (NIfTI): its values are taken as HU\n",
+                 o.ct.c_str());
+  if (!pet.metadata.suvFactor)
+    throw ArgumentError("the PET has no SUV factor (unit '" + pet.metadata.valueUnit + "'; " +
+                            pet.metadata.suvReason + "): its transfer function is in SUV",
+                        {o.pet});
+  const double suvFactor = *pet.metadata.suvFactor;
+  const Placement place = placePet(o, ct, pet);
+
+  const fs::path folder = fs::absolute(o.output).parent_path();
+  const auto relative = [&](const std::string& p) {
+    return fs::absolute(p).lexically_relative(folder).generic_string();
+  };
+  render::SourceSpec ctSpec, petSpec;
+  ctSpec.id = "ct", ctSpec.path = relative(o.ct), ctSpec.seriesUid = o.ctSeries;
+  petSpec.id = "pet", petSpec.path = relative(o.pet), petSpec.seriesUid = o.petSeries;
+  petSpec.units = render::SourceSpec::Units::Suv;
+  const auto [lo, hi] = worldBox(ct);
+  const dvec3 centre = 0.5 * (lo + hi), size = hi - lo;
+  const auto [suvLo, suvHi] = pet.valueRange();
+
+  render::Scene scene;
+  const render::Histogram none;
+  auto ctSource = std::make_shared<render::DataSource>("ct", std::make_shared<const Volume>(ct));
+  auto petSource = std::make_shared<render::DataSource>("pet", std::make_shared<const Volume>(pet));
+  render::VObject c;
+  c.id = "ct", c.source = ctSource, c.transfer = render::makePreset("CT fusion", none);
+  c.material = {0.35f, 0.65f, 0.2f, 24.0f, glm::vec3(0.0f)};
+  render::VObject p;
+  p.id = "pet", p.source = petSource,
+  p.transfer = render::makePreset("PET hot iron", none);  // SUV: the source's units
+  // Uptake glows in its own colour: unshaded, so a lesion reads the same from every side.
+  p.material = {1.0f, 0.0f, 0.0f, 1.0f, glm::vec3(0.1f, 0.02f, 0.0f)};
+  p.shading = false;
+  p.worldFromObject = place.ctFromPet;
+  p.compositing = o.mode == "mip" ? render::Compositing::Mip : render::Compositing::Dvr;
+  scene.objects = {c, p};
+  scene.camera = render::synth::framingCamera(centre, 0.5 * std::max(size.x, size.z));
+  scene.background = {0.0f, 0.0f, 0.0f, 1.0f};
+  scene.render.width = 384;
+  scene.render.height = int(std::clamp(384.0 * size.z / std::max(size.x, 1e-9), 64.0, 768.0));
+  scene.render.stepMm =
+      std::clamp(0.5 * std::min({ct.spacing().x, ct.spacing().y, ct.spacing().z}), 1.0, 4.0);
+  scene.render.earlyTermination = 0.98f;
+  json doc = json::parse(render::sceneToJson(scene, {ctSpec, petSpec}));
+  char range[160];
+  std::snprintf(range, sizeof range, "SUV %.2f to %.2f (SUVbw factor %.6g ml/Bq)", suvLo * suvFactor,
+                suvHi * suvFactor, suvFactor);
+  doc["description"] = "CT/PET fusion of " + o.ct + " and " + o.pet +
+                       ": CT bone and faint soft tissue, PET in " + range + " with hot iron" +
+                       (o.mode == "mip" ? " as a maximum intensity projection" : ", intermixed") + "; " +
+                       place.how + " (vobj scene fusion)";
+  const std::string text = doc.dump(2) + "\n";
+  render::parseSceneSpec(text, o.output);  // what is written must read back
+  writeFileAtomically(o.output, text);
+  const dvec3 shift(place.ctFromPet[3]);
+  std::printf("%s: CT %dx%dx%d, PET %dx%dx%d in %s, %s; the PET's translation (%.2f, %.2f, %.2f) mm\n",
+              o.output.c_str(), ct.dims().x, ct.dims().y, ct.dims().z, pet.dims().x, pet.dims().y,
+              pet.dims().z, range, place.how.c_str(), shift.x, shift.y, shift.z);
+  return 0;
+}
+
+vobj::cli::Registrar reg{
+    "scene",
+    "Write scene files: fan (time steps of a 4D series), ghost (a region moved out), "
+    "fusion (CT/PET)",
+    [](CLI::App& sub) {
+      sub.require_subcommand(1);
+      auto o = std::make_shared<FanOptions>();
+      CLI::App* fan =
+          sub.add_subcommand("fan", "Time steps of a 4D series side by side, on an arc, or played back");
+      fan->add_option("series", o->series, "4D series: DICOM folder or NIfTI file")->required();
+      fan->add_option("--steps", o->steps, "Time points, e.g. 0,2,4,6,8 (default 0)");
+      fan->add_option("--axis", o->axis, "x: side by side along x (default); arc: on an arc");
+      fan->add_option("--by", o->mapping, "Time mapped to color (default) or opacity");
+      fan->add_option("--gap", o->gapMm, "Space between neighbouring steps, mm (default 20)");
+      fan->add_option("--arc-degrees", o->arcDegrees, "Angle between neighbours on the arc (default 20)");
+      fan->add_flag("--playback", o->playback, "One object whose time point is animated instead");
+      fan->add_option("--seconds-per-step", o->playbackS, "Playback: seconds per time step (default 0.1)");
+      fan->add_option("--series-uid", o->seriesUid, "SeriesInstanceUID when the folder holds several");
+      fan->add_option("-o,--output", o->output, "Scene file to write")->required();
+      auto g = std::make_shared<GhostOptions>();
+      CLI::App* ghost = sub.add_subcommand(
+          "ghost", "A region moved out by an animated transform, a transparent ghost of it in place");
+      ghost->add_option("ct", g->ct, "Volume: DICOM folder or NIfTI file")->required();
+      ghost->add_option("--threshold", g->threshold,
+                        "LO:HI: the largest connected piece of values in the range (ITK)");
+      ghost->add_option("--labels", g->labels, "Label volume on the same grid (NIfTI or DICOM)");
+      ghost->add_option("--label", g->label, "The region's label in --labels");
+      ghost->add_option("--move", g->move, "X,Y,Z mm the region moves (default: out to the right)");
+      ghost->add_option("--seconds", g->seconds, "Length of the animation (default 2 s)");
+      ghost->add_option("-o,--output", g->output, "Scene file to write")->required();
+      auto f = std::make_shared<FusionOptions>();
+      CLI::App* fusion = sub.add_subcommand("fusion", "A PET in SUV over its CT, aligned");
+      fusion->add_option("ct", f->ct, "CT: DICOM folder or NIfTI file (HU)")->required();
+      fusion->add_option("pet", f->pet, "PET: DICOM folder or NIfTI file with an SUV factor")->required();
+      fusion->add_option("--mode", f->mode,
+                         "intermixed: PET and CT composited together (default); mip: the PET as a maximum "
+                         "intensity projection");
+      fusion->add_option("--registration", f->registration,
+                         "fixedFromMoving of vobj register CT PET -o T.json places the PET");
+      fusion->add_option("--place", f->place,
+                         "auto: the patient frame when both share a Frame of Reference, else registered here "
+                         "(default); frame; register");
+      fusion->add_option("--levels", f->levels, "Registration here: pyramid levels (default 3)")
+          ->check(CLI::Range(1, 8));
+      fusion
+          ->add_option("--samples", f->samples, "Registration here: metric samples per level (default 20000)")
+          ->check(CLI::Range(200, 100000000));
+      fusion
+          ->add_option("--iterations", f->iterations,
+                       "Registration here: largest number of iterations per level (default 200)")
+          ->check(CLI::Range(1, 100000));
+      fusion->add_option("--ct-series", f->ctSeries,
+                         "SeriesInstanceUID of the CT when its folder holds several");
+      fusion->add_option("--pet-series", f->petSeries,
+                         "SeriesInstanceUID of the PET when its folder holds several");
+      fusion->add_option("-o,--output", f->output, "Scene file to write")->required();
+      return [o, fan, g, ghost, f, fusion] {
+        if (fan->parsed()) return runFan(*o);
+        if (ghost->parsed()) return runGhost(*g);
+        if (fusion->parsed()) return runFusion(*f);
+        return 2;
+      };
+    }};
 
 }  // namespace
 #endif

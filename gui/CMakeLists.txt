@@ -1,5 +1,5 @@
 # vobj::gui_model: the Qt-free view-model (testable without a window).
-add_library(vobj_gui_model src/view_model.cpp src/presets.cpp src/slice.cpp)
+add_library(vobj_gui_model src/view_model.cpp src/slice.cpp)
 add_library(vobj::gui_model ALIAS vobj_gui_model)
 target_include_directories(vobj_gui_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vobj_gui_model PUBLIC vobj::render PRIVATE vobj::warnings)

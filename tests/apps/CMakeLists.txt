@@ -132,3 +132,10 @@ $<TARGET_FILE:vobj> animate ${G}/g.json -o ${G}/frames --frames 0:0 --size 48x32
            COMMAND sh -c "mkdir -p ${G} && $<TARGET_FILE:vobj> scene ghost ${VOBJ_SAMPLE_DATA_DIR}/phantoms/ct --threshold 5000:6000 -o ${G}/none.json 2>&1; test $? -eq 2")
   set_tests_properties(Cli.SceneGhostEmptyRangeExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "no voxel has a value from 5000")
 endif()
+# vobj scene fusion end to end: the written scene loaded as the front ends load it (objects,
+# geometry, SUV values, placement; typed errors), on the phantoms and on the ACRIN PET/CT.
+if(TARGET vobj::scene_io AND TARGET vobj::io)
+  vobj_add_test(test_scene_fusion SOURCES test_scene_fusion.cpp LIBS vobj::scene_io vobj::io vobj::render)
+  target_compile_definitions(test_scene_fusion PRIVATE VOBJ_CLI="$<TARGET_FILE:vobj>")
+  add_dependencies(test_scene_fusion vobj)
+endif()

@@ -62,6 +62,16 @@ TEST(Presets, CtPresetsAreInHounsfieldUnits) {
   EXPECT_THROW(makePreset("CT unicorn", none), ArgumentError);
 }
 
+TEST(Presets, CtFusionContextLetsThePetShowThrough) {
+  const Histogram none;
+  const auto fusion = makePreset("CT fusion", none);
+  // Soft tissue (40 HU) at 0.002 per mm: 200 mm of body transmit 0.998^200 = 67 %.
+  const double transmitted = std::pow(1.0 - double(fusion.evaluate(40.0f).a), 200.0);
+  EXPECT_NEAR(transmitted, 0.67, 0.01);
+  EXPECT_EQ(fusion.evaluate(-800.0f).a, 0.0f);  // lung and air
+  EXPECT_GT(fusion.evaluate(700.0f).a, 0.3f);    // bone
+}
+
 TEST(Presets, PetPresetsAreInSuvAndFollowTheSuvFactor) {
   const Histogram none;
   const auto suv = makePreset("PET hot iron", none);

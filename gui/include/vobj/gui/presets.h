@@ -1,49 +1,17 @@
 #pragma once
-// Transfer-function presets by modality and unit, and the value histogram the transfer-function
-// editor draws (Qt-free, so tests check them without a window).
-#include <cstdint>
-#include <string>
-#include <vector>
-
-#include "vobj/core/volume.h"
-#include "vobj/render/scene.h"
-#include "vobj/render/transfer_function.h"
+// The transfer-function presets and value histograms live in render/ (vobj/render/presets.h), where
+// the scene builders use them too; the viewer names them in its own namespace.
+#include "vobj/render/presets.h"
 
 namespace vobj::gui {
 
-// Counts of a volume's physical values (Volume::value) in `bins` equal bins over [lo, hi], the
-// finite minimum and maximum. NaN and infinite voxels are counted in `nonFinite`, never binned.
-struct Histogram {
-  double lo = 0.0, hi = 0.0;
-  std::vector<std::uint64_t> counts;
-  std::uint64_t nonFinite = 0;
-  // The value below which `fraction` of the binned voxels lie (bin resolution).
-  double percentile(double fraction) const;
-  // log(1 + count) of each bin over log(1 + largest count): the editor's log scale in [0, 1].
-  std::vector<double> logScaled() const;
-};
-Histogram computeHistogram(const Volume& volume, int bins = 256);
-// The histogram of a source's volume, computed once and cached with the source's derived data.
-const Histogram& histogramOf(const render::DataSource& source);
-
-struct Preset {
-  std::string name;      // "CT bone", "PET hot iron", ...
-  std::string modality;  // "CT", "PT", "MR" or "" (any)
-  std::string unit;      // the unit its values are in: "HU", "SUV", "" (scaled to the histogram)
-};
-// Every preset, CT in HU first (bone, soft tissue, lung, vessels), then PET in SUV (hot iron,
-// rainbow), then MR and a generic ramp.
-const std::vector<Preset>& presets();
-// The presets that fit a volume of this modality (DICOM Modality; "PT" for PET), best first; the
-// generic ones come last. Never empty.
-std::vector<Preset> presetsFor(const std::string& modality);
-// The preset's transfer function. Presets in HU or SUV have fixed values; the others are placed
-// on the histogram's 1st-99th percentile range (MR intensities have no absolute scale). A PET
-// volume stored in Bq/ml is handled by `suvFactor` (value * suvFactor = SUV; 1 when the values
-// are SUV already): the function's values are SUV / suvFactor. Throws ArgumentError for an
-// unknown name.
-render::TransferFunction makePreset(const std::string& name, const Histogram& histogram, double suvFactor = 1.0);
-// The first preset of presetsFor(volume's modality) for `volume`.
-render::TransferFunction defaultTransfer(const Volume& volume, const Histogram& histogram);
+using render::computeHistogram;
+using render::defaultTransfer;
+using render::Histogram;
+using render::histogramOf;
+using render::makePreset;
+using render::Preset;
+using render::presets;
+using render::presetsFor;
 
 }  // namespace vobj::gui

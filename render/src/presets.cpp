@@ -1,4 +1,4 @@
-#include "vobj/gui/presets.h"
+#include "vobj/render/presets.h"
 
 #include <algorithm>
 #include <cctype>
@@ -7,7 +7,7 @@
 
 #include "vobj/core/error.h"
 
-namespace vobj::gui {
+namespace vobj::render {
 
 double Histogram::percentile(double fraction) const {
   std::uint64_t total = 0;
@@ -69,13 +69,12 @@ Histogram computeHistogram(const Volume& volume, int bins) {
   return h;
 }
 
-const Histogram& histogramOf(const render::DataSource& source) {
-  return source.derived<Histogram>("gui.histogram",
-                                   [&source] { return computeHistogram(source.volume()); });
+const Histogram& histogramOf(const DataSource& source) {
+  return source.derived<Histogram>("histogram", [&source] { return computeHistogram(source.volume()); });
 }
 
 namespace {
-using P = render::TransferPoint;
+using P = TransferPoint;
 
 std::string upper(std::string s) {
   for (char& c : s) c = char(std::toupper(static_cast<unsigned char>(c)));
@@ -83,22 +82,28 @@ std::string upper(std::string s) {
 }
 
 // Points given on [0, 1] of the histogram's robust range (1st to 99th percentile).
-render::TransferFunction onRange(const Histogram& h, std::vector<P> unit) {
+TransferFunction onRange(const Histogram& h, std::vector<P> unit) {
   const double lo = h.percentile(0.01), hi = std::max(h.percentile(0.99), lo + 1e-6);
   for (auto& p : unit) p.value = float(lo + p.value * (hi - lo));
-  return render::TransferFunction(std::move(unit));
+  return TransferFunction(std::move(unit));
 }
-render::TransferFunction scaled(std::vector<P> points, double factor) {
+TransferFunction scaled(std::vector<P> points, double factor) {
   for (auto& p : points) p.value = float(p.value / factor);
-  return render::TransferFunction(std::move(points));
+  return TransferFunction(std::move(points));
 }
 }  // namespace
 
 const std::vector<Preset>& presets() {
   static const std::vector<Preset> all{
-      {"CT bone", "CT", "HU"},         {"CT soft tissue", "CT", "HU"}, {"CT lung", "CT", "HU"},
-      {"CT vessels", "CT", "HU"},      {"PET hot iron", "PT", "SUV"},  {"PET rainbow", "PT", "SUV"},
-      {"MR", "MR", ""},                {"Ramp", "", ""},
+      {"CT bone", "CT", "HU"},
+      {"CT soft tissue", "CT", "HU"},
+      {"CT lung", "CT", "HU"},
+      {"CT vessels", "CT", "HU"},
+      {"CT fusion", "CT", "HU"},
+      {"PET hot iron", "PT", "SUV"},
+      {"PET rainbow", "PT", "SUV"},
+      {"MR", "MR", ""},
+      {"Ramp", "", ""},
   };
   return all;
 }
@@ -113,23 +118,31 @@ std::vector<Preset> presetsFor(const std::string& modality) {
   return out;
 }
 
-render::TransferFunction makePreset(const std::string& name, const Histogram& h, double suvFactor) {
+TransferFunction makePreset(const std::string& name, const Histogram& h, double suvFactor) {
   if (!(suvFactor > 0.0) || !std::isfinite(suvFactor)) throw ArgumentError("SUV factor must be positive");
   const glm::vec3 ivory{1.0f, 0.95f, 0.85f}, flesh{0.85f, 0.45f, 0.35f}, red{0.9f, 0.1f, 0.1f};
   // CT values are Hounsfield units: air -1000, lung -900..-500, fat -100, soft tissue 20..80,
   // contrast-filled vessels 150..400, bone 300..2000.
   if (name == "CT bone")
-    return render::TransferFunction({P{150.0f, ivory, 0.0f}, P{300.0f, ivory, 0.35f}, P{1000.0f, {1, 1, 0.97f}, 0.9f}});
+    return TransferFunction(
+        {P{150.0f, ivory, 0.0f}, P{300.0f, ivory, 0.35f}, P{1000.0f, {1, 1, 0.97f}, 0.9f}});
   if (name == "CT soft tissue")
-    return render::TransferFunction({P{-200.0f, flesh, 0.0f}, P{0.0f, flesh, 0.01f}, P{80.0f, {0.9f, 0.5f, 0.4f}, 0.04f},
-                                     P{300.0f, ivory, 0.3f}, P{1000.0f, {1, 1, 0.95f}, 0.8f}});
+    return TransferFunction({P{-200.0f, flesh, 0.0f}, P{0.0f, flesh, 0.01f},
+                             P{80.0f, {0.9f, 0.5f, 0.4f}, 0.04f}, P{300.0f, ivory, 0.3f},
+                             P{1000.0f, {1, 1, 0.95f}, 0.8f}});
   if (name == "CT lung")
-    return render::TransferFunction({P{-1000.0f, {0.9f, 0.6f, 0.6f}, 0.0f}, P{-900.0f, {0.9f, 0.6f, 0.6f}, 0.01f},
-                                     P{-600.0f, {0.95f, 0.7f, 0.65f}, 0.04f}, P{-400.0f, {0.95f, 0.7f, 0.65f}, 0.0f},
-                                     P{200.0f, ivory, 0.0f}, P{600.0f, ivory, 0.3f}});
+    return TransferFunction({P{-1000.0f, {0.9f, 0.6f, 0.6f}, 0.0f}, P{-900.0f, {0.9f, 0.6f, 0.6f}, 0.01f},
+                             P{-600.0f, {0.95f, 0.7f, 0.65f}, 0.04f}, P{-400.0f, {0.95f, 0.7f, 0.65f}, 0.0f},
+                             P{200.0f, ivory, 0.0f}, P{600.0f, ivory, 0.3f}});
   if (name == "CT vessels")
-    return render::TransferFunction({P{120.0f, red, 0.0f}, P{200.0f, red, 0.25f}, P{400.0f, {1.0f, 0.4f, 0.3f}, 0.5f},
-                                     P{600.0f, ivory, 0.6f}});
+    return TransferFunction({P{120.0f, red, 0.0f}, P{200.0f, red, 0.25f}, P{400.0f, {1.0f, 0.4f, 0.3f}, 0.5f},
+                             P{600.0f, ivory, 0.6f}});
+  // Context for a PET/CT fusion: bone, and soft tissue so faint that 20 cm of body stay about
+  // two thirds transparent (0.002 per mm), so a PET inside shows through.
+  if (name == "CT fusion")
+    return TransferFunction({P{-300.0f, {0.8f, 0.8f, 0.8f}, 0.0f}, P{-100.0f, {0.8f, 0.8f, 0.8f}, 0.002f},
+                             P{150.0f, {0.8f, 0.8f, 0.8f}, 0.002f}, P{250.0f, ivory, 0.0f},
+                             P{400.0f, ivory, 0.4f}, P{1000.0f, {1, 1, 0.97f}, 0.7f}});
   // PET values in SUV (g/ml): background below 1, liver about 2, lesions 4 and up.
   if (name == "PET hot iron")
     // Liver and blood pool (SUV 2-2.5) stay a faint haze; lesions (4 and up) stand out.
@@ -137,17 +150,18 @@ render::TransferFunction makePreset(const std::string& name, const Histogram& h,
                    P{5.0f, {1.0f, 0.5f, 0}, 0.2f}, P{10.0f, {1, 1, 0.2f}, 0.6f}, P{20.0f, {1, 1, 1}, 0.9f}},
                   suvFactor);
   if (name == "PET rainbow")
-    return scaled({P{0.5f, {0.1f, 0, 0.5f}, 0.0f}, P{2.0f, {0, 0.2f, 1}, 0.02f}, P{4.0f, {0, 0.9f, 0.3f}, 0.1f},
-                   P{7.0f, {1, 0.9f, 0}, 0.3f}, P{10.0f, {1, 0.1f, 0}, 0.6f}},
+    return scaled({P{0.5f, {0.1f, 0, 0.5f}, 0.0f}, P{2.0f, {0, 0.2f, 1}, 0.02f},
+                   P{4.0f, {0, 0.9f, 0.3f}, 0.1f}, P{7.0f, {1, 0.9f, 0}, 0.3f}, P{10.0f, {1, 0.1f, 0}, 0.6f}},
                   suvFactor);
   // MR intensities have no absolute scale: grey ramp over the histogram's robust range.
   if (name == "MR")
-    return onRange(h, {P{0.15f, {0.8f, 0.8f, 0.8f}, 0.0f}, P{0.5f, {0.9f, 0.9f, 0.9f}, 0.05f}, P{1.0f, {1, 1, 1}, 0.4f}});
+    return onRange(h, {P{0.15f, {0.8f, 0.8f, 0.8f}, 0.0f}, P{0.5f, {0.9f, 0.9f, 0.9f}, 0.05f},
+                       P{1.0f, {1, 1, 1}, 0.4f}});
   if (name == "Ramp") return onRange(h, {P{0.2f, {1, 0.8f, 0.6f}, 0.0f}, P{1.0f, {1, 0.9f, 0.8f}, 0.5f}});
   throw ArgumentError("unknown transfer-function preset '" + name + "'");
 }
 
-render::TransferFunction defaultTransfer(const Volume& volume, const Histogram& h) {
+TransferFunction defaultTransfer(const Volume& volume, const Histogram& h) {
   const VolumeMetadata& m = volume.metadata;
   const std::string modality = upper(m.modality);
   if (modality == "PT") {
@@ -158,4 +172,4 @@ render::TransferFunction defaultTransfer(const Volume& volume, const Histogram& 
   return makePreset(presetsFor(modality).front().name, h);
 }
 
-}  // namespace vobj::gui
+}  // namespace vobj::render
