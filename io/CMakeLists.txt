@@ -20,12 +20,12 @@ target_link_libraries(vobj_io PUBLIC vobj::core
 # BEFORE: nifti2_io.h includes <znzlib.h>, and ITK's include directory has its own znzlib.h.
 target_include_directories(vobj_io SYSTEM BEFORE PRIVATE ${NIFTI_INCLUDE_DIR})
 target_include_directories(vobj_io SYSTEM PRIVATE ${DCMTK_INCLUDE_DIRS})
-# GDCM (behind ITK's GDCMImageIO) prints warnings to the console on odd JPEG 2000 streams; its
+# GDCM (its JPEG 2000 codec decodes the codestreams) prints warnings to the console on odd streams; its
 # trace switches live in gdcmCommon. Problems reach the user as typed errors and volume warnings.
 find_path(GDCM_TRACE_INCLUDE_DIR gdcmTrace.h PATH_SUFFIXES gdcm-3.0 REQUIRED)
 find_library(GDCM_COMMON_LIBRARY gdcmCommon REQUIRED)
 # gdcmMSFF/gdcmDSED: JPEG2000Codec::GetHeaderInfo() reads a JPEG 2000 stream's image size before
-# decoding (io/src/dicom_pixels.cpp, checkStreamHeaders()).
+# decoding (io/src/dicom_pixels.cpp, checkStreamHeaders()), and its codec decodes them.
 find_library(GDCM_MSFF_LIBRARY gdcmMSFF REQUIRED)
 find_library(GDCM_DSED_LIBRARY gdcmDSED REQUIRED)
 target_include_directories(vobj_io SYSTEM PRIVATE ${GDCM_TRACE_INCLUDE_DIR})

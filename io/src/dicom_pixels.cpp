@@ -1,4 +1,5 @@
-// decodeFrames() and loadPlan(): pixel data through DCMTK codecs, JPEG 2000 through ITK GDCMImageIO.
+// decodeFrames() and loadPlan(): pixel data through DCMTK codecs; JPEG 2000 codestreams, which DCMTK
+// extracts from the file, through GDCM's codec (OpenJPEG).
 #include <dcmtk/config/osconfig.h>
 #include <dcmtk/dcmdata/dcdeftag.h>
 #include <dcmtk/dcmdata/dcfilefo.h>
@@ -13,8 +14,10 @@
 #include <dcmtk/dcmjpeg/djdecode.h>
 #include <dcmtk/dcmjpls/djdecode.h>
 
-#include <itkGDCMImageIO.h>
+#include <itkObject.h>
 #include <gdcmJPEG2000Codec.h>
+#include <gdcmPhotometricInterpretation.h>
+#include <gdcmPixelFormat.h>
 #include <gdcmTrace.h>
 #include <gdcmTransferSyntax.h>
 
@@ -86,6 +89,7 @@ struct BitUnpack {
 // Image size and components a compressed frame's own stream states.
 struct StreamHeader {
   unsigned width = 0, height = 0, components = 0;
+  unsigned bits = 0;  // JPEG 2000: the first component's precision; 0 where not read
 };
 
 // JPEG (ITU-T T.81 B.2.2) and JPEG-LS (T.87): the frame header SOFn / SOF55 after SOI, before the
@@ -130,6 +134,7 @@ std::optional<StreamHeader> jpeg2000Header(const Uint8* p, std::size_t n) {
   h.width = codec.GetDimensions()[0];
   h.height = codec.GetDimensions()[1];
   h.components = codec.GetPixelFormat().GetSamplesPerPixel();
+  h.bits = codec.GetPixelFormat().GetBitsStored();
   return h;
 }
 
@@ -218,6 +223,13 @@ void checkStreamHeaders(const DicomFile& f, DcmDataset* ds, DcmElement* px) {
     if (h->width != unsigned(f.columns)) mismatch("(0028,0011) Columns", f.columns);
     if (h->height != 0 && h->height != unsigned(f.rows)) mismatch("(0028,0010) Rows", f.rows);
     if (h->components != unsigned(f.samplesPerPixel)) mismatch("(0028,0002) SamplesPerPixel", f.samplesPerPixel);
+    // GDCM's decoder sizes its output by BitsAllocated and writes samples of the stream's
+    // precision (8-bit for up to 8 bits, 16 for up to 16, else 32): a deeper stream would write
+    // past the buffer.
+    if (jpeg2000 && (h->bits == 0 || h->bits > unsigned(f.bitsAllocated)))
+      fail(f, what + " holds " + std::to_string(h->bits) + "-bit samples; (0028,0100) BitsAllocated is " +
+                  std::to_string(f.bitsAllocated),
+           "(0028,0100) BitsAllocated");
   }
   // More streams than frames: NumberOfFrames too small would drop frames.
   if (!rle && starts > frames)
@@ -245,51 +257,103 @@ void checkExtraBytes(const DicomFile& f, std::size_t have, std::size_t need, std
                         "; the extra bytes are ignored (trailing padding, or a Rows or Columns value that disagrees with the data)");
 }
 
-std::vector<double> decodeWithItk(const DicomFile& f) {
+// GDCM's JPEG 2000 codec, fed one frame's codestream at a time. GDCM never parses the file: its
+// reader took two unknown elements before Pixel Data for one element of 4 GB and zero-filled that
+// much memory before noticing the file is 3 KB; DCMTK, which read the header, hands over the
+// fragments instead.
+struct Jpeg2000Frames : gdcm::JPEG2000Codec {
+  using gdcm::JPEG2000Codec::DecodeByStreams;
+};
+
+// Decoded samples of one frame, as GDCM leaves them: interleaved components of the pixel format
+// the codec reports after decoding (the stream's precision and signedness). An unsigned stream
+// under PixelRepresentation 1 holds two's-complement values of BitsStored bits (pydicom's
+// J2K_pixelrep_mismatch.dcm: a CT whose -2000 padding the stream states as 6192); they are
+// sign-extended as the header says, as pydicom does.
+template <class T>
+void appendFrame(const std::string& raw, std::size_t pixels, unsigned comps, const BitUnpack* headerSign,
+                 std::vector<double>& out) {
+  const std::size_t have = raw.size() / sizeof(T);
+  if (have < pixels * comps) return;  // the caller reports the short frame
+  std::vector<T> v(have);
+  std::memcpy(v.data(), raw.data(), have * sizeof(T));
+  const auto value = [&](std::size_t i) {
+    return headerSign ? double(headerSign->stored(std::uint32_t(v[i]))) : double(v[i]);
+  };
+  if (comps == 3)  // RGB: Rec. 601 luminance
+    for (std::size_t i = 0; i < pixels; ++i) out.push_back(0.299 * value(3 * i) + 0.587 * value(3 * i + 1) + 0.114 * value(3 * i + 2));
+  else
+    for (std::size_t i = 0; i < pixels; ++i) out.push_back(value(i));
+}
+
+std::vector<double> decodeJpeg2000(const DicomFile& f, DcmDataset* ds, DcmElement* px) {
+  auto* pixData = dynamic_cast<DcmPixelData*>(px);
+  DcmPixelSequence* seq = nullptr;
+  if (!pixData || pixData->getEncapsulatedRepresentation(ds->getOriginalXfer(), nullptr, seq).bad() || !seq)
+    fail(f, "compressed pixel data is not encapsulated");
+  const unsigned comps = unsigned(f.samplesPerPixel);
+  if (comps != 1 && comps != 3) fail(f, "JPEG 2000 image has " + std::to_string(comps) + " components", "(0028,0002) SamplesPerPixel");
+  const std::size_t frames = std::size_t(f.numberOfFrames);
+  const std::size_t fragments = seq->card() > 0 ? seq->card() - 1 : 0;  // item 0: offset table
+  // Frames from fragments (PS3.5 A.4): one each, all of them for a single frame, else a new frame
+  // at each fragment that starts a codestream (SOC) or a JP2 file.
+  std::vector<std::string> streams;
+  for (std::size_t k = 0; k < fragments; ++k) {
+    DcmPixelItem* item = nullptr;
+    Uint8* bytes = nullptr;
+    if (seq->getItem(item, Uint32(k + 1)).bad() || !item) fail(f, "cannot read fragment " + std::to_string(k));
+    const std::size_t n = item->getLength();
+    if (n == 0 || item->getUint8Array(bytes).bad() || !bytes) continue;
+    const bool starts = (n >= 2 && bytes[0] == 0xFF && bytes[1] == 0x4F) ||
+                        (n >= 8 && bytes[0] == 0 && bytes[1] == 0 && bytes[2] == 0 && bytes[3] == 0x0C && bytes[4] == 0x6A);
+    const bool newFrame = streams.empty() || (fragments == frames) || (frames > 1 && starts);
+    if (newFrame) streams.emplace_back();
+    streams.back().append(reinterpret_cast<const char*>(bytes), n);
+  }
+  if (streams.size() != frames)
+    fail(f, std::to_string(streams.size()) + " JPEG 2000 codestream(s), (0028,0008) NumberOfFrames says " + std::to_string(frames),
+         "(0028,0008) NumberOfFrames");
+  const std::size_t pixels = std::size_t(f.rows) * std::size_t(f.columns);
+  std::vector<double> out;
+  out.reserve(pixels * frames);
+  DicomFile unshifted = f;  // codestream samples are not shifted by HighBit
+  unshifted.highBit = f.bitsStored - 1;
+  const BitUnpack headerSign(unshifted);
   try {
-    auto io = itk::GDCMImageIO::New();
-    io->SetFileName(f.path.string());
-    io->ReadImageInformation();
-    const unsigned comps = io->GetNumberOfComponents();
-    if (comps != 1 && comps != 3) fail(f, "JPEG 2000 image has " + std::to_string(comps) + " components");
-    std::size_t pixels = 1;
-    for (unsigned d = 0; d < io->GetNumberOfDimensions(); ++d) pixels *= io->GetDimensions(d);
-    const std::size_t expected = std::size_t(f.rows) * std::size_t(f.columns) * std::size_t(f.numberOfFrames);
-    if (pixels != expected) fail(f, "JPEG 2000 decoder reports " + std::to_string(pixels) + " pixels, header needs " + std::to_string(expected));
-    std::vector<char> buf(io->GetImageSizeInBytes());
-    io->Read(buf.data());
-    std::vector<double> out(pixels);
-    using C = itk::IOComponentEnum;
-    auto copy = [&](auto tag) {
-      using T = decltype(tag);
-      const T* p = reinterpret_cast<const T*>(buf.data());
-      if (comps == 3)  // GDCM returns RGB: Rec. 601 luminance
-        for (std::size_t i = 0; i < pixels; ++i)
-          out[i] = 0.299 * double(p[3 * i]) + 0.587 * double(p[3 * i + 1]) + 0.114 * double(p[3 * i + 2]);
-      else
-        for (std::size_t i = 0; i < pixels; ++i) out[i] = double(p[i]);
-    };
-    switch (io->GetComponentType()) {
-      case C::UCHAR: copy(std::uint8_t{}); break;
-      case C::CHAR: copy(std::int8_t{}); break;
-      case C::USHORT: copy(std::uint16_t{}); break;
-      case C::SHORT: copy(std::int16_t{}); break;
-      case C::UINT: copy(std::uint32_t{}); break;
-      case C::INT: copy(std::int32_t{}); break;
-      case C::FLOAT: copy(float{}); break;
-      case C::DOUBLE: copy(double{}); break;
-      default: fail(f, "JPEG 2000 decoder returned an unsupported component type");
+    for (std::size_t frame = 0; frame < frames; ++frame) {
+      Jpeg2000Frames codec;
+      codec.SetNumberOfDimensions(2);
+      const unsigned dims[3] = {unsigned(f.columns), unsigned(f.rows), 1u};
+      codec.SetDimensions(dims);
+      codec.SetPixelFormat(gdcm::PixelFormat(static_cast<unsigned short>(comps), static_cast<unsigned short>(f.bitsAllocated),
+                                             static_cast<unsigned short>(f.bitsStored), static_cast<unsigned short>(f.highBit),
+                                             static_cast<unsigned short>(f.pixelRepresentation)));
+      codec.SetPhotometricInterpretation(comps == 3 ? gdcm::PhotometricInterpretation::RGB
+                                                    : gdcm::PhotometricInterpretation::MONOCHROME2);
+      codec.SetPlanarConfiguration(0);
+      std::istringstream is(streams[frame]);
+      std::ostringstream os;
+      if (!codec.DecodeByStreams(is, os))
+        fail(f, "JPEG 2000 decode failed: frame " + std::to_string(frame) + " is not a decodable codestream");
+      const std::string raw = os.str();
+      const gdcm::PixelFormat& pf = codec.GetPixelFormat();
+      const std::size_t before = out.size();
+      const bool sgn = pf.GetPixelRepresentation() == 1;
+      const BitUnpack* hs = !sgn && f.pixelRepresentation == 1 ? &headerSign : nullptr;
+      switch (pf.GetBitsAllocated()) {
+        case 8: sgn ? appendFrame<std::int8_t>(raw, pixels, comps, hs, out) : appendFrame<std::uint8_t>(raw, pixels, comps, hs, out); break;
+        case 16: sgn ? appendFrame<std::int16_t>(raw, pixels, comps, hs, out) : appendFrame<std::uint16_t>(raw, pixels, comps, hs, out); break;
+        case 32: sgn ? appendFrame<std::int32_t>(raw, pixels, comps, hs, out) : appendFrame<std::uint32_t>(raw, pixels, comps, hs, out); break;
+        default: fail(f, "JPEG 2000 decoder returned " + std::to_string(pf.GetBitsAllocated()) + "-bit samples");
+      }
+      if (out.size() != before + pixels)
+        fail(f, "JPEG 2000 frame " + std::to_string(frame) + " decodes to " + std::to_string(raw.size()) +
+                    " bytes, fewer than Rows x Columns x SamplesPerPixel samples");
     }
-    // GDCMImageIO applies the modality rescale; undo it to get stored values back.
-    const double slope = io->GetRescaleSlope(), intercept = io->GetRescaleIntercept();
-    if (slope != 1.0 || intercept != 0.0)
-      for (auto& v : out) v = std::round((v - intercept) / slope);
-    return out;
-  } catch (const itk::ExceptionObject& e) {
-    fail(f, std::string("JPEG 2000 decode failed: ") + e.GetDescription());
   } catch (const std::bad_alloc&) {
     fail(f, "JPEG 2000 decode failed: not enough memory");
   }
+  return out;
 }
 
 }  // namespace
@@ -421,9 +485,9 @@ std::vector<double> decodeStoredFrames(const DicomFile& f, std::vector<std::stri
 
   const DcmXfer xfer(ds->getOriginalXfer());
   if (xfer.isEncapsulated()) checkStreamHeaders(f, ds, px);
-  // DCMTK has no free JPEG 2000 codec; GDCM (inside ITK) decodes it, after the stream check above
+  // DCMTK has no free JPEG 2000 codec; GDCM's decodes the codestreams, after the stream check above
   // (a truncated or empty codestream is a typed error, never a partial image).
-  if (isJpeg2000(f.transferSyntaxUid)) return decodeWithItk(f);
+  if (isJpeg2000(f.transferSyntaxUid)) return decodeJpeg2000(f, ds, px);
   if (xfer.isEncapsulated()) {
     const OFCondition c = ds->chooseRepresentation(EXS_LittleEndianExplicit, nullptr);
     if (c.bad() || !ds->canWriteXfer(EXS_LittleEndianExplicit))

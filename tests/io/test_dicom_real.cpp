@@ -7,6 +7,7 @@
 #include <cstring>
 #include <cstdio>
 #include <set>
+#include <vector>
 #include <sstream>
 
 #include "test_data.h"
@@ -157,7 +158,16 @@ TEST(DicomTransferSyntaxes, StreamsThatDisagreeWithTheHeaderAreTypedErrors) {
         {"rows_minus_one", patched(bytes, 0x0028, 0x0010, "US", us(std::uint16_t(h.rows - 1))), "(0028,001"},  // RLE: Rows or Columns
         {"rgb_three_samples", rgb, "(0028,0002) SamplesPerPixel"},
     };
-    for (const Variant& v : variants) {
+    std::vector<Variant> all(std::begin(variants), std::end(variants));
+    if (ts.rfind("1.2.840.10008.1.2.4.9", 0) == 0) {
+      // 12-bit samples under BitsAllocated 8: GDCM's decoder would write 16-bit samples into a
+      // buffer sized for 8.
+      std::string eight = patched(bytes, 0x0028, 0x0100, "US", us(8));
+      eight = patched(eight, 0x0028, 0x0101, "US", us(8));
+      eight = patched(eight, 0x0028, 0x0102, "US", us(7));
+      all.push_back({"bits_allocated_8", eight, "(0028,0100) BitsAllocated"});
+    }
+    for (const Variant& v : all) {
       SCOPED_TRACE(ts + " " + v.name);
       ASSERT_FALSE(v.bytes.empty()) << "element to patch not found";
       const auto bad = out / (std::to_string(i) + "_" + v.name + ".dcm");
