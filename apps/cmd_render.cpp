@@ -34,6 +34,7 @@ struct Options {
   int threads = 0;
   double stepMm = 0.0;
   double memoryBudgetMb = 0.0;
+  bool exactBoundaries = false;
 };
 
 // An option checked by the library's rule (vobj/render/validate.h), so the command line refuses
@@ -65,6 +66,7 @@ void writeStats(const std::string& path, const std::string& renderer, const vobj
   j["width"] = scene.render.width;
   j["height"] = scene.render.height;
   j["step_mm"] = scene.render.stepMm;
+  j["exact_boundaries"] = scene.render.exactBoundaries;
   j["threads"] = threads;
   j["rays"] = st.rays;
   j["samples"] = st.samples;
@@ -106,6 +108,7 @@ int run(const Options& o) {
   if (o.width > 0) scene.render.width = o.width;
   if (o.height > 0) scene.render.height = o.height;
   if (o.stepMm > 0.0) scene.render.stepMm = o.stepMm;
+  if (o.exactBoundaries) scene.render.exactBoundaries = true;
   scene.render.threads = o.threads > 0 ? o.threads : vobj::defaultThreadCount();
   if (o.memoryBudgetMb > 0.0) setDefaultMemoryBudget(std::size_t(o.memoryBudgetMb * 1048576.0));
   const std::string name = o.renderer.empty() ? defaultRenderer() : o.renderer;
@@ -138,6 +141,9 @@ vobj::cli::Registrar reg{
       // A NaN would pass CLI11's Range (every comparison is false); the library's rule refuses it.
       sub.add_option("--step", o->stepMm, "Sample step in mm (overrides the scene; 0.001 to 1000)")
           ->check(rule<double>(checkStepMm, "0.001-1000 mm"));
+      sub.add_flag("--exact-boundaries", o->exactBoundaries,
+                   "Shorten the first and last step of every object to its boundary (box, clip planes), "
+                   "opacity corrected for the length (overrides the scene's render.exact_boundaries)");
       std::string names;
       for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;
       sub.add_option("--renderer", o->renderer,

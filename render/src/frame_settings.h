@@ -8,6 +8,7 @@ struct FrameSettings {
   FrameLights lights;
   double stepMm = 1.0;
   float earlyTermination = 1.0f;
+  bool exactBoundaries = false;  // RenderSettings::exactBoundaries (exact_boundaries.h)
   int width = 0, height = 0;
 
   static FrameSettings of(const Scene& scene) {
@@ -15,6 +16,7 @@ struct FrameSettings {
     f.lights = FrameLights::from(scene);
     f.stepMm = scene.render.stepMm;
     f.earlyTermination = scene.render.earlyTermination;
+    f.exactBoundaries = scene.render.exactBoundaries;
     f.width = scene.render.width;
     f.height = scene.render.height;
     return f;

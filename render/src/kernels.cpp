@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "vobj/core/error.h"
+#include "vobj/render/exact_boundaries.h"
 #include "vobj/render/validate.h"
 
 namespace vobj::render {
@@ -78,7 +79,8 @@ std::vector<PreparedObject> prepareObjects(const Scene& scene) {
   return out;
 }
 
-ObjectRay intersect(const PreparedObject& obj, const Ray& ray, double stepMm) {
+namespace {
+ObjectRay intersectWith(const PreparedObject& obj, const Ray& ray, double stepMm, BoundarySteps* steps) {
   ObjectRay r;
   const dvec3 o = transformPoint(obj.voxelFromWorld, ray.origin);
   const dvec3 d = transformVector(obj.voxelFromWorld, ray.direction);
@@ -108,11 +110,31 @@ ObjectRay intersect(const PreparedObject& obj, const Ray& ray, double stepMm) {
     }
   }
   if (!(t0 <= t1) || !std::isfinite(t0) || !std::isfinite(t1)) return r;
-  const double kf = std::ceil(t0 / stepMm), kl = std::floor(t1 / stepMm);
+  double kf = std::ceil(t0 / stepMm), kl = std::floor(t1 / stepMm);
+  // Exact boundaries: an interval between two samples goes to the nearer one (exact_boundaries.h).
+  if (steps && kf > kl && t1 > t0) kf = kl = std::round(0.5 * (t0 + t1) / stepMm);
   if (!(kf <= kl) || kl > 1e15) return r;
   r.kFirst = std::int64_t(kf);
   r.kLast = std::int64_t(kl);
+  if (steps) {
+    if (r.kFirst == r.kLast) {
+      steps->first = steps->last = float((t1 - t0) / stepMm);
+    } else {
+      steps->first = float(kf + 0.5 - t0 / stepMm);
+      steps->last = float(t1 / stepMm - (kl - 0.5));
+    }
+  }
   return r;
+}
+}  // namespace
+
+ObjectRay intersect(const PreparedObject& obj, const Ray& ray, double stepMm) {
+  return intersectWith(obj, ray, stepMm, nullptr);
+}
+
+ObjectRay intersect(const PreparedObject& obj, const Ray& ray, double stepMm, BoundarySteps& steps) {
+  steps = {};
+  return intersectWith(obj, ray, stepMm, &steps);
 }
 
 int labelAt(const Volume& labels, const glm::vec3& p) {

@@ -6,6 +6,7 @@
 
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
+#include "vobj/render/exact_boundaries.h"
 #include "vobj/render/validate.h"
 #include "frame_settings.h"
 #include "mip.h"
@@ -41,6 +42,7 @@ struct TileStats {
 // Per-thread scratch reused across the pixels of a tile.
 struct RayScratch {
   std::vector<ObjectRay> rays;
+  std::vector<BoundarySteps> steps;  // by object, with exact boundaries
   std::vector<int> byStart;  // objects with a non-empty range, sorted by kFirst
   std::vector<int> current;  // objects whose range holds k, in scene order
   std::vector<detail::MipHit> mip;  // by object: a MIP object's sample on this ray
@@ -56,7 +58,8 @@ glm::vec4 marchRay(const Frame& f, const Ray& ray, RayScratch& s, TileStats& st,
   s.byStart.clear();
   s.current.clear();
   for (std::size_t a = 0; a < n; ++a) {
-    s.rays[a] = intersect(f.objects[a], ray, f.stepMm);
+    s.rays[a] = f.exactBoundaries ? intersect(f.objects[a], ray, f.stepMm, s.steps[a])
+                                  : intersect(f.objects[a], ray, f.stepMm);
     if (f.mip[a] && !s.rays[a].empty()) {
       s.mip[a] = scanMip(int(a), s.rays[a], -glm::vec3(ray.direction));
       st.perObject[a] += s.mip[a].samples;
@@ -91,10 +94,15 @@ glm::vec4 marchRay(const Frame& f, const Ray& ray, RayScratch& s, TileStats& st,
         compositeOver(acc, s.mip[std::size_t(a)].contribution);  // its scan counted its samples
         continue;
       }
-      const glm::vec3 p = samplePosition(s.rays[std::size_t(a)], k, f.stepMm);
+      const ObjectRay& r = s.rays[std::size_t(a)];
+      const glm::vec3 p = samplePosition(r, k, f.stepMm);
       glm::vec4 c;
       ++st.perObject[std::size_t(a)];
-      if (sample(a, p, toViewer, c)) compositeOver(acc, c);
+      if (!sample(a, p, toViewer, c)) continue;
+      if (f.exactBoundaries && BoundarySteps::boundary(r, k) &&
+          !shortenStep(c, s.steps[std::size_t(a)].at(r, k)))
+        continue;
+      compositeOver(acc, c);
     }
     if (acc.a >= f.earlyTermination) {
       ++st.earlyTerminations;
@@ -149,6 +157,7 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
           st.perObject.assign(f.objects.size(), 0);
           RayScratch s;
           s.rays.resize(f.objects.size());
+          s.steps.resize(f.objects.size());
           s.mip.resize(f.objects.size());
           const int x0 = int(t % tilesX) * tileSize, y0 = int(t / tilesX) * tileSize;
           const int x1 = std::min(x0 + tileSize, rs.width), y1 = std::min(y0 + tileSize, rs.height);

@@ -415,7 +415,8 @@ glm::vec4 parseBackground(const Reader& r, const json& b) {
 
 // Types here, ranges in validate.h (the rule every front end applies).
 RenderSettings parseRender(const Reader& r, const json& rs) {
-  r.keys(rs, "/render", {"width", "height", "step_mm", "opacity_unit_mm", "early_termination"});
+  r.keys(rs, "/render",
+         {"width", "height", "step_mm", "opacity_unit_mm", "early_termination", "exact_boundaries"});
   RenderSettings s;
   for (const auto& [key, edge] : {std::pair{"width", &s.width}, std::pair{"height", &s.height}})
     if (const json* x = r.opt(rs, key)) {
@@ -427,6 +428,8 @@ RenderSettings parseRender(const Reader& r, const json& rs) {
   if (const json* x = r.opt(rs, "opacity_unit_mm")) s.opacityUnitMm = r.number(*x, "/render/opacity_unit_mm");
   if (const json* x = r.opt(rs, "early_termination"))
     s.earlyTermination = float(r.number(*x, "/render/early_termination", -1e30, 1e30, "early_termination"));
+  if (const json* x = r.opt(rs, "exact_boundaries"))
+    s.exactBoundaries = r.boolean(*x, "/render/exact_boundaries");
   if (const auto p = check(s)) r.fail(child("/render", p->key), p->message);
   return s;
 }
@@ -758,7 +761,8 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
                    {"height", scene.render.height},
                    {"step_mm", scene.render.stepMm},
                    {"opacity_unit_mm", scene.render.opacityUnitMm},
-                   {"early_termination", scene.render.earlyTermination}};
+                   {"early_termination", scene.render.earlyTermination},
+                   {"exact_boundaries", scene.render.exactBoundaries}};
   return doc.dump(2) + "\n";
 }
 

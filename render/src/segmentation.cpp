@@ -239,7 +239,8 @@ bool visibleInterval(const ObjectRay& r, double stepMm, const ObjectVisibility& 
 }
 
 void segmentRay(const std::vector<std::int64_t>& kFirst, const std::vector<std::int64_t>& kLast,
-                std::vector<RaySegment>& out, std::vector<std::uint16_t>& activePool) {
+                std::vector<RaySegment>& out, std::vector<std::uint16_t>& activePool,
+                const std::vector<std::int64_t>* singles) {
   const std::size_t n = kFirst.size();
   int nonEmpty = 0, only = -1;
   for (std::size_t i = 0; i < n; ++i)
@@ -248,7 +249,8 @@ void segmentRay(const std::vector<std::int64_t>& kFirst, const std::vector<std::
       only = int(i);
     }
   if (nonEmpty == 0) return;
-  if (nonEmpty == 1) {
+  const bool anySingle = singles && !singles->empty();
+  if (nonEmpty == 1 && !anySingle) {
     RaySegment s;
     s.kBegin = kFirst[std::size_t(only)];
     s.kEnd = kLast[std::size_t(only)];
@@ -263,6 +265,11 @@ void segmentRay(const std::vector<std::int64_t>& kFirst, const std::vector<std::
     if (kFirst[i] <= kLast[i]) {
       cuts.push_back(kFirst[i]);
       cuts.push_back(kLast[i] + 1);
+    }
+  if (anySingle)
+    for (const std::int64_t k : *singles) {
+      cuts.push_back(k);
+      cuts.push_back(k + 1);
     }
   std::sort(cuts.begin(), cuts.end());
   cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
@@ -280,7 +287,10 @@ void segmentRay(const std::vector<std::int64_t>& kFirst, const std::vector<std::
         last = int(i);
       }
     if (count == 0) continue;  // empty segment: skipped entirely
-    if (count == 1) {
+    s.single = b == e && anySingle && std::find(singles->begin(), singles->end(), b) != singles->end();
+    if (s.single) {
+      s.activeCount = std::uint32_t(count);
+    } else if (count == 1) {
       activePool.pop_back();
       s.object = last;
     } else {

@@ -14,6 +14,7 @@
 #include "vobj/render/brick_octree.h"
 #include "vobj/render/brick_slots.h"
 #include "vobj/render/bricked_volume.h"
+#include "vobj/render/exact_boundaries.h"
 #include "vobj/render/gradient_records.h"
 #include "vobj/render/segmentation.h"
 #include "vobj/render/validate.h"
@@ -166,6 +167,8 @@ using detail::MonoSeg;
 
 struct TileScratch {
   std::vector<ObjectRay> objRays;  // pixel * objects + object
+  std::vector<BoundarySteps> steps;     // like objRays, with exact boundaries
+  std::vector<std::int64_t> singles;    // a ray's boundary samples (segmentRay())
   std::vector<detail::MipHit> mipHits;  // pixel * objects + object, for MIP objects
   std::vector<std::int64_t> kf, kl;
   std::vector<RaySegment> segs;
@@ -209,11 +212,14 @@ struct TileContext {
     if (f.record) record(pixel, a, k);
   }
 
+  // `steps`: a boundary sample's step length (exact boundaries), else null.
   template <class Acc>
-  bool sample(std::size_t a, const Acc& acc, std::uint32_t pixel, const glm::vec3& p, std::int64_t k) {
+  bool sample(std::size_t a, const Acc& acc, std::uint32_t pixel, const glm::vec3& p, std::int64_t k,
+              const float* steps = nullptr) {
     counted(a, pixel, k);
     glm::vec4 c;
     if (!sampleObject(f.objects[a].prep, acc, p, s.toViewer[pixel], f.lights, c)) return false;
+    if (steps && !shortenStep(c, *steps)) return false;
     compositeOver(s.acc[pixel], c);
     ++st.shaded;
     return true;
@@ -499,7 +505,8 @@ struct MultiStage : TileContext {
     groups.clear();
     for (std::size_t i = 0; i < s.multi.size(); ++i) {
       const RaySegment& seg = s.segs[s.multi[i]];
-      if (seg.activeCount > 8 || !fitsLanes(seg.kBegin, seg.kEnd)) continue;
+      // A boundary sample of exact boundaries runs the scalar loop, which shortens its step.
+      if (seg.single || seg.activeCount > 8 || !fitsLanes(seg.kBegin, seg.kEnd)) continue;
       const std::uint16_t* active = s.pool.data() + seg.activeBegin;
       bool ok = true;
       for (std::uint32_t j = 0; j < seg.activeCount; ++j) ok &= f.objects[active[j]].packet;
@@ -567,18 +574,22 @@ struct MultiStage : TileContext {
             any = true;
             continue;
           }
-          const glm::vec3 p = samplePosition(objRay(pixel, a), k, f.stepMm);
+          const ObjectRay& r = objRay(pixel, a);
+          const glm::vec3 p = samplePosition(r, k, f.stepMm);
           if (skip && !o.vis->leafVisible(cellOf(p, o.prep.dims))) {
             ++st.leafSkipped;
             continue;
           }
           ++st.multiSamples;
+          float steps = 1.0f;
+          const bool boundary = f.exactBoundaries && BoundarySteps::boundary(r, k);
+          if (boundary) steps = s.steps[pixel * nObj + a].at(r, k);
           any |= std::visit(
               [&](const auto& acc) {
                 if constexpr (std::is_same_v<std::decay_t<decltype(acc)>, std::monostate>)
                   return false;
                 else
-                  return sample(a, acc, pixel, p, k);
+                  return sample(a, acc, pixel, p, k, boundary ? &steps : nullptr);
               },
               o.acc);
         }
@@ -779,6 +790,7 @@ struct TileRect {
 struct SegmentationStage : TileContext {
   void reset(std::size_t pixels) {
     s.objRays.resize(pixels * nObj);
+    if (f.exactBoundaries) s.steps.resize(pixels * nObj);
     s.mipHits.resize(pixels * nObj);
     s.kf.resize(nObj);
     s.kl.resize(nObj);
@@ -794,8 +806,11 @@ struct SegmentationStage : TileContext {
   }
 
   void segmentRayOf(std::uint32_t pixel, const Ray& ray) {
+    s.singles.clear();
     for (std::size_t a = 0; a < nObj; ++a) {
-      const ObjectRay r = intersect(f.objects[a].prep, ray, f.stepMm);
+      const ObjectRay r = f.exactBoundaries
+                              ? intersect(f.objects[a].prep, ray, f.stepMm, s.steps[pixel * nObj + a])
+                              : intersect(f.objects[a].prep, ray, f.stepMm);
       s.objRays[pixel * nObj + a] = r;
       s.kf[a] = 1;
       s.kl[a] = 0;
@@ -822,9 +837,15 @@ struct SegmentationStage : TileContext {
         s.kf[a] = r.kFirst;
         s.kl[a] = r.kLast;
       }
+      // Exact boundaries: the interval's end samples, when visible, get segments of their own,
+      // which the multi renderer's scalar loop takes (the packet kernels know one step length).
+      if (f.exactBoundaries && s.kf[a] <= s.kl[a]) {
+        if (s.kf[a] == r.kFirst) s.singles.push_back(r.kFirst);
+        if (s.kl[a] == r.kLast) s.singles.push_back(r.kLast);
+      }
     }
     s.segBegin[pixel] = std::uint32_t(s.segs.size());
-    segmentRay(s.kf, s.kl, s.segs, s.pool);
+    segmentRay(s.kf, s.kl, s.segs, s.pool, &s.singles);
     s.segCount[pixel] = std::uint32_t(s.segs.size()) - s.segBegin[pixel];
     for (std::uint32_t i = 0; i < s.segCount[pixel]; ++i) s.segPixel.push_back(pixel);
   }

@@ -139,3 +139,12 @@ if(TARGET vobj::scene_io AND TARGET vobj::io)
   target_compile_definitions(test_scene_fusion PRIVATE VOBJ_CLI="$<TARGET_FILE:vobj>")
   add_dependencies(test_scene_fusion vobj)
 endif()
+# vobj render --exact-boundaries turns the option on over the scene file's default (the stats say
+# what was rendered).
+set(E ${CMAKE_CURRENT_BINARY_DIR}/exact)
+add_test(NAME Cli.RenderExactBoundariesFlag
+         COMMAND sh -c "mkdir -p ${E} && $<TARGET_FILE:vobj> render ${PROJECT_SOURCE_DIR}/tests/regression/scenes/ball_shaded.json \
+--width 24 --height 24 -o ${E}/plain.png --stats ${E}/plain.json && grep -q '\"exact_boundaries\": false' ${E}/plain.json && \
+$<TARGET_FILE:vobj> render ${PROJECT_SOURCE_DIR}/tests/regression/scenes/ball_shaded.json --exact-boundaries \
+--width 24 --height 24 -o ${E}/exact.png --stats ${E}/exact.json && grep '\"exact_boundaries\"' ${E}/exact.json")
+set_tests_properties(Cli.RenderExactBoundariesFlag PROPERTIES PASS_REGULAR_EXPRESSION "\"exact_boundaries\": true")

@@ -48,7 +48,8 @@ json fullScene() {
     "lights": [{"type": "headlight", "intensity": 0.8},
                {"type": "directional", "direction": [1, 1, -1], "color": [1, 0.9, 0.8], "intensity": 0.5}],
     "background": [0.1, 0.2, 0.3, 1],
-    "render": {"width": 32, "height": 24, "step_mm": 2, "opacity_unit_mm": 1.5, "early_termination": 0.98}
+    "render": {"width": 32, "height": 24, "step_mm": 2, "opacity_unit_mm": 1.5, "early_termination": 0.98,
+               "exact_boundaries": true}
   })");
 }
 
@@ -116,6 +117,10 @@ TEST(SceneFile, ReadsEveryKey) {
   EXPECT_EQ(s.render.stepMm, 2.0);
   EXPECT_EQ(s.render.opacityUnitMm, 1.5);
   EXPECT_FLOAT_EQ(s.render.earlyTermination, 0.98f);
+  EXPECT_TRUE(s.render.exactBoundaries);
+  json off = fullScene();
+  off["render"].erase("exact_boundaries");
+  EXPECT_FALSE(parse(off).scene.render.exactBoundaries) << "off by default: images stay what they were";
 }
 
 TEST(SceneFile, TwoObjectsOnOneSourceShareOneCopyOfTheVoxels) {
@@ -316,9 +321,15 @@ TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
        "/objects/1/transform/rotate"},
       // Found by fuzzing: a scale of 1e300 made "worldFromVoxel is singular" at render time without
       // the file, an axis of 1e300 a geometry error without the pointer.
-      {"scale beyond 1e6", [](json& j) { j["objects"][1]["transform"]["scale"] = {1e300, 1, 1}; },
+      {"scale beyond 1e6",
+       [](json& j) {
+         j["objects"][1]["transform"]["scale"] = {1e300, 1, 1};
+       },
        "/objects/1/transform/scale"},
-      {"rotation axis overflowing", [](json& j) { j["objects"][1]["transform"]["rotate"]["axis"] = {1e300, 0, 0}; },
+      {"rotation axis overflowing",
+       [](json& j) {
+         j["objects"][1]["transform"]["rotate"]["axis"] = {1e300, 0, 0};
+       },
        "/objects/1/transform/rotate/axis"},
       {"duplicate object id", [](json& j) { j["objects"][2]["id"] = "a"; }, "/objects/2/id"},
       {"duplicate source id", [](json& j) { j["sources"][1]["id"] = "ct"; }, "/sources/1/id"},
@@ -354,6 +365,8 @@ TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
       {"early termination 0", [](json& j) { j["render"]["early_termination"] = 0; },
        "/render/early_termination"},
       {"shading not bool", [](json& j) { j["objects"][0]["shading"] = 1; }, "/objects/0/shading"},
+      {"exact boundaries not bool", [](json& j) { j["render"]["exact_boundaries"] = "yes"; },
+       "/render/exact_boundaries"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.what);

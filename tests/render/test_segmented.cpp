@@ -372,6 +372,32 @@ TEST(Segmented, ClipPlanesOrthographicAndEarlyTermination) {
   }
 }
 
+// Exact boundaries: the end samples of every object's interval are shortened to its boundary in
+// every kernel alike (they leave the packet kernels for the scalar multi loop).
+TEST(Segmented, ExactBoundariesGiveTheReferencesImage) {
+  Scene pair = synth::overlappingPair(0.4, VoxelType::Int16, 40, 48, 40);
+  pair.render.exactBoundaries = true;
+  pair.render.stepMm = 1.7;
+  expectMatchesReference(pair, "overlapping pair");
+  Scene eight = synth::manyObjects(8, VoxelType::UInt16, 28, 56, 48);
+  eight.render.exactBoundaries = true;
+  eight.objects[5].clipPlanes.push_back({dvec3(1.0, 0.3, -0.2), 2.0});
+  expectMatchesReference(eight, "8 objects, a clip plane");
+  Scene torso = synth::torsoScene({48, 32, 40}, {8.0, 8.0, 8.0}, 40, 40);
+  torso.render.exactBoundaries = true;
+  torso.objects[0].clipPlanes.push_back({dvec3(0.0, 1.0, 0.0), 10.0});
+  expectMatchesReference(torso, "torso, labels, a clip plane");
+  Scene inside = synth::overlappingPair(0.5, VoxelType::Float32, 40, 32, 32);
+  inside.render.exactBoundaries = true;
+  inside.camera.position = dvec3(-5.0, -3.0, 2.0);
+  inside.camera.target = dvec3(30.0, 40.0, 0.0);
+  inside.camera.fovDegrees = 80.0;
+  for (const float t : {0.5f, 1.0f}) {
+    inside.render.earlyTermination = t;
+    expectMatchesReference(inside, "eye inside, early termination " + std::to_string(t));
+  }
+}
+
 TEST(Segmented, LabelRegions) {
   Scene s = synth::torsoScene({48, 32, 40}, {8.0, 8.0, 8.0}, 40, 40);
   expectMatchesReference(s, "torso");

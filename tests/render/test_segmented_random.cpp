@@ -234,9 +234,12 @@ Scene randomScene(std::uint32_t seed, std::string& description, SceneInfo* drawn
   const float terminations[] = {0.5f, 0.95f, 0.99f, 1.0f};
   s.render.earlyTermination = terminations[r.integer(0, 3)];
   s.render.threads = r.integer(1, 2);  // tiles and bricks over one or two threads: the same image
+  // A third of the scenes with exact boundaries, from the seed (the generator's draws unchanged).
+  s.render.exactBoundaries = (seed / 3) % 3 == 0;
   log << (s.camera.projection == Camera::Projection::Orthographic ? " ortho" : " perspective")
-      << (inside ? " inside" : "") << (far.x != 0.0 ? " 100 m away" : "") << " step " << s.render.stepMm << " et " << s.render.earlyTermination
-      << " threads " << s.render.threads;
+      << (s.render.exactBoundaries ? " exact boundaries" : "") << (inside ? " inside" : "")
+      << (far.x != 0.0 ? " 100 m away" : "") << " step " << s.render.stepMm << " et "
+      << s.render.earlyTermination << " threads " << s.render.threads;
   description = log.str();
   if (drawn) {
     drawn->sources = infos;

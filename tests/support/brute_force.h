@@ -1,13 +1,15 @@
 #pragma once
-// The reference method written out plainly, and image comparisons, for tests: per pixel, the union of the objects'
-// intervals, every object defined at a sample in scene order, early termination after each
-// sample. It records what it samples, so tests can compare sample sets as well as images.
+// The reference method written out plainly, and image comparisons, for tests: per pixel, the union of the
+// objects' intervals, every object defined at a sample in scene order, early termination after each sample,
+// and with exact boundaries the end samples of every object's interval shortened to its boundary. It records
+// what it samples, so tests can compare sample sets as well as images.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <vector>
 
+#include "vobj/render/exact_boundaries.h"
 #include "vobj/render/image.h"
 #include "vobj/render/kernels.h"
 #include "vobj/render/scene.h"
@@ -32,9 +34,11 @@ inline Image bruteForce(const Scene& scene, std::vector<BruteSample>* samples = 
     for (int x = 0; x < rs.width; ++x) {
       const Ray ray = gen.ray(x, y);
       std::vector<ObjectRay> rr;
+      std::vector<BoundarySteps> steps(objs.size());
       std::int64_t k0 = std::numeric_limits<std::int64_t>::max(), k1 = std::numeric_limits<std::int64_t>::min();
-      for (const auto& o : objs) {
-        rr.push_back(intersect(o, ray, rs.stepMm));
+      for (std::size_t a = 0; a < objs.size(); ++a) {
+        rr.push_back(rs.exactBoundaries ? intersect(objs[a], ray, rs.stepMm, steps[a])
+                                        : intersect(objs[a], ray, rs.stepMm));
         if (!rr.back().empty()) {
           k0 = std::min(k0, rr.back().kFirst);
           k1 = std::max(k1, rr.back().kLast);
@@ -54,6 +58,8 @@ inline Image bruteForce(const Scene& scene, std::vector<BruteSample>* samples = 
             case VoxelType::UInt16: contributes = sampleObject(objs[a], LinearAccessor<std::uint16_t>(v), p, -glm::vec3(ray.direction), lights, c); break;
             case VoxelType::Float32: contributes = sampleObject(objs[a], LinearAccessor<float>(v), p, -glm::vec3(ray.direction), lights, c); break;
           }
+          if (contributes && rs.exactBoundaries && BoundarySteps::boundary(rr[a], k))
+            contributes = shortenStep(c, steps[a].at(rr[a], k));
           if (samples) samples->push_back({x, y, objs[a].index, k, contributes});
           if (contributes) compositeOver(acc, c);
         }

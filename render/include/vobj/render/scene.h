@@ -163,6 +163,9 @@ struct RenderSettings {
   double stepMm = 0.5;         // sample distance along every ray, world millimetres (validate.h)
   double opacityUnitMm = 1.0;  // thickness the transfer functions' alpha refers to
   float earlyTermination = 0.99f;  // a ray stops once its opacity reaches this
+  // The first and last sample of each object's interval stand for the exact length from the
+  // boundary (object box, clip planes), their opacity corrected for it (exact_boundaries.h).
+  bool exactBoundaries = false;
   int threads = 0;                 // 0: vobj::defaultThreadCount()
 };
 

@@ -41,13 +41,20 @@ struct RaySegment {
   std::int64_t kBegin = 0, kEnd = -1;              // inclusive sample indices
   int object = -1;                                 // mono: the object (frame index); multi: -1
   std::uint32_t activeBegin = 0, activeCount = 0;  // multi: objects in `active` pool, ascending
+  // One of `singles` (segmentRay()): a segment of that one sample, always in the multi form (its
+  // active objects in the pool, object -1), even when one object is active.
+  bool single = false;
   bool mono() const { return object >= 0; }
 };
 
 // Cuts one ray from its per-object intervals (objects[i] has [kFirst[i], kLast[i]], empty when
 // kFirst > kLast). Appends the ray's non-empty segments in depth order to `out`, active object
-// lists of multi segments to `activePool`.
+// lists of multi segments to `activePool`. Each sample index in `singles` (when given, any order,
+// repeats allowed) that some interval holds gets a segment of its own, marked `single`: exact
+// boundaries (exact_boundaries.h) take the end samples of object intervals out of the mono
+// segments this way.
 void segmentRay(const std::vector<std::int64_t>& kFirst, const std::vector<std::int64_t>& kLast,
-                std::vector<RaySegment>& out, std::vector<std::uint16_t>& activePool);
+                std::vector<RaySegment>& out, std::vector<std::uint16_t>& activePool,
+                const std::vector<std::int64_t>* singles = nullptr);
 
 }  // namespace vobj::render
