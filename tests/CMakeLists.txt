@@ -5,7 +5,7 @@ include(GoogleTest)
 # Tests get VOBJ_SHARED_DATA_DIR / VOBJ_SAMPLE_DATA_DIR through the environment; a test that needs
 # a folder that is absent calls GTEST_SKIP() with a message.
 function(vobj_add_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main GTest::gmock vobj::warnings)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/support)
@@ -16,7 +16,11 @@ function(vobj_add_test name)
     VOBJ_TEST_SAMPLE_DATA_DIR="${VOBJ_SAMPLE_DATA_DIR}"
     VOBJ_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}"
     VOBJ_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen")
+  if(T_LABELS)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen" LABELS "${T_LABELS}")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen")
+  endif()
 endfunction()
 
 foreach(dir core io registration render scene_io gui apps regression fuzz)

@@ -2,7 +2,13 @@
 file(GLOB VOBJ_RENDER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${VOBJ_RENDER_TESTS})
   get_filename_component(name ${src} NAME_WE)
-  vobj_add_test(${name} SOURCES ${src} LIBS vobj::render)
+  # The numerical stress suite (test_stress_*.cpp) runs with every other test and carries the label
+  # `stress` (ctest -L stress runs it alone).
+  set(labels "")
+  if(name MATCHES "^test_stress")
+    set(labels stress)
+  endif()
+  vobj_add_test(${name} SOURCES ${src} LIBS vobj::render LABELS ${labels})
 endforeach()
 # The tests of the renderers and of the kernel bound once more per Highway target the packet
 # kernels may take (VOBJ_SIMD: the named target or the best one below it that this CPU has;
