@@ -13,6 +13,12 @@ find_library(ZNZ_LIBRARY znz REQUIRED)
 file(GLOB VOBJ_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(vobj_io ${VOBJ_IO_SOURCES})
 add_library(vobj::io ALIAS vobj_io)
+# ITK 5.2's neighbourhood iterator (inside ConnectedComponentImageFilter, src/segment.cpp) adds an
+# offset to a null pointer for its unused boundary buffer: undefined behaviour UBSan stops at, in
+# a header we cannot change. That one check is off for that one file; the rest of UBSan stays on.
+if(VOBJ_SANITIZE)
+  set_source_files_properties(src/segment.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=pointer-overflow)
+endif()
 target_include_directories(vobj_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vobj_io PUBLIC vobj::core
                       PRIVATE ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY} ${DCMTK_LIBRARIES} ${ITK_LIBRARIES} nlohmann_json::nlohmann_json

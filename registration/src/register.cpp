@@ -289,7 +289,9 @@ bool rawValuesAllowed(const Volume& v, const Volume& other, Metric metric) {
 // One pyramid level as ITK sees it: views on the fixed and moving level volumes (the originals
 // when nothing needs averaging or converting), with their masks.
 struct LevelData {
-  std::optional<Volume> fixedOwned, movingOwned;
+  // On the heap, so that `fixed` and `moving` stay valid when a LevelData is moved (returned from
+  // prepareLevel, emplaced in an optional).
+  std::unique_ptr<Volume> fixedOwned, movingOwned;
   const Volume* fixed = nullptr;
   const Volume* moving = nullptr;
   Img<float>::Pointer fixedImage, movingImage;
@@ -323,7 +325,7 @@ glm::ivec3 shrinkFactors(const Volume& v, double targetMm, bool round) {
 
 LevelData prepareLevel(const Context& c, double targetMm) {
   LevelData L;
-  const auto side = [&](const Volume& v, const Volume& other, bool round, double lowest, std::optional<Volume>& owned,
+  const auto side = [&](const Volume& v, const Volume& other, bool round, double lowest, std::unique_ptr<Volume>& owned,
                         const Volume*& used, Img<float>::Pointer& image) {
     const glm::ivec3 f = shrinkFactors(v, targetMm, round);
     // Mattes MI clamps its copies (below), so it never views in place.
@@ -331,8 +333,8 @@ LevelData prepareLevel(const Context& c, double targetMm) {
         c.p.metric != Metric::MattesMI) {
       used = &v;  // viewed in place: no copy
     } else {
-      owned.emplace(blockAverage(v, f, lowest));
-      used = &*owned;
+      owned = std::make_unique<Volume>(blockAverage(v, f, lowest));
+      used = owned.get();
     }
     image = imageView<float>(*used, used->voxels<float>().data());
   };
