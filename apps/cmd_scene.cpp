@@ -29,6 +29,7 @@
 #include "vobj/io/nifti.h"
 #include "vobj/io/segment.h"
 #include "vobj/render/presets.h"
+#include "vobj/render/registration_file.h"
 #include "vobj/render/scene_file.h"
 #include "vobj/render/synthetic.h"
 #if defined(VOBJ_HAVE_REGISTRATION)
@@ -350,45 +351,6 @@ struct FusionOptions {
   int levels = 3, samples = 20000, iterations = 200;
 };
 
-// fixedFromMoving of a `vobj register` result (docs/registration.md): four rows of four numbers,
-// an invertible affine map. Errors name the file and the JSON pointer.
-vobj::dmat4 readRegistration(const std::string& file) {
-  using namespace vobj;
-  std::ifstream in(file);
-  if (!in) throw IoError("cannot read the registration file", {file});
-  json j;
-  try {
-    j = json::parse(in);
-  } catch (const json::exception& e) {
-    throw SceneError(std::string("not JSON: ") + e.what(), {file});
-  }
-  const std::string ptr = "/fixedFromMoving";
-  if (!j.is_object() || !j.contains("fixedFromMoving"))
-    throw SceneError("no \"fixedFromMoving\" (the output of vobj register)", {file, "", ptr});
-  const json& rows = j["fixedFromMoving"];
-  if (!rows.is_array() || rows.size() != 4) throw SceneError("expected 4 rows of 4 numbers", {file, "", ptr});
-  dmat4 m(1.0);
-  for (int r = 0; r < 4; ++r) {
-    const std::string rp = ptr + "/" + std::to_string(r);
-    if (!rows[r].is_array() || rows[r].size() != 4)
-      throw SceneError("expected a row of 4 numbers", {file, "", rp});
-    for (int c = 0; c < 4; ++c) {
-      const json& x = rows[r][c];
-      if (!x.is_number() || !std::isfinite(x.get<double>()))
-        throw SceneError("expected a finite number", {file, "", rp + "/" + std::to_string(c)});
-      m[c][r] = x.get<double>();
-    }
-  }
-  if (!isAffine(m, 1e-9))
-    throw SceneError("the last row is not 0 0 0 1: not an affine map", {file, "", ptr + "/3"});
-  try {
-    invertAffine(m, "fixedFromMoving");
-  } catch (const GeometryError& e) {
-    throw SceneError(e.message(), {file, "", ptr});
-  }
-  return m;
-}
-
 // Where the PET goes in the CT's patient space, and why (printed and kept in the description).
 struct Placement {
   vobj::dmat4 ctFromPet{1.0};
@@ -400,7 +362,7 @@ Placement placePet(const FusionOptions& o, const vobj::Volume& ct, const vobj::V
   const std::string& ctFrame = ct.metadata.frameOfReferenceUid;
   const bool shared = !ctFrame.empty() && ctFrame == pet.metadata.frameOfReferenceUid;
   if (!o.registration.empty())
-    return {readRegistration(o.registration), "placed by the registration " + o.registration};
+    return {vobj::render::readRegistrationResult(o.registration), "placed by the registration " + o.registration};
   if (o.place == "frame" || (o.place == "auto" && shared))
     return {dmat4(1.0), shared ? "one Frame of Reference: the scanners' patient frame"
                                : "the scanners' patient coordinates, as asked (--place frame)"};
@@ -458,7 +420,7 @@ int runFusion(const FusionOptions& o) {
   if (!o.registration.empty() && o.place != "auto")
     throw ArgumentError("--registration places the PET: leave --place out");
   refuseOutputOverInput(o.output, {o.ct, o.pet, o.registration});
-  if (!o.registration.empty()) readRegistration(o.registration);  // a bad file is said before anything loads
+  if (!o.registration.empty()) vobj::render::readRegistrationResult(o.registration);  // a bad file is said before anything loads
   const Volume ct = io::loadOne(o.ct, {o.ctSeries, std::nullopt, std::nullopt, false});
   const Volume pet = io::loadOne(o.pet, {o.petSeries, std::nullopt, std::nullopt, false});
   // NIfTI keeps no unit: a CT from it is taken as HU (dcm2niix writes HU); a known other unit is refused.

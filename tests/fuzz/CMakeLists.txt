@@ -2,10 +2,10 @@
 # UBSan) each target is a libFuzzer binary, bin/fuzz_<target>, run by scripts/fuzz. In every other
 # build each target is linked with replay_main.cpp instead and replays the committed corpus
 # (corpus/<target>) and the crashers found so far (regressions/<target>) as a test.
-set(VOBJ_FUZZ_TARGETS dicom_header dicom_pixels dicom_series nifti scene)
+set(VOBJ_FUZZ_TARGETS dicom_header dicom_pixels dicom_series nifti scene registration)
 find_package(ZLIB REQUIRED)
 foreach(t ${VOBJ_FUZZ_TARGETS})
-  if(t STREQUAL "scene")
+  if(t STREQUAL "scene" OR t STREQUAL "registration")
     if(NOT TARGET vobj::render)
       continue()
     endif()
