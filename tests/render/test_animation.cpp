@@ -100,8 +100,9 @@ TEST(Animation, RotationStaysUnitAndTakesTheShortArc) {
         {"time": 2, "value": {"rotate": {"axis": [1, 1, 0], "degrees": 200}}},
         {"time": 3, "value": {"rotate": {"axis": [0, 1, 0], "degrees": -170}}}]}])"));
     const Track& track = l.animation.tracks[0];
-    if (std::string(interp) == "linear")  // smooth leans towards the neighbouring keys
+    if (std::string(interp) == "linear") {  // smooth leans towards the neighbouring keys
       EXPECT_NEAR(angleAboutZ(sceneAt(l.scene, l.animation, 0.5).objects[0].worldFromObject), -45.0, 1e-9);
+    }
     for (const TrackKey& k : track.keys) {  // both pass through their keys
       const dmat4 m = sceneAt(l.scene, l.animation, k.time).objects[0].worldFromObject;
       const dmat4 e = transformFromCoordinates(k.value, dvec3(0.0));
@@ -304,7 +305,9 @@ TEST(Animation, TransformOnlyAnimationRebuildsNothing) {
       if (k == "visibility_builds") vis = v;
     EXPECT_EQ(vis, 0.0) << "frame " << f;
     for (const auto& [k, v] : st.counters)
-      if (k == "bricks_filled") EXPECT_EQ(v, 0.0) << "frame " << f;
+      if (k == "bricks_filled") {
+        EXPECT_EQ(v, 0.0) << "frame " << f;
+      }
   }
   EXPECT_GT(test::maxDiff(first, last), 0.05f);  // the object did move
 }
