@@ -2,6 +2,8 @@
 // a video through ffmpeg. One renderer renders every frame, so what it derives per data source
 // (bricks, octrees, gradient records) and per transfer function (visibility) is built once and
 // reused: a transform key rebuilds nothing, a transfer-function key one object's visibility.
+// --presentation plays the scene file's teaching tour instead (its bookmarks with animated
+// transitions, presentation.h); a scene with a presentation and no animation plays it anyway.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -45,6 +47,7 @@ struct Options {
   double fps = 0.0;
   double stepMm = -1.0;  // -1: the scene's
   bool quiet = false;
+  bool presentation = false;
 };
 
 // "WxH" -> width, height (each checked by the library's image-edge rule).
@@ -172,8 +175,13 @@ int run(const Options& o) {
   }
   base.render.threads = vobj::defaultThreadCount();
   const Animation& anim = loaded.animation;
-  const double fps = o.fps > 0.0 ? o.fps : anim.fps;
-  const int count = anim.frameCount(fps);
+  const Presentation& tour = loaded.presentation;
+  if (o.presentation && tour.empty())
+    throw vobj::ArgumentError("--presentation: the scene has no \"presentation\" (docs/scene-format.md)",
+                              {o.scene});
+  const bool touring = o.presentation || (anim.empty() && !tour.empty());
+  const double fps = o.fps > 0.0 ? o.fps : (touring ? tour.fps : anim.fps);
+  const int count = touring ? tour.frameCount(fps) : anim.frameCount(fps);
   const auto [first, last] = parseFrames(o.frames, count);
   fs::create_directories(o.outDir);
   for (int i = first; i <= last; ++i) vobj::refuseOutputOverInput(fs::path(o.outDir) / frameName(i), inputs);
@@ -186,7 +194,7 @@ int run(const Options& o) {
   std::uint64_t samples = 0;
   for (int i = first; i <= last; ++i) {
     const double t = double(i) / fps;
-    const Scene scene = sceneAt(base, anim, t);
+    const Scene scene = touring ? presentationAt(base, tour, t) : sceneAt(base, anim, t);
     const std::uint64_t builds0 = derivedBuilds(base, anim);
     RenderStats st;
     const Image img = renderer->render(scene, &st);
@@ -195,6 +203,8 @@ int run(const Options& o) {
     samples += st.samples;
     frames.push_back({{"frame", i},
                       {"time_s", t},
+                      {"step", touring ? nlohmann::json(tour.steps[std::size_t(tour.stepAt(t))].bookmark)
+                                       : nlohmann::json(nullptr)},
                       {"render_ms", st.totalMs},
                       {"samples", st.samples},
                       {"derived_builds", builds},
@@ -224,9 +234,11 @@ int run(const Options& o) {
     j["render_s"] = renderS;
     vobj::writeFileAtomically(o.statsOutput, j.dump(2) + "\n");
   }
-  std::printf("%s: %d frames (%d to %d) of %dx%d at %g fps, %.2f s per frame, %llu samples%s%s\n", o.outDir.c_str(), total,
-              first, last, base.render.width, base.render.height, fps, renderS / total,
-              static_cast<unsigned long long>(samples), o.video.empty() ? "" : ", video ", o.video.c_str());
+  std::printf("%s: %d frames (%d to %d) of %dx%d at %g fps%s, %.2f s per frame, %llu samples%s%s\n",
+              o.outDir.c_str(), total, first, last, base.render.width, base.render.height, fps,
+              touring ? (", a presentation of " + std::to_string(tour.steps.size()) + " steps").c_str() : "",
+              renderS / total, static_cast<unsigned long long>(samples), o.video.empty() ? "" : ", video ",
+              o.video.c_str());
   return 0;
 }
 
@@ -247,6 +259,9 @@ vobj::cli::Registrar reg{
       for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;
       sub.add_option("--renderer", o->renderer, "Renderer: " + names + " (default: segmented)");
       sub.add_flag("-q,--quiet", o->quiet, "No progress line");
+      sub.add_flag(
+          "--presentation", o->presentation,
+          "Play the scene's presentation (its bookmarks with animated transitions) instead of its animation");
       return [o] { return run(*o); };
     }};
 

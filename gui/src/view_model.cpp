@@ -69,6 +69,7 @@ void ViewModel::setScene(render::Scene scene, std::vector<render::SourceSpec> so
   }
   bookmarks_ = std::move(bookmarks);
   animation_ = {};
+  presentation_ = {};
   file_ = std::move(file);
   selected_ = -1;
   undo_.clear();
@@ -84,6 +85,7 @@ void ViewModel::load(const std::filesystem::path& file, const render::SourceReso
   render::LoadedScene loaded = render::loadScene(file, resolver);
   setScene(std::move(loaded.scene), std::move(loaded.sources), file, std::move(loaded.bookmarks));
   animation_ = std::move(loaded.animation);
+  presentation_ = std::move(loaded.presentation);
 }
 
 void ViewModel::save(const std::filesystem::path& file) {
@@ -98,7 +100,7 @@ void ViewModel::save(const std::filesystem::path& file) {
     if (!s.phantom && !s.resolved.empty()) s.path = relative(s.resolved);
     if (!s.labelPhantom && !s.labelResolved.empty()) s.labelPath = relative(s.labelResolved);
   }
-  render::saveScene(file, scene_, specs, bookmarks_, animation_);
+  render::saveScene(file, scene_, specs, bookmarks_, animation_, presentation_);
   specs_ = std::move(specs);
   file_ = file;
   cleanDepth_ = undo_.size();
@@ -140,8 +142,8 @@ void ViewModel::select(int index) {
 // ---- Commands ---------------------------------------------------------------------------------
 
 ViewModel::State ViewModel::state() const {
-  return {scene_.sources, specs_,     scene_.objects, scene_.lights,  scene_.background,
-          scene_.render,  bookmarks_, selected_,      windowLevel_, overlayOpacity_};
+  return {scene_.sources, specs_,     scene_.objects, scene_.lights, scene_.background, scene_.render,
+          bookmarks_,     animation_, presentation_,  selected_,     windowLevel_,      overlayOpacity_};
 }
 
 void ViewModel::restore(const State& s) {
@@ -152,6 +154,8 @@ void ViewModel::restore(const State& s) {
   scene_.background = s.background;
   scene_.render = s.render;
   bookmarks_ = s.bookmarks;
+  animation_ = s.animation;
+  presentation_ = s.presentation;
   selected_ = std::min(s.selected, objectCount() - 1);
   windowLevel_ = s.windowLevel;
   overlayOpacity_ = s.overlayOpacity;
@@ -161,6 +165,9 @@ void ViewModel::edit(const std::string& text, const std::function<void(State&)>&
   State next = state();
   change(next);  // throws before anything is stored
   for (const auto& o : next.objects) render::validate(o);
+  render::Scene shown = scene_;
+  shown.objects = next.objects;
+  render::buildPresentation(next.presentation, shown, next.bookmarks);
   if (const auto p = render::check(next.render)) throw ArgumentError("render " + p->message);
 
   // A drag continues the command on top unless that would change the saved (clean) state.
@@ -273,6 +280,9 @@ void ViewModel::removeObject(int index) {
   edit("Remove " + id, [&](State& s) {
     const auto source = s.objects[std::size_t(index)].source;
     s.objects.erase(s.objects.begin() + index);
+    s.animation = render::dropObjectTracks(s.animation, id, index);
+    for (CameraBookmark& b : s.bookmarks)
+      std::erase_if(b.objects, [&](const render::ObjectState& o) { return o.object == id; });
     const bool used = std::any_of(s.objects.begin(), s.objects.end(), [&](const auto& o) { return o.source == source; });
     if (!used)
       for (std::size_t i = 0; i < s.sources.size(); ++i)
@@ -292,7 +302,14 @@ void ViewModel::renameObject(int index, const std::string& id) {
   if (id == before) return;
   if (id.empty()) throw ArgumentError("an object needs a name");
   if (uniqueObjectId(id, index) != id) throw ArgumentError("another object is already called '" + id + "'");
-  edit("Rename " + before + " to " + id, [&](State& s) { s.objects[std::size_t(index)].id = id; });
+  edit("Rename " + before + " to " + id, [&](State& s) {
+    s.objects[std::size_t(index)].id = id;
+    // Tracks and bookmarks name objects by id: they follow the new name.
+    s.animation = render::renameObjectTracks(s.animation, before, id);
+    for (CameraBookmark& b : s.bookmarks)
+      for (render::ObjectState& o : b.objects)
+        if (o.object == before) o.object = id;
+  });
 }
 
 void ViewModel::moveObject(int from, int to) {
@@ -303,6 +320,7 @@ void ViewModel::moveObject(int from, int to) {
     render::VObject o = s.objects[std::size_t(from)];
     s.objects.erase(s.objects.begin() + from);
     s.objects.insert(s.objects.begin() + to, std::move(o));
+    s.animation = render::moveObjectTracks(s.animation, from, to);
     if (s.selected == from) s.selected = to;
   });
 }
@@ -486,21 +504,36 @@ void ViewModel::setBackground(const glm::vec4& rgba) {
 
 int ViewModel::addBookmark(const std::string& name) {
   if (name.empty()) throw ArgumentError("a bookmark needs a name");
-  edit("Bookmark " + name, [&](State& s) { s.bookmarks.push_back({name, scene_.camera}); });
+  edit("Bookmark " + name, [&](State& s) { s.bookmarks.push_back({name, scene_.camera, {}}); });
   return int(bookmarks_.size()) - 1;
 }
 
 void ViewModel::removeBookmark(int b) {
   if (b < 0 || b >= int(bookmarks_.size())) throw ArgumentError("no bookmark " + str(b));
-  edit("Remove bookmark " + bookmarks_[std::size_t(b)].name,
-       [&](State& s) { s.bookmarks.erase(s.bookmarks.begin() + b); });
+  const std::string name = bookmarks_[std::size_t(b)].name;
+  edit("Remove bookmark " + name, [&](State& s) {
+    s.bookmarks.erase(s.bookmarks.begin() + b);
+    // A step of the presentation showing it goes with it (another bookmark of that name keeps it).
+    if (std::none_of(s.bookmarks.begin(), s.bookmarks.end(),
+                     [&](const CameraBookmark& m) { return m.name == name; }))
+      std::erase_if(s.presentation.steps,
+                    [&](const render::PresentationStep& p) { return p.bookmark == name; });
+  });
 }
 
 void ViewModel::renameBookmark(int b, const std::string& name) {
   if (b < 0 || b >= int(bookmarks_.size())) throw ArgumentError("no bookmark " + str(b));
   if (name.empty()) throw ArgumentError("a bookmark needs a name");
-  edit("Rename bookmark " + bookmarks_[std::size_t(b)].name,
-       [&](State& s) { s.bookmarks[std::size_t(b)].name = name; });
+  const std::string before = bookmarks_[std::size_t(b)].name;
+  if (name == before) return;
+  edit("Rename bookmark " + before, [&](State& s) {
+    s.bookmarks[std::size_t(b)].name = name;
+    const bool unique = std::count_if(s.bookmarks.begin(), s.bookmarks.end(),
+                                      [&](const CameraBookmark& m) { return m.name == before; }) == 0;
+    if (unique)
+      for (render::PresentationStep& p : s.presentation.steps)
+        if (p.bookmark == before) p.bookmark = name;
+  });
 }
 
 void ViewModel::goToBookmark(int b) {

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <set>
 
+#include <nlohmann/json.hpp>
+
 #include "vobj/render/animation.h"
 #include "vobj/render/validate.h"
 #include "scene_json.h"
@@ -270,4 +272,206 @@ void buildAnimationSources(const Reader& r, Animation& animation, const SceneSpe
   }
 }
 
+namespace {
+
+// Keeps everything: a plane of normal n that just touches the object's box from outside, so a
+// bookmark's clip plane sweeps in from the edge where the state before had none.
+ClipPlane touchingPlane(const VObject& o, const dvec3& n) {
+  const Volume& v = o.source->volume();
+  const glm::ivec3 d = v.dims();
+  double most = -1e300;
+  for (int c = 0; c < 8; ++c) {
+    const dvec3 ijk((c & 1) ? d.x - 0.5 : -0.5, (c & 2) ? d.y - 0.5 : -0.5, (c & 4) ? d.z - 0.5 : -0.5);
+    most = std::max(most, glm::dot(n, v.worldPosition(ijk)));
+  }
+  return {n, most + 1e-3 * glm::length(n)};
+}
+
+Track keyedTrack(TrackProperty property, int index, Interpolation interpolation, const std::string& ptr) {
+  Track t;
+  t.property = property;
+  t.index = index;
+  t.interpolation = interpolation;
+  t.jsonPointer = ptr;
+  return t;
+}
+
+}  // namespace
+
+void buildPresentationTracks(Presentation& p, const Scene& scene,
+                             const std::vector<CameraBookmark>& bookmarks) {
+  p.tracks = {};
+  if (p.empty()) return;
+  const std::size_t n = p.steps.size();
+  std::vector<const CameraBookmark*> marks;
+  for (const PresentationStep& s : p.steps) {
+    const auto it = std::find_if(bookmarks.begin(), bookmarks.end(),
+                                 [&](const CameraBookmark& b) { return b.name == s.bookmark; });
+    if (it == bookmarks.end())
+      throw ArgumentError("presentation step " + std::to_string(marks.size()) + " names no bookmark ('" +
+                          shown(s.bookmark) + "')");
+    if (std::find_if(it + 1, bookmarks.end(),
+                     [&](const CameraBookmark& b) { return b.name == s.bookmark; }) != bookmarks.end())
+      throw ArgumentError("several bookmarks are named '" + shown(s.bookmark) +
+                          "', which the presentation shows: rename one");
+    marks.push_back(&*it);
+  }
+  const std::string ptr = "/presentation";
+  const auto camera = [&](std::size_t k) -> const Camera& {
+    return k == 0 ? scene.camera : marks[k - 1]->camera;
+  };
+  using Get = std::vector<double> (*)(const Camera&);
+  const std::pair<TrackProperty, Get> cameraProperties[] = {
+      {TrackProperty::CameraPosition,
+       [](const Camera& c) {
+         return std::vector<double>{c.position.x, c.position.y, c.position.z};
+       }},
+      {TrackProperty::CameraTarget,
+       [](const Camera& c) {
+         return std::vector<double>{c.target.x, c.target.y, c.target.z};
+       }},
+      {TrackProperty::CameraUp,
+       [](const Camera& c) {
+         return std::vector<double>{c.up.x, c.up.y, c.up.z};
+       }},
+      {TrackProperty::CameraFov, [](const Camera& c) { return std::vector<double>{c.fovDegrees}; }},
+      {TrackProperty::CameraHeight, [](const Camera& c) { return std::vector<double>{c.heightMm}; }}};
+  for (const auto& [property, get] : cameraProperties) {
+    Track t = keyedTrack(property, 0, Interpolation::Linear, ptr);
+    for (std::size_t k = 0; k <= n; ++k) t.keys.push_back({double(k), get(camera(k))});
+    p.tracks.tracks.push_back(std::move(t));
+  }
+  for (std::size_t oi = 0; oi < scene.objects.size(); ++oi) {
+    const VObject& o = scene.objects[oi];
+    // Each key's state of this object (null: the bookmark leaves it as the scene has it).
+    std::vector<const ObjectState*> st(n + 1, nullptr);
+    bool transfer = false, opacity = false, clip = false, visible = false;
+    for (std::size_t k = 1; k <= n; ++k)
+      for (const ObjectState& s : marks[k - 1]->objects)
+        if (s.object == o.id) {
+          st[k] = &s;
+          transfer = transfer || s.transfer.has_value();
+          opacity = opacity || s.opacity.has_value();
+          clip = clip || s.clipPlanes.has_value();
+          visible = visible || s.visible.has_value();
+        }
+    const int index = int(oi);
+    if (transfer) {  // before opacity, which scales the transfer function in place
+      Track t = keyedTrack(TrackProperty::Transfer, index, Interpolation::Linear, ptr);
+      std::vector<TransferFunction> tfs;
+      for (std::size_t k = 0; k <= n; ++k) {
+        tfs.push_back(st[k] && st[k]->transfer ? *st[k]->transfer : o.transfer);
+        t.keys.push_back({double(k), {}});
+      }
+      transferCoordinates(t, tfs);
+      p.tracks.tracks.push_back(std::move(t));
+    }
+    if (opacity) {
+      Track t = keyedTrack(TrackProperty::Opacity, index, Interpolation::Linear, ptr);
+      for (std::size_t k = 0; k <= n; ++k)
+        t.keys.push_back({double(k), {st[k] && st[k]->opacity ? *st[k]->opacity : 1.0}});
+      p.tracks.tracks.push_back(std::move(t));
+    }
+    if (clip) {
+      std::vector<std::vector<ClipPlane>> planes;
+      std::size_t most = 0;
+      for (std::size_t k = 0; k <= n; ++k) {
+        planes.push_back(st[k] && st[k]->clipPlanes ? *st[k]->clipPlanes : o.clipPlanes);
+        most = std::max(most, planes.back().size());
+      }
+      // Every key gets `most` planes: a missing plane j touches the box with the normal of the
+      // nearest key that has a plane j.
+      Track t = keyedTrack(TrackProperty::ClipPlanes, index, Interpolation::Linear, ptr);
+      for (std::size_t k = 0; k <= n; ++k) {
+        std::vector<double> v;
+        for (std::size_t j = 0; j < most; ++j) {
+          ClipPlane c;
+          if (j < planes[k].size()) {
+            c = planes[k][j];
+          } else {
+            std::size_t nearest = 0, distance = n + 2;
+            for (std::size_t q = 0; q <= n; ++q) {
+              const std::size_t dq = q > k ? q - k : k - q;
+              if (j < planes[q].size() && dq < distance) nearest = q, distance = dq;
+            }
+            c = touchingPlane(o, planes[nearest][j].normal);
+          }
+          v.insert(v.end(), {c.normal.x, c.normal.y, c.normal.z, c.offset});
+        }
+        t.keys.push_back({double(k), std::move(v)});
+      }
+      p.tracks.tracks.push_back(std::move(t));
+    }
+    if (visible) {
+      // Shown from the start of the transition to a step that shows it, hidden at its end.
+      Track t = keyedTrack(TrackProperty::Visible, index, Interpolation::Step, ptr);
+      double before = o.visible ? 1.0 : 0.0;
+      t.keys.push_back({0.0, {before}});
+      for (std::size_t k = 1; k <= n; ++k) {
+        const double now = st[k] && st[k]->visible ? (*st[k]->visible ? 1.0 : 0.0) : (o.visible ? 1.0 : 0.0);
+        t.keys.push_back({now > before ? double(k - 1) + 1e-9 : double(k), {now}});
+        before = now;
+      }
+      p.tracks.tracks.push_back(std::move(t));
+    }
+  }
+  p.tracks.duration = double(n);
+}
+
 }  // namespace vobj::render::detail
+
+namespace vobj::render {
+
+namespace {
+// `text` with every track of object `id` renamed to `to` or, when `to` is null, removed.
+std::string editTracksText(const std::string& text, const std::string& id, const std::string* to) {
+  if (text.empty()) return text;
+  nlohmann::json a = nlohmann::json::parse(text);
+  auto& tracks = a["tracks"];
+  for (std::size_t i = tracks.size(); i-- > 0;) {
+    auto& t = tracks[i];
+    if (!t.is_object() || !t.contains("object") || t["object"] != id) continue;
+    if (to)
+      t["object"] = *to;
+    else
+      tracks.erase(i);
+  }
+  return a.dump();
+}
+}  // namespace
+
+Animation renameObjectTracks(const Animation& animation, const std::string& from, const std::string& to) {
+  Animation out = animation;
+  out.text = editTracksText(animation.text, from, &to);
+  return out;
+}
+
+Animation dropObjectTracks(const Animation& animation, const std::string& id, int index) {
+  Animation out = animation;
+  out.text = editTracksText(animation.text, id, nullptr);
+  std::erase_if(out.tracks, [&](const Track& t) { return isObjectProperty(t.property) && t.index == index; });
+  for (Track& t : out.tracks)
+    if (isObjectProperty(t.property) && t.index > index) --t.index;
+  return out;
+}
+
+Animation moveObjectTracks(const Animation& animation, int from, int to) {
+  Animation out = animation;
+  for (Track& t : out.tracks) {
+    if (!isObjectProperty(t.property)) continue;
+    if (t.index == from)
+      t.index = to;
+    else if (from < to && t.index > from && t.index <= to)
+      --t.index;
+    else if (to < from && t.index >= to && t.index < from)
+      ++t.index;
+  }
+  return out;
+}
+
+void buildPresentation(Presentation& presentation, const Scene& scene,
+                       const std::vector<CameraBookmark>& bookmarks) {
+  detail::buildPresentationTracks(presentation, scene, bookmarks);
+}
+
+}  // namespace vobj::render

@@ -362,18 +362,75 @@ Camera parseCamera(const Reader& r, const json& c, const std::string& ptr) {
   return cam;
 }
 
-// "bookmarks": named cameras, [{"name": "...", "camera": {...}}].
-std::vector<CameraBookmark> parseBookmarks(const Reader& r, const json& b) {
+// "bookmarks": named scene states, [{"name": "...", "camera": {...}, "objects": {ID: {...}}}].
+std::vector<CameraBookmark> parseBookmarks(const Reader& r, const json& b,
+                                           const std::vector<ObjectSpec>& objects) {
   r.array(b, "/bookmarks");
   std::vector<CameraBookmark> out;
   for (std::size_t i = 0; i < b.size(); ++i) {
     const std::string bp = child("/bookmarks", i);
-    r.keys(b[i], bp, {"name", "camera"});
+    r.keys(b[i], bp, {"name", "camera", "objects"});
     CameraBookmark m;
     m.name = r.string(r.req(b[i], bp, "name"), child(bp, "name"));
     if (m.name.empty()) r.fail(child(bp, "name"), "a bookmark needs a name");
     m.camera = parseCamera(r, r.req(b[i], bp, "camera"), child(bp, "camera"));
+    if (const json* os = r.opt(b[i], "objects")) {
+      const std::string osp = child(bp, "objects");
+      r.object(*os, osp);
+      for (auto it = os->begin(); it != os->end(); ++it) {
+        const std::string op = child(osp, it.key());
+        if (std::none_of(objects.begin(), objects.end(),
+                         [&](const ObjectSpec& o) { return o.object.id == it.key(); }))
+          r.fail(op, "no object with id '" + shown(it.key()) + "'");
+        r.keys(*it, op, {"transfer", "opacity", "clip_planes", "visible"});
+        ObjectState st;
+        st.object = it.key();
+        if (const json* x = r.opt(*it, "transfer")) st.transfer = parseTransfer(r, *x, child(op, "transfer"));
+        if (const json* x = r.opt(*it, "opacity"))
+          st.opacity = r.number(*x, child(op, "opacity"), 0.0, 1e6, "opacity");
+        if (const json* x = r.opt(*it, "clip_planes"))
+          st.clipPlanes = parseClipPlanes(r, *x, child(op, "clip_planes"));
+        if (const json* x = r.opt(*it, "visible")) st.visible = r.boolean(*x, child(op, "visible"));
+        m.objects.push_back(std::move(st));
+      }
+    }
     out.push_back(std::move(m));
+  }
+  return out;
+}
+
+// "presentation": {"fps", "easing": "smooth" | "linear", "steps": [{"bookmark", "transition", "hold"}]}.
+Presentation parsePresentation(const Reader& r, const json& p, const std::vector<CameraBookmark>& bookmarks) {
+  const std::string pp = "/presentation";
+  r.keys(p, pp, {"fps", "easing", "steps"});
+  Presentation out;
+  if (const json* x = r.opt(p, "fps")) out.fps = r.number(*x, child(pp, "fps"), 1e-3, 1000.0, "fps");
+  if (const json* x = r.opt(p, "easing")) {
+    const std::string t = r.string(*x, child(pp, "easing"));
+    if (t != "smooth" && t != "linear")
+      r.fail(child(pp, "easing"), "unknown easing '" + shown(t) + "' (known: smooth, linear)");
+    out.smooth = t == "smooth";
+  }
+  const std::string sp = child(pp, "steps");
+  const json& steps = r.req(p, pp, "steps");
+  r.array(steps, sp);
+  if (steps.empty()) r.fail(sp, "a presentation needs at least one step");
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const std::string ip = child(sp, i);
+    r.keys(steps[i], ip, {"bookmark", "transition", "hold"});
+    PresentationStep s;
+    s.bookmark = r.string(r.req(steps[i], ip, "bookmark"), child(ip, "bookmark"));
+    const auto named = std::count_if(bookmarks.begin(), bookmarks.end(),
+                                     [&](const CameraBookmark& b) { return b.name == s.bookmark; });
+    if (named == 0) r.fail(child(ip, "bookmark"), "no bookmark named '" + shown(s.bookmark) + "'");
+    if (named > 1)
+      r.fail(child(ip, "bookmark"), "several bookmarks are named '" + shown(s.bookmark) + "': rename one");
+    s.transitionS = i == 0 ? 0.0 : s.transitionS;
+    if (const json* x = r.opt(steps[i], "transition"))
+      s.transitionS = r.number(*x, child(ip, "transition"), 0.0, 1e5, "transition seconds");
+    if (const json* x = r.opt(steps[i], "hold"))
+      s.holdS = r.number(*x, child(ip, "hold"), 0.0, 1e5, "hold seconds");
+    out.steps.push_back(std::move(s));
   }
   return out;
 }
@@ -539,8 +596,9 @@ const char* toJsonName(VoxelType t) {
 SceneSpec parseSceneSpec(std::string_view text, const std::filesystem::path& file) {
   const Reader r(file);
   const json doc = parseJson(r, text, file);
-  r.keys(doc, "", {"version", "description", "sources", "objects", "camera", "lights", "background", "render",
-                   "bookmarks", "animation"});
+  r.keys(doc, "",
+         {"version", "description", "sources", "objects", "camera", "lights", "background", "render",
+          "bookmarks", "animation", "presentation"});
   const long long version = r.integer(r.req(doc, "", "version"), "/version", 0, 1000000);
   if (version != sceneFormatVersion)
     r.fail("/version", "unsupported scene format version " + std::to_string(version) + " (this build reads " +
@@ -567,7 +625,9 @@ SceneSpec parseSceneSpec(std::string_view text, const std::filesystem::path& fil
     spec.objects.push_back(std::move(o));
   }
   if (const json* x = r.opt(doc, "camera")) spec.camera = parseCamera(r, *x, "/camera");
-  if (const json* x = r.opt(doc, "bookmarks")) spec.bookmarks = parseBookmarks(r, *x);
+  if (const json* x = r.opt(doc, "bookmarks")) spec.bookmarks = parseBookmarks(r, *x, spec.objects);
+  if (const json* x = r.opt(doc, "presentation"))
+    spec.presentation = parsePresentation(r, *x, spec.bookmarks);
   if (const json* x = r.opt(doc, "lights")) spec.lights = parseLights(r, *x);
   if (const json* x = r.opt(doc, "background")) spec.background = parseBackground(r, *x);
   if (const json* x = r.opt(doc, "render")) spec.render = parseRender(r, *x);
@@ -599,6 +659,8 @@ LoadedScene buildScene(const SceneSpec& spec, const std::filesystem::path& file,
   out.bookmarks = spec.bookmarks;
   out.animation = spec.animation;
   buildAnimationSources(r, out.animation, spec, scene.sources, resolver);
+  out.presentation = spec.presentation;
+  buildPresentationTracks(out.presentation, scene, out.bookmarks);
   return out;
 }
 
@@ -650,6 +712,12 @@ json vecJson(const dvec3& v) {
   return {v.x, v.y, v.z};
 }
 
+json clipPlanesJson(const std::vector<ClipPlane>& planes) {
+  json a = json::array();
+  for (const ClipPlane& c : planes) a.push_back({{"normal", vecJson(c.normal)}, {"offset", c.offset}});
+  return a;
+}
+
 json cameraJson(const Camera& c) {
   return {{"projection", c.projection == Camera::Projection::Perspective ? "perspective" : "orthographic"},
           {"position", vecJson(c.position)},
@@ -662,7 +730,8 @@ json cameraJson(const Camera& c) {
 }  // namespace
 
 std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs,
-                        const std::vector<CameraBookmark>& bookmarks, const Animation& animation) {
+                        const std::vector<CameraBookmark>& bookmarks, const Animation& animation,
+                        const Presentation& presentation) {
   const auto specOf = [&](const std::string& id) -> const SourceSpec& {
     for (const SourceSpec& s : specs)
       if (s.id == id) return s;
@@ -721,12 +790,7 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
       j["regions"] = regions;
     }
     j["shading"] = o.shading;
-    if (!o.clipPlanes.empty()) {
-      json planes = json::array();
-      for (const ClipPlane& c : o.clipPlanes)
-        planes.push_back({{"normal", vecJson(c.normal)}, {"offset", c.offset}});
-      j["clip_planes"] = planes;
-    }
+    if (!o.clipPlanes.empty()) j["clip_planes"] = clipPlanesJson(o.clipPlanes);
     if (o.worldFromObject != dmat4(1.0)) {
       json m = json::array();
       for (int row = 0; row < 4; ++row)
@@ -742,8 +806,30 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
   doc["camera"] = cameraJson(scene.camera);
   if (!bookmarks.empty()) {
     json marks = json::array();
-    for (const CameraBookmark& b : bookmarks) marks.push_back({{"name", b.name}, {"camera", cameraJson(b.camera)}});
+    for (const CameraBookmark& b : bookmarks) {
+      json m = {{"name", b.name}, {"camera", cameraJson(b.camera)}};
+      if (!b.objects.empty()) {
+        json os = json::object();
+        for (const ObjectState& st : b.objects) {
+          json o = json::object();
+          if (st.transfer) o["transfer"] = transferJson(*st.transfer);
+          if (st.opacity) o["opacity"] = *st.opacity;
+          if (st.clipPlanes) o["clip_planes"] = clipPlanesJson(*st.clipPlanes);
+          if (st.visible) o["visible"] = *st.visible;
+          os[st.object] = o;
+        }
+        m["objects"] = os;
+      }
+      marks.push_back(m);
+    }
     doc["bookmarks"] = marks;
+  }
+  if (!presentation.empty()) {
+    json steps = json::array();
+    for (const PresentationStep& p : presentation.steps)
+      steps.push_back({{"bookmark", p.bookmark}, {"transition", p.transitionS}, {"hold", p.holdS}});
+    doc["presentation"] = {
+        {"fps", presentation.fps}, {"easing", presentation.smooth ? "smooth" : "linear"}, {"steps", steps}};
   }
   json lights = json::array();
   for (const Light& l : scene.lights) {
@@ -766,10 +852,10 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
   return doc.dump(2) + "\n";
 }
 
-void saveScene(const std::filesystem::path& file, const Scene& scene,
-               const std::vector<SourceSpec>& sources, const std::vector<CameraBookmark>& bookmarks,
-               const Animation& animation) {
-  writeFileAtomically(file, sceneToJson(scene, sources, bookmarks, animation));
+void saveScene(const std::filesystem::path& file, const Scene& scene, const std::vector<SourceSpec>& sources,
+               const std::vector<CameraBookmark>& bookmarks, const Animation& animation,
+               const Presentation& presentation) {
+  writeFileAtomically(file, sceneToJson(scene, sources, bookmarks, animation, presentation));
 }
 
 }  // namespace vobj::render

@@ -181,4 +181,9 @@ Animation parseAnimation(const Reader& r, const json& animation, const std::vect
 void buildAnimationSources(const Reader& r, Animation& animation, const SceneSpec& spec,
                            const std::vector<std::shared_ptr<DataSource>>& built, const SourceResolver& resolver);
 
+// The presentation's tracks: keys at tau = 0 (the scene) and tau = i + 1 (step i's bookmark) for the
+// camera and every object property a bookmark of it sets (presentation.h).
+void buildPresentationTracks(Presentation& presentation, const Scene& scene,
+                             const std::vector<CameraBookmark>& bookmarks);
+
 }  // namespace vobj::render::detail

@@ -148,3 +148,16 @@ add_test(NAME Cli.RenderExactBoundariesFlag
 $<TARGET_FILE:vobj> render ${PROJECT_SOURCE_DIR}/tests/regression/scenes/ball_shaded.json --exact-boundaries \
 --width 24 --height 24 -o ${E}/exact.png --stats ${E}/exact.json && grep '\"exact_boundaries\"' ${E}/exact.json")
 set_tests_properties(Cli.RenderExactBoundariesFlag PROPERTIES PASS_REGULAR_EXPRESSION "\"exact_boundaries\": true")
+# vobj animate of a presentation (the scene's bookmarks with animated transitions): every frame,
+# each frame's step by its bookmark's name in --stats, nothing rebuilt but the faded object's
+# visibility; --presentation on a scene without one is a one-line error with exit 2.
+set(TSCENE ${CMAKE_CURRENT_SOURCE_DIR}/scenes/tour_ball.json)
+add_test(NAME Cli.AnimatePresentationPlaysTheBookmarks
+         COMMAND sh -c "rm -rf ${A}/tour && $<TARGET_FILE:vobj> animate ${TSCENE} -o ${A}/tour --stats ${A}/tour.json -q && \
+ls ${A}/tour | grep -c '^frame_000[0-2][0-9].png$' && \
+python3 -c \"import json; f=json.load(open('${A}/tour.json'))['frames']; print('steps', [x['step'] for x in f][4:7], [x['step'] for x in f][-1], 'rebuilt', int(sum(x['derived_builds'] + x['bricks_filled'] for x in f[1:])))\"")
+set_tests_properties(Cli.AnimatePresentationPlaysTheBookmarks PROPERTIES PASS_REGULAR_EXPRESSION
+  "21 frames \\(0 to 20\\) of 48x40 at 10 fps, a presentation of 2 steps.*\n21\nsteps \\['front', 'cut', 'cut'\\] cut rebuilt 0\n")
+add_test(NAME Cli.AnimatePresentationWithoutOneExitsTwo
+         COMMAND sh -c "$<TARGET_FILE:vobj> animate ${ASCENE} -o ${A}/none --presentation 2>&1; test $? -eq 2")
+set_tests_properties(Cli.AnimatePresentationWithoutOneExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "animate_ball.json: --presentation: the scene has no \"presentation\"")

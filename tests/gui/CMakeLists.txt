@@ -1,4 +1,4 @@
-vobj_add_test(test_view_model SOURCES test_view_model.cpp test_view_model_edits.cpp test_presets.cpp test_slice.cpp LIBS vobj::gui_model)
+vobj_add_test(test_view_model SOURCES test_view_model.cpp test_view_model_edits.cpp test_view_model_tracks.cpp test_presets.cpp test_slice.cpp LIBS vobj::gui_model)
 if(TARGET vobj::gui AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_viewer_window.cpp)
   vobj_add_test(test_viewer_window SOURCES test_viewer_window.cpp LIBS vobj::gui)
 endif()

@@ -43,6 +43,8 @@ class ViewModel {
   // Sources without one (built in code) cannot be saved: save() then throws ArgumentError.
   const std::vector<render::SourceSpec>& sourceSpecs() const { return specs_; }
   const std::vector<CameraBookmark>& bookmarks() const { return bookmarks_; }
+  const render::Animation& animation() const { return animation_; }
+  const render::Presentation& presentation() const { return presentation_; }
 
   // ---- The document -----------------------------------------------------------------------
   // Replaces the document (a new scene); clears the undo history; the document is clean.
@@ -181,6 +183,9 @@ class ViewModel {
     glm::vec4 background{0.0f};
     render::RenderSettings render;
     std::vector<CameraBookmark> bookmarks;
+    // Saved with the scene: they follow renamed, moved and removed objects and bookmarks.
+    render::Animation animation;
+    render::Presentation presentation;
     int selected = -1;
     WindowLevel windowLevel;
     double overlayOpacity = 0.5;
@@ -206,7 +211,8 @@ class ViewModel {
   dvec3 cursor_{0.0};
   WindowLevel windowLevel_;
   double overlayOpacity_ = 0.5;
-  render::Animation animation_;  // the loaded file's key-frame animation, written back by save()
+  render::Animation animation_;        // the loaded file's key-frame animation, written back by save()
+  render::Presentation presentation_;  // the loaded file's presentation (its tracks follow the edits)
   std::filesystem::path file_;
   int selected_ = -1;
   std::vector<Command> undo_, redo_;

@@ -90,6 +90,14 @@ struct Animation {
 // Throws ArgumentError naming the track when a value is unusable (e.g. a degenerate camera).
 Scene sceneAt(const Scene& base, const Animation& animation, double t);
 
+// The animation after an edit of the scene's objects, so that a saved scene still loads and its
+// tracks still animate the objects they did: tracks (and Animation::text) follow a renamed object,
+// a removed object's tracks are dropped and the indices after it shift, a moved object's tracks
+// follow its index.
+Animation renameObjectTracks(const Animation& animation, const std::string& from, const std::string& to);
+Animation dropObjectTracks(const Animation& animation, const std::string& id, int index);
+Animation moveObjectTracks(const Animation& animation, int from, int to);
+
 // Transform coordinates: translate, scale, rotation; and back.
 std::vector<double> transformCoordinates(const dvec3& translate, const glm::dquat& rotation, const dvec3& scale);
 dmat4 transformFromCoordinates(const std::vector<double>& c, const dvec3& pivot);

@@ -18,6 +18,7 @@
 
 #include "vobj/core/volume.h"
 #include "vobj/render/animation.h"
+#include "vobj/render/presentation.h"
 #include "vobj/render/scene.h"
 #include "vobj/render/synthetic.h"
 
@@ -57,10 +58,22 @@ struct ObjectSpec {
   std::string jsonPointer;  // "/objects/<i>", for error messages
 };
 
-// A named camera ("bookmarks" of a scene file): a view to return to, a step of a teaching tour.
+// A bookmark's state of one object; what it leaves out is the object's own (as the scene writes it).
+struct ObjectState {
+  std::string object;  // the object's id
+  std::optional<TransferFunction> transfer;
+  std::optional<double> opacity;  // factor on every alpha of the object's transfer functions
+  std::optional<std::vector<ClipPlane>> clipPlanes;
+  std::optional<bool> visible;
+};
+
+// A named scene state ("bookmarks" of a scene file): a view to return to, a step of a teaching
+// tour. The camera always; objects' transfer functions, opacity, clip planes and visibility when
+// given.
 struct CameraBookmark {
   std::string name;
   Camera camera;
+  std::vector<ObjectState> objects;
 };
 
 // A scene file parsed and checked, before any source is read or generated.
@@ -72,14 +85,16 @@ struct SceneSpec {
   glm::vec4 background = Scene{}.background;
   RenderSettings render;
   std::vector<CameraBookmark> bookmarks;
-  Animation animation;  // "animation"; empty when the file has none
+  Animation animation;        // "animation"; empty when the file has none
+  Presentation presentation;  // "presentation" (its tracks are built by buildScene); empty when none
 };
 
 struct LoadedScene {
   Scene scene;
   std::vector<SourceSpec> sources;  // parallel to scene.sources
   std::vector<CameraBookmark> bookmarks;
-  Animation animation;  // the scene at time t: sceneAt(scene, animation, t)
+  Animation animation;        // the scene at time t: sceneAt(scene, animation, t)
+  Presentation presentation;  // the scene at t seconds of the tour: presentationAt(scene, presentation, t)
 };
 
 inline constexpr int sceneFormatVersion = 1;
@@ -100,12 +115,19 @@ LoadedScene buildScene(const SceneSpec& spec, const std::filesystem::path& file,
 // SourceSpec with the same id in `sources`; throws ArgumentError naming the source otherwise.
 // Transforms are written as matrices, so a load of the result reproduces the scene exactly. The
 // scene is one instant; `animation` is written back as it was read (Animation::text), so saving a
-// loaded scene keeps its tracks.
+// loaded scene keeps its tracks; the presentation's steps are written, its tracks rebuilt on load.
 std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& sources,
-                        const std::vector<CameraBookmark>& bookmarks = {}, const Animation& animation = {});
+                        const std::vector<CameraBookmark>& bookmarks = {}, const Animation& animation = {},
+                        const Presentation& presentation = {});
 // Writes sceneToJson to `file`; throws IoError when it cannot be written.
 void saveScene(const std::filesystem::path& file, const Scene& scene, const std::vector<SourceSpec>& sources,
-               const std::vector<CameraBookmark>& bookmarks = {}, const Animation& animation = {});
+               const std::vector<CameraBookmark>& bookmarks = {}, const Animation& animation = {},
+               const Presentation& presentation = {});
+
+// The presentation's tracks for `scene` and its bookmarks (buildScene does it on load; an editor
+// after changing the objects or bookmarks). Every step must name a bookmark of `bookmarks`.
+void buildPresentation(Presentation& presentation, const Scene& scene,
+                       const std::vector<CameraBookmark>& bookmarks);
 
 const char* toJsonName(VoxelType t);  // "uint8", "int16", "uint16", "float32"
 
