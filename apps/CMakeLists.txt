@@ -12,3 +12,6 @@ foreach(lib io registration render scene_io bench_scenarios)
   endif()
 endforeach()
 set_target_properties(vobj PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+# vobj bench accuracy: where it caches ground-truth images and finds its plotting script.
+set_source_files_properties(bench_accuracy.cpp PROPERTIES COMPILE_DEFINITIONS
+  "VOBJ_ACCURACY_CACHE_DIR=\"${PROJECT_BINARY_DIR}/out/ground-truth\";VOBJ_ACCURACY_PLOT_SCRIPT=\"${PROJECT_SOURCE_DIR}/scripts/plot-accuracy\"")

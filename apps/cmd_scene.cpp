@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "fusion_scene.h"
 #include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 
@@ -446,33 +447,11 @@ int runFusion(const FusionOptions& o) {
   ctSpec.id = "ct", ctSpec.path = relative(o.ct), ctSpec.seriesUid = o.ctSeries;
   petSpec.id = "pet", petSpec.path = relative(o.pet), petSpec.seriesUid = o.petSeries;
   petSpec.units = render::SourceSpec::Units::Suv;
-  const auto [lo, hi] = worldBox(ct);
-  const dvec3 centre = 0.5 * (lo + hi), size = hi - lo;
   const auto [suvLo, suvHi] = pet.valueRange();
-
-  render::Scene scene;
-  const render::Histogram none;
-  auto ctSource = std::make_shared<render::DataSource>("ct", std::make_shared<const Volume>(ct));
-  auto petSource = std::make_shared<render::DataSource>("pet", std::make_shared<const Volume>(pet));
-  render::VObject c;
-  c.id = "ct", c.source = ctSource, c.transfer = render::makePreset("CT fusion", none);
-  c.material = {0.35f, 0.65f, 0.2f, 24.0f, glm::vec3(0.0f)};
-  render::VObject p;
-  p.id = "pet", p.source = petSource,
-  p.transfer = render::makePreset("PET hot iron", none);  // SUV: the source's units
-  // Uptake glows in its own colour: unshaded, so a lesion reads the same from every side.
-  p.material = {1.0f, 0.0f, 0.0f, 1.0f, glm::vec3(0.1f, 0.02f, 0.0f)};
-  p.shading = false;
-  p.worldFromObject = place.ctFromPet;
-  p.compositing = o.mode == "mip" ? render::Compositing::Mip : render::Compositing::Dvr;
-  scene.objects = {c, p};
-  scene.camera = render::synth::framingCamera(centre, 0.5 * std::max(size.x, size.z));
-  scene.background = {0.0f, 0.0f, 0.0f, 1.0f};
-  scene.render.width = 384;
-  scene.render.height = int(std::clamp(384.0 * size.z / std::max(size.x, 1e-9), 64.0, 768.0));
-  scene.render.stepMm =
-      std::clamp(0.5 * std::min({ct.spacing().x, ct.spacing().y, ct.spacing().z}), 1.0, 4.0);
-  scene.render.earlyTermination = 0.98f;
+  const render::Scene scene =
+      vobj::apps::fusionScene(std::make_shared<render::DataSource>("ct", std::make_shared<const Volume>(ct)),
+                              std::make_shared<render::DataSource>("pet", std::make_shared<const Volume>(pet)),
+                              place.ctFromPet, o.mode == "mip");
   json doc = json::parse(render::sceneToJson(scene, {ctSpec, petSpec}));
   char range[160];
   std::snprintf(range, sizeof range, "SUV %.2f to %.2f (SUVbw factor %.6g ml/Bq)", suvLo * suvFactor,
@@ -556,4 +535,36 @@ vobj::cli::Registrar reg{
     }};
 
 }  // namespace
+namespace vobj::apps {
+
+render::Scene fusionScene(std::shared_ptr<render::DataSource> ctSource, std::shared_ptr<render::DataSource> petSource,
+                          const dmat4& ctFromPet, bool mip) {
+  const Volume& ct = ctSource->volume();
+  const auto [lo, hi] = worldBox(ct);
+  const dvec3 centre = 0.5 * (lo + hi), size = hi - lo;
+  render::Scene scene;
+  const render::Histogram none;
+  render::VObject c;
+  c.id = "ct", c.source = ctSource, c.transfer = render::makePreset("CT fusion", none);
+  c.material = {0.35f, 0.65f, 0.2f, 24.0f, glm::vec3(0.0f)};
+  render::VObject p;
+  p.id = "pet", p.source = petSource,
+  p.transfer = render::makePreset("PET hot iron", none);  // SUV: the source's units
+  // Uptake glows in its own colour: unshaded, so a lesion reads the same from every side.
+  p.material = {1.0f, 0.0f, 0.0f, 1.0f, glm::vec3(0.1f, 0.02f, 0.0f)};
+  p.shading = false;
+  p.worldFromObject = ctFromPet;
+  p.compositing = mip ? render::Compositing::Mip : render::Compositing::Dvr;
+  scene.objects = {c, p};
+  scene.camera = render::synth::framingCamera(centre, 0.5 * std::max(size.x, size.z));
+  scene.background = {0.0f, 0.0f, 0.0f, 1.0f};
+  scene.render.width = 384;
+  scene.render.height = int(std::clamp(384.0 * size.z / std::max(size.x, 1e-9), 64.0, 768.0));
+  scene.render.stepMm =
+      std::clamp(0.5 * std::min({ct.spacing().x, ct.spacing().y, ct.spacing().z}), 1.0, 4.0);
+  scene.render.earlyTermination = 0.98f;
+  return scene;
+}
+
+}  // namespace vobj::apps
 #endif

@@ -161,3 +161,25 @@ set_tests_properties(Cli.AnimatePresentationPlaysTheBookmarks PROPERTIES PASS_RE
 add_test(NAME Cli.AnimatePresentationWithoutOneExitsTwo
          COMMAND sh -c "$<TARGET_FILE:vobj> animate ${ASCENE} -o ${A}/none --presentation 2>&1; test $? -eq 2")
 set_tests_properties(Cli.AnimatePresentationWithoutOneExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "animate_ball.json: --presentation: the scene has no \"presentation\"")
+# vobj bench accuracy on the phantoms (tiny images, one timed frame): every scene and option set
+# at every step with finite metrics, the error falling with the step, the cached ground truth
+# giving the same errors (check_accuracy.py); --plot without a Python that has matplotlib still
+# writes the JSON and says why there is no plot. Times are not judged.
+set(ACC ${CMAKE_CURRENT_BINARY_DIR}/accuracy)
+add_test(NAME Cli.BenchAccuracyJsonHasEveryPoint
+         COMMAND sh -c "rm -rf ${ACC} && mkdir -p ${ACC} && \
+$<TARGET_FILE:vobj> bench accuracy --synthetic --width 24 --height 24 --runs 1 --cache-dir ${ACC}/gt --json ${ACC}/a.json >/dev/null && \
+VOBJ_PYTHON=/nonexistent/python3 $<TARGET_FILE:vobj> bench accuracy --synthetic --width 24 --height 24 --runs 1 --cache-dir ${ACC}/gt --plot ${ACC}/b.png && \
+test ! -e ${ACC}/b.png && python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_accuracy.py ${ACC}/a.json ${ACC}/b.json")
+set_tests_properties(Cli.BenchAccuracyJsonHasEveryPoint PROPERTIES PASS_REGULAR_EXPRESSION
+  "no plot written \\(/nonexistent/python3 with matplotlib is needed: apt-get install python3-matplotlib\\).*ACCURACY-OK")
+# With python3-matplotlib (scripts/packages.txt) the plot is written (skipped, 77, without it).
+add_test(NAME Cli.BenchAccuracyPlot
+         COMMAND sh -c "/usr/bin/python3 -c 'import matplotlib' 2>/dev/null || exit 77; mkdir -p ${ACC} && rm -f ${ACC}/p.png && \
+$<TARGET_FILE:vobj> bench accuracy --synthetic --scenes ct-bone pet-threshold --sets default exact --steps 2,1 --width 16 --height 16 --runs 1 --cache-dir ${ACC}/gt --plot ${ACC}/p.png && \
+test -s ${ACC}/p.png && od -An -c -N4 ${ACC}/p.png")
+set_tests_properties(Cli.BenchAccuracyPlot PROPERTIES SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "wrote .*p.png\n.*P +N +G")
+if(TARGET vobj::render)
+  vobj_add_test(test_pareto SOURCES test_pareto.cpp LIBS vobj::core)
+  target_include_directories(test_pareto PRIVATE ${PROJECT_SOURCE_DIR}/apps)
+endif()
