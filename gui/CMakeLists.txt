@@ -10,7 +10,7 @@ set(CMAKE_AUTOMOC ON)
 add_library(vobj_gui qt/render_view.cpp qt/render_view.h qt/main_window.cpp qt/main_window.h
             qt/study_loader.cpp qt/study_loader.h qt/series_browser.cpp qt/series_browser.h
             qt/transfer_editor.cpp qt/transfer_editor.h qt/properties_panel.cpp qt/properties_panel.h
-            qt/slice_view.cpp qt/slice_view.h)
+            qt/slice_view.cpp qt/slice_view.h qt/presentation_window.cpp qt/presentation_window.h)
 add_library(vobj::gui ALIAS vobj_gui)
 target_include_directories(vobj_gui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/qt)
 target_link_libraries(vobj_gui PUBLIC vobj::gui_model Qt6::Widgets Qt6::Concurrent PRIVATE vobj::io vobj::registration vobj::warnings)

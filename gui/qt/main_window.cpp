@@ -1,5 +1,7 @@
 #include "main_window.h"
 
+#include "presentation_window.h"
+
 #include <QAction>
 #include <cmath>
 #include <QApplication>
@@ -426,6 +428,7 @@ void MainWindow::buildMenus() {
     if (ok && !name.isEmpty()) model_.addBookmark(name.toStdString());
   });
   bookmarks_ = viewMenu->addMenu("Bookmarks");
+  play_ = viewMenu->addAction("&Play presentation", QKeySequence(Qt::Key_F5), [this] { playPresentation(); });
 
   QMenu* help = menuBar()->addMenu("&Help");
   help->addAction("&About VObjects", [this] {
@@ -521,6 +524,7 @@ void MainWindow::syncObjectList() {
         if (model_.selected() >= 0) registerObject(model_.selected(), i);
       });
   registerMenu_->setEnabled(model_.selected() >= 0 && model_.objectCount() > 1);
+  play_->setEnabled(!model_.presentation().empty());
   bookmarks_->clear();
   for (int b = 0; b < int(model_.bookmarks().size()); ++b)
     bookmarks_->addAction(QString::fromStdString(model_.bookmarks()[std::size_t(b)].name),
@@ -545,11 +549,27 @@ bool MainWindow::saveScene(const QString& path) {
   }
 }
 
+bool MainWindow::playPresentation(bool fullScreen) {
+  if (model_.presentation().empty()) {
+    showMessage("This scene has no presentation (a \"presentation\" of its bookmarks, docs/scene-format.md)");
+    return false;
+  }
+  presentation_ = std::make_unique<PresentationWindow>(model_);
+  presentation_->setAttribute(Qt::WA_DeleteOnClose, false);
+  presentation_->resize(size());
+  if (fullScreen)
+    presentation_->showFullScreen();
+  else
+    presentation_->show();
+  presentation_->showAt(0.0);
+  presentation_->play();
+  return true;
+}
+
 bool MainWindow::openScene(const QString& path) {
   try {
     render::LoadedScene loaded = loader_(path.toStdString());
-    model_.setScene(std::move(loaded.scene), std::move(loaded.sources), path.toStdString(),
-                    std::move(loaded.bookmarks));
+    model_.setScene(std::move(loaded), path.toStdString());
     rebuildObjectList();
     remember({QFileInfo(path).absoluteFilePath()});
     return true;

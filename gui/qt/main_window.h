@@ -2,7 +2,7 @@
 // Main window: the 3D view, the objects panel (visibility, names, order, duplicate, remove, the
 // source each uses), the properties of the selected object, renderer and step controls, opening
 // studies and scenes (menu, command line, drag and drop) with background loading, undo/redo,
-// save, export.
+// save, export, and the scene's presentation played full screen.
 #include <QFutureWatcher>
 #include <QMainWindow>
 #include <atomic>
@@ -24,6 +24,7 @@ class QMenu;
 
 namespace vobj::gui {
 
+class PresentationWindow;
 class PropertiesPanel;
 class SliceView;
 
@@ -63,6 +64,12 @@ class MainWindow : public QMainWindow {
   QStringList recentFiles() const;
   // Errors of the last open (one line each: what, kind, message).
   const QStringList& loadErrors() const { return loadErrors_; }
+  // Plays the document's presentation from its start in a window of its own (View > Play
+  // presentation, F5), full screen unless told otherwise; false (and a message) when the scene
+  // has none. The window closes with Escape; presentationWindow() is the last one played (null
+  // before the first).
+  bool playPresentation(bool fullScreen = true);
+  PresentationWindow* presentationWindow() const { return presentation_.get(); }
 
  signals:
   // An openPaths() of studies has ended: everything chosen was loaded or failed, or the user
@@ -107,6 +114,8 @@ class MainWindow : public QMainWindow {
   QMenu* registerMenu_ = nullptr;
   QFutureWatcher<void> registration_;
   std::atomic<bool> cancelRegistration_{false};
+  QAction* play_ = nullptr;
+  std::unique_ptr<PresentationWindow> presentation_;
   bool askOnScan_ = true;
   bool syncing_ = false;
 };

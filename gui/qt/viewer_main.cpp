@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
     } else if (scene) {
       const std::string path = inputs.front().toStdString();
       vobj::render::LoadedScene loaded = loadSceneFile(path);
-      model.setScene(std::move(loaded.scene), std::move(loaded.sources), path, std::move(loaded.bookmarks));
+      model.setScene(std::move(loaded), path);
     }
     vobj::gui::MainWindow window(model, loadSceneFile);
     const QStringList wh = cli.value(size).split('x');

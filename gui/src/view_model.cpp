@@ -81,11 +81,16 @@ void ViewModel::setScene(render::Scene scene, std::vector<render::SourceSpec> so
   changed();
 }
 
+void ViewModel::setScene(render::LoadedScene loaded, std::filesystem::path file) {
+  render::Animation animation = std::move(loaded.animation);
+  render::Presentation presentation = std::move(loaded.presentation);
+  setScene(std::move(loaded.scene), std::move(loaded.sources), std::move(file), std::move(loaded.bookmarks));
+  animation_ = std::move(animation);
+  presentation_ = std::move(presentation);
+}
+
 void ViewModel::load(const std::filesystem::path& file, const render::SourceResolver& resolver) {
-  render::LoadedScene loaded = render::loadScene(file, resolver);
-  setScene(std::move(loaded.scene), std::move(loaded.sources), file, std::move(loaded.bookmarks));
-  animation_ = std::move(loaded.animation);
-  presentation_ = std::move(loaded.presentation);
+  setScene(render::loadScene(file, resolver), file);
 }
 
 void ViewModel::save(const std::filesystem::path& file) {

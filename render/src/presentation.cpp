@@ -43,6 +43,13 @@ int Presentation::stepAt(double t) const {
   return shown;
 }
 
+double Presentation::stepStart(int i) const {
+  double start = 0.0;
+  for (int k = 0; k < i && k < int(steps.size()); ++k)
+    start += steps[std::size_t(k)].transitionS + steps[std::size_t(k)].holdS;
+  return start;
+}
+
 Scene presentationAt(const Scene& base, const Presentation& presentation, double t) {
   return sceneAt(base, presentation.tracks, presentation.keyTime(t));
 }

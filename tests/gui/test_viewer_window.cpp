@@ -8,10 +8,17 @@
 #include <QStatusBar>
 #include <memory>
 
+#include <QKeyEvent>
+#include <filesystem>
+#include <fstream>
+
 #include "main_window.h"
+#include "presentation_window.h"
 #include "render_view.h"
-#include "vobj/render/image_io.h"
 #include "vobj/core/error.h"
+#include "vobj/render/image_io.h"
+#include "vobj/render/renderer.h"
+#include "vobj/render/scene_file.h"
 #include "vobj/render/synthetic.h"
 
 using namespace vobj;
@@ -145,6 +152,66 @@ TEST(ViewerWindow, BadSceneFileIsReportedNotFatal) {
   EXPECT_FALSE(w.openScene("/nonexistent/scene.json"));
   EXPECT_TRUE(w.statusBar()->currentMessage().contains("/nonexistent/scene.json"));
   EXPECT_EQ(vm.objectCount(), 2);  // the scene shown before is kept
+}
+
+// View > Play presentation: the scene's bookmarks played in a window of their own. A frame at t
+// is exactly what the renderer gives for the presentation's scene at t (the scene's image size);
+// Right goes on to the next step, Space pauses, Escape closes; a scene without one says so.
+TEST(ViewerWindow, PlaysThePresentationFullScreen) {
+  app();
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "vobj_viewer_presentation";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "tour.json") << R"({
+    "version": 1,
+    "sources": [{"id": "ball", "phantom": {"generator": "ball", "dims": [24, 24, 24]}}],
+    "objects": [{"id": "a", "source": "ball", "transfer": [[0, 1, 0, 0, 0], [200, 1, 0.5, 0, 0.5]]}],
+    "camera": {"position": [0, -150, 0], "target": [0, 0, 0]},
+    "render": {"width": 40, "height": 30, "step_mm": 1},
+    "bookmarks": [
+      {"name": "front", "camera": {"position": [0, -150, 0], "target": [0, 0, 0]}},
+      {"name": "cut", "camera": {"position": [150, 0, 0], "target": [0, 0, 0]},
+       "objects": {"a": {"opacity": 0.5, "clip_planes": [{"normal": [0, 0, 1], "offset": 0}]}}}
+    ],
+    "presentation": {"steps": [{"bookmark": "front", "hold": 30}, {"bookmark": "cut", "transition": 1, "hold": 30}]},
+    "animation": {"tracks": [{"property": "orbit_degrees", "keys": [{"time": 0, "value": 0}, {"time": 1, "value": 90}]}]}
+  })";
+  ViewModel vm;
+  MainWindow w(vm, [](const std::string& p) { return render::loadScene(p); });
+  EXPECT_FALSE(w.playPresentation(false));  // the default scene has none
+  ASSERT_TRUE(w.openScene(QString::fromStdString((dir / "tour.json").string())));
+  ASSERT_EQ(vm.presentation().steps.size(), 2u);  // the viewer keeps what the file has, to save it
+  EXPECT_EQ(vm.animation().tracks.size(), 1u);
+  ASSERT_TRUE(w.playPresentation(true));
+  PresentationWindow* p = w.presentationWindow();
+  ASSERT_NE(p, nullptr);
+  app().processEvents();
+  EXPECT_TRUE(p->isFullScreen());
+  EXPECT_TRUE(p->playing());
+  EXPECT_EQ(p->step(), 0);
+  const auto renderer = render::makeRenderer(render::rendererNames().front());
+  for (const double t : {0.0, 30.5, 31.5}) {
+    p->showAt(t);
+    const render::Scene s = render::presentationAt(vm.scene(), vm.presentation(), t);
+    EXPECT_EQ(p->image(), toQImage(renderer->render(s), s.background)) << t;
+  }
+  const QImage cut = p->image();
+  p->showAt(0.0);
+  EXPECT_NE(p->image(), cut);  // the tour changes the picture
+  QKeyEvent right(QEvent::KeyPress, Qt::Key_Right, Qt::NoModifier);
+  QCoreApplication::sendEvent(p, &right);
+  EXPECT_EQ(p->step(), 1);
+  EXPECT_GE(p->time(), vm.presentation().stepStart(1));
+  QKeyEvent space(QEvent::KeyPress, Qt::Key_Space, Qt::NoModifier);
+  QCoreApplication::sendEvent(p, &space);
+  EXPECT_FALSE(p->playing());
+  QKeyEvent left(QEvent::KeyPress, Qt::Key_Left, Qt::NoModifier);
+  QCoreApplication::sendEvent(p, &left);
+  EXPECT_EQ(p->step(), 0);
+  EXPECT_EQ(p->time(), 0.0);  // "front" as its step holds it (a first step has no transition)
+  QKeyEvent escape(QEvent::KeyPress, Qt::Key_Escape, Qt::NoModifier);
+  QCoreApplication::sendEvent(p, &escape);
+  app().processEvents();
+  EXPECT_FALSE(p->isVisible());
 }
 
 int main(int argc, char** argv) {

@@ -50,6 +50,9 @@ class ViewModel {
   // Replaces the document (a new scene); clears the undo history; the document is clean.
   void setScene(render::Scene scene, std::vector<render::SourceSpec> sources = {},
                 std::filesystem::path file = {}, std::vector<CameraBookmark> bookmarks = {});
+  // Replaces the document with a loaded scene file: its scene, sources, bookmarks, animation and
+  // presentation, all of which save() writes back.
+  void setScene(render::LoadedScene loaded, std::filesystem::path file);
   // Reads a scene file (render::loadScene with `resolver` for file sources). Throws what the
   // loader throws (SceneError naming the file and JSON pointer); the document is then unchanged.
   void load(const std::filesystem::path& file, const render::SourceResolver& resolver = {});

@@ -36,6 +36,8 @@ struct Presentation {
   double keyTime(double t) const;
   // The step shown at t: the last one whose transition has begun (0 before the first).
   int stepAt(double t) const;
+  // Seconds at which step i's transition begins (length() for i = steps.size()).
+  double stepStart(int i) const;
 };
 
 // The scene at t seconds of the presentation.
