@@ -173,11 +173,12 @@ VOBJ_PYTHON=/nonexistent/python3 $<TARGET_FILE:vobj> bench accuracy --synthetic 
 test ! -e ${ACC}/b.png && python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_accuracy.py ${ACC}/a.json ${ACC}/b.json")
 set_tests_properties(Cli.BenchAccuracyJsonHasEveryPoint PROPERTIES PASS_REGULAR_EXPRESSION
   "no plot written \\(/nonexistent/python3 with matplotlib is needed: apt-get install python3-matplotlib\\).*ACCURACY-OK")
-# With python3-matplotlib (scripts/packages.txt) the plot is written (skipped, 77, without it).
+# With python3-matplotlib (scripts/packages.txt) the plot is written (skipped, 77, without it); its
+# own folder, as the test above removes its folder when it starts.
 add_test(NAME Cli.BenchAccuracyPlot
-         COMMAND sh -c "/usr/bin/python3 -c 'import matplotlib' 2>/dev/null || exit 77; mkdir -p ${ACC} && rm -f ${ACC}/p.png && \
-$<TARGET_FILE:vobj> bench accuracy --synthetic --scenes ct-bone pet-threshold --sets default exact --steps 2,1 --width 16 --height 16 --runs 1 --cache-dir ${ACC}/gt --plot ${ACC}/p.png && \
-test -s ${ACC}/p.png && od -An -c -N4 ${ACC}/p.png")
+         COMMAND sh -c "/usr/bin/python3 -c 'import matplotlib' 2>/dev/null || exit 77; mkdir -p ${ACC}-plot && rm -f ${ACC}-plot/p.png && \
+$<TARGET_FILE:vobj> bench accuracy --synthetic --scenes ct-bone pet-threshold --sets default exact --steps 2,1 --width 16 --height 16 --runs 1 --cache-dir ${ACC}-plot/gt --plot ${ACC}-plot/p.png && \
+test -s ${ACC}-plot/p.png && od -An -c -N4 ${ACC}-plot/p.png")
 set_tests_properties(Cli.BenchAccuracyPlot PROPERTIES SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION "wrote .*p.png\n.*P +N +G")
 if(TARGET vobj::render)
   vobj_add_test(test_pareto SOURCES test_pareto.cpp LIBS vobj::core)
