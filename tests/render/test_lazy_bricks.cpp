@@ -11,6 +11,7 @@
 #include "vobj/render/bricked_volume.h"
 #include "vobj/render/gradient_records.h"
 #include "vobj/render/reference_renderer.h"
+#include "vobj/core/parallel.h"
 #include "vobj/render/segmented_renderer.h"
 #include "vobj/render/synthetic.h"
 #include "vobj/render/visibility.h"
@@ -133,6 +134,12 @@ TEST(LazyBricks, RecordsFromTheSecondFrame) {
   if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "no packet kernel here (records unused)";
   const auto src = twoBalls("balls");
   const Scene s = ballScene(src, 50.0f);
+  // One thread: with several, which rays reach a brick together (and so which samples the packet
+  // kernel, the one that reads records, takes) depends on the threads' interleaving.
+  vobj::setDefaultThreadCount(1);
+  struct Restore {
+    ~Restore() { vobj::setDefaultThreadCount(0); }
+  } restore;
   SegmentedRenderer seg(options());
   RenderStats a, b;
   const Image first = seg.render(s, &a);
