@@ -29,6 +29,15 @@ case "$cmd" in
     "$root/scripts/demo" "$build/bin" "$@"
     ;;
   test)
+    if [ -z "${VOBJ_PRESET:-}" ]; then
+      # Every test: the suite in the release build, then the same suite under AddressSanitizer and
+      # UndefinedBehaviorSanitizer (the dev preset). VOBJ_PRESET=NAME runs one build's suite.
+      for p in release dev; do
+        echo "== ./vobj.sh test: the $p build's suite"
+        VOBJ_PRESET=$p "$root/vobj.sh" test "$@"
+      done
+      exit 0
+    fi
     build
     sample
     cmake "$build" >/dev/null  # re-configure: some tests are added only when the phantoms exist
