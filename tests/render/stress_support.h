@@ -18,6 +18,9 @@
 
 namespace vobj::render::stress {
 
+// The colour of the suite's objects: distinct channels, so a channel mix-up shows.
+inline constexpr glm::vec3 kRgb{0.25f, 0.5f, 1.0f};
+
 inline bool allFinite(const Image& img) {
   for (const glm::vec4& p : img.pixels)
     if (!std::isfinite(p.r) || !std::isfinite(p.g) || !std::isfinite(p.b) || !std::isfinite(p.a))
@@ -65,7 +68,7 @@ inline float groundTruthError(const Scene& scene, const Image& img) {
 // One object on one source, unshaded, constant colour and alpha: a constant medium, whose
 // transmittance along a chord L is (1 - alpha)^(L / unit) and whose colour is rgb times its
 // opacity, which the ground truth integrates exactly.
-inline Scene constantObject(Volume volume, float alpha, glm::vec3 rgb = {0.25f, 0.5f, 1.0f}) {
+inline Scene constantObject(Volume volume, float alpha, glm::vec3 rgb = kRgb) {
   Scene s;
   s.sources.push_back(synth::makeSource("v", std::move(volume)));
   VObject o;

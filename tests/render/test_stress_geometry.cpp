@@ -21,8 +21,6 @@ using vobj::render::test::maxDiff;
 
 namespace {
 
-constexpr glm::vec3 kRgb{0.25f, 0.5f, 1.0f};
-
 // A slab of n voxels along z on a grid of spacing s, wide in x and y, centred on `centre`,
 // seen along +z by an orthographic camera: every ray's chord is n * s.
 Scene slabAlongZ(dvec3 spacing, int n, float alpha, dvec3 centre = dvec3(0.0)) {

@@ -19,8 +19,6 @@ using vobj::render::test::maxDiff;
 
 namespace {
 
-constexpr glm::vec3 kRgb{0.25f, 0.5f, 1.0f};
-
 // A constant volume of dims on the identity grid, seen along +z by an orthographic camera whose
 // rays pass at x, y = 0.25 + 0.5 m and whose samples (step 0.5) lie at z = 0.25 + 0.5 m: never on
 // a voxel centre or a cell face.
