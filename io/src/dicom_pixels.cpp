@@ -169,6 +169,13 @@ void checkRleFrame(const DicomFile& f, const Uint8* p, std::size_t n, unsigned l
   }
 }
 
+// Whether a fragment begins a compressed frame: a JPEG stream (SOI), a JPEG 2000 codestream (SOC)
+// or a JP2 file (its signature box).
+bool startsStream(const Uint8* bytes, std::size_t n) {
+  return (n >= 4 && bytes[0] == 0xFF && (bytes[1] == 0xD8 || bytes[1] == 0x4F)) ||
+         (n >= 8 && bytes[0] == 0 && bytes[1] == 0 && bytes[2] == 0 && bytes[3] == 0x0C && bytes[4] == 0x6A);
+}
+
 // Before decoding encapsulated JPEG, JPEG-LS, JPEG 2000 or RLE pixel data: every frame's stream
 // must state the Rows, Columns and SamplesPerPixel of the header, and there must be as many
 // frames as NumberOfFrames says. The decoders size their output from those tags, so a stream of
@@ -205,8 +212,7 @@ void checkStreamHeaders(const DicomFile& f, DcmDataset* ds, DcmElement* px) {
       if (frame < checked) fail(f, "the fragment of frame " + std::to_string(frame) + " is empty");
       continue;
     }
-    if (!rle && n >= 4 && bytes[0] == 0xFF && (bytes[1] == 0xD8 || bytes[1] == 0x4F)) ++starts;
-    if (!rle && n >= 8 && bytes[0] == 0 && bytes[1] == 0 && bytes[2] == 0 && bytes[3] == 0x0C && bytes[4] == 0x6A) ++starts;
+    if (!rle && startsStream(bytes, n)) ++starts;
     if (frame >= checked) continue;
     if (rle) {
       checkRleFrame(f, bytes, n, frame);
@@ -304,8 +310,7 @@ std::vector<double> decodeJpeg2000(const DicomFile& f, DcmDataset* ds, DcmElemen
     if (seq->getItem(item, Uint32(k + 1)).bad() || !item) fail(f, "cannot read fragment " + std::to_string(k));
     const std::size_t n = item->getLength();
     if (n == 0 || item->getUint8Array(bytes).bad() || !bytes) continue;
-    const bool starts = (n >= 2 && bytes[0] == 0xFF && bytes[1] == 0x4F) ||
-                        (n >= 8 && bytes[0] == 0 && bytes[1] == 0 && bytes[2] == 0 && bytes[3] == 0x0C && bytes[4] == 0x6A);
+    const bool starts = startsStream(bytes, n);
     const bool newFrame = streams.empty() || (fragments == frames) || (frames > 1 && starts);
     if (newFrame) streams.emplace_back();
     streams.back().append(reinterpret_cast<const char*>(bytes), n);
