@@ -15,3 +15,6 @@ set_target_properties(vobj PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_
 # vobj bench accuracy: where it caches ground-truth images and finds its plotting script.
 set_source_files_properties(bench_accuracy.cpp PROPERTIES COMPILE_DEFINITIONS
   "VOBJ_ACCURACY_CACHE_DIR=\"${PROJECT_BINARY_DIR}/out/ground-truth\";VOBJ_ACCURACY_PLOT_SCRIPT=\"${PROJECT_SOURCE_DIR}/scripts/plot-accuracy\"")
+# vobj bench vtk: the driver that runs VTK's peer and grabs its image.
+set_source_files_properties(bench_vtk.cpp PROPERTIES COMPILE_DEFINITIONS
+  "VOBJ_VTK_PEER_SCRIPT=\"${PROJECT_SOURCE_DIR}/scripts/vtk-peer-image\"")

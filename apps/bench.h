@@ -8,6 +8,7 @@
 // Benchmarks report ratios measured in one run and are never asserted in tests
 // (docs/performance.md lists the commands and the numbers).
 #include <chrono>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <string>
@@ -47,6 +48,12 @@ struct Timings {
 // Writes `j` to `path` (nothing when `path` is empty) and says so.
 void writeJson(const std::string& path, const nlohmann::json& j);
 
+// The program `name` in a folder of PATH, or "" when there is none.
+std::string findOnPath(const std::string& name);
+// Runs args[0] (a path) with args, its standard output and error written to `log`; returns its
+// exit status, -1 when it could not be started or did not exit normally.
+int runProgram(const std::vector<std::string>& args, const std::filesystem::path& log);
+
 // Options every benchmark has.
 struct CommonOpts {
   std::string json;  // "": no JSON file
@@ -78,6 +85,15 @@ std::shared_ptr<render::DataSource> loadCt(const RenderOpts& o, std::string& wha
 // width, seen from the front; one camera for all overlaps (framing the 0% case).
 render::Scene overlapScene(const std::shared_ptr<render::DataSource>& ct, double overlap,
                            const RenderOpts& o);
+
+// The CT (HU) and PET (SUV) of the fusion benchmarks (accuracy, interaction): the ACRIN PET/CT in
+// `data` (builds with io/), else the synthetic torso phantom on two grids of one extent. `what`
+// says which.
+struct FusionSources {
+  std::shared_ptr<render::DataSource> ct, pet;
+  std::string what;
+};
+FusionSources loadFusionSources(const std::string& data, bool synthetic);
 
 // Differences of two premultiplied float images over all four channels, accumulated in double.
 struct FloatDifference {

@@ -31,7 +31,6 @@
 #include "vobj/render/synthetic.h"
 #if defined(VOBJ_HAVE_IO) && __has_include("vobj/io/load.h")
 #include "fusion_scene.h"
-#include "vobj/io/load.h"
 #define VOBJ_ACCURACY_WITH_IO 1
 #endif
 
@@ -110,38 +109,8 @@ TransferFunction steepPet() {
                            {10.0f, {1.0f, 1.0f, 0.3f}, 0.9f}});
 }
 
-struct Sources {
-  std::shared_ptr<DataSource> ct, pet;  // PET values in SUV
-  std::string what;
-};
-
-Sources loadSources(const Opts& o) {
-  Sources s;
-#ifdef VOBJ_ACCURACY_WITH_IO
-  const fs::path study = fs::path(o.data) / "acrin-nsclc-fdg-pet";
-  if (!o.synthetic && fs::exists(study / "CT") && fs::exists(study / "PET_AC")) {
-    std::vector<Volume> ct = io::load(study / "CT");
-    std::vector<Volume> pet = io::load(study / "PET_AC");
-    if (ct.empty() || pet.empty()) throw IoError("no series found", {study.string()});
-    Volume p = std::move(pet.front());
-    if (!p.metadata.suvFactor) throw IoError("the PET has no SUV factor", {(study / "PET_AC").string()});
-    // In SUV, as a scene file's "units": "suv" loads it (scene_file.h).
-    p.rescaleSlope *= *p.metadata.suvFactor;
-    p.rescaleIntercept *= *p.metadata.suvFactor;
-    p.metadata.suvFactor = 1.0;
-    s.ct = std::make_shared<DataSource>("ct", std::make_shared<const Volume>(std::move(ct.front())));
-    s.pet = std::make_shared<DataSource>("pet", std::make_shared<const Volume>(std::move(p)));
-    s.what = (study / "CT").string() + " and " + (study / "PET_AC").string() + " (one Frame of Reference)";
-    return s;
-  }
-#endif
-  // The torso phantom on two grids of one extent (320 x 240 x 280 mm), so both show one anatomy.
-  s.ct = synth::makeSource("ct", synth::makeTorsoCt({128, 96, 112}, {2.5, 2.5, 2.5}));
-  s.pet = synth::makeSource("pet", synth::makeTorsoPet({40, 30, 35}, {8.0, 8.0, 8.0}));
-  s.what = "synthetic torso phantom: CT 128x96x112 at 2.5 mm (HU), PET 40x30x35 at 8 mm (SUV)";
-  if (!o.synthetic) s.what += " (" + (fs::path(o.data) / "acrin-nsclc-fdg-pet").string() + " not found)";
-  return s;
-}
+using Sources = FusionSources;
+Sources loadSources(const Opts& o) { return loadFusionSources(o.data, o.synthetic); }
 
 VObject objectOf(const std::string& id, const std::shared_ptr<DataSource>& src, TransferFunction tf) {
   VObject obj;

@@ -4,10 +4,7 @@
 // truth is exact; TRE is measured over the PET's body. Measured, never asserted
 // (docs/performance.md).
 #if defined(VOBJ_HAVE_IO) && defined(VOBJ_HAVE_REGISTRATION)
-#include <spawn.h>
 #include <sys/resource.h>
-#include <sys/wait.h>
-#include <fcntl.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -27,7 +24,6 @@
 #include "vobj/registration/evaluation.h"
 #include "vobj/registration/register.h"
 
-extern char** environ;
 
 namespace vobj::bench {
 namespace {
@@ -87,33 +83,6 @@ std::vector<dmat4> motions(const Volume& pet, int count) {
       rigidMotion({0.7, 0.7, 0.1}, -8.0, c, {-10.0, -5.0, 16.0}),
   };
   return {all.begin(), all.begin() + std::min<std::ptrdiff_t>(count, std::ptrdiff_t(all.size()))};
-}
-
-std::string elastixBinary() {
-  const char* path = std::getenv("PATH");
-  std::stringstream ss(path ? path : "");
-  std::string dir;
-  while (std::getline(ss, dir, ':'))
-    if (!dir.empty() && access((fs::path(dir) / "elastix").c_str(), X_OK) == 0) return (fs::path(dir) / "elastix").string();
-  return "";
-}
-
-// Runs a program with its output in `log`; returns the exit status.
-int runProgram(const std::vector<std::string>& args, const fs::path& log) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) return -1;
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 // elastix's result: an Euler transform (angles about x, y, z, then translation; ITK's
@@ -230,7 +199,7 @@ int run(const Opts& o) {
   }
 
   const bool elastixWanted = !o.noElastix && (o.only.empty() || o.only == "elastix");
-  const std::string elastix = elastixWanted ? elastixBinary() : "";
+  const std::string elastix = elastixWanted ? findOnPath("elastix") : "";
   if (elastix.empty()) {
     std::printf("elastix: %s, skipped (Debian package elastix)\n", elastixWanted ? "not installed" : "not asked");
   } else if (!fs::exists(o.elastixParams)) {

@@ -1,13 +1,22 @@
 // `vobj bench NAME ...`: one sub-command per benchmark (bench_<name>.cpp, registered through
 // bench.h), plus the helpers they share for timing and JSON output.
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <map>
+#include <sstream>
 
 #include "bench.h"
 #include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
+
+extern char** environ;
 
 namespace vobj::bench {
 
@@ -53,6 +62,33 @@ void writeJson(const std::string& path, const nlohmann::json& j) {
   if (path.empty()) return;
   writeFileAtomically(path, j.dump(2) + "\n");
   std::printf("wrote %s\n", path.c_str());
+}
+
+std::string findOnPath(const std::string& name) {
+  const char* path = std::getenv("PATH");
+  std::stringstream ss(path ? path : "");
+  std::string dir;
+  while (std::getline(ss, dir, ':'))
+    if (!dir.empty() && access((std::filesystem::path(dir) / name).c_str(), X_OK) == 0)
+      return (std::filesystem::path(dir) / name).string();
+  return "";
+}
+
+int runProgram(const std::vector<std::string>& args, const std::filesystem::path& log) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) return -1;
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 namespace {

@@ -11,6 +11,7 @@
 
 #include "vobj/core/error.h"
 #include "vobj/render/image_io.h"
+#include "vobj/render/level_of_detail.h"
 #include "vobj/render/renderer.h"
 
 namespace vobj::gui {
@@ -26,24 +27,36 @@ QImage toQImage(const render::Image& image, const glm::vec4& bg) {
 RenderView::RenderView(ViewModel& model, QWidget* parent) : QWidget(parent), model_(model) {
   const auto names = render::rendererNames();
   renderer_ = names.empty() ? "" : names.front();
-  if (!renderer_.empty()) instance_ = render::makeRenderer(renderer_);
+  if (!renderer_.empty()) {
+    instance_ = render::makeRenderer(renderer_);
+    instance_->setCancelFlag(&cancel_);
+  }
   setMinimumSize(64, 64);
   setFocusPolicy(Qt::StrongFocus);
+  // A rest this long after a move is the end of the move: long enough that the pauses of a drag
+  // (a few frames of the mouse's 60-120 Hz) do not start full frames, short enough to feel prompt.
+  idle_.setInterval(250);
+  idle_.setSingleShot(true);
+  connect(&idle_, &QTimer::timeout, this, [this] { requestFrame(Request::Refine); });
   connect(&watcher_, &QFutureWatcher<FrameResult>::finished, this, &RenderView::frameDone);
   // Selection and cursor moves notify too; only a new revision changes the image.
   model_.onChanged([this] {
     if (model_.revision() == seenRevision_) return;
     seenRevision_ = model_.revision();
-    requestFrame(dragging_);
+    requestFrame(dragging_ || wheeling_ ? Request::Moving : Request::Full);
   });
 }
 
-RenderView::~RenderView() { watcher_.waitForFinished(); }
+RenderView::~RenderView() {
+  cancel_ = true;  // closing the view does not wait for a frame nobody will see
+  watcher_.waitForFinished();
+}
 
 void RenderView::setRenderer(const std::string& name) {
   instance_ = render::makeRenderer(name);  // throws ArgumentError for an unknown name
+  instance_->setCancelFlag(&cancel_);
   renderer_ = name;
-  requestFrame(false);
+  requestFrame(Request::Full);
 }
 
 FrameResult RenderView::renderScene(render::Renderer& renderer, const render::Scene& scene, std::uint64_t revision,
@@ -52,8 +65,11 @@ FrameResult RenderView::renderScene(render::Renderer& renderer, const render::Sc
   r.revision = revision;
   r.interactive = interactive;
   try {
-    const auto image = renderer.render(scene, &r.stats);
+    const auto image = interactive ? render::renderAtDetail(renderer, scene, scene.render.interaction, &r.stats)
+                                   : renderer.render(scene, &r.stats);
     r.image = toQImage(image, scene.background);
+  } catch (const render::RenderCancelled&) {
+    r.cancelled = true;
   } catch (const std::exception& e) {
     r.error = QString::fromStdString(e.what());
   }
@@ -61,7 +77,9 @@ FrameResult RenderView::renderScene(render::Renderer& renderer, const render::Sc
 }
 
 void RenderView::renderNow() {
+  cancel_ = true;  // the frame in flight shows an older scene than this one
   watcher_.waitForFinished();
+  cancel_ = false;
   if (!instance_) return;
   render::Scene scene = model_.scene();
   scene.render.width = std::max(1, width());
@@ -73,25 +91,40 @@ void RenderView::renderNow() {
   }
   image_ = r.image;
   stats_ = r.stats;
+  fullRevision_ = r.revision;
   update();
   emit frameShown(stats_.totalMs, false);
 }
 
-void RenderView::requestFrame(bool interactive) {
+void RenderView::requestFrame(Request request) {
+  const bool interactive = request == Request::Moving;
+  if (interactive) {
+    idle_.start();  // (re)started: the full frame waits until the camera rests
+  } else {
+    idle_.stop();
+    if (request == Request::Refine && fullRevision_ == model_.revision()) return;
+  }
   pending_ = true;
   pendingInteractive_ = interactive;
-  if (!watcher_.isRunning()) startFrame();
+  if (!watcher_.isRunning()) {
+    startFrame();
+    return;
+  }
+  // The camera moved again while a full frame renders: that frame is stale, drop it.
+  if (interactive && !runningInteractive_) cancel_ = true;
 }
 
 void RenderView::startFrame() {
   if (!pending_ || !instance_ || model_.objectCount() == 0) return;
   pending_ = false;
+  cancel_ = false;
   render::Scene scene = model_.scene();
-  const int div = pendingInteractive_ ? interactiveDivisor_ : 1;
-  scene.render.width = std::max(1, width() / div);
-  scene.render.height = std::max(1, height() / div);
+  scene.render.width = std::max(1, width());
+  scene.render.height = std::max(1, height());
   const bool interactive = pendingInteractive_;
   const std::uint64_t revision = model_.revision();
+  runningInteractive_ = interactive;
+  if (!interactive) fullRevision_ = revision;
   watcher_.setFuture(QtConcurrent::run([renderer = instance_, scene = std::move(scene), revision, interactive] {
     return renderScene(*renderer, scene, revision, interactive);
   }));
@@ -99,18 +132,16 @@ void RenderView::startFrame() {
 
 void RenderView::frameDone() {
   FrameResult r = watcher_.result();
-  if (!r.error.isEmpty()) {
+  if (r.cancelled) {
+    if (!r.interactive && fullRevision_ == r.revision) fullRevision_ = ~std::uint64_t(0);
+    emit frameCancelled();
+  } else if (!r.error.isEmpty()) {
     emit renderFailed(r.error);
   } else {
     image_ = r.image;
     stats_ = r.stats;
     update();
     emit frameShown(stats_.totalMs, r.interactive);
-    // Keep interactive frames around 60-100 ms by adapting their resolution.
-    if (r.interactive) {
-      if (stats_.totalMs > 120.0 && interactiveDivisor_ < 8) ++interactiveDivisor_;
-      if (stats_.totalMs < 40.0 && interactiveDivisor_ > 1) --interactiveDivisor_;
-    }
   }
   startFrame();
 }
@@ -144,7 +175,7 @@ void RenderView::paintEvent(QPaintEvent*) {
   }
 }
 
-void RenderView::resizeEvent(QResizeEvent*) { requestFrame(false); }
+void RenderView::resizeEvent(QResizeEvent*) { requestFrame(Request::Full); }
 
 void RenderView::mousePressEvent(QMouseEvent* e) {
   dragging_ = true;
@@ -197,12 +228,14 @@ void RenderView::mouseMoveEvent(QMouseEvent* e) {
 void RenderView::mouseReleaseEvent(QMouseEvent*) {
   dragging_ = false;
   model_.endInteraction();
-  requestFrame(false);
+  requestFrame(Request::Refine);
 }
 
 void RenderView::wheelEvent(QWheelEvent* e) {
   const double steps = e->angleDelta().y() / 120.0;
+  wheeling_ = true;  // a zoom is a camera in motion: the full frame follows when the wheel rests
   model_.zoom(std::pow(1.1, steps));
+  wheeling_ = false;
 }
 
 }  // namespace vobj::gui

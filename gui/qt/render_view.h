@@ -1,6 +1,9 @@
 #pragma once
-// The 3D view: shows the view-model's scene, rendered off the GUI thread. While the user drags,
-// frames are rendered at a reduced resolution; a full-resolution frame follows when they stop.
+// The 3D view: shows the view-model's scene, rendered off the GUI thread. While the camera moves
+// (a drag, the wheel) frames are rendered at the scene's interaction level of detail
+// (RenderSettings::interaction, render/level_of_detail.h); a full frame follows when the mouse is
+// released or the view has been still for idleDelayMs(). A full frame still running when the
+// camera moves again is cancelled (Renderer::setCancelFlag) instead of awaited.
 // Left drag orbits, right or middle drag pans, the wheel zooms; Shift + left drag moves the
 // selected object in the view plane and Ctrl + left drag its last clip plane along its normal
 // (each drag one undo step).
@@ -8,7 +11,9 @@
 #include <QFutureWatcher>
 #include <QImage>
 #include <QPoint>
+#include <QTimer>
 #include <QWidget>
+#include <atomic>
 #include <memory>
 #include <string>
 
@@ -24,6 +29,7 @@ struct FrameResult {
   render::RenderStats stats;
   std::uint64_t revision = 0;
   bool interactive = false;
+  bool cancelled = false;  // given up for a newer camera (RenderCancelled): nothing to show
   QString error;
 };
 
@@ -51,9 +57,15 @@ class RenderView : public QWidget {
     update();
   }
   QSize sizeHint() const override { return {640, 640}; }
+  // How long the camera must rest before the full frame follows a level-of-detail frame.
+  int idleDelayMs() const { return idle_.interval(); }
+  void setIdleDelayMs(int ms) { idle_.setInterval(ms); }
 
  signals:
+  // interactive: rendered at the scene's interaction level of detail.
   void frameShown(double milliseconds, bool interactive);
+  // A full frame was given up because the camera moved again.
+  void frameCancelled();
   void renderFailed(const QString& message);
 
  protected:
@@ -65,7 +77,11 @@ class RenderView : public QWidget {
   void wheelEvent(QWheelEvent*) override;
 
  private:
-  void requestFrame(bool interactive);
+  // Moving: the camera is in motion (the scene's level of detail; a full frame once it rests).
+  // Full: a full frame. Refine: a full frame unless one of this revision is shown or in flight
+  // (the idle timer's, then the mouse's release).
+  enum class Request { Moving, Full, Refine };
+  void requestFrame(Request request);
   double mmPerPixel() const;  // world mm per widget pixel at the target's depth
   void startFrame();
   void frameDone();
@@ -77,18 +93,24 @@ class RenderView : public QWidget {
   // One renderer for every frame, so that what it derives and caches (visibility per transfer
   // function and clip planes) is not rebuilt when only the camera or a transform changes. Frames
   // never overlap (renderNow() waits for the running one), so one thread uses it at a time; a
-  // frame still running when the renderer is switched keeps its own.
+  // frame still running when the renderer is switched keeps its own. Every renderer reads cancel_,
+  // which is lowered before each frame starts.
   std::shared_ptr<render::Renderer> instance_;
+  std::atomic<bool> cancel_{false};
   QImage image_;
   render::RenderStats stats_;
   QFutureWatcher<FrameResult> watcher_;
   bool pending_ = false;
   bool pendingInteractive_ = false;
+  bool runningInteractive_ = false;  // of the frame in flight, if any
+  // The revision of the last full frame shown or in flight: a full frame of it is not rendered twice.
+  std::uint64_t fullRevision_ = ~std::uint64_t(0);
+  QTimer idle_;
   bool dragging_ = false;
+  bool wheeling_ = false;
   Qt::MouseButton dragButton_ = Qt::NoButton;
   Qt::KeyboardModifiers dragModifiers_;
   QPoint lastMouse_;
-  int interactiveDivisor_ = 3;
   std::uint64_t seenRevision_ = ~std::uint64_t(0);
   bool showMarker_ = true;
 };

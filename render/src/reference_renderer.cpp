@@ -119,6 +119,7 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
   const auto t0 = Clock::now();
   const RenderSettings& rs = scene.render;
   validate(scene);
+  throwIfCancelled();
   const RayGenerator rayGen(scene.camera, rs.width, rs.height);
 
   Frame f;
@@ -153,6 +154,7 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
     parallelFor(
         0, tiles,
         [&](std::int64_t t) {
+          throwIfCancelled();
           TileStats& st = tileStats[std::size_t(t)];
           st.perObject.assign(f.objects.size(), 0);
           RayScratch s;

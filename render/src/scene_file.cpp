@@ -473,7 +473,7 @@ glm::vec4 parseBackground(const Reader& r, const json& b) {
 // Types here, ranges in validate.h (the rule every front end applies).
 RenderSettings parseRender(const Reader& r, const json& rs) {
   r.keys(rs, "/render",
-         {"width", "height", "step_mm", "opacity_unit_mm", "early_termination", "exact_boundaries"});
+         {"width", "height", "step_mm", "opacity_unit_mm", "early_termination", "exact_boundaries", "interaction"});
   RenderSettings s;
   for (const auto& [key, edge] : {std::pair{"width", &s.width}, std::pair{"height", &s.height}})
     if (const json* x = r.opt(rs, key)) {
@@ -487,6 +487,17 @@ RenderSettings parseRender(const Reader& r, const json& rs) {
     s.earlyTermination = float(r.number(*x, "/render/early_termination", -1e30, 1e30, "early_termination"));
   if (const json* x = r.opt(rs, "exact_boundaries"))
     s.exactBoundaries = r.boolean(*x, "/render/exact_boundaries");
+  if (const json* x = r.opt(rs, "interaction")) {
+    const std::string ptr = "/render/interaction";
+    r.keys(*x, ptr, {"pixel_size", "step_scale"});
+    if (const json* v = r.opt(*x, "pixel_size")) {
+      const long long n = r.integer(*v, ptr + "/pixel_size", -(1LL << 53), 1LL << 53);
+      if (const auto p = checkLodPixelSize(n)) r.fail(ptr + "/pixel_size", p->message);
+      s.interaction.pixelSize = int(n);
+    }
+    if (const json* v = r.opt(*x, "step_scale")) s.interaction.stepScale = r.number(*v, ptr + "/step_scale");
+    if (const auto p = check(s.interaction)) r.fail(child(ptr, p->key), p->message);
+  }
   if (const auto p = check(s)) r.fail(child("/render", p->key), p->message);
   return s;
 }
@@ -848,7 +859,10 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
                    {"step_mm", scene.render.stepMm},
                    {"opacity_unit_mm", scene.render.opacityUnitMm},
                    {"early_termination", scene.render.earlyTermination},
-                   {"exact_boundaries", scene.render.exactBoundaries}};
+                   {"exact_boundaries", scene.render.exactBoundaries},
+                   {"interaction",
+                    {{"pixel_size", scene.render.interaction.pixelSize},
+                     {"step_scale", scene.render.interaction.stepScale}}}};
   return doc.dump(2) + "\n";
 }
 

@@ -945,6 +945,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
   const RenderSettings& rs = scene.render;
   validate(scene);
   if (options_.tileSize < 1) throw ArgumentError("tile size must be positive");
+  throwIfCancelled();
   const RayGenerator rayGen(scene.camera, rs.width, rs.height);
   const std::uint64_t buildsBefore = cache_.buildCount();
   const FrameLease lease;  // held until the frame's last ray: no brick it reads is evicted meanwhile
@@ -960,6 +961,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
   parallelFor(
       0, tiles,
       [&](std::int64_t t) {
+        throwIfCancelled();
         TileRect r;
         r.x0 = int(t % tilesX) * ts;
         r.y0 = int(t / tilesX) * ts;

@@ -44,12 +44,30 @@ std::optional<Problem> checkEarlyTermination(double opacity) {
   return problem("early_termination", opacity, "a positive opacity (1 or more: no early termination)");
 }
 
+std::optional<Problem> checkLodPixelSize(long long pixels) {
+  if (pixels >= 1 && pixels <= kMaxLodPixelSize) return std::nullopt;
+  return Problem{"pixel_size", "pixel_size " + std::to_string(pixels) + " is not a whole number from 1 to " +
+                                   std::to_string(kMaxLodPixelSize)};
+}
+
+std::optional<Problem> checkLodStepScale(double scale) {
+  if (scale >= 1.0 && scale <= kMaxLodStepScale) return std::nullopt;  // NaN fails
+  return problem("step_scale", scale, "a number from 1 to " + shownNumber(kMaxLodStepScale));
+}
+
+std::optional<Problem> check(const LevelOfDetail& lod) {
+  if (auto p = checkLodPixelSize(lod.pixelSize)) return p;
+  return checkLodStepScale(lod.stepScale);
+}
+
 std::optional<Problem> check(const RenderSettings& s) {
   if (auto p = checkImageEdge("width", s.width)) return p;
   if (auto p = checkImageEdge("height", s.height)) return p;
   if (auto p = checkStepMm(s.stepMm)) return p;
   if (auto p = checkOpacityUnitMm(s.opacityUnitMm)) return p;
-  return checkEarlyTermination(s.earlyTermination);
+  if (auto p = checkEarlyTermination(s.earlyTermination)) return p;
+  if (auto p = check(s.interaction)) return Problem{"interaction", "interaction " + p->message};
+  return std::nullopt;
 }
 
 std::optional<Problem> check(const Camera& c) {

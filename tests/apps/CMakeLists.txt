@@ -184,3 +184,27 @@ if(TARGET vobj::render)
   vobj_add_test(test_pareto SOURCES test_pareto.cpp LIBS vobj::core)
   target_include_directories(test_pareto PRIVATE ${PROJECT_SOURCE_DIR}/apps)
 endif()
+# vobj bench interaction on the synthetic torso (tiny frames, one run): every level measured, the
+# scene's default level marked, the full frame without error against itself and every coarse
+# level with some (check_interaction.py). Times are not judged.
+set(BI ${CMAKE_CURRENT_BINARY_DIR}/interaction)
+add_test(NAME Cli.BenchInteractionMeasuresEveryLevel
+         COMMAND sh -c "rm -rf ${BI} && mkdir -p ${BI} && \
+$<TARGET_FILE:vobj> bench interaction --synthetic --width 40 --height 30 --frames 2 --runs 1 --levels 2x1,3x1,3x2 --json ${BI}/i.json && \
+python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_interaction.py ${BI}/i.json")
+set_tests_properties(Cli.BenchInteractionMeasuresEveryLevel PROPERTIES PASS_REGULAR_EXPRESSION
+  "3x1 +14x10 .*\\(the scene's interaction level\\).*INTERACTION-OK")
+# vobj bench vtk skips with its reason when the VTK peer or VTK's Python is absent, and runs on a
+# tiny phantom when both are there (skipped, 77, otherwise).
+add_test(NAME Cli.BenchVtkSkipsWithoutThePeer COMMAND $<TARGET_FILE:vobj> bench vtk --peer /nonexistent/vtk-peer)
+set_tests_properties(Cli.BenchVtkSkipsWithoutThePeer PROPERTIES PASS_REGULAR_EXPRESSION
+  "vtk benchmark skipped: the VTK peer /nonexistent/vtk-peer is not there")
+add_test(NAME Cli.BenchVtkSkipsWithoutVtk
+         COMMAND $<TARGET_FILE:vobj> bench vtk --peer ${CMAKE_CURRENT_LIST_FILE} --python /nonexistent/python3)
+set_tests_properties(Cli.BenchVtkSkipsWithoutVtk PROPERTIES PASS_REGULAR_EXPRESSION
+  "vtk benchmark skipped: /nonexistent/python3 is not there")
+add_test(NAME Cli.BenchVtkRunsOnATinyPhantom
+         COMMAND sh -c "out=$($<TARGET_FILE:vobj> bench vtk --peer ${PROJECT_SOURCE_DIR}/../shared/tools/vtk-peer --n 32 --width 48 --out ${CMAKE_CURRENT_BINARY_DIR}/vtk 2>&1); \
+echo \"$out\" | grep -q 'benchmark skipped' && exit 77 || echo \"$out\"")
+set_tests_properties(Cli.BenchVtkRunsOnATinyPhantom PROPERTIES SKIP_RETURN_CODE 77 PASS_REGULAR_EXPRESSION
+  "VTK +[0-9]+ .*\nvobj +[0-9]+ .*\nratio .*image difference, shaded.*\nimage difference, unshaded")

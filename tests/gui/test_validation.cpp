@@ -203,6 +203,49 @@ TEST(Validation, OtherSettingsAreRefusedAlikeByParserAndRenderers) {
   EXPECT_FLOAT_EQ(parseScene(doc.dump(), "/scenes/ok.json").scene.render.earlyTermination, 2.0f);
 }
 
+// The viewer's level of detail while the camera moves (render.interaction): the parser names the
+// key under /render/interaction, the renderers say "render interaction ...", the level-of-detail
+// functions "level of detail ...", all with the rule's words; a valid level reads back and is
+// written with the scene.
+TEST(Validation, InteractionLevelIsRefusedAlikeByParserAndRenderers) {
+  struct Case {
+    const char* key;
+    double value;
+  };
+  for (const Case c : {Case{"pixel_size", 0}, Case{"pixel_size", -2}, Case{"pixel_size", 65},
+                       Case{"step_scale", 0.5}, Case{"step_scale", 0}, Case{"step_scale", 65}}) {
+    LevelOfDetail lod;
+    if (std::string(c.key) == "pixel_size")
+      lod.pixelSize = int(c.value);
+    else
+      lod.stepScale = c.value;
+    const auto p = check(lod);
+    ASSERT_TRUE(p) << c.key << " " << c.value;
+    SCOPED_TRACE(p->message);
+    EXPECT_EQ(p->key, c.key);
+    json doc = phantomScene();
+    doc["render"]["interaction"][c.key] = c.value;
+    EXPECT_EQ(parserMessage(doc, std::string("/render/interaction/") + c.key), p->message);
+    Scene s = baseScene();
+    s.render.interaction = lod;
+    const auto [ref, seg] = rendererMessages(s);
+    EXPECT_EQ(ref, "render interaction " + p->message);
+    EXPECT_EQ(seg, "render interaction " + p->message);
+  }
+  json doc = phantomScene();
+  doc["render"]["interaction"] = {{"pixel_size", 2.5}};
+  EXPECT_NE(parserMessage(doc, "/render/interaction/pixel_size").find("integer"), std::string::npos);
+  doc["render"]["interaction"] = {{"pixels", 2}};
+  EXPECT_NE(parserMessage(doc, "/render/interaction/pixels").find("unknown key"), std::string::npos);
+  doc["render"]["interaction"] = {{"pixel_size", 5}, {"step_scale", 1.5}};
+  const LoadedScene loaded = parseScene(doc.dump(), "/scenes/ok.json");
+  EXPECT_EQ(loaded.scene.render.interaction, (LevelOfDetail{5, 1.5}));
+  const LoadedScene again = parseScene(sceneToJson(loaded.scene, loaded.sources), "/scenes/again.json");
+  EXPECT_EQ(again.scene.render.interaction, (LevelOfDetail{5, 1.5}));
+  // A file without the key keeps the default.
+  EXPECT_EQ(parseScene(phantomScene().dump(), "/scenes/ok.json").scene.render.interaction, RenderSettings{}.interaction);
+}
+
 TEST(Validation, ClipPlanesAreRefusedAlikeByParserAndRenderers) {
   for (const ClipPlane bad : {ClipPlane{dvec3(0.0), 1.0}, ClipPlane{dvec3(0.0, 0.0, 1.0), kInf},
                               ClipPlane{dvec3(kNan, 0.0, 1.0), 0.0}}) {

@@ -9,6 +9,7 @@
 #include <memory>
 
 #include <QKeyEvent>
+#include <QMouseEvent>
 #include <filesystem>
 #include <fstream>
 
@@ -143,6 +144,147 @@ TEST(ViewerWindow, CameraMovesReuseTheRenderersVisibility) {
   vm.translateObject(0, {5.0, 0.0, 0.0});
   w.view().renderNow();
   EXPECT_EQ(builds(), 0.0);
+}
+
+namespace {
+double statsCounter(const render::RenderStats& s, const std::string& name) {
+  for (const auto& [k, v] : s.counters)
+    if (k == name) return v;
+  return 0.0;
+}
+
+// The left button's press, a drag's move (the button held) or its release at `at`, as the mouse sends them.
+void mouse(RenderView& v, QEvent::Type type, QPoint at) {
+  const Qt::MouseButton button = type == QEvent::MouseMove ? Qt::NoButton : Qt::LeftButton;
+  const Qt::MouseButtons held = type == QEvent::MouseButtonRelease ? Qt::NoButton : Qt::LeftButton;
+  QMouseEvent e(type, QPointF(at), v.mapToGlobal(QPointF(at)), button, held, Qt::NoModifier);
+  QApplication::sendEvent(&v, &e);
+}
+void dragTo(RenderView& v, QPoint to) { mouse(v, QEvent::MouseMove, to); }
+// Runs the event loop for `ms`.
+void spin(int ms) {
+  QElapsedTimer t;
+  t.start();
+  while (t.elapsed() < ms) app().processEvents(QEventLoop::AllEvents, 10);
+}
+
+// Runs the event loop until the view has shown or dropped no frame for 300 ms (frames requested by
+// showing and resizing the window are over).
+void settle(RenderView& v) {
+  int frames = 0;
+  const auto a = QObject::connect(&v, &RenderView::frameShown, [&](double, bool) { ++frames; });
+  const auto b = QObject::connect(&v, &RenderView::frameCancelled, [&] { ++frames; });
+  for (int before = -1; before != frames;) {
+    before = frames;
+    spin(300);
+  }
+  QObject::disconnect(a);
+  QObject::disconnect(b);
+}
+
+struct Shown {
+  bool interactive = false;
+  std::uint64_t rays = 0;
+  double pixelSize = 0.0;  // lod_pixel_size of the frame (0: a full frame has none)
+};
+}  // namespace
+
+// While the camera is dragged the view renders the scene's interaction level of detail: a quarter
+// of the rays in each direction at pixel size 4 (render/level_of_detail.h), shown at the view's
+// size; the release brings one full frame, which is the renderer's frame of the final camera.
+TEST(ViewerWindow, DragRendersCoarseFramesThenOneFullFrame) {
+  app();
+  render::Scene scene = render::synth::overlappingPair(0.25);
+  scene.render.interaction = {4, 2.0};
+  ViewModel vm(scene);
+  MainWindow w(vm, [](const std::string& p) -> render::LoadedScene { throw IoError("cannot open", {p, "", ""}); });
+  w.resize(420, 360);
+  w.show();
+  RenderView& v = w.view();
+  v.setIdleDelayMs(600000);  // the camera never rests long enough here: the release alone refines
+  v.renderNow();
+  settle(v);
+  std::vector<Shown> shown;
+  QObject::connect(&v, &RenderView::frameShown, [&](double, bool interactive) {
+    shown.push_back({interactive, v.lastStats().rays, statsCounter(v.lastStats(), "lod_pixel_size")});
+    EXPECT_EQ(v.image().size(), v.size());
+  });
+  const QPoint c = v.rect().center();
+  mouse(v, QEvent::MouseButtonPress, c);
+  for (std::size_t i = 1; i <= 4; ++i) {
+    dragTo(v, c + QPoint(int(10 * i), 0));
+    ASSERT_TRUE(waitFor([&] { return shown.size() >= i; })) << "no frame while dragging";
+  }
+  mouse(v, QEvent::MouseButtonRelease, c + QPoint(40, 0));
+  ASSERT_TRUE(waitFor([&] { return !shown.empty() && !shown.back().interactive; })) << "no full frame";
+  spin(300);  // nothing else follows
+  ASSERT_GE(shown.size(), 5u);
+  const std::uint64_t w4 = std::uint64_t((v.width() + 3) / 4), h4 = std::uint64_t((v.height() + 3) / 4);
+  for (std::size_t i = 0; i + 1 < shown.size(); ++i) {
+    EXPECT_TRUE(shown[i].interactive) << i;
+    EXPECT_EQ(shown[i].rays, w4 * h4) << i;
+    EXPECT_EQ(shown[i].pixelSize, 4.0) << i;
+  }
+  EXPECT_FALSE(shown.back().interactive);
+  EXPECT_EQ(shown.back().rays, std::uint64_t(v.width()) * std::uint64_t(v.height()));
+  const QImage full = v.image();
+  v.renderNow();  // the same camera, rendered on this thread
+  EXPECT_EQ(v.image(), full);
+}
+
+// A camera that rests while the button is still held gets its full frame after the idle delay;
+// the release then renders nothing more (that frame is already shown).
+TEST(ViewerWindow, ARestingCameraRefinesToAFullFrame) {
+  app();
+  ViewModel vm(render::synth::overlappingPair(0.25));
+  MainWindow w(vm, [](const std::string& p) -> render::LoadedScene { throw IoError("cannot open", {p, "", ""}); });
+  w.resize(300, 300);
+  w.show();
+  RenderView& v = w.view();
+  v.setIdleDelayMs(50);
+  v.renderNow();
+  settle(v);
+  std::vector<Shown> shown;
+  QObject::connect(&v, &RenderView::frameShown, [&](double, bool interactive) { shown.push_back({interactive}); });
+  const QPoint c = v.rect().center();
+  mouse(v, QEvent::MouseButtonPress, c);
+  dragTo(v, c + QPoint(20, 5));
+  ASSERT_TRUE(waitFor([&] { return !shown.empty() && !shown.back().interactive; })) << "no full frame at rest";
+  EXPECT_TRUE(shown.front().interactive);
+  const std::size_t before = shown.size();
+  mouse(v, QEvent::MouseButtonRelease, c + QPoint(20, 5));
+  spin(300);
+  EXPECT_EQ(shown.size(), before);
+}
+
+// A full frame still running when the camera moves again is given up (frameCancelled) and the
+// moved camera's level-of-detail frame follows at once. The full frame here, at a 2 um step, would
+// take minutes; the cancelled one stops at its next screen tile.
+TEST(ViewerWindow, MovingTheCameraCancelsARunningFullFrame) {
+  app();
+  render::Scene scene = render::synth::overlappingPair(0.25);
+  scene.render.stepMm = 0.002;
+  scene.render.interaction = {8, 64.0};
+  ViewModel vm(scene);
+  MainWindow w(vm, [](const std::string& p) -> render::LoadedScene { throw IoError("cannot open", {p, "", ""}); });
+  w.resize(300, 300);
+  w.show();
+  RenderView& v = w.view();
+  v.setIdleDelayMs(600000);
+  app().processEvents();
+  spin(200);  // let the window's first (full) frame start, and cancel it like any other
+  int cancelled = 0;
+  std::vector<Shown> shown;
+  QObject::connect(&v, &RenderView::frameCancelled, [&] { ++cancelled; });
+  QObject::connect(&v, &RenderView::frameShown, [&](double, bool interactive) { shown.push_back({interactive}); });
+  vm.orbit(10.0, 0.0);  // not a drag: a full frame
+  const QPoint c = v.rect().center();
+  mouse(v, QEvent::MouseButtonPress, c);
+  dragTo(v, c + QPoint(15, 0));
+  ASSERT_TRUE(waitFor([&] { return !shown.empty(); }, 60000)) << "the moved camera's frame waited";
+  EXPECT_GE(cancelled, 1);
+  EXPECT_TRUE(shown.front().interactive);
+  EXPECT_EQ(shown.size(), 1u);
 }
 
 TEST(ViewerWindow, BadSceneFileIsReportedNotFatal) {

@@ -157,6 +157,14 @@ struct Light {
   float intensity = 1.0f;
 };
 
+// A level of detail: a frame with fewer rays and fewer samples per ray, for frames that must come
+// fast (the viewer's frames while the camera moves). level_of_detail.h renders a scene at one.
+struct LevelOfDetail {
+  int pixelSize = 1;       // one ray per pixelSize x pixelSize pixels, upsampled bilinearly
+  double stepScale = 1.0;  // sample step stepMm * stepScale, opacity corrected (invariant 3)
+  bool operator==(const LevelOfDetail&) const = default;
+};
+
 struct RenderSettings {
   int width = 512;
   int height = 512;
@@ -167,6 +175,9 @@ struct RenderSettings {
   // boundary (object box, clip planes), their opacity corrected for it (exact_boundaries.h).
   bool exactBoundaries = false;
   int threads = 0;                 // 0: vobj::defaultThreadCount()
+  // The level of detail of frames while the camera moves (`vobj bench interaction` measures each
+  // level's time and error on the ACRIN CT/PET fusion: docs/performance.md, "Interaction").
+  LevelOfDetail interaction{3, 1.0};
 };
 
 struct Scene {

@@ -31,7 +31,16 @@ std::optional<Problem> checkImageEdge(const char* key, long long pixels);  // ke
 std::optional<Problem> checkStepMm(double stepMm);
 std::optional<Problem> checkOpacityUnitMm(double mm);
 std::optional<Problem> checkEarlyTermination(double opacity);
-// The first problem of all render settings, in the scene file's order.
+// A level of detail (RenderSettings::interaction): pixel_size a whole number from 1 to
+// kMaxLodPixelSize, step_scale from 1 to kMaxLodStepScale (a level is never finer than the frame
+// it stands for). The key is "pixel_size" or "step_scale".
+inline constexpr int kMaxLodPixelSize = 64;
+inline constexpr double kMaxLodStepScale = 64.0;
+std::optional<Problem> checkLodPixelSize(long long pixels);
+std::optional<Problem> checkLodStepScale(double scale);
+std::optional<Problem> check(const LevelOfDetail& lod);
+// The first problem of all render settings, in the scene file's order; a problem of the
+// interaction level has the key "interaction" and a message that starts with it.
 std::optional<Problem> check(const RenderSettings& s);
 // A camera needs a finite position and a target apart from it, an up vector not parallel to the
 // view direction, fov_degrees in (0, 180) and a positive height_mm (both checked whatever the
