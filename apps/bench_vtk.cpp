@@ -217,6 +217,7 @@ int run(const Opts& o) {
     out["image_" + name] = {{"rmse_8bit", rmse}, {"max_8bit", maxAbs}, {"share_differing_over_8", share}};
   }
   std::printf("images in %s (vtk*.png, vobj*.png, difference*.png)\n", dir.c_str());
+  if (o.out.empty()) fs::remove(dir / "phantom.nii.gz");  // the images stay for a look, not the voxels
   out["folder"] = dir.string();
   writeJson(o.json, out);
   return 0;
