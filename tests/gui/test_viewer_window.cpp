@@ -258,13 +258,13 @@ TEST(ViewerWindow, ARestingCameraRefinesToAFullFrame) {
 }
 
 // A full frame still running when the camera moves again is given up (frameCancelled) and the
-// moved camera's level-of-detail frame follows at once. The full frame here, at a 2 um step, would
-// take minutes; the cancelled one stops at its next screen tile.
+// moved camera's level-of-detail frame follows at once. The full frame here, at a 10 um step, takes
+// seconds (tens under the sanitizers); the cancelled one stops at its next screen tile.
 TEST(ViewerWindow, MovingTheCameraCancelsARunningFullFrame) {
   app();
   render::Scene scene = render::synth::overlappingPair(0.25);
-  scene.render.stepMm = 0.002;
-  scene.render.interaction = {8, 64.0};
+  scene.render.stepMm = 0.01;
+  scene.render.interaction = {8, 16.0};
   ViewModel vm(scene);
   MainWindow w(vm, [](const std::string& p) -> render::LoadedScene { throw IoError("cannot open", {p, "", ""}); });
   w.resize(300, 300);
