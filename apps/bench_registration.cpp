@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -40,27 +41,89 @@ struct Opts {
   int motions = 2;
   bool noElastix = false;
   std::string only;  // run only the cases whose name contains this ("elastix": elastix alone)
+  std::vector<std::string> settings;  // --set KEY=VALUE, applied to every case run
 };
 
 struct Case {
   std::string name;
-  std::vector<Level> levels;
-  int samples;
-  Sampling sampling;
-  bool mask = false;
+  std::function<void(RegistrationParams&)> set;
 };
 
-// The settings compared: pyramid depth and finest level, sample count, sampling pattern.
+std::vector<Level> parseLevels(const std::string& text) {
+  // "8:4,4:2,2:0": shrink:sigmaMm per level, coarse to fine.
+  std::vector<Level> levels;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    Level l;
+    if (std::sscanf(item.c_str(), "%d:%lf", &l.shrink, &l.sigmaMm) != 2)
+      throw ArgumentError("--set levels=" + text + ": give shrink:sigmaMm per level, for example 8:4,4:2,2:0");
+    levels.push_back(l);
+  }
+  return levels;
+}
+
+// `--set KEY=VALUE`: a parameter changed in every case run, for exploring settings.
+void applySetting(RegistrationParams& p, const std::string& kv) {
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos) throw ArgumentError("--set " + kv + ": give KEY=VALUE");
+  const std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
+  const auto number = [&] {
+    try {
+      return std::stod(v);
+    } catch (const std::exception&) {
+      throw ArgumentError("--set " + kv + ": not a number");
+    }
+  };
+  if (k == "levels") p.levels = parseLevels(v);
+  else if (k == "samples") p.samples = int(number());
+  else if (k == "iterations") p.maxIterations = int(number());
+  else if (k == "bins") p.histogramBins = int(number());
+  else if (k == "clamp") p.histogramClamp = number();
+  else if (k == "rounds") p.finestRounds = int(number());
+  else if (k == "A") p.gainA = number();
+  else if (k == "alpha") p.gainAlpha = number();
+  else if (k == "averaged") p.averagedFraction = number();
+  else if (k == "step") p.maxStepMm = number();
+  else if (k == "optimiser") p.optimiser = v == "regular-step" ? Optimiser::RegularStep : Optimiser::Stochastic;
+  else if (k == "sampling") p.sampling = v == "regular" ? Sampling::Regular : Sampling::Random;
+  else if (k == "mask") p.fixedMask.enabled = number() != 0.0;
+  else if (k == "seed") p.seed = unsigned(number());
+  else
+    throw ArgumentError("--set " + kv +
+                        ": keys are levels, samples, iterations, bins, clamp, rounds, A, alpha, averaged, step, optimiser, "
+                        "sampling, mask, seed");
+}
+
+// The settings compared: optimiser, pyramid and finest level, samples, histogram range.
 std::vector<Case> cases() {
-  const std::vector<Level> l3 = {{8, 4.0}, {4, 2.0}, {2, 0.0}};
+  const std::vector<Level> l842 = {{8, 4.0}, {4, 2.0}, {2, 0.0}}, l841 = {{8, 4.0}, {4, 2.0}, {1, 0.0}};
+  const auto regularStep = [l842](int samples) {
+    return [=](RegistrationParams& p) {
+      p.optimiser = Optimiser::RegularStep;
+      p.levels = l842;
+      p.samples = samples;
+      p.finestRounds = 3;
+      p.histogramClamp = 0.001;
+    };
+  };
+  const auto stochastic = [](std::vector<Level> levels, int samples, int iterations, double clamp = 0.0) {
+    return [=](RegistrationParams& p) {
+      p.levels = levels;
+      p.samples = samples;
+      p.maxIterations = iterations;
+      p.histogramClamp = clamp;
+    };
+  };
   return {
-      {"levels 8/4/2, 5000 random", l3, 5000, Sampling::Random},
-      {"levels 8/4/2, 20000 random", l3, 20000, Sampling::Random},
-      {"levels 8/4/2, 20000 regular", l3, 20000, Sampling::Regular},
-      {"levels 8/4/2, 20000 random, mask", l3, 20000, Sampling::Random, true},
-      {"levels 8/4/2, 50000 random", l3, 50000, Sampling::Random},
-      {"levels 4/2, 20000 random", {{4, 2.0}, {2, 0.0}}, 20000, Sampling::Random},
-      {"levels 8/4/2/1, 20000 random", {{8, 4.0}, {4, 2.0}, {2, 1.0}, {1, 0.0}}, 20000, Sampling::Random},
+      {"regular step 8/4/2, 5000 fixed, 3 rounds, clamp 0.1 %", regularStep(5000)},
+      {"regular step 8/4/2, 20000 fixed, 3 rounds, clamp 0.1 %", regularStep(20000)},
+      {"stochastic 8/4/1, 2000 new, 200 it", stochastic(l841, 2000, 200)},
+      {"stochastic 8/4/1, 2000 new, 100 it", stochastic(l841, 2000, 100)},
+      {"stochastic 8/4/1, 5000 new, 200 it", stochastic(l841, 5000, 200)},
+      {"stochastic 8/4/1, 2000 new, 200 it, clamp 0.1 %", stochastic(l841, 2000, 200, 0.001)},
+      {"stochastic 8/4/2, 2000 new, 200 it", stochastic(l842, 2000, 200)},
+      {"stochastic 4/2/1, 2000 new, 200 it", stochastic({{4, 2.0}, {2, 1.0}, {1, 0.0}}, 2000, 200)},
   };
 }
 
@@ -134,7 +197,7 @@ struct Row {
 };
 
 void print(const Row& r, int motionCount) {
-  std::printf("%-36s %8.2f s %8.2f s %9.3f mm %9.3f mm %7d", r.name.c_str(), r.wall / motionCount,
+  std::printf("%-52s %8.2f s %8.2f s %9.3f mm %9.3f mm %7d", r.name.c_str(), r.wall / motionCount,
               r.cpu / motionCount, r.treRms / motionCount, r.treMax, r.iterations / motionCount);
   if (r.failures) std::printf("  (%d failed)", r.failures);
   std::printf("\n");
@@ -155,7 +218,7 @@ int run(const Opts& o) {
   std::printf("registration benchmark: ACRIN PET_AC (%dx%dx%d) onto CT (%dx%dx%d), Mattes MI, rigid, "
               "%d known motions (up to 10 deg, 20 mm), %d threads; means per motion, max over all\n",
               pet.dims().x, pet.dims().y, pet.dims().z, ct.dims().x, ct.dims().y, ct.dims().z, nm, o.threads);
-  std::printf("%-36s %10s %10s %12s %12s %7s\n", "case", "wall", "cpu", "TRE rms", "TRE max", "iters");
+  std::printf("%-52s %10s %10s %12s %12s %7s\n", "case", "wall", "cpu", "TRE rms", "TRE max", "iters");
   json out{{"benchmark", "registration"}, {"threads", o.threads}, {"motions", nm}, {"cases", json::array()}};
   const auto record = [&](const Row& r) {
     print(r, nm);
@@ -172,13 +235,13 @@ int run(const Opts& o) {
 
   for (const Case& c : cases()) {
     if (!o.only.empty() && c.name.find(o.only) == std::string::npos) continue;
-    Row row{c.name};
+    std::string name = c.name;
+    for (const auto& kv : o.settings) name += ", " + kv;
+    Row row{name};
     for (int i = 0; i < nm; ++i) {
       RegistrationParams p;
-      p.levels = c.levels;
-      p.samples = c.samples;
-      p.sampling = c.sampling;
-      p.fixedMask.enabled = c.mask;
+      c.set(p);
+      for (const auto& kv : o.settings) applySetting(p, kv);
       p.threads = o.threads;
       const double c0 = processCpuMs(), t0 = now();
       try {
@@ -251,6 +314,10 @@ const Registrar reg{"registration", "time vs TRE on the ACRIN PET/CT pair (and e
                           ->check(CLI::Range(1, 4));
                       sub.add_option("--threads", o->threads, "threads for ITK and elastix (default 2)")
                           ->check(CLI::Range(1, 256));
+                      sub.add_option("--set", o->settings,
+                                     "KEY=VALUE changed in every case run (levels=8:4,4:2,2:0 samples iterations "
+                                     "bins clamp rounds A alpha averaged step optimiser=stochastic|regular-step "
+                                     "sampling=random|regular mask=0|1)");
                       sub.add_option("--json", o->json, "write results as JSON");
                       return [o] { return run(*o); };
                     }};

@@ -5,7 +5,9 @@
 #if defined(VOBJ_HAVE_IO) && defined(VOBJ_HAVE_REGISTRATION)
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -21,6 +23,7 @@
 #include "vobj/core/error.h"
 #include "vobj/io/load.h"
 #include "vobj/registration/register.h"
+#include "vobj/render/scene_file.h"
 
 namespace {
 
@@ -29,12 +32,12 @@ using json = nlohmann::ordered_json;
 
 struct Opts {
   std::string fixed, moving, output;
-  std::string mode = "rigid", init = "auto", metric, sampling = "random";
-  int levels = 3, samples = 20000, iterations = 200;
+  std::string mode = "rigid", init = "auto", metric, sampling = "random", optimiser = "stochastic";
+  int levels = 3, samples = 2000, iterations = 200;
   std::vector<std::string> series;
   std::vector<int> time;
   bool refine = false, mask = false, quiet = false;
-  std::string itk, applyTo, object;
+  std::string itk, applyTo, object, fixedObject;
   std::string seriesMotion;
   int reference = 0;
 };
@@ -88,6 +91,8 @@ RegistrationParams paramsFrom(const Opts& o, Metric defaultMetric) {
                               : parseEnum<Metric>(o.metric, "--metric",
                                                   {{"mi", Metric::MattesMI}, {"ms", Metric::MeanSquares}, {"cc", Metric::Correlation}});
   p.sampling = parseEnum<Sampling>(o.sampling, "--sampling", {{"random", Sampling::Random}, {"regular", Sampling::Regular}});
+  p.optimiser = parseEnum<Optimiser>(o.optimiser, "--optimiser",
+                                     {{"stochastic", Optimiser::Stochastic}, {"regular-step", Optimiser::RegularStep}});
   p.levels = defaultLevels(o.levels);
   p.samples = o.samples;
   p.maxIterations = o.iterations;
@@ -131,36 +136,73 @@ vobj::io::LoadRequest request(const Opts& o, int which) {
   return r;
 }
 
-// The moving object of a scene takes fixedFromMoving as its transform (the fixed volume's object
-// being untransformed). Only that object's "transform" changes; the rest of the file is kept. Read
-// and checked before the registration runs, written after.
+// The moving object of a scene is placed on the fixed volume's object: its transform becomes
+// worldFromMoving = worldFromFixed * fixedFromMoving, where worldFromFixed is the fixed object's
+// transform (the identity when the fixed volume has no object in the scene: its patient frame is
+// then the world). Only that object's "transform" changes; the rest of the file is kept. Read and
+// checked before the registration runs, written after.
 struct SceneEdit {
   std::string file;
   json scene;
   std::size_t object = 0;
+  vobj::dmat4 worldFromFixed{1.0};
+  std::string fixedObject;  // "" when the fixed volume has no object
 };
 
-SceneEdit readScene(const std::string& file, const std::string& object) {
+// The fixed volume's object: `fixedObject` when given, otherwise the one object whose source is
+// the FIXED file or folder (ArgumentError when several with different transforms are).
+SceneEdit readScene(const std::string& file, const std::string& object, const std::string& fixedObject,
+                    const std::string& fixedPath) {
   std::ifstream in(file);
   if (!in) throw vobj::IoError("cannot read the scene file", {file});
-  SceneEdit e{file, {}, 0};
+  std::stringstream text;
+  text << in.rdbuf();
+  SceneEdit e{file, {}, 0, vobj::dmat4(1.0), ""};
   try {
-    e.scene = json::parse(in);
+    e.scene = json::parse(text.str());
   } catch (const json::exception& err) {
     throw vobj::SceneError(std::string("not JSON: ") + err.what(), {file});
   }
   if (!e.scene.is_object() || !e.scene.contains("objects") || !e.scene["objects"].is_array())
     throw vobj::SceneError("no \"objects\" array", {file, "", "/objects"});
   const json& objects = e.scene["objects"];
-  for (std::size_t i = 0; i < objects.size(); ++i)
+  bool found = false;
+  for (std::size_t i = 0; i < objects.size() && !found; ++i)
     if (objects[i].is_object() && objects[i].contains("id") && objects[i]["id"] == object) {
       e.object = i;
-      return e;
+      found = true;
     }
-  throw vobj::SceneError("no object with id '" + object + "'", {file, "", "/objects"});
+  if (!found) throw vobj::SceneError("no object with id '" + object + "'", {file, "", "/objects"});
+  // The whole scene is checked here (the transforms as the renderer reads them), no file loaded.
+  const vobj::render::SceneSpec spec = vobj::render::parseSceneSpec(text.str(), file);
+  if (!fixedObject.empty()) {
+    for (const auto& o : spec.objects)
+      if (o.object.id == fixedObject) {
+        e.worldFromFixed = o.object.worldFromObject;
+        e.fixedObject = fixedObject;
+        return e;
+      }
+    throw vobj::SceneError("no object with id '" + fixedObject + "' (--fixed-object)", {file, "", "/objects"});
+  }
+  std::error_code ec;
+  for (const auto& o : spec.objects) {
+    if (o.object.id == object) continue;
+    const auto src = std::find_if(spec.sources.begin(), spec.sources.end(),
+                                  [&](const vobj::render::SourceSpec& s) { return s.id == o.source; });
+    if (src == spec.sources.end() || src->path.empty() || !std::filesystem::equivalent(src->resolved, fixedPath, ec))
+      continue;
+    if (!e.fixedObject.empty() && e.worldFromFixed != o.object.worldFromObject)
+      throw vobj::ArgumentError("objects '" + e.fixedObject + "' and '" + o.object.id + "' both show " + fixedPath +
+                                    " with different transforms: name the one to register onto with --fixed-object",
+                                {file});
+    e.worldFromFixed = o.object.worldFromObject;
+    if (e.fixedObject.empty()) e.fixedObject = o.object.id;
+  }
+  return e;
 }
 
-void writeScene(SceneEdit& e, const vobj::dmat4& m) {
+void writeScene(SceneEdit& e, const vobj::dmat4& fixedFromMoving) {
+  const vobj::dmat4 m = e.worldFromFixed * fixedFromMoving;
   json flat = json::array();
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) flat.push_back(m[c][r]);
@@ -172,11 +214,17 @@ int runPair(const Opts& o) {
   if (o.fixed.empty() || o.moving.empty()) throw vobj::ArgumentError("give FIXED and MOVING (or --series-motion INPUT)");
   if (o.output.empty()) throw vobj::ArgumentError("give -o T.json for the transform");
   if (o.applyTo.empty() != o.object.empty()) throw vobj::ArgumentError("--apply-to SCENE.json and --object ID go together");
+  if (!o.fixedObject.empty() && o.applyTo.empty()) throw vobj::ArgumentError("--fixed-object goes with --apply-to");
   const RegistrationParams base = paramsFrom(o, Metric::MattesMI);
   vobj::refuseOutputOverInput(o.output, {o.fixed, o.moving});
   if (!o.itk.empty()) vobj::refuseOutputOverInput(o.itk, {o.fixed, o.moving, o.output});
   std::optional<SceneEdit> scene;
-  if (!o.applyTo.empty()) scene = readScene(o.applyTo, o.object);
+  if (!o.applyTo.empty()) {
+    scene = readScene(o.applyTo, o.object, o.fixedObject, o.fixed);
+    std::fprintf(stderr, "register: object '%s' of %s goes onto %s\n", o.object.c_str(), o.applyTo.c_str(),
+                 scene->fixedObject.empty() ? "the fixed volume's patient frame (no object of the scene shows it)"
+                                            : ("object '" + scene->fixedObject + "', with its transform").c_str());
+  }
   const vobj::Volume fixed = vobj::io::loadOne(o.fixed, request(o, 0));
   const vobj::Volume moving = vobj::io::loadOne(o.moving, request(o, 1));
   RegistrationParams p = base;
@@ -262,7 +310,11 @@ vobj::cli::Registrar reg{
       sub.add_option("--metric", o->metric, "mi|ms|cc (default mi; cc for --series-motion)");
       sub.add_option("--sampling", o->sampling, "random|regular metric sampling (default random)");
       sub.add_option("--levels", o->levels, "Pyramid levels, shrink 2^(N-1)..1 (default 3)")->check(CLI::Range(1, 8));
-      sub.add_option("--samples", o->samples, "Metric samples per level (default 20000)")->check(CLI::Range(200, 100000000));
+      sub.add_option("--optimiser", o->optimiser,
+                     "stochastic (new samples every iteration, default) | regular-step (one sample set per level)");
+      sub.add_option("--samples", o->samples,
+                     "Metric samples per iteration (stochastic) or per level (regular-step); default 2000")
+          ->check(CLI::Range(200, 100000000));
       sub.add_option("--iterations", o->iterations, "Largest number of iterations per level (default 200)")
           ->check(CLI::Range(1, 100000));
       sub.add_option("--series", o->series, "SeriesInstanceUID to load: one for both inputs, or FIXED MOVING")
@@ -272,8 +324,13 @@ vobj::cli::Registrar reg{
       sub.add_flag("--mask", o->mask, "Use only the bodies (values above a body threshold) in the metric");
       sub.add_flag("-q,--quiet", o->quiet, "No progress output");
       sub.add_option("--itk", o->itk, "Also write the ITK transform (.tfm; maps fixed to moving points)");
-      sub.add_option("--apply-to", o->applyTo, "Scene file whose object --object gets fixedFromMoving as transform");
+      sub.add_option("--apply-to", o->applyTo,
+                     "Scene file whose object --object is placed on the fixed volume's object (its transform "
+                     "times fixedFromMoving)");
       sub.add_option("--object", o->object, "Object id in the --apply-to scene (the moving volume's object)");
+      sub.add_option("--fixed-object", o->fixedObject,
+                     "Object id of the fixed volume in the --apply-to scene (default: the object showing FIXED); "
+                     "--object goes onto it, with its transform");
       sub.add_option("--series-motion", o->seriesMotion,
                      "Register every time point of this 4D series to --reference (one transform each)");
       sub.add_option("--reference", o->reference, "Reference time point for --series-motion (default 0)");

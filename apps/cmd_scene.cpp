@@ -349,7 +349,7 @@ struct FusionOptions {
   std::string mode = "intermixed";
   std::string place = "auto";
   std::string registration;
-  int levels = 3, samples = 20000, iterations = 200;
+  int levels = 3, samples = 2000, iterations = 200;
 };
 
 // Where the PET goes in the CT's patient space, and why (printed and kept in the description).
@@ -515,7 +515,7 @@ vobj::cli::Registrar reg{
       fusion->add_option("--levels", f->levels, "Registration here: pyramid levels (default 3)")
           ->check(CLI::Range(1, 8));
       fusion
-          ->add_option("--samples", f->samples, "Registration here: metric samples per level (default 20000)")
+          ->add_option("--samples", f->samples, "Registration here: metric samples per iteration (default 2000)")
           ->check(CLI::Range(200, 100000000));
       fusion
           ->add_option("--iterations", f->iterations,

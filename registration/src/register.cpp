@@ -7,6 +7,7 @@
 #include <itkAffineTransform.h>
 #include <itkCommand.h>
 #include <itkCorrelationImageToImageMetricv4.h>
+#include <itkGradientDescentOptimizerv4.h>
 #include <itkImage.h>
 #include <itkImageMaskSpatialObject.h>
 #include <itkImageRegistrationMethodv4.h>
@@ -16,6 +17,7 @@
 #include <itkMultiThreaderBase.h>
 #include <itkRegistrationParameterScalesFromPhysicalShift.h>
 #include <itkRegularStepGradientDescentOptimizerv4.h>
+#include <itkTransformFileReader.h>
 #include <itkTransformFileWriter.h>
 #include <itkVersorRigid3DTransform.h>
 
@@ -23,12 +25,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <limits>
 #include <memory>
 #include <optional>
 #include <random>
 #include <sstream>
 
+#include "vobj/core/atomic_file.h"
 #include "vobj/core/parallel.h"
 #include "vobj/registration/register.h"
 
@@ -269,6 +273,47 @@ class LambdaCommand : public itk::Command {
   void Execute(const itk::Object*, const itk::EventObject& e) override { fn(e); }
 };
 
+// Stochastic gradient descent: each iteration's gradient comes from a new sample set (drawn by the
+// caller's iteration observer), and the step is gain_k * gradient with the decaying gain
+// a / (A + k + 1)^alpha of Robbins and Monro, which lets the iterates settle although no two
+// gradients agree. a is set from the first gradient so that the first step moves a point by
+// maxStepMm (the scales estimator's physical shift), as elastix's automatic parameter estimation
+// does; no step moves a point further than maxStepMm times the gain's decay, so a gradient far
+// larger than the first cannot throw the volume away. (elastix's adaptive variant, whose time
+// advances only while successive gradients disagree, measured less accurate here:
+// docs/performance.md.) No convergence test: a noisy metric value says nothing about convergence.
+class StochasticDescent : public itk::GradientDescentOptimizerv4Template<double> {
+ public:
+  using Self = StochasticDescent;
+  using Pointer = itk::SmartPointer<Self>;
+  itkNewMacro(Self)
+  double maxStepMm = 1.0, A = 20.0, alpha = 1.0;
+
+ protected:
+  StochasticDescent() { m_UseConvergenceMonitoring = false; }
+  void AdvanceOneStep() override {
+    ModifyGradientByScales();
+    const double shift = m_ScalesEstimator ? m_ScalesEstimator->EstimateStepScale(m_Gradient) : 0.0;
+    if (m_CurrentIteration == 0) a_ = shift > 1e-300 ? maxStepMm / shift : 1.0;
+    const double decay = std::pow((A + 1.0) / (A + double(m_CurrentIteration) + 1.0), alpha);
+    m_LearningRate = a_ * decay;
+    if (shift * m_LearningRate > maxStepMm * decay) m_LearningRate = maxStepMm * decay / shift;
+    ModifyGradientByLearningRate();
+    try {
+      m_Metric->UpdateTransformParameters(m_Gradient);
+    } catch (const itk::ExceptionObject&) {
+      m_StopCondition = itk::StopConditionObjectToObjectOptimizerEnum::UPDATE_PARAMETERS_ERROR;
+      m_StopConditionDescription << "UpdateTransformParameters error";
+      StopOptimization();
+      throw;
+    }
+    InvokeEvent(itk::IterationEvent());
+  }
+
+ private:
+  double a_ = 1.0;
+};
+
 struct Failure {
   bool set = false;
   RegistrationError::Reason reason{};
@@ -305,9 +350,10 @@ struct Context {
   const RegistrationParams& p;
   double fixedThreshold, movingThreshold;
   double fixedLowest, movingLowest;  // smallest finite values: what non-finite voxels become
-  // Mattes MI: values outside these ranges are clamped, so that the histogram bins fall where the
-  // anatomy is instead of being spread up to a single hot voxel.
+  // Mattes MI with histogramClamp > 0: values outside these ranges are clamped, so that the
+  // histogram bins fall where most voxels are instead of being spread up to a single hot voxel.
   std::pair<double, double> fixedRange, movingRange;
+  bool clamp() const { return p.metric == Metric::MattesMI && p.histogramClamp > 0.0; }
 };
 
 // Per-axis factors bringing voxels of `v` towards `targetMm` (never finer than they are, at least
@@ -328,9 +374,9 @@ LevelData prepareLevel(const Context& c, double targetMm) {
   const auto side = [&](const Volume& v, const Volume& other, bool round, double lowest, std::unique_ptr<Volume>& owned,
                         const Volume*& used, Img<float>::Pointer& image) {
     const glm::ivec3 f = shrinkFactors(v, targetMm, round);
-    // Mattes MI clamps its copies (below), so it never views in place.
+    // Clamping (below) changes a copy, never our voxels.
     if (f == glm::ivec3(1) && v.type() == VoxelType::Float32 && rawValuesAllowed(v, other, c.p.metric) && allFinite(v) &&
-        c.p.metric != Metric::MattesMI) {
+        !c.clamp()) {
       used = &v;  // viewed in place: no copy
     } else {
       owned = std::make_unique<Volume>(blockAverage(v, f, lowest));
@@ -340,7 +386,7 @@ LevelData prepareLevel(const Context& c, double targetMm) {
   };
   side(c.fixed, c.moving, true, c.fixedLowest, L.fixedOwned, L.fixed, L.fixedImage);
   side(c.moving, c.fixed, false, c.movingLowest, L.movingOwned, L.moving, L.movingImage);
-  if (c.p.metric == Metric::MattesMI)
+  if (c.clamp())
     for (auto [vol, range] : {std::pair{&L.fixedOwned, c.fixedRange}, std::pair{&L.movingOwned, c.movingRange}}) {
       const auto x = (*vol)->voxels<float>();
       const float lo = float(range.first), hi = float(range.second);
@@ -361,7 +407,7 @@ class Runner {
   using VirtualImage = Img<float>;
   using MetricBase = itk::ImageToImageMetricv4<FixedImage, MovingImage, VirtualImage>;
   using Method = itk::ImageRegistrationMethodv4<FixedImage, MovingImage, itk::Transform<double, kDim, kDim>, VirtualImage>;
-  using Optimizer = itk::RegularStepGradientDescentOptimizerv4<double>;
+  using Optimizer = itk::GradientDescentOptimizerv4Template<double>;
   using Scales = itk::RegistrationParameterScalesFromPhysicalShift<MetricBase>;
 
   explicit Runner(const Context& c) : c_(c) {}
@@ -545,17 +591,31 @@ class Runner {
     auto metric = makeMetric(L);
     auto scales = Scales::New();
     scales->SetMetric(metric);
-    auto optimizer = Optimizer::New();
+    const bool stochastic = p.optimiser == Optimiser::Stochastic;
+    const double firstStep = p.maxStepMm > 0.0 ? p.maxStepMm : L.voxelMm;
+    typename Optimizer::Pointer optimizer;
+    if (stochastic) {
+      auto sgd = StochasticDescent::New();
+      // Finer levels (and later rounds) start within about a voxel of their optimum: a step of a
+      // voxel would first throw them away from it (measured: docs/performance.md).
+      sgd->maxStepMm = firstStep * (level > 0 || round > 0 ? 0.3 : 1.0);
+      sgd->A = p.gainA;
+      sgd->alpha = p.gainAlpha;
+      optimizer = sgd.GetPointer();
+    } else {
+      auto rsgd = itk::RegularStepGradientDescentOptimizerv4<double>::New();
+      // Later rounds start next to the optimum: a quarter of the first step.
+      const double step = firstStep * (round > 0 ? 0.25 : 1.0);
+      rsgd->SetLearningRate(step);
+      rsgd->SetMinimumStepLength(std::min(p.minStepMm, 0.5 * step));
+      rsgd->SetRelaxationFactor(0.7);
+      rsgd->SetGradientMagnitudeTolerance(1e-12);
+      optimizer = rsgd.GetPointer();
+    }
     optimizer->SetScalesEstimator(scales);
     optimizer->SetDoEstimateLearningRateOnce(false);
     optimizer->SetDoEstimateLearningRateAtEachIteration(false);
     optimizer->SetNumberOfIterations(itk::SizeValueType(p.maxIterations));
-    // Later rounds start next to the optimum: a quarter of the first step.
-    const double step = (p.maxStepMm > 0.0 ? p.maxStepMm : L.voxelMm) * (round > 0 ? 0.25 : 1.0);
-    optimizer->SetLearningRate(step);
-    optimizer->SetMinimumStepLength(std::min(p.minStepMm, 0.5 * step));
-    optimizer->SetRelaxationFactor(0.7);
-    optimizer->SetGradientMagnitudeTolerance(1e-12);
     optimizer->SetReturnBestParametersAndValue(false);
     optimizer->SetNumberOfWorkUnits(itk::ThreadIdType(p.threads));
 
@@ -578,12 +638,28 @@ class Runner {
     method->SetSmoothingSigmasAreSpecifiedInPhysicalUnits(true);
     // Samples drawn here (inside the fixed mask), so ITK's own sampling is off.
     method->SetMetricSamplingStrategy(Method::MetricSamplingStrategyEnum::NONE);
-    const std::vector<dvec3> points =
-        samplePoints(*L.fixed, L.fixedMask.get(), rep.samples, p.sampling, p.seed + 7919u * unsigned(level + 1) + 104729u * unsigned(round));
-    if (round == 0) rep.samples = int(points.size());
-    metric->SetVirtualSampledPointSet(toPointSet<typename MetricBase::VirtualPointSetType>(points));
+    // Each level (and round) draws from its own seed; the stochastic optimiser draws a new set
+    // after every iteration from the same sequence, so a run is repeatable.
+    std::mt19937 seeds(p.seed + 7919u * unsigned(level + 1) + 104729u * unsigned(round));
+    const int wanted = rep.samples;
+    const auto draw = [&] {
+      auto set = toPointSet<typename MetricBase::VirtualPointSetType>(
+          samplePoints(*L.fixed, L.fixedMask.get(), wanted, p.sampling, unsigned(seeds())));
+      // The metric reads the set it was given at its next evaluation; the bin ranges it set up
+      // from the first set stay (values outside fall in the end bins).
+      metric->SetVirtualSampledPointSet(set);
+      return set->GetNumberOfPoints();
+    };
+    const auto drawn = draw();
+    if (round == 0) rep.samples = int(drawn);
     metric->UseSampledPointSetOn();
     metric->UseVirtualSampledPointSetOn();
+    // Polyak-Ruppert averaging: the mean of the last iterates is nearer the optimum than any one
+    // of them, each of which carries the noise of its sample set.
+    const int averageFrom =
+        stochastic ? p.maxIterations - std::max(1, int(std::lround(p.averagedFraction * p.maxIterations))) : p.maxIterations;
+    std::vector<double> sum(transform->GetNumberOfParameters(), 0.0);
+    int summed = 0;
 
     const auto fail = [&](RegistrationError::Reason r, std::string msg) {
       if (failure.set) return;
@@ -614,6 +690,12 @@ class Runner {
       checkOverlap();
       if (failure.set) return;
       lastMetric = value;
+      if (it >= averageFrom) {
+        const auto& q = transform->GetParameters();
+        for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += q[unsigned(i)];
+        ++summed;
+      }
+      if (stochastic) draw();
       if (p.cancel && p.cancel->load()) {
         fail(RegistrationError::Reason::Cancelled, "cancelled");
         return;
@@ -640,6 +722,11 @@ class Runner {
     }
     if (!failure.set) checkOverlap();
     rep.stopReason = optimizer->GetStopConditionDescription();
+    if (!failure.set && summed > 1) {
+      typename MatrixTransform::ParametersType q(unsigned(sum.size()));
+      for (std::size_t i = 0; i < sum.size(); ++i) q[unsigned(i)] = sum[i] / summed;
+      transform->SetParameters(q);  // versors near each other: their mean is near a versor (normalised by ITK)
+    }
   }
 
   const Context& c_;
@@ -655,6 +742,11 @@ void checkParams(const RegistrationParams& p) {
     throw ArgumentError("samples: " + std::to_string(kMinSamples) + " to 100000000 metric samples, not " +
                         std::to_string(p.samples));
   if (p.histogramBins < 8 || p.histogramBins > 1024) throw ArgumentError("histogram bins: 8 to 1024");
+  if (!(p.histogramClamp >= 0.0 && p.histogramClamp < 0.25)) throw ArgumentError("histogram clamp: 0 to 0.25");
+  if (!(p.gainA >= 0.0 && p.gainA <= 1e6)) throw ArgumentError("gain stability constant A: 0 to 1000000");
+  if (!(p.gainAlpha > 0.0 && p.gainAlpha <= 2.0)) throw ArgumentError("gain decay exponent alpha: above 0, at most 2");
+  if (!(p.averagedFraction > 0.0 && p.averagedFraction <= 1.0))
+    throw ArgumentError("averaged fraction of the iterations: above 0, at most 1");
   if (p.maxIterations < 1 || p.maxIterations > 100000) throw ArgumentError("iterations: 1 to 100000 per level");
   if (!(p.maxStepMm >= 0.0 && p.maxStepMm < 1e4)) throw ArgumentError("maximum step: 0 to 10000 mm");
   if (!(p.minStepMm > 0.0 && p.minStepMm < 1e3)) throw ArgumentError("minimum step: above 0 and below 1000 mm");
@@ -662,7 +754,8 @@ void checkParams(const RegistrationParams& p) {
   if (p.finestRounds < 1 || p.finestRounds > 100) throw ArgumentError("finest rounds: 1 to 100");
 }
 
-std::pair<double, double> percentileRange(const Volume& v) {
+// The values between the `tail` and 1 - `tail` quantiles.
+std::pair<double, double> percentileRange(const Volume& v, double tail) {
   const std::int64_t n = v.voxelCount();
   const std::int64_t stride = std::max<std::int64_t>(1, n / 1000000);
   std::vector<double> values;
@@ -675,7 +768,7 @@ std::pair<double, double> percentileRange(const Volume& v) {
     std::nth_element(values.begin(), it, values.end());
     return *it;
   };
-  const double lo = at(0.001), hi = at(0.999);
+  const double lo = at(tail), hi = at(1.0 - tail);
   return {lo, hi > lo ? hi : lo + 1.0};
 }
 
@@ -758,8 +851,8 @@ RegistrationResult registerVolumes(const Volume& fixed, const Volume& moving, co
                     p.movingMask.threshold.value_or(bodyThreshold(moving)),
                     fixedLowest,
                     movingLowest,
-                    percentileRange(fixed),
-                    percentileRange(moving)};
+                    p.histogramClamp > 0.0 ? percentileRange(fixed, p.histogramClamp) : std::pair{0.0, 0.0},
+                    p.histogramClamp > 0.0 ? percentileRange(moving, p.histogramClamp) : std::pair{0.0, 0.0}};
   if (p.fixedMask.enabled) checkMask(fixed, ctx.fixedThreshold, "fixed");
   if (p.movingMask.enabled) checkMask(moving, ctx.movingThreshold, "moving");
   result = Runner(ctx).run(result);
@@ -784,14 +877,47 @@ void writeItkTransform(const RegistrationResult& r, const std::string& path) {
   } else {
     t = makeTransform(Mode::Affine, glm::inverse(r.fixedFromMoving), dvec3(0.0));
   }
-  auto writer = itk::TransformFileWriterTemplate<double>::New();
-  writer->SetInput(t);
-  writer->SetFileName(path);
-  try {
-    writer->Update();
-  } catch (const itk::ExceptionObject& e) {
-    throw IoError(std::string("cannot write the ITK transform: ") + e.GetDescription(), {path});
-  }
+  // Through writeFileAtomically, so that a failed write keeps the previous file. ITK chooses the
+  // format by the file's extension, so it writes a temporary name that ends like the target's,
+  // renamed to the temporary file writeFileAtomically then renames over the target. ITK's text
+  // writer does not report a short write (a full disk): the file is read back before it counts.
+  writeFileAtomically(path, [&](const std::filesystem::path& tmp) {
+    const bool direct = tmp == std::filesystem::path(path);  // a device or a pipe
+    const std::filesystem::path named =
+        direct ? tmp : std::filesystem::path(tmp.string() + std::filesystem::path(path).extension().string());
+    std::error_code ec;
+    const auto fail = [&](const std::string& why) {
+      if (!direct) std::filesystem::remove(named, ec);
+      return IoError("cannot write the ITK transform: " + why, {path});
+    };
+    try {
+      auto writer = itk::TransformFileWriterTemplate<double>::New();
+      writer->SetInput(t);
+      writer->SetFileName(named.string());
+      writer->Update();
+      if (direct) return;
+      auto reader = itk::TransformFileReaderTemplate<double>::New();
+      reader->SetFileName(named.string());
+      reader->Update();
+      const auto* list = reader->GetTransformList();
+      const auto equal = [](const auto& a, const auto& b) {
+        bool same = a.size() == b.size();
+        for (unsigned i = 0; same && i < a.size(); ++i) same = std::abs(a[i] - b[i]) <= 1e-9 * (1.0 + std::abs(b[i]));
+        return same;
+      };
+      const bool same = list && list->size() == 1 && equal(list->front()->GetParameters(), t->GetParameters()) &&
+                        equal(list->front()->GetFixedParameters(), t->GetFixedParameters());
+      if (!same) throw fail("the file written does not read back as the transform (disk full?)");
+    } catch (const itk::ExceptionObject& e) {
+      throw fail(e.GetDescription());
+    } catch (const IoError&) {
+      throw;
+    } catch (const std::exception& e) {  // ITK's text reader parses numbers with the standard library
+      throw fail(e.what());
+    }
+    std::filesystem::rename(named, tmp, ec);
+    if (ec) throw fail(ec.message());
+  });
 }
 
 }  // namespace vobj::registration

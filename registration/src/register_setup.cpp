@@ -28,6 +28,7 @@ const char* toString(Init i) {
   return "centres";
 }
 const char* toString(Sampling s) { return s == Sampling::Random ? "random" : "regular"; }
+const char* toString(Optimiser o) { return o == Optimiser::Stochastic ? "stochastic" : "regular-step"; }
 const char* toString(RegistrationError::Reason r) {
   using R = RegistrationError::Reason;
   switch (r) {

@@ -54,6 +54,11 @@ $<TARGET_FILE:vobj> register ${P}/ct ${P}/pet -o ${T}/t.json --itk ${T}/t.tfm --
            COMMAND sh -c "mkdir -p ${T} && cp ${PROJECT_SOURCE_DIR}/sample_data/scenes/ct_pet_fusion.json ${T}/scene2.json && \
 $<TARGET_FILE:vobj> register ${P}/ct ${P}/pet -o ${T}/t2.json --apply-to ${T}/scene2.json --object nobody -q 2>&1; test $? -eq 2")
   set_tests_properties(Cli.RegisterApplyToUnknownObjectExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "/objects: no object with id 'nobody'")
+  # The PET object goes onto the CT object's own (known, non-identity) transform.
+  add_test(NAME Cli.RegisterApplyToComposesWithTheFixedObjectsTransform
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_apply_to.py $<TARGET_FILE:vobj> ${P} ${T}/apply_to)
+  set_tests_properties(Cli.RegisterApplyToComposesWithTheFixedObjectsTransform PROPERTIES
+                       PASS_REGULAR_EXPRESSION "APPLY-TO-OK" FAIL_REGULAR_EXPRESSION "FAIL")
   # Every cardiac phase onto phase 0: one transform per time point, the chest stays in place.
   add_test(NAME Cli.RegisterSeriesMotionGivesOneTransformPerPhase
            COMMAND sh -c "mkdir -p ${T} && $<TARGET_FILE:vobj> register --series-motion ${P}/cardiac --reference 0 \

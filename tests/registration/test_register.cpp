@@ -49,7 +49,7 @@ RegistrationParams fast(Metric metric) {
   RegistrationParams p;
   p.metric = metric;
   p.levels = {{4, 4.0}, {2, 2.0}, {1, 0.0}};
-  p.samples = 6000;
+  p.samples = 2000;
   p.threads = 2;
   return p;
 }

@@ -53,7 +53,6 @@ TEST(RegisterAcrin, CtAgainstItselfMovedRigidlyWithinHalfAMillimetre) {
   RegistrationParams p;
   p.metric = Metric::MeanSquares;  // same scanner, same values
   p.levels = {{4, 2.0}, {2, 1.0}};
-  p.samples = 20000;
   p.fixedMask.enabled = true;
   const RegistrationResult r = registerVolumes(ct, moved, p);
   const auto tre = targetRegistrationError(moved, -500.0, r.fixedFromMoving, glm::inverse(motion));
@@ -71,9 +70,8 @@ TEST(RegisterAcrin, PetAgainstCtAfterARigidChangeOfItsGeometryWithinTwoMillimetr
   // Rewrite the PET's position and orientation (new Frame of Reference): the truth is the inverse.
   const dmat4 motion = rigidMotion({-0.4, 1.0, 0.3}, 7.0, centreOf(pet), {-15.0, 8.0, 10.0});
   const Volume moved = withMovedGeometry(pet, motion);
-  RegistrationParams p;  // Mattes MI
-  p.levels = {{8, 4.0}, {4, 2.0}, {2, 2.0}};
-  p.samples = 20000;
+  RegistrationParams p;  // Mattes MI, new samples every iteration
+  p.levels = {{8, 4.0}, {4, 2.0}, {1, 0.0}};
   const RegistrationResult r = registerVolumes(ct, moved, p);
   const auto tre = targetRegistrationError(moved, bodyThreshold(moved), r.fixedFromMoving, glm::inverse(motion));
   report("ACRIN PET vs CT", r, tre);
@@ -90,7 +88,6 @@ TEST(RegisterPhantoms, PetPhantomAgainstCtPhantom) {
   const Volume moved = withMovedGeometry(pet, motion);
   RegistrationParams p;
   p.levels = {{8, 4.0}, {4, 2.0}, {2, 0.0}};
-  p.samples = 20000;
   p.fixedMask.enabled = true;
   const RegistrationResult r = registerVolumes(ct, moved, p);
   const auto tre = targetRegistrationError(moved, bodyThreshold(moved), r.fixedFromMoving, glm::inverse(motion));

@@ -25,11 +25,19 @@ enum class Metric { MattesMI, MeanSquares, Correlation };
 // centres of mass of the bodies, otherwise the geometric centres.
 enum class Init { Auto, Frame, Moments, Centres };
 enum class Sampling { Random, Regular };
+// Stochastic: gradient descent with new metric samples every iteration and a decaying gain
+// a / (A + k + 1)^alpha (Robbins-Monro, as elastix's stochastic optimisers), a fixed number of
+// iterations, the result the mean of the last iterations' parameters: the optimum of the whole
+// image rather than of one sample set. RegularStep: one sample set per level and ITK's
+// regular-step gradient descent, which shortens its step at every reversal and stops when the
+// step falls below minStepMm.
+enum class Optimiser { Stochastic, RegularStep };
 
 const char* toString(Mode m);
 const char* toString(Metric m);
 const char* toString(Init i);  // "auto", "frame", "moments", "centres"
 const char* toString(Sampling s);
+const char* toString(Optimiser o);  // "stochastic", "regular-step"
 
 // One level of the multi-resolution pyramid: the fixed grid is shrunk by `shrink` along its finest
 // axis (coarser axes less, so voxels get about isotropic) and both images are smoothed by a
@@ -63,14 +71,29 @@ struct RegistrationParams {
   bool refineSameFrame = false;  // with Init::Auto and one Frame of Reference: optimise anyway
   std::vector<Level> levels = defaultLevels(3);
   Sampling sampling = Sampling::Random;
-  int samples = 20000;          // metric samples per level (within the fixed mask when there is one)
+  // Metric samples (within the fixed mask when there is one): per iteration with the stochastic
+  // optimiser, per level (and round) with the regular-step one.
+  int samples = 2000;
   int histogramBins = 32;       // Mattes MI
-  int maxIterations = 200;      // per level (per round at the finest level)
-  // The finest level is run this many times, each with fresh random samples from the last
-  // result, and the parameters averaged: less dependence on one sample set.
-  int finestRounds = 3;
-  double maxStepMm = 0.0;       // largest first step of a point, mm; 0: the level's voxel size
-  double minStepMm = 1e-3;      // stop when the step falls below this (mm of point motion)
+  // Mattes MI: this fraction of the values at each end is clamped, so that the histogram's bins
+  // span where most voxels are; 0: the full range (measured more accurate on PET/CT with the
+  // stochastic optimiser, less with the regular-step one: docs/performance.md).
+  double histogramClamp = 0.0;
+  Optimiser optimiser = Optimiser::Stochastic;
+  // Per level: Stochastic runs exactly this many; RegularStep at most this many per round.
+  int maxIterations = 200;
+  // Stochastic: the gain's stability constant A and decay exponent alpha (a is set so that the
+  // first step moves a point by maxStepMm at the first level, 0.3 of it at later ones), and the
+  // fraction of each level's last iterations whose parameters are averaged into its result.
+  double gainA = 20.0;
+  double gainAlpha = 1.0;
+  double averagedFraction = 0.5;
+  // The finest level is run this many times, each from the last result with a new sample set
+  // (RegularStep: a quarter of the first step), and the parameters averaged: less dependence on
+  // one sample set.
+  int finestRounds = 1;
+  double maxStepMm = 0.0;       // largest first step of a point, mm; 0: the level's largest voxel edge
+  double minStepMm = 1e-3;      // RegularStep: stop when the step falls below this (mm of point motion)
   MaskSpec fixedMask, movingMask;
   int threads = 0;              // ITK work units; 0: vobj::defaultThreadCount()
   unsigned seed = 20240601;     // random sampling seed: the same run gives the same result
