@@ -803,28 +803,6 @@ void checkMask(const Volume& v, double threshold, const char* which) {
                             -1, kNaN, {v.metadata.sourcePath});
 }
 
-// The moving volume's corners moved by the result, against where the initialisation put them.
-void flagSuspect(const Volume& moving, RegistrationResult& r) {
-  const glm::ivec3 n = moving.dims() - glm::ivec3(1);
-  const double diagonal = glm::length(moving.worldPosition(dvec3(n)) - moving.worldPosition(dvec3(0.0)));
-  double worst = 0.0;
-  for (int c = 0; c < 8; ++c) {
-    const dvec3 corner = moving.worldPosition(dvec3(c & 1 ? n.x : 0, c & 2 ? n.y : 0, c & 4 ? n.z : 0));
-    worst = std::max(worst, glm::length(transformPoint(r.fixedFromMoving, corner) -
-                                        transformPoint(r.init.fixedFromMoving, corner)));
-  }
-  r.maxDisplacementMm = worst;
-  if (worst > diagonal) {
-    r.suspect = true;
-    char buf[200];
-    std::snprintf(buf, sizeof buf,
-                  "suspect result: it moves the moving volume by up to %.0f mm from the initialisation, more than "
-                  "its own extent (%.0f mm)",
-                  worst, diagonal);
-    r.warnings.emplace_back(buf);
-  }
-}
-
 }  // namespace
 
 RegistrationResult registerVolumes(const Volume& fixed, const Volume& moving, const RegistrationParams& params) {

@@ -268,3 +268,44 @@ TEST(RegisterBadInput, BadParametersAreArgumentErrors) {
   EXPECT_THROW(registerVolumes(fixed, fixed, p), ArgumentError);
   EXPECT_THROW(defaultLevels(0), ArgumentError);
 }
+
+TEST(Register, AResultThatMovesTheVolumeFurtherThanItsExtentIsSuspect) {
+  // 20 x 10 x 5 voxels of 2 mm: corners 38 x 18 x 8 mm apart, a diagonal of 42.8 mm.
+  const Volume moving({20, 10, 5}, VoxelType::Float32, translation({-50, 30, 10}) * scaling({2.0, 2.0, 2.0}));
+  const double diagonal = std::sqrt(38.0 * 38.0 + 18.0 * 18.0 + 8.0 * 8.0);
+  const dvec3 centre = moving.worldPosition(dvec3(9.5, 4.5, 2.0));
+  RegistrationResult r;
+  r.init.fixedFromMoving = translation({5, -7, 3});  // judged from where the initialisation put it
+  struct Case {
+    dmat4 motion;
+    double displacement;  // of the farthest corner, by hand
+  };
+  for (const Case& c : {Case{translation({0, 0, 42.0}), 42.0}, Case{translation({0, 0, 43.5}), 43.5},
+                        // a half turn about the centre sends each corner to the opposite one
+                        Case{translation(centre) * rotation({0, 0, 1}, 180.0) * translation(-centre), std::sqrt(38.0 * 38.0 + 18.0 * 18.0)},
+                        // a quarter turn about a point 100 mm away moves everything by about 141 mm
+                        Case{translation(centre + dvec3(100, 0, 0)) * rotation({0, 0, 1}, 90.0) *
+                                 translation(-(centre + dvec3(100, 0, 0))),
+                             -1.0}}) {
+    r.fixedFromMoving = r.init.fixedFromMoving * c.motion;
+    r.suspect = false;
+    r.warnings.clear();
+    flagSuspect(moving, r);
+    double expected = c.displacement;
+    if (expected < 0.0) {  // by hand: the farthest corner from the rotation point
+      expected = 0.0;
+      for (int k = 0; k < 8; ++k) {
+        const dvec3 q = moving.worldPosition(dvec3(k & 1 ? 19 : 0, k & 2 ? 9 : 0, k & 4 ? 4 : 0));
+        const dvec3 d = q - (centre + dvec3(100, 0, 0));
+        expected = std::max(expected, std::sqrt(2.0) * std::hypot(d.x, d.y));
+      }
+    }
+    EXPECT_NEAR(r.maxDisplacementMm, expected, 1e-6);
+    const bool further = expected > diagonal;
+    EXPECT_EQ(r.suspect, further) << expected << " mm against a diagonal of " << diagonal << " mm";
+    ASSERT_EQ(r.warnings.size(), further ? 1u : 0u);
+    if (further) {
+      EXPECT_NE(r.warnings[0].find("suspect result"), std::string::npos) << r.warnings[0];
+    }
+  }
+}

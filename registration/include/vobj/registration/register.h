@@ -169,6 +169,11 @@ double bodyThreshold(const Volume& v);
 // parameters.
 RegistrationResult registerVolumes(const Volume& fixed, const Volume& moving, const RegistrationParams& params);
 
+// Sets r.maxDisplacementMm, the largest motion of a corner of the moving volume (voxel centres)
+// from where r.init put it to where r.fixedFromMoving puts it, and, when that exceeds the volume's
+// diagonal, r.suspect and a warning. registerVolumes() calls it on every optimised result.
+void flagSuspect(const Volume& moving, RegistrationResult& r);
+
 // Writes the result's ITK transform as an ITK transform file (.tfm, .txt, .mat, .h5 as ITK knows
 // them); throws IoError naming the file.
 void writeItkTransform(const RegistrationResult& result, const std::string& path);
