@@ -74,6 +74,7 @@ int runChild(const Opts& o) {
   json out;
   out["load_ms"] = msSince(t0);
   Scene& s = loaded.scene;
+  for (const auto& src : s.sources) src->setSingleCopy(true);  // as `vobj render` does
   if (o.threads > 0) s.render.threads = o.threads;
   const auto renderer = makeRenderer(o.childRenderer);
   auto t = std::chrono::steady_clock::now();

@@ -100,6 +100,9 @@ int run(const Options& o) {
   const double loadMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   Scene& scene = loaded.scene;
+  // Nothing in this process keeps a pointer into the voxels across the render: the segmented
+  // renderer may keep them in its bricks alone (DataSource::singleCopy).
+  for (const auto& s : scene.sources) s->setSingleCopy(true);
   // No output may replace the scene or a file it reads.
   std::vector<std::filesystem::path> inputs{o.scene};
   for (const SourceSpec& s : loaded.sources) inputs.insert(inputs.end(), {s.resolved, s.labelResolved});

@@ -5,7 +5,8 @@ add_library(vobj_core
   src/huge_buffer.cpp
   src/parallel.cpp
   src/reserved_pages.cpp
-  src/volume.cpp)
+  src/volume.cpp
+  src/voxel_ranges.cpp)
 add_library(vobj::core ALIAS vobj_core)
 target_include_directories(vobj_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vobj_core PUBLIC glm::glm OpenMP::OpenMP_CXX PRIVATE vobj::warnings)

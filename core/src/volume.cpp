@@ -5,9 +5,26 @@
 #include <cstring>
 #include <limits>
 
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include "vobj/core/error.h"
+#include "vobj/core/voxel_ranges.h"
 
 namespace vobj {
+
+namespace {
+// Returns the whole pages inside [begin, end) of the allocation at base to the system: they read
+// as zeros until written again (Linux MADV_DONTNEED on private anonymous memory).
+void releaseMemory(std::byte* base, std::size_t size, std::size_t begin, std::size_t end) {
+  end = std::min(end, size);
+  if (begin >= end) return;
+  const std::uintptr_t page = std::uintptr_t(sysconf(_SC_PAGESIZE));
+  const std::uintptr_t a = (std::uintptr_t(base) + begin + page - 1) / page * page;
+  const std::uintptr_t b = (std::uintptr_t(base) + end) / page * page;
+  if (a < b) madvise(reinterpret_cast<void*>(a), b - a, MADV_DONTNEED);
+}
+}  // namespace
 
 std::size_t voxelSize(VoxelType t) {
   switch (t) {
@@ -40,6 +57,63 @@ Volume::Volume(glm::ivec3 dims, VoxelType type, const dmat4& worldFromVoxel, Vox
   if (init == VoxelInit::Zero) std::memset(bytes_.data(), 0, bytes_.size());
 }
 
+Volume::Volume(const Volume& o)
+    : rescaleSlope(o.rescaleSlope), rescaleIntercept(o.rescaleIntercept), metadata(o.metadata), dims_(o.dims_),
+      type_(o.type_), worldFromVoxel_(o.worldFromVoxel_), voxelFromWorld_(o.voxelFromWorld_),
+      bytes_((o.resident(), o.bytes_)), ranges_(o.ranges_) {}
+
+Volume::Volume(Volume&& o) noexcept
+    : rescaleSlope(o.rescaleSlope), rescaleIntercept(o.rescaleIntercept), metadata(std::move(o.metadata)),
+      dims_(o.dims_), type_(o.type_), worldFromVoxel_(o.worldFromVoxel_), voxelFromWorld_(o.voxelFromWorld_),
+      bytes_(std::move(o.bytes_)), ranges_(std::move(o.ranges_)), out_(o.out_.load()),
+      bringBack_(std::move(o.bringBack_)) {
+  o.out_.store(false);
+}
+
+Volume& Volume::operator=(const Volume& o) {
+  if (this != &o) *this = Volume(o);
+  return *this;
+}
+
+Volume& Volume::operator=(Volume&& o) noexcept {
+  if (this == &o) return *this;
+  rescaleSlope = o.rescaleSlope;
+  rescaleIntercept = o.rescaleIntercept;
+  metadata = std::move(o.metadata);
+  dims_ = o.dims_;
+  type_ = o.type_;
+  worldFromVoxel_ = o.worldFromVoxel_;
+  voxelFromWorld_ = o.voxelFromWorld_;
+  bytes_ = std::move(o.bytes_);
+  ranges_ = std::move(o.ranges_);
+  out_.store(o.out_.load());
+  bringBack_ = std::move(o.bringBack_);
+  o.out_.store(false);
+  return *this;
+}
+
+void Volume::moveVoxelsOut(const std::function<void(const std::byte*, const ReleaseBytes&)>& copyOut,
+                           std::function<void(std::span<std::byte>)> bringBack) const {
+  std::lock_guard<std::mutex> lock(outMutex_);
+  if (out_.load(std::memory_order_acquire)) return;
+  bringBack_ = std::move(bringBack);
+  out_.store(true, std::memory_order_release);  // readers from now on wait for the lock
+  std::byte* base = bytes_.data();
+  const std::size_t size = bytes_.size();
+  const ReleaseBytes release = [base, size](std::size_t begin, std::size_t end) {
+    releaseMemory(base, size, begin, end);
+  };
+  copyOut(base, release);
+}
+
+void Volume::bringBack() const {
+  std::lock_guard<std::mutex> lock(outMutex_);
+  if (!out_.load(std::memory_order_acquire)) return;  // another reader brought them back
+  bringBack_(std::span<std::byte>(bytes_.data(), bytes_.size()));
+  bringBack_ = nullptr;
+  out_.store(false, std::memory_order_release);
+}
+
 void Volume::setWorldFromVoxel(const dmat4& m) {
   voxelFromWorld_ = invertAffine(m, "worldFromVoxel");
   worldFromVoxel_ = m;
@@ -51,6 +125,7 @@ void Volume::checkType(VoxelType t) const {
 }
 
 double Volume::storedValue(std::size_t i) const {
+  resident();
   const std::byte* p = bytes_.data() + i * voxelSize(type_);
   switch (type_) {
     case VoxelType::UInt8: return double(*reinterpret_cast<const std::uint8_t*>(p));
@@ -70,7 +145,15 @@ T clampRound(double v) {
 }
 }  // namespace
 
+void Volume::setRanges(std::shared_ptr<const VoxelRanges> r) {
+  if (r && (!r->complete() || r->dims() != dims_ || r->type() != type_))
+    throw ArgumentError("voxel ranges of another grid, another voxel type or not every slice");
+  ranges_ = std::move(r);
+}
+
 void Volume::setStoredValue(std::size_t i, double v) {
+  resident();
+  dropRanges();
   std::byte* p = bytes_.data() + i * voxelSize(type_);
   switch (type_) {
     case VoxelType::UInt8: { auto x = clampRound<std::uint8_t>(v); std::memcpy(p, &x, 1); break; }

@@ -25,6 +25,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -33,6 +34,7 @@
 #include "dicom_internal.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
+#include "vobj/core/voxel_ranges.h"
 #include "vobj/io/dicom.h"
 
 namespace vobj::io {
@@ -728,6 +730,17 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
     }
     byFile[s.file].push_back(t);
   }
+  // Block ranges of each decoded slice while it is in cache (voxel_ranges.h): the renderers'
+  // octrees then need no pass over the voxels.
+  auto ranges = std::make_shared<VoxelRanges>(plan.dims, type);
+  const std::size_t sliceBytes = framePixels * voxelSize(type);
+  const auto addRanges = [&](const std::vector<FrameTarget>& targets) {
+    if (resample) return;
+    for (const FrameTarget& t : targets) {
+      const std::size_t at = std::size_t(static_cast<std::byte*>(t.dst) - out);
+      ranges->addSlice(int(at / sliceBytes), t.dst);
+    }
+  };
   std::vector<std::pair<int, std::vector<FrameTarget>>> jobs(byFile.begin(), byFile.end());
   std::vector<std::vector<std::string>> jobWarnings(jobs.size());
   parallelFor(
@@ -741,6 +754,7 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
         try {
           try {
             decodeInto(f, targets, &warnings);
+            addRanges(targets);
           } catch (const std::bad_alloc&) {
             fail(f, "not enough memory to decode the pixel data");
           }
@@ -753,6 +767,7 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
             } catch (const DicomError&) {
               continue;
             }
+            addRanges(targets);
             warnings = std::move(alternateWarnings);
             warnings.push_back("the pixel data of " + f.path.string() + " could not be decoded (" + e.message() +
                                "): its duplicate " + a.path.string() + " (same SOPInstanceUID and header) was used");
@@ -776,9 +791,11 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
           const float* b = src.data() + framePixels * std::size_t(j1);
           float* dst = o + framePixels * std::size_t(k);
           for (std::size_t p = 0; p < framePixels; ++p) dst[p] = a[p] + t * (b[p] - a[p]);
+          ranges->addSlice(int(k), dst);
         },
         threads);
   }
+  if (ranges->complete()) vol.setRanges(std::move(ranges));
   return vol;
 }
 

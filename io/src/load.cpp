@@ -78,17 +78,12 @@ std::vector<Volume> loadPath(const std::filesystem::path& path, const LoadReques
   if (!std::filesystem::exists(path)) throw IoError("no such file or folder", where);
   if (isNiftiPath(path) && std::filesystem::is_regular_file(path)) {
 #ifdef VOBJ_IO_HAVE_NIFTI
-    auto volumes = readNifti(path);
-    if (request.timeIndex) {
-      if (*request.timeIndex < 0 || *request.timeIndex >= int(volumes.size()))
-        throw ArgumentError("time index " + std::to_string(*request.timeIndex) + " outside [0, " +
-                                std::to_string(volumes.size()) + ")",
-                            where);
+    if (request.timeIndex) {  // only that time point's voxels are read
       std::vector<Volume> one;
-      one.push_back(std::move(volumes[std::size_t(*request.timeIndex)]));
+      one.push_back(readNifti(path, *request.timeIndex));
       return one;
     }
-    return volumes;
+    return readNifti(path);
 #else
     throw IoError("NIfTI reader not built", where);
 #endif

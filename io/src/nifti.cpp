@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -521,32 +522,50 @@ std::vector<NiftiVolumeInfo> readNiftiInfo(const fs::path& path) {
 }
 
 namespace {
-std::vector<Volume> readNiftiFile(const fs::path& path);
+std::atomic<std::uint64_t> timePointsRead{0};
+// Every time point of the file, or only time point `only`.
+std::vector<Volume> readNiftiFile(const fs::path& path, std::optional<int> only);
 }  // namespace
+
+std::uint64_t niftiTimePointsRead() { return timePointsRead.load(std::memory_order_relaxed); }
 
 std::vector<Volume> readNifti(const fs::path& path) {
   try {
-    return readNiftiFile(path);
+    return readNiftiFile(path, std::nullopt);
+  } catch (const std::bad_alloc&) {
+    fail(path, "not enough memory for the volume its header describes");
+  }
+}
+
+Volume readNifti(const fs::path& path, int timeIndex) {
+  try {
+    return std::move(readNiftiFile(path, timeIndex).front());
   } catch (const std::bad_alloc&) {
     fail(path, "not enough memory for the volume its header describes");
   }
 }
 
 namespace {
-std::vector<Volume> readNiftiFile(const fs::path& path) {
+std::vector<Volume> readNiftiFile(const fs::path& path, std::optional<int> only) {
   const Plan p = plan(path);
+  if (only && (*only < 0 || *only >= p.n[3]))
+    throw ArgumentError("time index " + std::to_string(*only) + " outside [0, " + std::to_string(p.n[3]) + ")",
+                        ErrorContext{path.string()});
+  const std::int64_t first = only ? *only : 0, last = only ? *only + 1 : p.n[3];
   const bool swap = p.nim->swapsize > 1 && p.nim->byteorder != nifti_short_order();
   // Voxels: znzlib streams them one time point at a time; nifticlib's swap fixes the byte order.
   // (nifti_image_load would hold all time points twice, and its nifti_read_buffer replaces NaN
   // and Inf floats by 0, where nibabel keeps them.)
   ZnzPtr data(znzopen(p.dataPath.c_str(), "rb", nifti_is_gzfile(p.dataPath.c_str())));
   if (!data) fail(p.dataPath, "cannot open for reading");
-  if (p.offset > 0 && znzseek(data.get(), znz_off_t(p.offset), SEEK_SET) < 0)
-    fail(p.dataPath, "cannot seek to vox_offset " + std::to_string(p.offset));
+  const std::uintmax_t start = std::uintmax_t(p.offset) + std::uintmax_t(first) * p.volumeBytes;
+  if (start > 0 && znzseek(data.get(), znz_off_t(start), SEEK_SET) < 0)
+    fail(p.dataPath, "cannot seek to the voxels of time point " + std::to_string(first) + " (byte " +
+                         std::to_string(start) + ")");
   std::vector<Volume> out;
-  out.reserve(std::size_t(p.n[3]));
+  out.reserve(std::size_t(last - first));
   std::vector<unsigned char> buffer(p.inPlace ? 0 : p.volumeBytes);
-  for (std::int64_t t = 0; t < p.n[3]; ++t) {
+  for (std::int64_t t = first; t < last; ++t) {
     NiftiVolumeInfo info = infoOf(p, path, t);
     Volume v(info.dims, info.type, info.worldFromVoxel, VoxelInit::Uninitialized);  // every byte read below
     void* dst = p.inPlace ? static_cast<void*>(v.rawBytes().data()) : buffer.data();
@@ -561,6 +580,7 @@ std::vector<Volume> readNiftiFile(const fs::path& path) {
     v.rescaleIntercept = info.rescaleIntercept;
     v.metadata = std::move(info.metadata);
     out.push_back(std::move(v));
+    timePointsRead.fetch_add(1, std::memory_order_relaxed);
   }
   return out;
 }

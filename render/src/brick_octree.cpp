@@ -3,12 +3,14 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <vector>
 
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
+#include "vobj/core/voxel_ranges.h"
 #include "vobj/render/bricked_volume.h"
 
 namespace vobj::render {
@@ -28,80 +30,6 @@ void forEachLeaf(glm::ivec3 n, const MinMaxOctree::Level& leaves, int leafSize, 
       const int x0 = lx * leafSize, x1 = std::min(x0 + leafSize, n.x - 1);
       leaf(leaves.index(lx, ly, lz), glm::ivec3(x0, y0, z0), glm::ivec3(x1, y1, z1));
     }
-  });
-}
-
-// Element-wise running min / max of a row into lo / hi (a loop the compiler vectorizes).
-template <class T>
-void accumulateRow(const T* __restrict row, T* __restrict lo, T* __restrict hi, std::size_t n) {
-  for (std::size_t i = 0; i < n; ++i) {
-    lo[i] = std::min(lo[i], row[i]);
-    hi[i] = std::max(hi[i], row[i]);
-  }
-}
-
-// Integer voxels: the same ranges, separably. For each row of leaves (ly, lz), the rows of voxels
-// its leaves cover ([y0, y0 + L] x [z0, z0 + L], clamped) are folded element-wise into one row of
-// minima and maxima, then each leaf takes its window [x0, x0 + L] of that row. Contiguous,
-// vectorized loops over about 1.6 reads per voxel, instead of (L + 1)^3 / L^3 reads per voxel
-// one leaf at a time.
-template <class T>
-void buildLeafValuesSeparable(const Volume& v, MinMaxOctree::Level& leaves, int L) {
-  const T* d = v.voxels<T>().data();
-  const glm::ivec3 n = v.dims(), ln = leaves.nodes;
-  const std::size_t nx = std::size_t(n.x);
-  parallelFor(0, std::int64_t(ln.z) * ln.y, [&](std::int64_t leafRow) {
-    const int ly = int(leafRow % ln.y), lz = int(leafRow / ln.y);
-    thread_local std::vector<T> lo, hi;
-    lo.resize(nx + std::size_t(L) + 1);
-    hi.resize(lo.size());
-    const int y0 = ly * L, y1 = std::min(y0 + L, n.y - 1), z0 = lz * L, z1 = std::min(z0 + L, n.z - 1);
-    const T* first = d + v.index(0, y0, z0);
-    std::copy(first, first + nx, lo.begin());
-    std::copy(first, first + nx, hi.begin());
-    for (int k = z0; k <= z1; ++k)
-      for (int j = y0; j <= y1; ++j)
-        if (j != y0 || k != z0) accumulateRow(d + v.index(0, j, k), lo.data(), hi.data(), nx);
-    // Clamped: a window past the grid's end ends at its last voxel.
-    std::fill(lo.begin() + std::ptrdiff_t(nx), lo.end(), lo[nx - 1]);
-    std::fill(hi.begin() + std::ptrdiff_t(nx), hi.end(), hi[nx - 1]);
-    for (int lx = 0; lx < ln.x; ++lx) {
-      const std::size_t x0 = std::size_t(lx) * std::size_t(L);
-      T l = lo[x0], h = hi[x0];
-      for (std::size_t i = x0 + 1; i <= x0 + std::size_t(L); ++i) {
-        l = std::min(l, lo[i]);
-        h = std::max(h, hi[i]);
-      }
-      const std::size_t idx = leaves.index(lx, ly, lz);
-      leaves.lo[idx] = float(l);
-      leaves.hi[idx] = float(h);
-    }
-  });
-}
-
-template <class T>
-void buildLeafValues(const Volume& v, MinMaxOctree::Level& leaves, int leafSize) {
-  if constexpr (std::is_integral_v<T>) {
-    buildLeafValuesSeparable<T>(v, leaves, leafSize);
-    return;
-  }
-  const T* d = v.voxels<T>().data();
-  forEachLeaf(v.dims(), leaves, leafSize, [&](std::size_t idx, glm::ivec3 c0, glm::ivec3 c1) {
-    float lo = std::numeric_limits<float>::infinity(), hi = -lo;
-    bool finite = true;
-    for (int k = c0.z; k <= c1.z; ++k)
-      for (int j = c0.y; j <= c1.y; ++j) {
-        const T* line = d + v.index(0, j, k);
-        for (int i = c0.x; i <= c1.x; ++i) {
-          const float x = float(line[i]);
-          if constexpr (std::is_floating_point_v<T>) finite = finite && std::isfinite(x);
-          lo = std::min(lo, x);
-          hi = std::max(hi, x);
-        }
-      }
-    if (!finite) lo = hi = std::numeric_limits<float>::quiet_NaN();
-    leaves.lo[idx] = lo;
-    leaves.hi[idx] = hi;
   });
 }
 
@@ -147,7 +75,13 @@ MinMaxOctree::MinMaxOctree(const Volume& volume, const Volume* labels, int brick
     if (hasLabels_) l.labels.resize(count);
     levels_.push_back(std::move(l));
   }
-  visitVoxelType(volume.type(), [&](auto t) { buildLeafValues<decltype(t)>(volume, levels_[0], leafSize); });
+  // Leaves: the ranges taken while the voxels were written when they are of this leaf size, else
+  // a pass over the voxels now.
+  const VoxelRanges* ranges = volume.ranges();
+  std::optional<VoxelRanges> computed;
+  if (!ranges || ranges->blockSize() != leafSize) ranges = &computed.emplace(VoxelRanges::of(volume, leafSize));
+  levels_[0].lo = ranges->lo();
+  levels_[0].hi = ranges->hi();
   if (labels) {
     switch (labels->type()) {
       case VoxelType::UInt8: buildLeafLabels<std::uint8_t>(*labels, levels_[0], leafSize); break;
@@ -161,7 +95,8 @@ MinMaxOctree::MinMaxOctree(const Volume& volume, const Volume* labels, int brick
   for (std::size_t li = 1; li < levels_.size(); ++li) {
     const Level& c = levels_[li - 1];
     Level& p = levels_[li];
-    for (int z = 0; z < p.nodes.z; ++z)
+    parallelFor(0, p.nodes.z, [&](std::int64_t zi) {
+      const int z = int(zi);
       for (int y = 0; y < p.nodes.y; ++y)
         for (int x = 0; x < p.nodes.x; ++x) {
           float lo = std::numeric_limits<float>::infinity(), hi = -lo;
@@ -183,6 +118,7 @@ MinMaxOctree::MinMaxOctree(const Volume& volume, const Volume* labels, int brick
           p.hi[pi] = nan ? std::numeric_limits<float>::quiet_NaN() : hi;
           if (hasLabels_) p.labels[pi] = mask;
         }
+    });
   }
 }
 

@@ -100,7 +100,7 @@ struct Frame : detail::FrameSettings {
   std::uint32_t frame = 0;  // FrameLease::frame(): the stamp of the bricks this frame uses
   std::size_t budget = SIZE_MAX;
   // Preparation's counts (RenderStats counters).
-  std::uint64_t bricksNeeded = 0, bricksFilled = 0, bricksEvicted = 0, linearObjects = 0;
+  std::uint64_t bricksNeeded = 0, bricksFilled = 0, bricksEvicted = 0, linearObjects = 0, singleCopySources = 0;
   double bricksMs = 0.0;
   // Record bricks this frame may still fill (SegmentedOptions::recordBricksPerFrame); null: any.
   std::unique_ptr<std::atomic<std::int64_t>> recordQuota;
@@ -698,9 +698,22 @@ void prepareBricks(Frame& f, const Scene& scene) {
     markNeeded(*it, *o.vis, f.options.skipEmpty && !o.mip);  // a MIP scan reads every brick on its rays
     it->objects.push_back(i);
   }
+  // One copy of the voxels: when the needed bricks would copy more than half of a source's voxels
+  // (so that keeping both exceeds 1.5 times the voxels) and the source allows it, the bricks take
+  // all of the voxels and the source's own copy leaves memory (BrickedVolume::holdAllVoxels).
+  for (BrickNeeds& n : needs) {
+    const DataSource& src = *f.objects[n.objects.front()].prep.object->source;
+    if (!src.singleCopy() || n.bricked->holdsAllVoxels()) continue;
+    const std::int64_t count = std::count(n.needed.begin(), n.needed.end(), std::uint8_t(1));
+    if (2 * std::size_t(count) * n.bricked->slots().brickBytes() <= src.volume().byteSize()) continue;
+    std::uint64_t filled = 0;
+    n.bricked->holdAllVoxels(f.frame, f.budget, &filled);
+    f.bricksFilled += filled;
+  }
   std::size_t missingBytes = 0;
   std::vector<std::vector<std::int64_t>> missing(needs.size());
   for (std::size_t n = 0; n < needs.size(); ++n) {
+    if (needs[n].bricked->holdsAllVoxels()) ++f.singleCopySources;
     const BrickSlots& slots = needs[n].bricked->slots();
     for (std::int64_t b = 0; b < std::int64_t(needs[n].needed.size()); ++b) {
       if (!needs[n].needed[std::size_t(b)]) continue;
@@ -1005,6 +1018,7 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
                           {"bricks_filled", double(f.bricksFilled)},
                           {"bricks_evicted", double(f.bricksEvicted)},
                           {"linear_objects", double(f.linearObjects)},
+                          {"single_copy_sources", double(f.singleCopySources)},
                           {"derived_bytes", double(brickMemory().residentBytes)},
                           {"derived_peak_bytes", double(brickMemory().peakBytes)},
                           {"memory_budget_bytes", double(f.budget)},

@@ -6,6 +6,7 @@
 
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
+#include "vobj/core/voxel_ranges.h"
 
 namespace vobj::render::synth {
 
@@ -66,11 +67,18 @@ double hashNoise(int i, int j, int k, std::uint32_t seed) {
 Volume makeVolume(glm::ivec3 dims, const dmat4& worldFromVoxel, VoxelType type,
                   const std::function<double(const dvec3&)>& f) {
   Volume v(dims, type, worldFromVoxel);
+  // Each slice's block ranges are taken right after it is written, while it is in cache, so the
+  // renderers' octrees need no pass over the voxels (voxel_ranges.h).
+  auto ranges = std::make_shared<VoxelRanges>(dims, type);
+  const std::byte* bytes = v.rawBytes().data();
+  const std::size_t sliceBytes = std::size_t(dims.x) * std::size_t(dims.y) * voxelSize(type);
   parallelFor(0, dims.z, [&](std::int64_t k) {
     for (int j = 0; j < dims.y; ++j)
       for (int i = 0; i < dims.x; ++i)
         v.setStoredValue(v.index(i, j, int(k)), f(transformPoint(worldFromVoxel, dvec3(i, j, double(k)))));
+    ranges->addSlice(int(k), bytes + sliceBytes * std::size_t(k));
   });
+  v.setRanges(std::move(ranges));
   return v;
 }
 

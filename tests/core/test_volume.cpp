@@ -1,10 +1,15 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
+#include <memory>
 
 #include "vobj/core/error.h"
+#include "vobj/core/parallel.h"
 #include "vobj/core/volume.h"
+#include "vobj/core/voxel_ranges.h"
 
 using namespace vobj;
 
@@ -95,4 +100,73 @@ TEST(Volume, RejectsBadGridsWithTypedErrors) {
   dmat4 singular(1.0);
   singular[2] = dvec4(0.0);
   EXPECT_THROW(Volume({4, 4, 4}, VoxelType::UInt8, singular), GeometryError);
+}
+
+// Block ranges folded slice by slice, in any order and from several threads, are exactly the
+// min / max over each block's clamped box [b L, b L + L]; a volume takes only complete ranges of
+// its own grid, and any non-const access to its voxels drops them (they cannot go stale).
+TEST(VoxelRanges, SliceBySliceInAnyOrderAreTheBlocksBoxes) {
+  const glm::ivec3 dims(13, 9, 11);
+  Volume v(dims, VoxelType::Int16, dmat4(1.0));
+  for (std::int64_t n = 0; n < v.voxelCount(); ++n)
+    v.setStoredValue(std::size_t(n), double((n * 7919) % 1009) - 500.0);
+  auto r = std::make_shared<VoxelRanges>(dims, VoxelType::Int16, 4);
+  const std::byte* d = v.rawBytes().data();
+  const std::size_t slice = std::size_t(dims.x) * dims.y * 2;
+  for (int k = dims.z - 1; k >= 0; k -= 2) r->addSlice(k, d + slice * std::size_t(k));
+  EXPECT_FALSE(r->complete());
+  EXPECT_THROW(v.setRanges(r), ArgumentError);
+  vobj::parallelFor(0, dims.z, [&](std::int64_t k) {
+    if (k % 2 == 1) r->addSlice(int(k), d + slice * std::size_t(k));
+  });
+  ASSERT_TRUE(r->complete());
+  EXPECT_EQ(r->blocks(), glm::ivec3(4, 3, 3));
+  for (int z = 0; z < 3; ++z)
+    for (int y = 0; y < 3; ++y)
+      for (int x = 0; x < 4; ++x) {
+        float lo = INFINITY, hi = -INFINITY;
+        for (int k = 4 * z; k <= std::min(4 * z + 4, dims.z - 1); ++k)
+          for (int j = 4 * y; j <= std::min(4 * y + 4, dims.y - 1); ++j)
+            for (int i = 4 * x; i <= std::min(4 * x + 4, dims.x - 1); ++i) {
+              lo = std::min(lo, float(v.storedValue(v.index(i, j, k))));
+              hi = std::max(hi, float(v.storedValue(v.index(i, j, k))));
+            }
+        ASSERT_EQ(r->lo()[r->index(x, y, z)], lo) << x << " " << y << " " << z;
+        ASSERT_EQ(r->hi()[r->index(x, y, z)], hi) << x << " " << y << " " << z;
+      }
+  const VoxelRanges pass = VoxelRanges::of(v, 4);
+  EXPECT_EQ(pass.lo(), r->lo());
+  EXPECT_EQ(pass.hi(), r->hi());
+
+  EXPECT_THROW(Volume({13, 9, 10}, VoxelType::Int16, dmat4(1.0)).setRanges(r), ArgumentError);
+  EXPECT_THROW(Volume(dims, VoxelType::UInt16, dmat4(1.0)).setRanges(r), ArgumentError);
+  v.setRanges(r);
+  const Volume& cv = v;
+  EXPECT_EQ(cv.ranges(), r.get());
+  (void)cv.voxels<std::int16_t>();
+  EXPECT_EQ(v.ranges(), r.get()) << "reading must keep them";
+  Volume copy = v;
+  EXPECT_EQ(copy.ranges(), r.get());
+  copy.voxels<std::int16_t>()[0] = 30000;
+  EXPECT_EQ(copy.ranges(), nullptr);
+  copy = v;
+  copy.setStoredValue(5, 1.0);
+  EXPECT_EQ(copy.ranges(), nullptr);
+  copy = v;
+  (void)copy.rawBytes();
+  EXPECT_EQ(copy.ranges(), nullptr);
+}
+
+// A non-finite float voxel makes the ranges of every block whose box holds it NaN, and only those.
+TEST(VoxelRanges, NonFiniteFloatsMakeTheirBlocksNaN) {
+  Volume v({9, 9, 9}, VoxelType::Float32, dmat4(1.0));
+  v.voxels<float>()[v.index(4, 4, 4)] = std::numeric_limits<float>::quiet_NaN();
+  const VoxelRanges r = VoxelRanges::of(v, 4);
+  for (int z = 0; z < 3; ++z)
+    for (int y = 0; y < 3; ++y)
+      for (int x = 0; x < 3; ++x) {
+        const bool holds = x <= 1 && y <= 1 && z <= 1;  // voxel 4 is in boxes [0, 4] and [4, 8]
+        EXPECT_EQ(std::isnan(r.lo()[r.index(x, y, z)]), holds) << x << " " << y << " " << z;
+        EXPECT_EQ(std::isnan(r.hi()[r.index(x, y, z)]), holds) << x << " " << y << " " << z;
+      }
 }

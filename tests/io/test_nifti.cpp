@@ -860,3 +860,30 @@ TEST(NiftiBadInput, AHugeVoxOffsetIsNamedAsWritten) {
   f.close();
   expectIoError(dir / "v.nii", "vox_offset 1e+30 lies beyond the end of the file");
 }
+
+// A time point of a 4D file is read alone: its voxels and geometry are those of that time point
+// in the whole read, and the counter of time points read grows by one, not by the file's five.
+TEST(NiftiRead, OneTimePointReadsOnlyItsVoxels) {
+  const fs::path dir = tempDir("4d_one");
+  std::vector<Volume> series;
+  for (int t = 0; t < 5; ++t) {
+    Volume v({4, 3, 2}, VoxelType::Int16, obliqueAffine());
+    for (std::size_t i = 0; i < 24; ++i) v.setStoredValue(i, 100.0 * t + double(i));
+    series.push_back(std::move(v));
+  }
+  for (const char* name : {"cine.nii", "cine.nii.gz"}) {
+    SCOPED_TRACE(name);
+    writeNifti(series, dir / name);
+    const std::vector<Volume> all = readNifti(dir / name);
+    const std::uint64_t before = io::niftiTimePointsRead();
+    const Volume three = readNifti(dir / name, 3);
+    EXPECT_EQ(io::niftiTimePointsRead(), before + 1);
+    EXPECT_EQ(three.metadata.timeIndex, 3);
+    EXPECT_EQ(three.metadata.timeCount, 5);
+    ASSERT_EQ(three.dims(), all[3].dims());
+    for (std::size_t i = 0; i < 24; ++i) EXPECT_EQ(three.storedValue(i), all[3].storedValue(i)) << i;
+    EXPECT_EQ(three.worldFromVoxel(), all[3].worldFromVoxel());
+    EXPECT_THROW(readNifti(dir / name, 5), ArgumentError);
+    EXPECT_THROW(readNifti(dir / name, -1), ArgumentError);
+  }
+}

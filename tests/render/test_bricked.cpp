@@ -4,6 +4,7 @@
 #include <random>
 
 #include "vobj/core/error.h"
+#include "vobj/core/voxel_ranges.h"
 #include "vobj/render/brick_octree.h"
 #include "vobj/render/bricked_volume.h"
 #include "vobj/render/gradient_records.h"
@@ -219,4 +220,28 @@ TEST(Bricked, LeafRangesAreExactClampedBoxes) {
             ASSERT_EQ(l.hi[l.index(x, y, z)], hi) << toString(t) << " leaf " << leaf << " at " << x << " " << y << " " << z;
           }
     }
+}
+
+// A generated volume carries the block ranges taken while each slice was written, and the octree
+// of its default leaf size takes its leaves from them: the same leaves as the octree of the same
+// voxels without them (a pass of its own). Writing a voxel afterwards drops the ranges, so the
+// octree sees the new value.
+TEST(Bricked, OctreeLeavesFromRangesTakenWhileGenerating) {
+  for (const VoxelType t : {VoxelType::UInt8, VoxelType::Int16, VoxelType::Float32}) {
+    const Volume v = noiseVolume({37, 21, 11}, t);
+    ASSERT_NE(v.ranges(), nullptr) << toString(t);
+    EXPECT_EQ(v.ranges()->blockSize(), 4);
+    Volume bare = v;
+    (void)bare.rawBytes();  // a non-const access: the ranges are dropped
+    ASSERT_EQ(bare.ranges(), nullptr);
+    const MinMaxOctree fromRanges(v, nullptr, 8, 4), fromPass(bare, nullptr, 8, 4);
+    for (int l = 0; l < fromRanges.levelCount(); ++l) {
+      EXPECT_EQ(fromRanges.level(l).lo, fromPass.level(l).lo) << toString(t) << " level " << l;
+      EXPECT_EQ(fromRanges.level(l).hi, fromPass.level(l).hi) << toString(t) << " level " << l;
+    }
+    Volume changed = v;
+    changed.setStoredValue(changed.index(36, 20, 10), 250.0);
+    const MinMaxOctree after(changed, nullptr, 8, 4);
+    EXPECT_EQ(after.leaves().hi[after.leaves().index(9, 5, 2)], 250.0f) << toString(t);
+  }
 }

@@ -4,7 +4,10 @@
 // budget, with the same image. Shown by the renderers' counters and the stores' brick states.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include "vobj/render/brick_octree.h"
 #include "vobj/render/brick_slots.h"
@@ -232,4 +235,151 @@ TEST(LazyBricks, BudgetEvictsLeastRecentlyUsed) {
   EXPECT_LE(brickMemory().residentBytes, o.memoryBudgetBytes);
   EXPECT_EQ(maxDiff(first, again), 0.0f);
   EXPECT_GT(counterOf(st, "peak_rss_bytes"), 0.0);
+}
+
+// Gradient records are optional data: under a budget that holds the needed bricks and three
+// bricks of records, a frame fills three, the next fills none (they stop growing at the budget,
+// nothing is evicted for them), and the images are the reference's.
+TEST(LazyBricks, RecordsStopGrowingAtTheBudget) {
+  if (!SegmentedRenderer::packetKernelAvailable()) GTEST_SKIP() << "no packet kernel here (records unused)";
+  SegmentedOptions o = options();
+  o.recordsFromFirstUse = true;
+  o.recordBricksPerFrame = 0;
+  RenderStats st;
+  const auto probe = twoBalls("probe");
+  SegmentedRenderer(o).render(ballScene(probe, 50.0f), &st);
+  const double needed = counterOf(st, "bricks_needed");
+  ASSERT_GT(counterOf(st, "record_bricks_filled"), 3.0) << "the scene needs more than three bricks of records";
+
+  const auto src = twoBalls("budgeted");
+  const Scene s = ballScene(src, 50.0f);
+  const std::size_t base = brickMemory().residentBytes;
+  const std::size_t brickBytes = BrickedVolume::of(*src, kBrick).slots().brickBytes();
+  const std::size_t recordBytes = std::size_t(kBrick) * kBrick * kBrick * 8;
+  o.memoryBudgetBytes = base + std::size_t(needed) * brickBytes + 3 * recordBytes;
+  SegmentedRenderer seg(o);
+  const Image first = seg.render(s, &st);
+  EXPECT_EQ(counterOf(st, "bricks_filled"), needed);
+  EXPECT_EQ(counterOf(st, "record_bricks_filled"), 3.0);
+  EXPECT_LE(counterOf(st, "derived_bytes"), double(o.memoryBudgetBytes));
+  const Image second = seg.render(s, &st);
+  EXPECT_EQ(counterOf(st, "record_bricks_filled"), 0.0) << "records grew past the budget";
+  EXPECT_EQ(counterOf(st, "bricks_evicted"), 0.0);
+  EXPECT_LE(counterOf(st, "derived_peak_bytes") - double(base), double(o.memoryBudgetBytes - base));
+  const GradientRecords* rec = src->find<GradientRecords>(GradientRecords::key(kBrick));
+  ASSERT_NE(rec, nullptr);
+  EXPECT_EQ(rec->slots()->residentCount(), 3);
+  const Image ref = ReferenceRenderer().render(s);
+  EXPECT_LE(maxDiff(first, ref), 1e-4f);
+  EXPECT_EQ(maxDiff(first, second), 0.0f);
+}
+
+// A 20-phase cardiac series played four phases at a time under a default budget that holds the
+// bricks of about eight phases: every frame renders from bricks (no object falls back to the
+// linear voxels), least-recently-used phases are evicted for the new ones, the derived data never
+// exceeds the budget, and each frame is the reference's image.
+TEST(LazyBricks, TwentyPhaseSeriesRendersWithinTheDefaultBudget) {
+  std::vector<std::shared_ptr<DataSource>> phases;
+  for (int t = 0; t < 20; ++t)
+    phases.push_back(synth::makeSource("phase" + std::to_string(t),
+                                       synth::makeCardiacPhase(t, 20, {48, 48, 40}, dvec3(1.0))));
+  const auto sceneOf = [&](int first) {
+    Scene s;
+    for (int i = 0; i < 4; ++i) {
+      VObject o;
+      o.id = phases[std::size_t(first + i)]->id();
+      o.source = phases[std::size_t(first + i)];
+      o.transfer = synth::rampTransfer(150.0f, 300.0f, glm::vec3(0.9f, 0.3f, 0.3f), 0.4f);
+      o.worldFromObject = translation(dvec3((double(i) - 1.5) * 40.0, 0.0, 0.0));
+      s.sources.push_back(phases[std::size_t(first + i)]);
+      s.objects.push_back(o);
+    }
+    s.camera = synth::framingCamera(dvec3(0.0), 100.0, dvec3(0.0, 1.0, 0.0));
+    s.render.width = 96;
+    s.render.height = 48;
+    s.render.stepMm = 0.8;
+    return s;
+  };
+  SegmentedOptions o = options();
+  o.gradientRecords = false;
+  RenderStats st;
+  const std::size_t base = brickMemory().residentBytes;
+  {
+    const auto probe = synth::makeSource("probe", synth::makeCardiacPhase(0, 20, {48, 48, 40}, dvec3(1.0)));
+    Scene s = sceneOf(0);
+    for (VObject& obj : s.objects) obj.source = probe;
+    s.sources = {probe};
+    SegmentedRenderer(o).render(s, &st);
+  }
+  const std::size_t perPhase = std::size_t(counterOf(st, "bricks_needed")) * std::size_t(kBrick * kBrick * kBrick) * 2;
+  ASSERT_GT(perPhase, 0u);
+  ASSERT_EQ(brickMemory().residentBytes, base) << "the probe's bricks went with it";
+  setDefaultMemoryBudget(base + 8 * perPhase);
+  struct Restore {
+    ~Restore() { setDefaultMemoryBudget(0); }
+  } restore;
+  SegmentedRenderer seg(o);
+  double evicted = 0.0;
+  for (int round = 0; round < 2; ++round)
+    for (int first = 0; first < 20; first += 4) {
+      SCOPED_TRACE(testing::Message() << "phases " << first << "-" << first + 3 << ", round " << round);
+      const Scene s = sceneOf(first);
+      const Image img = seg.render(s, &st);
+      EXPECT_EQ(counterOf(st, "linear_objects"), 0.0);
+      EXPECT_EQ(counterOf(st, "memory_budget_bytes"), double(base + 8 * perPhase));
+      EXPECT_LE(counterOf(st, "derived_bytes"), double(base + 8 * perPhase));
+      EXPECT_GT(maxAlpha(img), 0.05f);
+      EXPECT_LE(maxDiff(img, ReferenceRenderer().render(s)), 1e-4f);
+      evicted += counterOf(st, "bricks_evicted");
+    }
+  EXPECT_GT(evicted, 0.0) << "twenty phases fit the budget: the test shows nothing";
+}
+
+// One copy of the voxels: a source that allows it (DataSource::singleCopy), shown by a transfer
+// function under which its needed bricks exceed half of its voxels, is held in bricks alone: its
+// own voxels leave memory (Volume::voxelsMovedOut). The image is the same as with both copies,
+// later frames fill gradient records from the bricks without bringing the voxels back, and the
+// first read of the voxels brings back exactly the voxels they were. A source showing little (its
+// bricks a small part of it) keeps both copies.
+TEST(LazyBricks, SingleCopyWhenTheBricksHoldMostOfTheVoxels) {
+  const auto plain = twoBalls("plain"), single = twoBalls("single");
+  single->setSingleCopy(true);
+  const Volume original = single->volume();
+  const Scene fog = ballScene(plain, -20.0f);  // the air (0) is visible: every brick is needed
+  Scene fogSingle = fog;
+  fogSingle.sources = {single};
+  fogSingle.objects[0].source = single;
+  SegmentedRenderer a(options()), b(options());
+  RenderStats sa, sb;
+  const Image both = a.render(fog, &sa);
+  const Image one = b.render(fogSingle, &sb);
+  EXPECT_EQ(counterOf(sa, "single_copy_sources"), 0.0);
+  EXPECT_EQ(counterOf(sb, "single_copy_sources"), 1.0);
+  EXPECT_FALSE(plain->volume().voxelsMovedOut());
+  EXPECT_TRUE(single->volume().voxelsMovedOut());
+  EXPECT_TRUE(BrickedVolume::of(*single, kBrick).holdsAllVoxels());
+  EXPECT_EQ(counterOf(sb, "bricks_filled"), 64.0);
+  EXPECT_EQ(maxDiff(both, one), 0.0f);
+  const Image again = b.render(fogSingle, &sb);  // records from the second frame, read from the bricks
+  if (SegmentedRenderer::packetKernelAvailable()) {
+    EXPECT_GT(counterOf(sb, "record_bricks_filled"), 0.0);
+  }
+  EXPECT_EQ(counterOf(sb, "bricks_filled"), 0.0);
+  EXPECT_TRUE(single->volume().voxelsMovedOut()) << "the records brought the voxels back";
+  EXPECT_EQ(maxDiff(both, again), 0.0f);
+  EXPECT_EQ(maxDiff(both, b.render(fogSingle)), 0.0f);  // with the records read
+
+  const auto back = single->volume().voxels<std::int16_t>();  // brings them back
+  EXPECT_FALSE(single->volume().voxelsMovedOut());
+  const auto want = original.voxels<std::int16_t>();
+  ASSERT_EQ(back.size(), want.size());
+  EXPECT_TRUE(std::equal(back.begin(), back.end(), want.begin()));
+  EXPECT_LE(maxDiff(both, ReferenceRenderer().render(fogSingle)), 1e-4f);
+
+  const auto little = twoBalls("little");
+  little->setSingleCopy(true);
+  Scene bright = ballScene(little, 150.0f);
+  SegmentedRenderer(options()).render(bright, &sb);
+  EXPECT_EQ(counterOf(sb, "single_copy_sources"), 0.0);
+  EXPECT_FALSE(little->volume().voxelsMovedOut());
 }

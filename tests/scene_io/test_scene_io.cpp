@@ -5,11 +5,15 @@
 
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
 #include <sstream>
 
 #include "test_data.h"
 #include "vobj/core/error.h"
 #include "vobj/io/load.h"
+#include "vobj/io/nifti.h"
+#include "vobj/render/synthetic.h"
 #include "vobj/render/scene_file.h"
 #include "vobj/scene_io/file_resolver.h"
 
@@ -78,4 +82,46 @@ TEST(SceneIo, CtAskedForSuvIsAnErrorAtItsUnits) {
     EXPECT_EQ(e.context().path, file.string());
     EXPECT_NE(std::string(e.what()).find("no SUV factor (unit 'HU'"), std::string::npos) << e.what();
   }
+}
+
+// A scene showing 2 of the 20 time points of a 4D NIfTI file reads those 2 (by the reader's
+// counter of time points read), each the voxels of its phase.
+TEST(SceneIo, FourDimensionalFileLoadsOnlyTheShownTimePoints) {
+  const auto dir = std::filesystem::temp_directory_path() / "vobj_scene_io_4d";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::vector<Volume> phases;
+  for (int t = 0; t < 20; ++t) phases.push_back(render::synth::makeCardiacPhase(t, 20, {24, 24, 16}, dvec3(1.0)));
+  io::writeNifti(phases, dir / "cine.nii.gz");
+
+  render::Scene s;
+  std::vector<render::SourceSpec> specs;
+  for (const int t : {4, 12}) {
+    render::SourceSpec spec;
+    spec.id = "phase" + std::to_string(t);
+    spec.path = (dir / "cine.nii.gz").string();
+    spec.timeIndex = t;
+    specs.push_back(spec);
+    auto src = render::synth::makeSource(spec.id, Volume({1, 1, 1}, VoxelType::Int16, dmat4(1.0)));
+    s.sources.push_back(src);
+    render::VObject o;
+    o.id = spec.id;
+    o.source = src;
+    o.transfer = render::synth::rampTransfer(150.0f, 300.0f, glm::vec3(0.9f, 0.3f, 0.3f), 0.4f);
+    s.objects.push_back(o);
+  }
+  render::saveScene(dir / "two_phases.json", s, specs);
+  const std::uint64_t before = io::niftiTimePointsRead();
+  const render::LoadedScene l = scene_io::loadScene(dir / "two_phases.json");
+  EXPECT_EQ(io::niftiTimePointsRead(), before + 2) << "a scene showing 2 of 20 time points read more";
+  ASSERT_EQ(l.scene.sources.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const Volume& v = l.scene.sources[i]->volume();
+    const Volume& want = phases[i == 0 ? 4 : 12];
+    EXPECT_EQ(v.metadata.timeIndex, want.metadata.timeIndex);
+    ASSERT_EQ(v.dims(), want.dims());
+    for (std::size_t n = 0; n < std::size_t(v.voxelCount()); n += 7)
+      ASSERT_EQ(v.storedValue(n), want.storedValue(n)) << "phase " << want.metadata.timeIndex << " voxel " << n;
+  }
+  std::filesystem::remove_all(dir);
 }

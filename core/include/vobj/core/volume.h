@@ -1,7 +1,10 @@
 #pragma once
 // A voxel grid in patient space: the unit every loader produces and every renderer consumes.
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
+#include <mutex>
 #include <optional>
 #include <span>
 #include <memory>
@@ -14,6 +17,8 @@
 #include "vobj/core/affine.h"
 
 namespace vobj {
+
+class VoxelRanges;  // vobj/core/voxel_ranges.h
 
 enum class VoxelType : std::uint8_t { UInt8, Int16, UInt16, Float32 };
 // Whether a new Volume's voxels are zeroed. Loaders that write every voxel ask for Uninitialized:
@@ -79,6 +84,12 @@ class Volume {
   // writes every voxel). Throws GeometryError for non-positive dimensions, more than maxVoxels
   // voxels, or a non-invertible worldFromVoxel.
   Volume(glm::ivec3 dims, VoxelType type, const dmat4& worldFromVoxel, VoxelInit init = VoxelInit::Zero);
+  // A copy holds its own voxels (brought back first when they were moved out).
+  Volume(const Volume& o);
+  Volume(Volume&& o) noexcept;
+  Volume& operator=(const Volume& o);
+  Volume& operator=(Volume&& o) noexcept;
+  ~Volume() = default;
 
   static constexpr std::int64_t maxVoxels = std::int64_t(1) << 34;
 
@@ -98,15 +109,25 @@ class Volume {
   template <class T>
   std::span<T> voxels() {
     checkType(voxelTypeOf<T>());
+    resident();
+    dropRanges();
     return {reinterpret_cast<T*>(bytes_.data()), std::size_t(voxelCount())};
   }
   template <class T>
   std::span<const T> voxels() const {
     checkType(voxelTypeOf<T>());
+    resident();
     return {reinterpret_cast<const T*>(bytes_.data()), std::size_t(voxelCount())};
   }
-  std::span<std::byte> rawBytes() { return bytes_; }
-  std::span<const std::byte> rawBytes() const { return bytes_; }
+  std::span<std::byte> rawBytes() {
+    resident();
+    dropRanges();
+    return bytes_;
+  }
+  std::span<const std::byte> rawBytes() const {
+    resident();
+    return bytes_;
+  }
 
   double storedValue(std::size_t index) const;
   void setStoredValue(std::size_t index, double v);  // clamps and rounds to the stored type
@@ -125,10 +146,44 @@ class Volume {
   // Min and max physical value; NaN voxels are ignored (both NaN when every voxel is NaN).
   std::pair<double, double> valueRange() const;
 
+  // Block value ranges taken while the voxels were written (voxel_ranges.h), or null. Non-const
+  // access to the voxels (voxels(), rawBytes(), setStoredValue()) drops them, so they always
+  // describe the voxels as they are. setRanges() throws ArgumentError unless `r` is complete and
+  // of this grid and voxel type.
+  const VoxelRanges* ranges() const { return ranges_.get(); }
+  const std::shared_ptr<const VoxelRanges>& rangesPtr() const { return ranges_; }
+  void setRanges(std::shared_ptr<const VoxelRanges> r);
+
+  // One copy of the voxels. A renderer that holds every voxel of this volume in a layout of its
+  // own (render/bricked_volume.h) may take them out of this volume's memory, so that the process
+  // keeps one copy: moveVoxelsOut(copyOut, bringBack) calls copyOut(voxels, release), which copies
+  // the voxels out and calls release(byteBegin, byteEnd) for the byte ranges it has copied (their
+  // memory is returned to the system at once, so the two copies never coexist whole). Any later
+  // access to the voxels (every accessor above, copies) first calls bringBack(bytes), which writes
+  // them back, under a lock; readers that come while copyOut runs wait for it. So the accessors
+  // always return this volume's voxels, but pointers taken from them BEFORE the move read zeros
+  // where memory was released: only a caller that knows no reader holds one may move the voxels
+  // out (DataSource::singleCopy()). copyOut must not use this volume's accessors. Nothing happens
+  // when the voxels are out already; an exception from copyOut propagates, with bringBack set.
+  using ReleaseBytes = std::function<void(std::size_t begin, std::size_t end)>;
+  void moveVoxelsOut(const std::function<void(const std::byte* voxels, const ReleaseBytes& release)>& copyOut,
+                     std::function<void(std::span<std::byte> bytes)> bringBack) const;
+  // Whether the voxels are out of this volume's memory now (moveVoxelsOut, not brought back).
+  bool voxelsMovedOut() const { return out_.load(std::memory_order_acquire); }
+
   VolumeMetadata metadata;
 
  private:
   void checkType(VoxelType t) const;
+  // Only when set, so that threads writing different voxels of a volume without ranges (the
+  // loaders) never write this member concurrently.
+  void dropRanges() {
+    if (ranges_) ranges_.reset();
+  }
+  void resident() const {
+    if (out_.load(std::memory_order_acquire)) bringBack();
+  }
+  void bringBack() const;
   // Default-initialising allocator: resize() leaves bytes unset unless the constructor zeroes them.
   template <class T>
   struct DefaultInitAllocator : std::allocator<T> {
@@ -149,7 +204,12 @@ class Volume {
   VoxelType type_;
   dmat4 worldFromVoxel_;
   dmat4 voxelFromWorld_;
-  std::vector<std::byte, DefaultInitAllocator<std::byte>> bytes_;
+  // Mutable: bringBack() rewrites the same voxels into them (see moveVoxelsOut()).
+  mutable std::vector<std::byte, DefaultInitAllocator<std::byte>> bytes_;
+  std::shared_ptr<const VoxelRanges> ranges_;
+  mutable std::atomic<bool> out_{false};
+  mutable std::mutex outMutex_;
+  mutable std::function<void(std::span<std::byte>)> bringBack_;
 };
 
 }  // namespace vobj

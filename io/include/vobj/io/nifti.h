@@ -16,6 +16,7 @@
 // scaling applied and rescaleSlope/Intercept = 1/0.
 // Time: a 4D file gives one Volume per time point, in order; timeValueMs = (toffset + t * pixdim[4])
 // in the file's time unit converted to ms (seconds when the unit is unknown).
+#include <cstdint>
 #include <filesystem>
 #include <span>
 #include <vector>
@@ -29,6 +30,13 @@ namespace vobj::io {
 // more than 4 dimensions (CIFTI, vector data), an unsupported datatype (complex, RGB), or a
 // non-invertible orientation. The pixel bytes read are capped by the bytes actually present.
 std::vector<Volume> readNifti(const std::filesystem::path& path);
+// Time point `timeIndex` of the file alone: the voxels of the other time points are not read
+// (skipped by a seek; a .nii.gz is decompressed up to it, not kept). ArgumentError naming the
+// file when timeIndex is outside [0, time points).
+Volume readNifti(const std::filesystem::path& path, int timeIndex);
+// Time points whose voxels readNifti read in this process, over all files (tests show with it
+// that a scene loads only the time points it shows).
+std::uint64_t niftiTimePointsRead();
 
 // A volume of a NIfTI file as readNifti would return it, without its voxels.
 struct NiftiVolumeInfo {

@@ -101,8 +101,8 @@ class BrickSlots {
   // (FrameLease::exclusive()).
   void evict(std::int64_t b);
   // Never evicted by evictLeastRecent (storage filled once by its owner, which cannot refill it).
-  void pin() { pinned_ = true; }
-  bool pinned() const { return pinned_; }
+  void pin() const { pinned_.store(true, std::memory_order_relaxed); }
+  bool pinned() const { return pinned_.load(std::memory_order_relaxed); }
 
  private:
   bool reserve(std::size_t budget) const;
@@ -117,7 +117,7 @@ class BrickSlots {
   std::unique_ptr<std::atomic<std::uint32_t>[]> stamp_;
   mutable std::atomic<std::int64_t> resident_{0};
   mutable std::atomic<std::uint64_t> fills_{0};
-  bool pinned_ = false;
+  mutable std::atomic<bool> pinned_{false};
 };
 
 // A frame of some renderer in progress, for eviction's sake (see above). The constructor hands

@@ -19,6 +19,7 @@
 // scene pays for the bricks its objects can show. The segmented renderer ensures, before a frame,
 // every brick a visible octree node of an object lies in and their neighbours (a sample's value
 // and gradient read one voxel beyond its cell); unfilled bricks read as zeros.
+#include <atomic>
 #include <bit>
 #include <cstddef>
 #include <cstdint>
@@ -46,6 +47,7 @@ class BrickedVolume {
   BrickedVolume(const Volume& v, int brickSize);
   // The same layout, every brick empty until ensure() fills it from `v` (kept alive here).
   BrickedVolume(std::shared_ptr<const Volume> v, int brickSize);
+  BrickedVolume(BrickedVolume&& o) noexcept;
 
   // The lazily filled bricked copy of a source's volume, one per (source, brick size), shared by
   // every object and frame (DataSource::derived, key "bricked/<B>").
@@ -59,6 +61,17 @@ class BrickedVolume {
     return std::int64_t(bx) + std::int64_t(bricks_.x) * (std::int64_t(by) + std::int64_t(bricks_.y) * bz);
   }
   bool brickReady(std::int64_t b) const { return slots_->ready(b); }
+
+  // One copy of the voxels: fills every brick and takes the source's linear voxels out of memory
+  // (Volume::moveVoxelsOut), a z row of bricks at a time, each row's voxels released as soon as it
+  // is copied, so the process never holds both copies whole. The bricks are then never evicted;
+  // the source's voxels come back (copied from the bricks) when anything reads them. For a
+  // source whose bricked copy would hold nearly all of it anyway (SegmentedRenderer, with
+  // DataSource::singleCopy()). False, and nothing done, when the bricks still missing do not fit
+  // `budget`. `filled` (optional) counts the bricks this call filled.
+  bool holdAllVoxels(std::uint32_t frame, std::size_t budget, std::uint64_t* filled = nullptr) const;
+  // Whether every brick holds its voxels for good (the eager constructor, holdAllVoxels()).
+  bool holdsAllVoxels() const { return holdsAll_.load(std::memory_order_acquire); }
   const BrickSlots& slots() const { return *slots_; }
   BrickSlots& slots() { return *slots_; }
 
@@ -97,10 +110,12 @@ class BrickedVolume {
   std::vector<std::int32_t> offX32_, offY32_, offZ32_;
   std::shared_ptr<const Volume> keep_;
   const Volume* source_ = nullptr;  // null once every brick is filled (the eager constructor)
-  std::unique_ptr<BrickSlots> slots_;
+  // Shared with the source volume's bringBack (holdAllVoxels()), which copies from the bricks.
+  std::shared_ptr<BrickSlots> slots_;
+  mutable std::atomic<bool> holdsAll_{false};
 
   void layout(const Volume& v);
-  bool fill(std::int64_t b, std::byte* dst) const;
+  bool fill(const std::byte* voxels, std::int64_t b, std::byte* dst) const;
 };
 
 // Accessor over a BrickedVolume: the same values as LinearAccessor<T> over the source volume.

@@ -64,9 +64,14 @@ class GradientRecords {
 
  private:
   bool fill(std::int64_t b, std::int16_t* out) const;
+  template <class Rows>
+  bool fillFrom(const Rows& rows, std::int64_t b, std::int16_t* out) const;
 
   std::shared_ptr<const Volume> keep_;
   const Volume* source_ = nullptr;  // null once every brick is filled (the eager constructor)
+  // The source's bricks (the lazy constructor: BrickedVolume::of of the same source), read
+  // instead of the voxels once they hold all of them (BrickedVolume::holdAllVoxels()).
+  const BrickedVolume* bricked_ = nullptr;
   glm::ivec3 dims_{0}, bricks_{0};
   int brickSize_ = 0;
   std::unique_ptr<BrickSlots> slots_;

@@ -34,6 +34,13 @@ class DataSource {
   const std::shared_ptr<const Volume>& volumePtr() const { return volume_; }
   const Volume* labels() const { return labels_.get(); }
 
+  // Whether a renderer may keep this source's voxels in its bricked layout alone when that layout
+  // needs nearly all of them (Volume::moveVoxelsOut: they come back on any later read). Only for
+  // processes in which nothing keeps a pointer into the voxels across a render: `vobj render`
+  // sets it; off by default.
+  bool singleCopy() const { return singleCopy_; }
+  void setSingleCopy(bool on) { singleCopy_ = on; }
+
   template <class T>
   const T& derived(const std::string& key, const std::function<T()>& build) const {
     std::shared_ptr<const void> slot;
@@ -82,6 +89,7 @@ class DataSource {
   std::string id_;
   std::shared_ptr<const Volume> volume_;
   std::shared_ptr<const Volume> labels_;
+  bool singleCopy_ = false;
   mutable std::mutex mutex_;
   mutable std::unordered_map<std::pair<std::type_index, std::string>, Entry, KeyHash> derived_;
   mutable std::uint64_t buildCount_ = 0;

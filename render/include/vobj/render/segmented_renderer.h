@@ -99,9 +99,12 @@ class SegmentedRenderer : public Renderer {
   // lane: one shade() call each, a fixed cost whatever its lanes), packet_multi_groups, packet_record_samples
   // (packet-kernel samples read from GradientRecords), packet_lanes (lanes of the packet
   // kernel that ran, 0 none), visibility_builds, waves, tiles, threads; bricks_needed (bricks of
-  // the objects' sources a visible octree node or its neighbour lies in), bricks_filled (of them,
-  // filled by this frame), record_bricks_filled (gradient-record bricks filled by this frame),
-  // bricks_evicted, linear_objects (objects whose bricks did not fit the budget), derived_bytes and
+  // the objects' sources a visible octree node or its neighbour lies in), bricks_filled (bricks
+  // filled by this frame: of the needed ones, and every brick of a source taken into bricks alone),
+  // record_bricks_filled (gradient-record bricks filled by this frame), bricks_evicted,
+  // linear_objects (objects whose bricks did not fit the budget), single_copy_sources (sources
+  // whose bricks hold all their voxels, the source's own copy out of memory: with
+  // DataSource::singleCopy(), once the needed bricks exceed half of a source), derived_bytes and
   // derived_peak_bytes (brick data of the process now and at most), memory_budget_bytes,
   // peak_rss_bytes (the process's peak resident memory); phaseMs prepare, prepare_bricks (filling
   // the needed bricks), march (wall time),
