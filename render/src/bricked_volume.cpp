@@ -4,8 +4,13 @@
 #include <atomic>
 #include <string>
 
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
+#include "huge_pages.h"
 
 namespace vobj::render {
 
@@ -36,9 +41,32 @@ void BrickedVolume::layout(const Volume& v) {
     offY32_.assign(offY_.begin(), offY_.end());
     offZ32_.assign(offZ_.begin(), offZ_.end());
   }
-  // Zero pages: the 8 bytes of padding (see offX32()) read as zeros without being written.
-  slots_ = std::make_shared<BrickSlots>(brickCount(), b3 * voxelSize(type_), 8, true);
+  // Zero pages: the 8 bytes of padding (see offX32()) read as zeros without being written. Huge
+  // pages only where most bricks are filled (huge_pages.h).
+  slots_ = std::make_shared<BrickSlots>(brickCount(), b3 * voxelSize(type_), 8, false);
 }
+
+namespace detail {
+
+void adviseHugePages(const BrickSlots& slots, const std::vector<std::uint8_t>* wanted) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  constexpr std::uintptr_t chunk = std::uintptr_t(2) << 20;
+  const std::uintptr_t base = std::uintptr_t(slots.data());
+  const std::size_t bb = slots.brickBytes();
+  const std::uintptr_t end = base + std::uintptr_t(slots.count()) * bb;
+  for (std::uintptr_t c = (base + chunk - 1) / chunk * chunk; c + chunk <= end; c += chunk) {
+    const std::int64_t first = std::int64_t((c - base) / bb), last = std::int64_t((c + chunk - base - 1) / bb);
+    std::int64_t n = 0;
+    for (std::int64_t b = first; b <= last; ++b) n += !wanted || (*wanted)[std::size_t(b)] ? 1 : 0;
+    if (2 * n >= last - first + 1) (void)madvise(reinterpret_cast<void*>(c), chunk, MADV_HUGEPAGE);  // advice only
+  }
+#else
+  (void)slots;
+  (void)wanted;
+#endif
+}
+
+}  // namespace detail
 
 namespace {
 
@@ -80,6 +108,7 @@ bool BrickedVolume::fill(const std::byte* voxels, std::int64_t bi, std::byte* ds
 
 BrickedVolume::BrickedVolume(const Volume& v, int brickSize) : brickSize_(brickSize) {
   layout(v);
+  detail::adviseHugePages(*slots_, nullptr);
   source_ = &v;
   parallelFor(0, brickCount(), [&](std::int64_t bi) { ensure(bi, 0); });
   source_ = nullptr;
@@ -101,6 +130,7 @@ bool BrickedVolume::holdAllVoxels(std::uint32_t frame, std::size_t budget, std::
     if (!slots_->ready(b)) missing += slots_->brickBytes();
   if (brickMemory().residentBytes + missing > budget) return false;
   const Volume& v = *source_;
+  detail::adviseHugePages(*slots_, nullptr);
   const std::size_t sliceBytes = std::size_t(dims_.x) * std::size_t(dims_.y) * voxelSize(type_);
   const std::int64_t perRow = std::int64_t(bricks_.x) * bricks_.y;
   std::atomic<std::uint64_t> count{0};

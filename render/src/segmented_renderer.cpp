@@ -20,6 +20,7 @@
 #include "vobj/render/validate.h"
 #include "brick_cache.h"
 #include "frame_settings.h"
+#include "huge_pages.h"
 #include "mip.h"
 #include "mono_packet.h"
 
@@ -724,6 +725,7 @@ void prepareBricks(Frame& f, const Scene& scene) {
         missing[n].push_back(b);
     }
     missingBytes += missing[n].size() * slots.brickBytes();
+    if (!missing[n].empty()) detail::adviseHugePages(slots, &needs[n].needed);
   }
   const std::size_t resident = brickMemory().residentBytes;
   if (resident + missingBytes > f.budget)
