@@ -4,9 +4,12 @@
 // reused: a transform key rebuilds nothing, a transfer-function key one object's visibility.
 // --presentation plays the scene file's teaching tour instead (its bookmarks with animated
 // transitions, presentation.h); a scene with a presentation and no animation plays it anyway.
+// Under `mpirun -np N` the N processes share the frames (frame_share.h); the images are the same.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <memory>
 #include <set>
@@ -19,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "frame_share.h"
 #include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
@@ -149,20 +153,29 @@ void progress(int done, int total, double elapsedS, bool tty) {
   std::fflush(stderr);
 }
 
-int run(const Options& o) {
+// What the frames of one process gave: their statistics as one JSON object a line.
+struct Rendered {
+  std::string frameLines;
+  std::string ffmpeg;
+  double fps = 0.0, loadS = 0.0;
+  int first = 0, last = -1, width = 0, height = 0, tourSteps = -1;  // tourSteps -1: an animation
+};
+
+// Loads the scene and renders this process's share of the frames: every share.size()-th one.
+Rendered renderShare(const Options& o, const vobj::cli::FrameShare& share) {
   using namespace vobj::render;
   if (o.outDir.empty()) throw vobj::ArgumentError("give -o DIR for the frames");
+  Rendered r;
   // A missing ffmpeg is said before any frame is rendered.
-  std::string ffmpeg;
   if (!o.video.empty()) {
-    ffmpeg = findOnPath("ffmpeg");
-    if (ffmpeg.empty())
+    r.ffmpeg = findOnPath("ffmpeg");
+    if (r.ffmpeg.empty())
       throw vobj::ArgumentError("--video needs ffmpeg, which is not on PATH: install it (Debian package 'ffmpeg', "
                                 "listed in scripts/packages.txt) or leave --video out to write the PNG frames only");
   }
   const auto t0 = Clock::now();
   LoadedScene loaded = vobj::scene_io::loadScene(o.scene);
-  const double loadS = std::chrono::duration<double>(Clock::now() - t0).count();
+  r.loadS = std::chrono::duration<double>(Clock::now() - t0).count();
   std::vector<fs::path> inputs{o.scene};
   for (const SourceSpec& s : loaded.sources) inputs.insert(inputs.end(), {s.resolved, s.labelResolved});
   for (const std::string* out : {&o.video, &o.statsOutput})
@@ -173,72 +186,114 @@ int run(const Options& o) {
     if (const auto p = checkStepMm(o.stepMm)) throw vobj::ArgumentError("--step: " + p->message);
     base.render.stepMm = o.stepMm;
   }
-  base.render.threads = vobj::defaultThreadCount();
+  // The processes on one machine split its cores.
+  base.render.threads = std::max(1, vobj::defaultThreadCount() / share.localSize());
+  r.width = base.render.width;
+  r.height = base.render.height;
   const Animation& anim = loaded.animation;
   const Presentation& tour = loaded.presentation;
   if (o.presentation && tour.empty())
     throw vobj::ArgumentError("--presentation: the scene has no \"presentation\" (docs/scene-format.md)",
                               {o.scene});
   const bool touring = o.presentation || (anim.empty() && !tour.empty());
-  const double fps = o.fps > 0.0 ? o.fps : (touring ? tour.fps : anim.fps);
-  const int count = touring ? tour.frameCount(fps) : anim.frameCount(fps);
-  const auto [first, last] = parseFrames(o.frames, count);
+  if (touring) r.tourSteps = int(tour.steps.size());
+  r.fps = o.fps > 0.0 ? o.fps : (touring ? tour.fps : anim.fps);
+  const int count = touring ? tour.frameCount(r.fps) : anim.frameCount(r.fps);
+  std::tie(r.first, r.last) = parseFrames(o.frames, count);
   fs::create_directories(o.outDir);
-  for (int i = first; i <= last; ++i) vobj::refuseOutputOverInput(fs::path(o.outDir) / frameName(i), inputs);
+  for (int i = r.first; i <= r.last; ++i) vobj::refuseOutputOverInput(fs::path(o.outDir) / frameName(i), inputs);
 
   const auto renderer = makeRenderer(o.renderer);
-  const bool tty = !o.quiet && ::isatty(2);
-  nlohmann::json frames = nlohmann::json::array();
+  // Only the first process shows progress, of its own share (the others' take as long).
+  const bool show = !o.quiet && share.leader();
+  const bool tty = show && ::isatty(2);
   const auto tr = Clock::now();
-  const int total = last - first + 1;
-  std::uint64_t samples = 0;
-  for (int i = first; i <= last; ++i) {
-    const double t = double(i) / fps;
+  int mine = 0, done = 0;
+  for (int i = r.first; i <= r.last; ++i) mine += (i - r.first) % share.size() == share.rank();
+  if (show && share.size() > 1)
+    std::fprintf(stderr, "animate: %d processes share the %d frames; the progress is of the first one's %d\n",
+                 share.size(), r.last - r.first + 1, mine);
+  for (int i = r.first; i <= r.last; ++i) {
+    if ((i - r.first) % share.size() != share.rank()) continue;
+    const double t = double(i) / r.fps;
     const Scene scene = touring ? presentationAt(base, tour, t) : sceneAt(base, anim, t);
     const std::uint64_t builds0 = derivedBuilds(base, anim);
     RenderStats st;
     const Image img = renderer->render(scene, &st);
     const std::uint64_t builds = derivedBuilds(base, anim) - builds0;
     writePng(fs::path(o.outDir) / frameName(i), toRgba8(img, scene.background));
-    samples += st.samples;
-    frames.push_back({{"frame", i},
-                      {"time_s", t},
-                      {"step", touring ? nlohmann::json(tour.steps[std::size_t(tour.stepAt(t))].bookmark)
-                                       : nlohmann::json(nullptr)},
-                      {"render_ms", st.totalMs},
-                      {"samples", st.samples},
-                      {"derived_builds", builds},
-                      {"visibility_builds", counter(st, "visibility_builds")},
-                      {"bricks_filled", counter(st, "bricks_filled")}});
-    const int done = i - first + 1;
-    if (!o.quiet && (tty || done == total || done % std::max(1, total / 10) == 0))
-      progress(done, total, std::chrono::duration<double>(Clock::now() - tr).count(), tty);
+    const nlohmann::json frame{{"frame", i},
+                               {"time_s", t},
+                               {"step", touring ? nlohmann::json(tour.steps[std::size_t(tour.stepAt(t))].bookmark)
+                                                : nlohmann::json(nullptr)},
+                               {"process", share.rank()},
+                               {"render_ms", st.totalMs},
+                               {"samples", st.samples},
+                               {"derived_builds", builds},
+                               {"visibility_builds", counter(st, "visibility_builds")},
+                               {"bricks_filled", counter(st, "bricks_filled")}};
+    r.frameLines += frame.dump() + "\n";
+    ++done;
+    if (show && (tty || done == mine || done % std::max(1, mine / 10) == 0))
+      progress(done, mine, std::chrono::duration<double>(Clock::now() - tr).count(), tty);
   }
-  const double renderS = std::chrono::duration<double>(Clock::now() - tr).count();
+  return r;
+}
+
+int run(const Options& o) {
+  const vobj::cli::FrameShare share;
+  const auto tr = Clock::now();
+  Rendered r;
+  std::exception_ptr failed;
+  try {
+    r = renderShare(o, share);
+  } catch (...) {
+    failed = std::current_exception();
+  }
+  // Every process reaches this point, failed or not, so none waits for another forever.
+  if (!share.allOk(!failed)) {
+    if (failed) std::rethrow_exception(failed);
+    throw vobj::Error("another process of this mpirun failed: its message says why; nothing was encoded");
+  }
+  const std::string lines = share.gather(r.frameLines);
+  if (!share.leader()) return 0;
+  const double renderS = std::chrono::duration<double>(Clock::now() - tr).count() - r.loadS;
+  nlohmann::json frames = nlohmann::json::array();
+  std::uint64_t samples = 0;
+  for (std::size_t a = 0, b; a < lines.size(); a = b + 1) {
+    b = lines.find('\n', a);
+    frames.push_back(nlohmann::json::parse(lines.substr(a, b - a)));
+    samples += frames.back()["samples"].get<std::uint64_t>();
+  }
+  std::sort(frames.begin(), frames.end(),
+            [](const nlohmann::json& x, const nlohmann::json& y) { return x["frame"] < y["frame"]; });
+  const int total = r.last - r.first + 1;
   if (!o.video.empty()) {
     // Encoded to a temporary file beside the target, then renamed: a failed encode keeps the old video.
     vobj::writeFileAtomically(o.video, [&](const fs::path& tmp) {
-      const int rc = runProcess({ffmpeg, "-y", "-loglevel", "error", "-framerate", std::to_string(fps), "-start_number",
-                                 std::to_string(first), "-i", (fs::path(o.outDir) / "frame_%05d.png").string(),
-                                 "-frames:v", std::to_string(total), "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-                                 "-c:v", "libx264", "-pix_fmt", "yuv420p", "-f", "mp4", tmp.string()});
+      const int rc = runProcess({r.ffmpeg, "-y", "-loglevel", "error", "-framerate", std::to_string(r.fps),
+                                 "-start_number", std::to_string(r.first), "-i",
+                                 (fs::path(o.outDir) / "frame_%05d.png").string(), "-frames:v", std::to_string(total),
+                                 "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p",
+                                 "-f", "mp4", tmp.string()});
       if (rc != 0) throw vobj::IoError("ffmpeg failed (exit " + std::to_string(rc) + ")", {o.video, "", ""});
     });
   }
   if (!o.statsOutput.empty()) {
     nlohmann::json j;
     j["renderer"] = o.renderer;
-    j["fps"] = fps;
+    j["fps"] = r.fps;
+    j["processes"] = share.size();
     j["frames"] = frames;
-    j["load_s"] = loadS;
+    j["load_s"] = r.loadS;
     j["render_s"] = renderS;
     vobj::writeFileAtomically(o.statsOutput, j.dump(2) + "\n");
   }
-  std::printf("%s: %d frames (%d to %d) of %dx%d at %g fps%s, %.2f s per frame, %llu samples%s%s\n",
-              o.outDir.c_str(), total, first, last, base.render.width, base.render.height, fps,
-              touring ? (", a presentation of " + std::to_string(tour.steps.size()) + " steps").c_str() : "",
-              renderS / total, static_cast<unsigned long long>(samples), o.video.empty() ? "" : ", video ",
-              o.video.c_str());
+  std::printf("%s: %d frames (%d to %d) of %dx%d at %g fps%s%s, %.2f s per frame, %llu samples%s%s\n",
+              o.outDir.c_str(), total, r.first, r.last, r.width, r.height, r.fps,
+              r.tourSteps >= 0 ? (", a presentation of " + std::to_string(r.tourSteps) + " steps").c_str() : "",
+              share.size() > 1 ? (", " + std::to_string(share.size()) + " processes").c_str() : "", renderS / total,
+              static_cast<unsigned long long>(samples), o.video.empty() ? "" : ", video ", o.video.c_str());
   return 0;
 }
 

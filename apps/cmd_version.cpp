@@ -6,6 +6,7 @@
 #include <glm/glm.hpp>
 
 #include "command.h"
+#include "frame_share.h"
 #include "vobj/core/parallel.h"
 #ifdef VOBJ_HAVE_RENDER
 #include "vobj/render/segmented_renderer.h"
@@ -35,6 +36,9 @@ vobj::cli::Registrar reg{"about", "Print version, build options and thread count
                                            SegmentedRenderer::packetTargets().c_str());
                              }
 #endif
+                             const std::string mpi = vobj::cli::FrameShare::library();
+                             std::printf("MPI: %s\n", mpi.empty() ? "no (mpirun -np N vobj animate needs libopenmpi-dev)"
+                                                                  : (mpi + "; mpirun -np N vobj animate shares the frames").c_str());
                              return 0;
                            };
                          }};

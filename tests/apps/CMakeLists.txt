@@ -89,6 +89,12 @@ set_tests_properties(Cli.AnimateFramesOutsideExitsTwo PROPERTIES PASS_REGULAR_EX
 add_test(NAME Cli.AnimateVideoWithoutFfmpegExitsTwo
          COMMAND sh -c "rm -rf ${A}/f3; PATH=/nonexistent $<TARGET_FILE:vobj> animate ${ASCENE} -o ${A}/f3 --video ${A}/v.mp4 2>&1; rc=$?; test ! -e ${A}/f3/frame_00000.png && test $rc -eq 2")
 set_tests_properties(Cli.AnimateVideoWithoutFfmpegExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "--video needs ffmpeg, which is not on PATH")
+# mpirun -np 2: two processes share the frames, which equal one process's byte for byte
+# (tests/apps/animate_mpi.sh; skipped, 77, without mpirun or a vobj built with MPI).
+add_test(NAME Cli.AnimateUnderMpirunEqualsOneProcess
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/animate_mpi.sh $<TARGET_FILE:vobj> ${ASCENE} ${A}/mpi)
+set_tests_properties(Cli.AnimateUnderMpirunEqualsOneProcess PROPERTIES SKIP_RETURN_CODE 77
+                     PASS_REGULAR_EXPRESSION "ok: 11 frames identical, shared by 2 processes" FAIL_REGULAR_EXPRESSION "FAIL:")
 # With ffmpeg (scripts/packages.txt): a video of exactly the rendered frames (skipped, 77, without it).
 add_test(NAME Cli.AnimateVideoHasEveryFrame
          COMMAND sh -c "command -v ffmpeg >/dev/null || exit 77; rm -f ${A}/v.mp4 && $<TARGET_FILE:vobj> animate ${ASCENE} -o ${A}/f4 --frames 2:9 --video ${A}/v.mp4 -q && \
