@@ -1,9 +1,9 @@
-# vobj::io: DICOM through DCMTK, JPEG 2000 through ITK, NIfTI through nifticlib, threshold regions
+# vobj::io: DICOM through DCMTK, JPEG 2000 through OpenJPEG, NIfTI through nifticlib, threshold regions
 # (connected components) through ITK. ITK headers stay in .cpp files.
 find_package(DCMTK REQUIRED)
 # No ITKIONIFTI: its libITKniftiio exports nifticlib's symbol names with NIfTI-1-only structs and
 # would clash with libnifti2 in the same process (see io/src/nifti.cpp).
-find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIOGDCM ITKIOMeta ITKConnectedComponents)
+find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIOMeta ITKConnectedComponents)
 include(${ITK_USE_FILE})
 # nifticlib (libnifti2-dev, libznz-dev). Debian's NIFTIConfig.cmake names files it does not ship
 # (/usr/lib/libznz.so.3.0.0, the nifti_tool binaries), so the library is found directly.
@@ -26,13 +26,7 @@ target_link_libraries(vobj_io PUBLIC vobj::core
 # BEFORE: nifti2_io.h includes <znzlib.h>, and ITK's include directory has its own znzlib.h.
 target_include_directories(vobj_io SYSTEM BEFORE PRIVATE ${NIFTI_INCLUDE_DIR})
 target_include_directories(vobj_io SYSTEM PRIVATE ${DCMTK_INCLUDE_DIRS})
-# GDCM (its JPEG 2000 codec decodes the codestreams) prints warnings to the console on odd streams; its
-# trace switches live in gdcmCommon. Problems reach the user as typed errors and volume warnings.
-find_path(GDCM_TRACE_INCLUDE_DIR gdcmTrace.h PATH_SUFFIXES gdcm-3.0 REQUIRED)
-find_library(GDCM_COMMON_LIBRARY gdcmCommon REQUIRED)
-# gdcmMSFF/gdcmDSED: JPEG2000Codec::GetHeaderInfo() reads a JPEG 2000 stream's image size before
-# decoding (io/src/dicom_pixels.cpp, checkStreamHeaders()), and its codec decodes them.
-find_library(GDCM_MSFF_LIBRARY gdcmMSFF REQUIRED)
-find_library(GDCM_DSED_LIBRARY gdcmDSED REQUIRED)
-target_include_directories(vobj_io SYSTEM PRIVATE ${GDCM_TRACE_INCLUDE_DIR})
-target_link_libraries(vobj_io PRIVATE ${GDCM_MSFF_LIBRARY} ${GDCM_DSED_LIBRARY} ${GDCM_COMMON_LIBRARY})
+# OpenJPEG decodes the JPEG 2000 codestreams DCMTK extracts (io/src/jpeg2000.cpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OPENJP2 REQUIRED IMPORTED_TARGET libopenjp2)
+target_link_libraries(vobj_io PRIVATE PkgConfig::OPENJP2)

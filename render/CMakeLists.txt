@@ -30,3 +30,10 @@ endforeach()
 set_source_files_properties(src/packet_kernel.cpp src/kernel_bound_packet.cpp PROPERTIES COMPILE_DEFINITIONS
   "HWY_DISABLED_TARGETS=(${vobj_hwy_disabled})")
 set_source_files_properties(src/packet_kernel.cpp src/kernel_bound_packet.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+# The fuzz targets parse scene and registration files and never run a packet kernel, whose two
+# Highway files clang 14 does not finish compiling in an hour with ASan + UBSan at -O2: in the
+# fuzz build they are compiled at -O1 without the sanitizers. Everything a fuzzer reaches keeps them.
+if(VOBJ_FUZZ)
+  set_source_files_properties(src/packet_kernel.cpp src/kernel_bound_packet.cpp PROPERTIES COMPILE_OPTIONS
+    "-ffp-contract=off;-O1;-fno-sanitize=address,undefined")
+endif()

@@ -290,6 +290,12 @@ DicomFile readDicomHeader(const std::filesystem::path& path) {
     fail(path, m.key, m.text);
   } catch (const std::bad_alloc&) {
     throw DicomError("not enough memory to read the header", ErrorContext{path.string()});
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    // DCMTK throws standard exceptions too: a std::out_of_range for a directory record whose
+    // record type is a string sized by a corrupt length (tests/fuzz/regressions/dicom_header).
+    throw DicomError(std::string("DCMTK failed while parsing the header: ") + e.what(), ErrorContext{path.string()});
   }
 }
 

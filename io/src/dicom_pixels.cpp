@@ -1,5 +1,5 @@
 // decodeFrames() and loadPlan(): pixel data through DCMTK codecs; JPEG 2000 codestreams, which DCMTK
-// extracts from the file, through GDCM's codec (OpenJPEG).
+// extracts from the file, through OpenJPEG (jpeg2000.h).
 #include <dcmtk/config/osconfig.h>
 #include <dcmtk/dcmdata/dcdeftag.h>
 #include <dcmtk/dcmdata/dcfilefo.h>
@@ -15,11 +15,6 @@
 #include <dcmtk/dcmjpls/djdecode.h>
 
 #include <itkObject.h>
-#include <gdcmJPEG2000Codec.h>
-#include <gdcmPhotometricInterpretation.h>
-#include <gdcmPixelFormat.h>
-#include <gdcmTrace.h>
-#include <gdcmTransferSyntax.h>
 
 #include <algorithm>
 #include <cmath>
@@ -32,6 +27,7 @@
 #include <type_traits>
 
 #include "dicom_internal.h"
+#include "jpeg2000.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 #include "vobj/core/voxel_ranges.h"
@@ -48,9 +44,6 @@ void registerCodecs() {
     OFLog::configure(OFLogger::FATAL_LOG_LEVEL);
     // Elements stored with VR UN (private-tag-safe writers) are read with their dictionary VR.
     dcmEnableUnknownVRConversion.set(OFTrue);
-    gdcm::Trace::WarningOff();
-    gdcm::Trace::DebugOff();
-    gdcm::Trace::ErrorOff();  // GDCM's errors become DicomErrors naming the file
     itk::Object::GlobalWarningDisplayOff();
     DcmRLEDecoderRegistration::registerCodecs();
     DJDecoderRegistration::registerCodecs();
@@ -65,6 +58,21 @@ const char* kPixelDataTag = "(7FE0,0010) PixelData";
 
 [[noreturn]] void fail(const DicomFile& f, const std::string& msg, const char* tag = kPixelDataTag) {
   throw DicomError(msg, ErrorContext{f.path.string(), tag, ""});
+}
+
+// DCMTK throws standard exceptions too (a std::length_error for a string sized by a
+// corrupt length, ...): they become typed errors naming the file, as any decoder failure does.
+template <class F>
+auto guarded(const DicomFile& f, F&& fn) {
+  try {
+    return fn();
+  } catch (const Error&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    fail(f, "not enough memory to decode the pixel data");
+  } catch (const std::exception& e) {
+    fail(f, std::string("the decoder failed: ") + e.what());
+  }
 }
 
 bool isJpeg2000(const std::string& uid) {
@@ -125,18 +133,16 @@ std::optional<StreamHeader> jpegHeader(const Uint8* p, std::size_t n) {
   return std::nullopt;
 }
 
-// JPEG 2000: the SIZ of the codestream (or of a JP2 file's), read by GDCM's header reader, which
-// decodes nothing.
-std::optional<StreamHeader> jpeg2000Header(const Uint8* p, std::size_t n) {
-  gdcm::JPEG2000Codec codec;
-  std::istringstream is(std::string(reinterpret_cast<const char*>(p), n));
-  gdcm::TransferSyntax ts;
-  if (!codec.GetHeaderInfo(is, ts)) return std::nullopt;
+// JPEG 2000: the SIZ of the codestream (or of a JP2 file's), read by OpenJPEG, which decodes
+// nothing.
+std::optional<StreamHeader> jpeg2000Header(const Uint8* p, std::size_t n, std::string& why) {
+  const std::optional<detail::J2kInfo> info = detail::readJ2kHeader(p, n, why);
+  if (!info) return std::nullopt;
   StreamHeader h;
-  h.width = codec.GetDimensions()[0];
-  h.height = codec.GetDimensions()[1];
-  h.components = codec.GetPixelFormat().GetSamplesPerPixel();
-  h.bits = codec.GetPixelFormat().GetBitsStored();
+  h.width = info->width;
+  h.height = info->height;
+  h.components = info->components;
+  h.bits = info->precision;
   return h;
 }
 
@@ -183,8 +189,7 @@ bool startsStream(const Uint8* bytes, std::size_t n) {
 // frames as NumberOfFrames says. The decoders size their output from those tags, so a stream of
 // another size was decoded into the wrong pixels without a word (JPEG lossless with Columns
 // doubled: half the image zero; RLE with Columns one too small: every row shifted) or written
-// past the end of the buffer (GDCM's JPEG 2000 decoder with Columns 2, and an abort on a
-// component-count mismatch). A frame starts a fragment (PS3.5 A.4): with one fragment per frame
+// past the end of the buffer (GDCM's JPEG 2000 decoder, used before OpenJPEG, with Columns 2). A frame starts a fragment (PS3.5 A.4): with one fragment per frame
 // (the usual case, and RLE's rule) every frame is checked, else the first one.
 void checkStreamHeaders(const DicomFile& f, DcmDataset* ds, DcmElement* px) {
   const std::string& ts = f.transferSyntaxUid;
@@ -220,9 +225,10 @@ void checkStreamHeaders(const DicomFile& f, DcmDataset* ds, DcmElement* px) {
       checkRleFrame(f, bytes, n, frame);
       continue;
     }
-    const std::optional<StreamHeader> h = jpeg2000 ? jpeg2000Header(bytes, n) : jpegHeader(bytes, n);
+    std::string why;
+    const std::optional<StreamHeader> h = jpeg2000 ? jpeg2000Header(bytes, n, why) : jpegHeader(bytes, n);
     const std::string what = std::string(jpeg2000 ? "JPEG 2000" : "JPEG") + " stream of frame " + std::to_string(frame);
-    if (!h) fail(f, what + " has no readable image header");
+    if (!h) fail(f, what + " has no readable image header" + (why.empty() ? "" : " (" + why + ")"));
     const auto mismatch = [&](const char* tag, int header) {
       fail(f, what + " holds " + std::to_string(h->width) + " x " + std::to_string(h->height) + " pixels of " +
                   std::to_string(h->components) + " component(s); the header's " + tag + " is " + std::to_string(header),
@@ -231,9 +237,7 @@ void checkStreamHeaders(const DicomFile& f, DcmDataset* ds, DcmElement* px) {
     if (h->width != unsigned(f.columns)) mismatch("(0028,0011) Columns", f.columns);
     if (h->height != 0 && h->height != unsigned(f.rows)) mismatch("(0028,0010) Rows", f.rows);
     if (h->components != unsigned(f.samplesPerPixel)) mismatch("(0028,0002) SamplesPerPixel", f.samplesPerPixel);
-    // GDCM's decoder sizes its output by BitsAllocated and writes samples of the stream's
-    // precision (8-bit for up to 8 bits, 16 for up to 16, else 32): a deeper stream would write
-    // past the buffer.
+    // Samples deeper than BitsAllocated cannot be the header's values.
     if (jpeg2000 && (h->bits == 0 || h->bits > unsigned(f.bitsAllocated)))
       fail(f, what + " holds " + std::to_string(h->bits) + "-bit samples; (0028,0100) BitsAllocated is " +
                   std::to_string(f.bitsAllocated),
@@ -265,33 +269,21 @@ void checkExtraBytes(const DicomFile& f, std::size_t have, std::size_t need, std
                         "; the extra bytes are ignored (trailing padding, or a Rows or Columns value that disagrees with the data)");
 }
 
-// GDCM's JPEG 2000 codec, fed one frame's codestream at a time. GDCM never parses the file: its
-// reader took two unknown elements before Pixel Data for one element of 4 GB and zero-filled that
-// much memory before noticing the file is 3 KB; DCMTK, which read the header, hands over the
-// fragments instead.
-struct Jpeg2000Frames : gdcm::JPEG2000Codec {
-  using gdcm::JPEG2000Codec::DecodeByStreams;
-};
-
-// Decoded samples of one frame, as GDCM leaves them: interleaved components of the pixel format
-// the codec reports after decoding (the stream's precision and signedness). An unsigned stream
-// under PixelRepresentation 1 holds two's-complement values of BitsStored bits (pydicom's
-// J2K_pixelrep_mismatch.dcm: a CT whose -2000 padding the stream states as 6192); they are
-// sign-extended as the header says, as pydicom does.
-template <class T>
-void appendFrame(const std::string& raw, std::size_t pixels, unsigned comps, const BitUnpack* headerSign,
-                 std::vector<double>& out) {
-  const std::size_t have = raw.size() / sizeof(T);
-  if (have < pixels * comps) return;  // the caller reports the short frame
-  std::vector<T> v(have);
-  std::memcpy(v.data(), raw.data(), have * sizeof(T));
-  const auto value = [&](std::size_t i) {
-    return headerSign ? double(headerSign->stored(std::uint32_t(v[i]))) : double(v[i]);
+// Samples of one decoded frame as doubles: the stream's values, or for an unsigned stream under
+// PixelRepresentation 1 two's-complement values of BitsStored bits (pydicom's
+// J2K_pixelrep_mismatch.dcm: a CT whose -2000 padding the stream states as 6192), sign-extended as
+// the header says, as pydicom does. RGB becomes Rec. 601 luminance.
+void appendFrame(const detail::J2kImage& image, const BitUnpack* headerSign, std::vector<double>& out) {
+  const auto value = [&](std::size_t c, std::size_t i) {
+    const std::int32_t v = image.planes[c][i];
+    if (image.info.isSigned) return double(v);
+    return headerSign ? double(headerSign->stored(std::uint32_t(v))) : double(std::uint32_t(v));
   };
-  if (comps == 3)  // RGB: Rec. 601 luminance
-    for (std::size_t i = 0; i < pixels; ++i) out.push_back(0.299 * value(3 * i) + 0.587 * value(3 * i + 1) + 0.114 * value(3 * i + 2));
+  const std::size_t pixels = std::size_t(image.info.width) * image.info.height;
+  if (image.planes.size() == 3)
+    for (std::size_t i = 0; i < pixels; ++i) out.push_back(0.299 * value(0, i) + 0.587 * value(1, i) + 0.114 * value(2, i));
   else
-    for (std::size_t i = 0; i < pixels; ++i) out.push_back(value(i));
+    for (std::size_t i = 0; i < pixels; ++i) out.push_back(value(0, i));
 }
 
 std::vector<double> decodeJpeg2000(const DicomFile& f, DcmDataset* ds, DcmElement* px) {
@@ -326,39 +318,23 @@ std::vector<double> decodeJpeg2000(const DicomFile& f, DcmDataset* ds, DcmElemen
   DicomFile unshifted = f;  // codestream samples are not shifted by HighBit
   unshifted.highBit = f.bitsStored - 1;
   const BitUnpack headerSign(unshifted);
-  try {
-    for (std::size_t frame = 0; frame < frames; ++frame) {
-      Jpeg2000Frames codec;
-      codec.SetNumberOfDimensions(2);
-      const unsigned dims[3] = {unsigned(f.columns), unsigned(f.rows), 1u};
-      codec.SetDimensions(dims);
-      codec.SetPixelFormat(gdcm::PixelFormat(static_cast<unsigned short>(comps), static_cast<unsigned short>(f.bitsAllocated),
-                                             static_cast<unsigned short>(f.bitsStored), static_cast<unsigned short>(f.highBit),
-                                             static_cast<unsigned short>(f.pixelRepresentation)));
-      codec.SetPhotometricInterpretation(comps == 3 ? gdcm::PhotometricInterpretation::RGB
-                                                    : gdcm::PhotometricInterpretation::MONOCHROME2);
-      codec.SetPlanarConfiguration(0);
-      std::istringstream is(streams[frame]);
-      std::ostringstream os;
-      if (!codec.DecodeByStreams(is, os))
-        fail(f, "JPEG 2000 decode failed: frame " + std::to_string(frame) + " is not a decodable codestream");
-      const std::string raw = os.str();
-      const gdcm::PixelFormat& pf = codec.GetPixelFormat();
-      const std::size_t before = out.size();
-      const bool sgn = pf.GetPixelRepresentation() == 1;
-      const BitUnpack* hs = !sgn && f.pixelRepresentation == 1 ? &headerSign : nullptr;
-      switch (pf.GetBitsAllocated()) {
-        case 8: sgn ? appendFrame<std::int8_t>(raw, pixels, comps, hs, out) : appendFrame<std::uint8_t>(raw, pixels, comps, hs, out); break;
-        case 16: sgn ? appendFrame<std::int16_t>(raw, pixels, comps, hs, out) : appendFrame<std::uint16_t>(raw, pixels, comps, hs, out); break;
-        case 32: sgn ? appendFrame<std::int32_t>(raw, pixels, comps, hs, out) : appendFrame<std::uint32_t>(raw, pixels, comps, hs, out); break;
-        default: fail(f, "JPEG 2000 decoder returned " + std::to_string(pf.GetBitsAllocated()) + "-bit samples");
-      }
-      if (out.size() != before + pixels)
-        fail(f, "JPEG 2000 frame " + std::to_string(frame) + " decodes to " + std::to_string(raw.size()) +
-                    " bytes, fewer than Rows x Columns x SamplesPerPixel samples");
-    }
-  } catch (const std::bad_alloc&) {
-    fail(f, "JPEG 2000 decode failed: not enough memory");
+  for (std::size_t frame = 0; frame < frames; ++frame) {
+    const std::string& stream = streams[frame];
+    std::string why;
+    const std::optional<detail::J2kImage> image =
+        detail::decodeJ2k(reinterpret_cast<const std::uint8_t*>(stream.data()), stream.size(), why);
+    const std::string what = "JPEG 2000 frame " + std::to_string(frame);
+    if (!image) fail(f, what + " does not decode: " + why);
+    const detail::J2kInfo& in = image->info;
+    if (in.width != unsigned(f.columns) || in.height != unsigned(f.rows) || in.components != comps)
+      fail(f, what + " decodes to " + std::to_string(in.width) + " x " + std::to_string(in.height) + " pixels of " +
+                  std::to_string(in.components) + " component(s), not the header's Columns x Rows x SamplesPerPixel",
+           "(0028,0011) Columns");
+    if (in.precision > unsigned(f.bitsAllocated))
+      fail(f, what + " holds " + std::to_string(in.precision) + "-bit samples; (0028,0100) BitsAllocated is " +
+                  std::to_string(f.bitsAllocated),
+           "(0028,0100) BitsAllocated");
+    appendFrame(*image, !in.isSigned && f.pixelRepresentation == 1 ? &headerSign : nullptr, out);
   }
   return out;
 }
@@ -376,13 +352,13 @@ std::vector<double> decodeStoredFrames(const DicomFile& f, std::vector<std::stri
 }  // namespace
 
 std::vector<double> decodeFrames(const DicomFile& f, std::vector<std::string>* warnings) {
-  if (!f.mosaic) return decodeStoredFrames(f, warnings);
+  if (!f.mosaic) return guarded(f, [&] { return decodeStoredFrames(f, warnings); });
   // A mosaic: the stored image is decoded whole, then cut into its tiles, row by row of tiles.
   DicomFile stored = f;
   stored.rows = f.mosaic->storedRows;
   stored.columns = f.mosaic->storedColumns;
   stored.mosaic.reset();
-  const std::vector<double> image = decodeStoredFrames(stored, warnings);
+  const std::vector<double> image = guarded(f, [&] { return decodeStoredFrames(stored, warnings); });
   const std::size_t tr = std::size_t(f.rows), tc = std::size_t(f.columns), sc = std::size_t(stored.columns);
   std::vector<double> out(tr * tc * std::size_t(f.mosaic->tiles));
   for (int k = 0; k < f.mosaic->tiles; ++k) {
@@ -492,7 +468,7 @@ std::vector<double> decodeStoredFrames(const DicomFile& f, std::vector<std::stri
 
   const DcmXfer xfer(ds->getOriginalXfer());
   if (xfer.isEncapsulated()) checkStreamHeaders(f, ds, px);
-  // DCMTK has no free JPEG 2000 codec; GDCM's decodes the codestreams, after the stream check above
+  // DCMTK has no free JPEG 2000 codec; OpenJPEG decodes the codestreams, after the stream check above
   // (a truncated or empty codestream is a typed error, never a partial image).
   if (isJpeg2000(f.transferSyntaxUid)) return decodeJpeg2000(f, ds, px);
   if (xfer.isEncapsulated()) {
@@ -661,11 +637,11 @@ void decodeInto(const DicomFile& f, const std::vector<FrameTarget>& targets, std
   const bool direct = f.samplesPerPixel == 1 && f.bitsAllocated >= 8 && !isJpeg2000(f.transferSyntaxUid) && !f.mosaic;
   // The direct path's warnings stay only when it decodes (else the whole-dataset path repeats them).
   std::vector<std::string> directWarnings;
-  if (direct && decodeGreyDirect(f, targets, &directWarnings)) {
+  if (direct && guarded(f, [&] { return decodeGreyDirect(f, targets, &directWarnings); })) {
     if (warnings) warnings->insert(warnings->end(), directWarnings.begin(), directWarnings.end());
     return;
   }
-  decodeViaFrames(f, targets, warnings);
+  guarded(f, [&] { decodeViaFrames(f, targets, warnings); });
 }
 
 }  // namespace

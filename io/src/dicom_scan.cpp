@@ -33,7 +33,11 @@ bool isDirectoryFile(const fs::path& p) {
   std::error_code ec;
   if (!fs::is_regular_file(p, ec) || !detail::looksLikeDicom(p, fs::file_size(p, ec))) return false;
   DcmFileFormat ff;
-  if (ff.loadFile(p.c_str(), EXS_Unknown, EGL_noChange, DCM_MaxReadLength, ERM_metaOnly).bad()) return false;
+  try {
+    if (ff.loadFile(p.c_str(), EXS_Unknown, EGL_noChange, DCM_MaxReadLength, ERM_metaOnly).bad()) return false;
+  } catch (const std::exception&) {
+    return false;  // read again as an image, which names what is wrong
+  }
   OFString uid;
   ff.getMetaInfo()->findAndGetOFString(DCM_MediaStorageSOPClassUID, uid);
   return uid == UID_MediaStorageDirectoryStorage;
@@ -52,8 +56,16 @@ std::vector<fs::path> dicomDirFiles(const fs::path& dicomdir, std::vector<DicomP
     return out;
   }
   DcmFileFormat ff;
-  if (ff.loadFile(dicomdir.c_str()).bad()) {
-    problems.push_back({dicomdir.string(), "", "unreadable DICOMDIR"});
+  std::string unreadable;
+  try {
+    if (const OFCondition c = ff.loadFile(dicomdir.c_str()); c.bad()) unreadable = c.text();
+  } catch (const std::exception& e) {
+    // DCMTK throws standard exceptions too: a std::out_of_range for a directory record whose record
+    // type is a string sized by a corrupt length (tests/fuzz/regressions/dicom_header).
+    unreadable = std::string("DCMTK failed: ") + e.what();
+  }
+  if (!unreadable.empty()) {
+    problems.push_back({dicomdir.string(), "", "unreadable DICOMDIR (" + unreadable + ")"});
     return out;
   }
   DcmSequenceOfItems* records = nullptr;

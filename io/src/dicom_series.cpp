@@ -67,6 +67,111 @@ std::string valueUnitOf(const DicomFile& f) {
   return "";
 }
 
+// The slice vector of a stack of two or more slices sorted along the normal (per output slice,
+// with an in-plane part for a gantry tilt), its output slice count and, when the positions are not
+// evenly spaced, where each output slice is interpolated (plan.resampleAt); warnings say what was
+// found.
+dvec3 stackSliceVector(const DicomScan& scan, const std::vector<FrameRef>& frames, const dvec3& origin,
+                       const std::array<double, 2>& ps, int& outSlices, DicomVolumePlan& plan,
+                       std::vector<std::string>& warnings) {
+  const int ns = int(frames.size());
+  const double extent = frames.back().d - frames.front().d;
+  const dvec3 pLast = *frameOf(scan, frames.back()).position;
+  // Per mm along the normal; has an in-plane part for a gantry-tilted (sheared) stack.
+  const dvec3 v = (pLast - origin) / extent;
+  const double tiltDeg = std::acos(std::clamp(1.0 / glm::length(v), -1.0, 1.0)) * 180.0 / M_PI;
+  if (tiltDeg > 0.05)
+    warnings.push_back("gantry tilt " + fmt("%.2f", tiltDeg) +
+                       " degrees: slices are sheared, kept as a sheared worldFromVoxel (not resampled)");
+  double maxOff = 0.0;
+  for (const auto& fr : frames) {
+    const dvec3 p = *frameOf(scan, fr).position;
+    maxOff = std::max(maxOff, glm::length(p - (origin + v * (fr.d - frames.front().d))));
+  }
+  if (maxOff > std::max(kSamePositionMm, 0.05 * std::min(ps[0], ps[1])))
+    warnings.push_back("slice positions do not lie on a line (up to " + fmt("%.3f", maxOff) + " mm off)");
+
+  std::vector<double> steps;
+  for (int k = 0; k + 1 < ns; ++k) steps.push_back(frames[std::size_t(k + 1)].d - frames[std::size_t(k)].d);
+  std::vector<double> sorted = steps;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double med = sorted[sorted.size() / 2];
+  const double tol = std::max(kSpacingRelTol * med, kSpacingAbsTolMm);
+  const auto [mn, mx] = std::minmax_element(steps.begin(), steps.end());
+  bool uniform = true;
+  int gaps = 0;
+  for (double s : steps) {
+    if (std::abs(s - med) > tol) uniform = false;
+    if (s > kMissingSliceRatio * med) ++gaps;
+  }
+  if (gaps)
+    warnings.push_back(std::to_string(gaps) + " gap(s) larger than " + fmt("%.1f", kMissingSliceRatio) +
+                       " x the median slice step " + fmt("%.3f", med) + " mm: missing slices");
+  double step = extent / (ns - 1);
+  if (!uniform) {
+    // At most 4 x the source slices + 64: positions far apart (two stacks in one series, a stray
+    // position) would otherwise ask for millions of slices at the median step. A capped grid is
+    // coarser than the median step, never misplaced.
+    const int cap = 4 * ns + 64;
+    const double want = med > 0.0 ? std::round(extent / med) + 1.0 : double(cap);
+    outSlices = int(std::clamp(want, 2.0, double(cap)));
+    if (want > cap)
+      warnings.push_back("slices span " + fmt("%.1f", extent) + " mm, " + fmt("%.0f", want) +
+                         " median steps: resampled onto " + std::to_string(cap) + " slices only");
+    step = extent / (outSlices - 1);
+    warnings.push_back("slice spacing not uniform (steps " + fmt("%.3f", *mn) + " to " + fmt("%.3f", *mx) +
+                       " mm, tolerance max(1 % of median, 0.01 mm)): resampled by linear interpolation onto " +
+                       std::to_string(outSlices) + " slices " + fmt("%.3f", step) + " mm apart");
+    std::size_t j = 0;
+    for (int k = 0; k < outSlices; ++k) {
+      const double d = frames.front().d + k * step;
+      while (j + 2 < frames.size() && frames[j + 1].d <= d) ++j;
+      const double t = std::clamp((d - frames[j].d) / (frames[j + 1].d - frames[j].d), 0.0, 1.0);
+      plan.resampleAt.push_back(double(j) + t);
+    }
+  }
+  return v * step;
+}
+
+// What a volume says of itself, from its first file and frame; the warnings of its files and one
+// for pixel padding join the plan's.
+VolumeMetadata planMetadata(const DicomScan& scan, const std::vector<FrameRef>& frames,
+                            std::vector<std::string>& warnings) {
+  const DicomFile& first = scan.files[std::size_t(frames.front().file)];
+  const DicomFrame& f0 = frameOf(scan, frames.front());
+  VolumeMetadata md;
+  md.modality = first.modality;
+  md.frameOfReferenceUid = first.frameOfReferenceUid;
+  md.studyInstanceUid = first.studyUid;
+  md.seriesInstanceUid = first.seriesUid;
+  md.seriesDescription = first.seriesDescription;
+  md.valueUnit = valueUnitOf(first);
+  md.monochrome1 = first.photometric == "MONOCHROME1";
+  md.echoTimeMs = f0.echoTimeMs;
+  md.repetitionTimeMs = first.repetitionTimeMs;
+  md.bValue = f0.bValue;
+  md.diffusionGradient = f0.gradient;
+  md.frameType = f0.frameType;
+  md.manufacturer = first.manufacturer;
+  md.seriesNumber = first.seriesNumber;
+  {
+    std::set<int> files;
+    for (const auto& fr : frames) files.insert(fr.file);
+    md.sourcePath = files.size() == 1 ? first.path.string() : first.path.parent_path().string();
+    for (int fi : files)
+      for (const auto& w : scan.files[std::size_t(fi)].warnings) addUnique(warnings, w);
+  }
+  // Padding: one warning per volume, in the first slice's physical units.
+  if (first.pixelPaddingValue) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "(0028,0120) PixelPaddingValue %g (stored; %g physical): voxels outside the field of view hold it",
+                  *first.pixelPaddingValue, *first.pixelPaddingValue * f0.rescaleSlope + f0.rescaleIntercept);
+    addUnique(warnings, buf);
+  }
+  return md;
+}
+
 // Builds a plan from one time point's frames, sorted along the normal, one frame per position.
 DicomVolumePlan buildPlan(const DicomScan& scan, std::vector<FrameRef> frames, std::vector<std::string> warnings) {
   DicomVolumePlan plan;
@@ -103,64 +208,7 @@ DicomVolumePlan buildPlan(const DicomScan& scan, std::vector<FrameRef> frames, s
   if (!std::isfinite(thickness) || !(thickness > 0.0)) thickness = 1.0;
   dvec3 sliceVec = n * thickness;
   int outSlices = ns;
-  if (ns > 1) {
-    const double extent = frames.back().d - frames.front().d;
-    const dvec3 pLast = *frameOf(scan, frames.back()).position;
-    // Per mm along the normal; has an in-plane part for a gantry-tilted (sheared) stack.
-    const dvec3 v = (pLast - origin) / extent;
-    const double tiltDeg = std::acos(std::clamp(1.0 / glm::length(v), -1.0, 1.0)) * 180.0 / M_PI;
-    if (tiltDeg > 0.05)
-      warnings.push_back("gantry tilt " + fmt("%.2f", tiltDeg) +
-                         " degrees: slices are sheared, kept as a sheared worldFromVoxel (not resampled)");
-    double maxOff = 0.0;
-    for (const auto& fr : frames) {
-      const dvec3 p = *frameOf(scan, fr).position;
-      maxOff = std::max(maxOff, glm::length(p - (origin + v * (fr.d - frames.front().d))));
-    }
-    if (maxOff > std::max(kSamePositionMm, 0.05 * std::min(ps[0], ps[1])))
-      warnings.push_back("slice positions do not lie on a line (up to " + fmt("%.3f", maxOff) + " mm off)");
-
-    std::vector<double> steps;
-    for (int k = 0; k + 1 < ns; ++k) steps.push_back(frames[std::size_t(k + 1)].d - frames[std::size_t(k)].d);
-    std::vector<double> sorted = steps;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double med = sorted[sorted.size() / 2];
-    const double tol = std::max(kSpacingRelTol * med, kSpacingAbsTolMm);
-    const auto [mn, mx] = std::minmax_element(steps.begin(), steps.end());
-    bool uniform = true;
-    int gaps = 0;
-    for (double s : steps) {
-      if (std::abs(s - med) > tol) uniform = false;
-      if (s > kMissingSliceRatio * med) ++gaps;
-    }
-    if (gaps)
-      warnings.push_back(std::to_string(gaps) + " gap(s) larger than " + fmt("%.1f", kMissingSliceRatio) +
-                         " x the median slice step " + fmt("%.3f", med) + " mm: missing slices");
-    double step = extent / (ns - 1);
-    if (!uniform) {
-      // At most 4 x the source slices + 64: positions far apart (two stacks in one series, a stray
-      // position) would otherwise ask for millions of slices at the median step. A capped grid is
-      // coarser than the median step, never misplaced.
-      const int cap = 4 * ns + 64;
-      const double want = med > 0.0 ? std::round(extent / med) + 1.0 : double(cap);
-      outSlices = int(std::clamp(want, 2.0, double(cap)));
-      if (want > cap)
-        warnings.push_back("slices span " + fmt("%.1f", extent) + " mm, " + fmt("%.0f", want) +
-                           " median steps: resampled onto " + std::to_string(cap) + " slices only");
-      step = extent / (outSlices - 1);
-      warnings.push_back("slice spacing not uniform (steps " + fmt("%.3f", *mn) + " to " + fmt("%.3f", *mx) +
-                         " mm, tolerance max(1 % of median, 0.01 mm)): resampled by linear interpolation onto " +
-                         std::to_string(outSlices) + " slices " + fmt("%.3f", step) + " mm apart");
-      std::size_t j = 0;
-      for (int k = 0; k < outSlices; ++k) {
-        const double d = frames.front().d + k * step;
-        while (j + 2 < frames.size() && frames[j + 1].d <= d) ++j;
-        const double t = std::clamp((d - frames[j].d) / (frames[j + 1].d - frames[j].d), 0.0, 1.0);
-        plan.resampleAt.push_back(double(j) + t);
-      }
-    }
-    sliceVec = v * step;
-  }
+  if (ns > 1) sliceVec = stackSliceVector(scan, frames, origin, ps, outSlices, plan, warnings);
 
   dmat4 m(1.0);
   m[0] = dvec4(r * ps[1], 0.0);  // i runs along a row: column spacing
@@ -174,36 +222,8 @@ DicomVolumePlan buildPlan(const DicomScan& scan, std::vector<FrameRef> frames, s
     plan.slices.push_back({fr.file, fr.frame, f.rescaleSlope, f.rescaleIntercept, fr.d});
   }
 
+  plan.metadata = planMetadata(scan, frames, warnings);
   VolumeMetadata& md = plan.metadata;
-  md.modality = first.modality;
-  md.frameOfReferenceUid = first.frameOfReferenceUid;
-  md.studyInstanceUid = first.studyUid;
-  md.seriesInstanceUid = first.seriesUid;
-  md.seriesDescription = first.seriesDescription;
-  md.valueUnit = valueUnitOf(first);
-  md.monochrome1 = first.photometric == "MONOCHROME1";
-  md.echoTimeMs = f0.echoTimeMs;
-  md.repetitionTimeMs = first.repetitionTimeMs;
-  md.bValue = f0.bValue;
-  md.diffusionGradient = f0.gradient;
-  md.frameType = f0.frameType;
-  md.manufacturer = first.manufacturer;
-  md.seriesNumber = first.seriesNumber;
-  {
-    std::set<int> files;
-    for (const auto& fr : frames) files.insert(fr.file);
-    md.sourcePath = files.size() == 1 ? first.path.string() : first.path.parent_path().string();
-    for (int fi : files)
-      for (const auto& w : scan.files[std::size_t(fi)].warnings) addUnique(warnings, w);
-  }
-  // Padding: one warning per volume, in the first slice's physical units.
-  if (first.pixelPaddingValue) {
-    char buf[160];
-    std::snprintf(buf, sizeof buf,
-                  "(0028,0120) PixelPaddingValue %g (stored; %g physical): voxels outside the field of view hold it",
-                  *first.pixelPaddingValue, *first.pixelPaddingValue * f0.rescaleSlope + f0.rescaleIntercept);
-    addUnique(warnings, buf);
-  }
   for (const auto& w : warnings) addUnique(md.warnings, w);
   return plan;
 }

@@ -440,12 +440,14 @@ void locateVoxels(const fs::path& path, const RawHeader& h, Plan& p) {
   std::error_code ec;
   if (h.pair && !fs::is_regular_file(p.dataPath, ec))
     fail(path, "header names a separate image file, but " + p.dataPath.filename().string() + " is missing");
-  const std::uintmax_t totalBytes = p.volumeBytes * std::uintmax_t(p.n[3]);
+  std::uintmax_t totalBytes = 0;
+  const bool overflows = __builtin_mul_overflow(p.volumeBytes, std::uintmax_t(p.n[3]), &totalBytes);
   const std::uintmax_t deliverable = maxDeliverable(p.dataPath);
-  if (std::uintmax_t(p.offset) > deliverable || totalBytes > deliverable - std::uintmax_t(p.offset))
+  if (overflows || std::uintmax_t(p.offset) > deliverable || totalBytes > deliverable - std::uintmax_t(p.offset))
     fail(p.dataPath, "dimensions " + std::to_string(p.n[0]) + "x" + std::to_string(p.n[1]) + "x" +
                          std::to_string(p.n[2]) + "x" + std::to_string(p.n[3]) + " need " +
-                         std::to_string(totalBytes) + " bytes, more than the file holds");
+                         (overflows ? std::string("over 2^64") : std::to_string(totalBytes)) +
+                         " bytes, more than the file holds");
 }
 
 Plan plan(const fs::path& path) {
@@ -462,8 +464,13 @@ Plan plan(const fs::path& path) {
                    ")");
   if (h.bitpix != 0 && h.bitpix != bpv * 8)
     fail(path, "bitpix " + std::to_string(h.bitpix) + " does not match datatype " + std::to_string(h.datatype));
-  p.perVolume = p.n[0] * p.n[1] * p.n[2];
-  if (p.perVolume > Volume::maxVoxels) fail(path, "volume of " + std::to_string(p.perVolume) + " voxels is too large");
+  // Each dim[] may be up to 2^31 - 1: their product is checked as it grows, never overflowed
+  // (tests/fuzz/regressions/nifti/dims_product_overflows_int64).
+  p.perVolume = 1;
+  for (int i = 0; i < 3; ++i)
+    if (__builtin_mul_overflow(p.perVolume, p.n[i], &p.perVolume) || p.perVolume > Volume::maxVoxels)
+      fail(path, "volume of " + std::to_string(p.n[0]) + " x " + std::to_string(p.n[1]) + " x " + std::to_string(p.n[2]) +
+                     " voxels is too large (at most " + std::to_string(Volume::maxVoxels) + ")");
   p.volumeBytes = std::uintmax_t(p.perVolume) * std::uintmax_t(bpv);
   locateVoxels(path, h, p);
 

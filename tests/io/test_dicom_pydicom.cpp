@@ -3,7 +3,8 @@
 // Every file pydicom 2.3.1 decodes here (`pydicom.dcmread(f).pixel_array`, 26 files) decodes with
 // us to the same values (pydicomSum). We decode 23 more that pydicom cannot without its optional
 // JPEG / JPEG-LS / JPEG 2000 plugins. Typed errors where a decodable image might be expected:
-// JPEG2000-embedded-sequence-delimiter.dcm (GDCM rejects it; pydicom has no handler here either).
+// JPEG2000-embedded-sequence-delimiter.dcm (OpenJPEG cannot read its main header; pydicom has no handler
+// here either).
 #include <gtest/gtest.h>
 
 #include <cctype>
@@ -43,7 +44,7 @@ const Row kRows[] = {
     {"GDCMJ2K_TextGBR.dcm", Outcome::Loads, {400, 400, 1}, "image"},
     {"J2K_pixelrep_mismatch.dcm", Outcome::Loads, {512, 512, 1}, "image"},
     {"JPEG-lossy.dcm", Outcome::Loads, {256, 1024, 1}, "image"},
-    {"JPEG2000-embedded-sequence-delimiter.dcm", Outcome::TypedError, {0, 0, 0}, "known limitation: GDCM rejects the sequence delimiter inside the fragment"},
+    {"JPEG2000-embedded-sequence-delimiter.dcm", Outcome::TypedError, {0, 0, 0}, "known limitation: OpenJPEG cannot read the main header of the fragment that holds the sequence delimiter"},
     {"JPEG2000.dcm", Outcome::Loads, {256, 1024, 1}, "image"},
     {"JPGExtended.dcm", Outcome::Loads, {256, 1024, 1}, "image"},
     {"MR_small.dcm", Outcome::Loads, {64, 64, 1}, "image", 2125338},

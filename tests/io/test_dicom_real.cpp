@@ -160,8 +160,8 @@ TEST(DicomTransferSyntaxes, StreamsThatDisagreeWithTheHeaderAreTypedErrors) {
     };
     std::vector<Variant> all(std::begin(variants), std::end(variants));
     if (ts.rfind("1.2.840.10008.1.2.4.9", 0) == 0) {
-      // 12-bit samples under BitsAllocated 8: GDCM's decoder would write 16-bit samples into a
-      // buffer sized for 8.
+      // 12-bit samples under BitsAllocated 8 cannot be the header's values (GDCM's decoder, used
+      // before OpenJPEG, wrote 16-bit samples into a buffer sized for 8).
       std::string eight = patched(bytes, 0x0028, 0x0100, "US", us(8));
       eight = patched(eight, 0x0028, 0x0101, "US", us(8));
       eight = patched(eight, 0x0028, 0x0102, "US", us(7));
