@@ -12,8 +12,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const vobj::io::DicomFile f = vobj::io::readDicomHeader(path);
     std::vector<std::string> warnings;
     const std::vector<double> v = vobj::io::decodeFrames(f, &warnings);
-    VOBJ_FUZZ_CHECK(v.size() == std::size_t(f.rows) * std::size_t(f.columns) * std::size_t(f.numberOfFrames),
-                    "decodeFrames gives Rows x Columns x NumberOfFrames values");
+    // A Siemens mosaic's Rows and Columns are its tiles' (dicom_private.cpp), one tile per image.
+    const std::size_t images = f.mosaic ? std::size_t(f.mosaic->tiles) : std::size_t(f.numberOfFrames);
+    VOBJ_FUZZ_CHECK(v.size() == std::size_t(f.rows) * std::size_t(f.columns) * images,
+                    "decodeFrames gives Rows x Columns x NumberOfFrames (or mosaic tiles) values");
   } catch (const vobj::Error&) {
   }
   try {
