@@ -70,6 +70,8 @@ void ViewModel::setScene(render::Scene scene, std::vector<render::SourceSpec> so
   bookmarks_ = std::move(bookmarks);
   animation_ = {};
   presentation_ = {};
+  windowLevel_ = {};
+  overlayOpacity_ = render::SliceDisplay{}.overlayOpacity;
   file_ = std::move(file);
   selected_ = -1;
   undo_.clear();
@@ -84,9 +86,12 @@ void ViewModel::setScene(render::Scene scene, std::vector<render::SourceSpec> so
 void ViewModel::setScene(render::LoadedScene loaded, std::filesystem::path file) {
   render::Animation animation = std::move(loaded.animation);
   render::Presentation presentation = std::move(loaded.presentation);
+  const render::SliceDisplay slices = loaded.slices.value_or(render::SliceDisplay{});
   setScene(std::move(loaded.scene), std::move(loaded.sources), std::move(file), std::move(loaded.bookmarks));
   animation_ = std::move(animation);
   presentation_ = std::move(presentation);
+  windowLevel_ = {slices.window, slices.level};
+  overlayOpacity_ = slices.overlayOpacity;
 }
 
 void ViewModel::load(const std::filesystem::path& file, const render::SourceResolver& resolver) {
@@ -105,7 +110,8 @@ void ViewModel::save(const std::filesystem::path& file) {
     if (!s.phantom && !s.resolved.empty()) s.path = relative(s.resolved);
     if (!s.labelPhantom && !s.labelResolved.empty()) s.labelPath = relative(s.labelResolved);
   }
-  render::saveScene(file, scene_, specs, bookmarks_, animation_, presentation_);
+  render::saveScene(file, scene_, specs, bookmarks_, animation_, presentation_,
+                    render::SliceDisplay{windowLevel_.window, windowLevel_.level, overlayOpacity_});
   specs_ = std::move(specs);
   file_ = file;
   cleanDepth_ = undo_.size();
@@ -147,8 +153,9 @@ void ViewModel::select(int index) {
 // ---- Commands ---------------------------------------------------------------------------------
 
 ViewModel::State ViewModel::state() const {
-  return {scene_.sources, specs_,     scene_.objects, scene_.lights, scene_.background, scene_.render,
-          bookmarks_,     animation_, presentation_,  selected_,     windowLevel_,      overlayOpacity_};
+  return {scene_.sources, specs_,        scene_.objects, scene_.lights,  scene_.background,
+          scene_.render,  scene_.camera, bookmarks_,     animation_,     presentation_,
+          selected_,      windowLevel_,  overlayOpacity_};
 }
 
 void ViewModel::restore(const State& s) {
@@ -158,6 +165,7 @@ void ViewModel::restore(const State& s) {
   scene_.lights = s.lights;
   scene_.background = s.background;
   scene_.render = s.render;
+  scene_.camera = s.camera;
   bookmarks_ = s.bookmarks;
   animation_ = s.animation;
   presentation_ = s.presentation;
@@ -174,6 +182,7 @@ void ViewModel::edit(const std::string& text, const std::function<void(State&)>&
   shown.objects = next.objects;
   render::buildPresentation(next.presentation, shown, next.bookmarks);
   if (const auto p = render::check(next.render)) throw ArgumentError("render " + p->message);
+  render::validate(next.camera);
 
   // A drag continues the command on top unless that would change the saved (clean) state.
   const bool merge = mergeOpen_ && !mergeKey.empty() && !undo_.empty() && undo_.back().mergeKey == mergeKey &&
@@ -543,7 +552,7 @@ void ViewModel::renameBookmark(int b, const std::string& name) {
 
 void ViewModel::goToBookmark(int b) {
   if (b < 0 || b >= int(bookmarks_.size())) throw ArgumentError("no bookmark " + str(b));
-  setCamera(bookmarks_[std::size_t(b)].camera);
+  setCamera(bookmarks_[std::size_t(b)].camera, "Go to " + bookmarks_[std::size_t(b)].name);
 }
 
 // ---- Slices -----------------------------------------------------------------------------------------
@@ -569,46 +578,49 @@ void ViewModel::setOverlayOpacity(double opacity) {
 
 // ---- Camera -----------------------------------------------------------------------------------------
 
-void ViewModel::setCamera(const render::Camera& camera) {
-  render::validate(camera);
-  scene_.camera = camera;
-  changed();
+void ViewModel::setCamera(const render::Camera& camera, const std::string& text) {
+  edit(text.empty() ? "Camera" : text, [&](State& s) { s.camera = camera; });
+}
+
+void ViewModel::moveCamera(const std::string& text, const std::function<void(render::Camera&)>& change,
+                           const std::string& mergeKey) {
+  edit(text, [&](State& s) { change(s.camera); }, mergeKey);
 }
 
 void ViewModel::orbit(double yawDegrees, double pitchDegrees) {
-  render::Camera& c = scene_.camera;
-  dvec3 offset = c.position - c.target;
-  const dvec3 up = glm::normalize(c.up);
-  offset = transformVector(rotation(up, -yawDegrees), offset);
-  const dvec3 forward = glm::normalize(-offset);
-  const dvec3 right = glm::cross(forward, up);
-  if (glm::length(right) > 1e-9) {
-    const dmat4 pitch = rotation(right, pitchDegrees);
-    const dvec3 newOffset = transformVector(pitch, offset);
-    // Stop short of the poles so that up never becomes parallel to the view direction.
-    if (std::abs(glm::dot(glm::normalize(newOffset), up)) < 0.995) offset = newOffset;
-  }
-  c.position = c.target + offset;
-  changed();
+  moveCamera("Orbit", [&](render::Camera& c) {
+    dvec3 offset = c.position - c.target;
+    const dvec3 up = glm::normalize(c.up);
+    offset = transformVector(rotation(up, -yawDegrees), offset);
+    const dvec3 forward = glm::normalize(-offset);
+    const dvec3 right = glm::cross(forward, up);
+    if (glm::length(right) > 1e-9) {
+      const dmat4 pitch = rotation(right, pitchDegrees);
+      const dvec3 newOffset = transformVector(pitch, offset);
+      // Stop short of the poles so that up never becomes parallel to the view direction.
+      if (std::abs(glm::dot(glm::normalize(newOffset), up)) < 0.995) offset = newOffset;
+    }
+    c.position = c.target + offset;
+  }, "camera:orbit");
 }
 
 void ViewModel::zoom(double factor) {
   if (!(factor > 0.0) || !std::isfinite(factor)) throw ArgumentError("zoom factor must be positive");
-  render::Camera& c = scene_.camera;
-  if (c.projection == render::Camera::Projection::Orthographic) c.heightMm /= factor;
-  c.position = c.target + (c.position - c.target) / factor;
-  changed();
+  moveCamera("Zoom", [&](render::Camera& c) {
+    if (c.projection == render::Camera::Projection::Orthographic) c.heightMm /= factor;
+    c.position = c.target + (c.position - c.target) / factor;
+  }, "camera:zoom");
 }
 
 void ViewModel::pan(double rightMm, double upMm) {
-  render::Camera& c = scene_.camera;
-  const dvec3 forward = glm::normalize(c.target - c.position);
-  const dvec3 right = glm::normalize(glm::cross(forward, c.up));
-  const dvec3 up = glm::cross(right, forward);
-  const dvec3 d = right * rightMm + up * upMm;
-  c.position += d;
-  c.target += d;
-  changed();
+  moveCamera("Pan", [&](render::Camera& c) {
+    const dvec3 forward = glm::normalize(c.target - c.position);
+    const dvec3 right = glm::normalize(glm::cross(forward, c.up));
+    const dvec3 up = glm::cross(right, forward);
+    const dvec3 d = right * rightMm + up * upMm;
+    c.position += d;
+    c.target += d;
+  }, "camera:pan");
 }
 
 std::pair<dvec3, dvec3> ViewModel::visibleBounds() const {
@@ -630,9 +642,9 @@ std::pair<dvec3, dvec3> ViewModel::visibleBounds() const {
   return {lo, hi};
 }
 
-void ViewModel::frame(const dvec3& viewDir, const dvec3& up) {
+void ViewModel::frame(const std::string& text, const dvec3& viewDir, const dvec3& up) {
   const auto [lo, hi] = visibleBounds();
-  render::Camera& c = scene_.camera;
+  render::Camera c = scene_.camera;
   const dvec3 centre = 0.5 * (lo + hi);
   const double radius = std::max(0.5 * glm::length(hi - lo), 1.0);
   double distance;
@@ -645,25 +657,25 @@ void ViewModel::frame(const dvec3& viewDir, const dvec3& up) {
   c.target = centre;
   c.position = centre - glm::normalize(viewDir) * distance;
   c.up = up;
-  changed();
+  setCamera(c, text);
 }
 
 void ViewModel::fitCamera() {
   const render::Camera& c = scene_.camera;
   dvec3 dir = c.target - c.position;
   if (!(glm::length(dir) > 0.0)) dir = dvec3(0.0, 1.0, 0.0);
-  frame(dir, c.up);
+  frame("Fit camera", dir, c.up);
 }
 
 void ViewModel::standardView(StandardView v) {
   // LPS: +x is the patient's left, +y posterior, +z superior. "Anterior" looks from the front.
   switch (v) {
-    case StandardView::Anterior: return frame({0, 1, 0}, {0, 0, 1});
-    case StandardView::Posterior: return frame({0, -1, 0}, {0, 0, 1});
-    case StandardView::Left: return frame({-1, 0, 0}, {0, 0, 1});
-    case StandardView::Right: return frame({1, 0, 0}, {0, 0, 1});
-    case StandardView::Superior: return frame({0, 0, -1}, {0, -1, 0});
-    case StandardView::Inferior: return frame({0, 0, 1}, {0, -1, 0});
+    case StandardView::Anterior: return frame("View from the front", {0, 1, 0}, {0, 0, 1});
+    case StandardView::Posterior: return frame("View from the back", {0, -1, 0}, {0, 0, 1});
+    case StandardView::Left: return frame("View from the left", {-1, 0, 0}, {0, 0, 1});
+    case StandardView::Right: return frame("View from the right", {1, 0, 0}, {0, 0, 1});
+    case StandardView::Superior: return frame("View from above", {0, 0, -1}, {0, -1, 0});
+    case StandardView::Inferior: return frame("View from below", {0, 0, 1}, {0, -1, 0});
   }
 }
 

@@ -471,6 +471,21 @@ glm::vec4 parseBackground(const Reader& r, const json& b) {
 }
 
 // Types here, ranges in validate.h (the rule every front end applies).
+// "slices": {"window", "level", "overlay_opacity"}, each optional (SliceDisplay's defaults).
+SliceDisplay parseSlices(const Reader& r, const json& v) {
+  const std::string ptr = "/slices";
+  r.keys(v, ptr, {"window", "level", "overlay_opacity"});
+  SliceDisplay d;
+  if (const json* x = r.opt(v, "window")) {
+    d.window = r.number(*x, ptr + "/window");
+    if (!(d.window > 0.0)) r.fail(ptr + "/window", "window must be positive");
+  }
+  if (const json* x = r.opt(v, "level")) d.level = r.number(*x, ptr + "/level");
+  if (const json* x = r.opt(v, "overlay_opacity"))
+    d.overlayOpacity = r.number(*x, ptr + "/overlay_opacity", 0.0, 1.0, "overlay_opacity");
+  return d;
+}
+
 RenderSettings parseRender(const Reader& r, const json& rs) {
   r.keys(rs, "/render",
          {"width", "height", "step_mm", "opacity_unit_mm", "early_termination", "exact_boundaries", "interaction"});
@@ -609,7 +624,7 @@ SceneSpec parseSceneSpec(std::string_view text, const std::filesystem::path& fil
   const json doc = parseJson(r, text, file);
   r.keys(doc, "",
          {"version", "description", "sources", "objects", "camera", "lights", "background", "render",
-          "bookmarks", "animation", "presentation"});
+          "bookmarks", "animation", "presentation", "slices"});
   const long long version = r.integer(r.req(doc, "", "version"), "/version", 0, 1000000);
   if (version != sceneFormatVersion)
     r.fail("/version", "unsupported scene format version " + std::to_string(version) + " (this build reads " +
@@ -643,6 +658,7 @@ SceneSpec parseSceneSpec(std::string_view text, const std::filesystem::path& fil
   if (const json* x = r.opt(doc, "background")) spec.background = parseBackground(r, *x);
   if (const json* x = r.opt(doc, "render")) spec.render = parseRender(r, *x);
   if (const json* x = r.opt(doc, "animation")) spec.animation = parseAnimation(r, *x, spec.objects, spec.lights.size());
+  if (const json* x = r.opt(doc, "slices")) spec.slices = parseSlices(r, *x);
   return spec;
 }
 
@@ -672,6 +688,7 @@ LoadedScene buildScene(const SceneSpec& spec, const std::filesystem::path& file,
   buildAnimationSources(r, out.animation, spec, scene.sources, resolver);
   out.presentation = spec.presentation;
   buildPresentationTracks(out.presentation, scene, out.bookmarks);
+  out.slices = spec.slices;
   return out;
 }
 
@@ -742,7 +759,7 @@ json cameraJson(const Camera& c) {
 
 std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs,
                         const std::vector<CameraBookmark>& bookmarks, const Animation& animation,
-                        const Presentation& presentation) {
+                        const Presentation& presentation, const std::optional<SliceDisplay>& slices) {
   const auto specOf = [&](const std::string& id) -> const SourceSpec& {
     for (const SourceSpec& s : specs)
       if (s.id == id) return s;
@@ -853,6 +870,8 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
   }
   doc["lights"] = lights;
   if (!animation.text.empty()) doc["animation"] = json::parse(animation.text);
+  if (slices)
+    doc["slices"] = {{"window", slices->window}, {"level", slices->level}, {"overlay_opacity", slices->overlayOpacity}};
   doc["background"] = {scene.background.r, scene.background.g, scene.background.b, scene.background.a};
   doc["render"] = {{"width", scene.render.width},
                    {"height", scene.render.height},
@@ -868,8 +887,8 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
 
 void saveScene(const std::filesystem::path& file, const Scene& scene, const std::vector<SourceSpec>& sources,
                const std::vector<CameraBookmark>& bookmarks, const Animation& animation,
-               const Presentation& presentation) {
-  writeFileAtomically(file, sceneToJson(scene, sources, bookmarks, animation, presentation));
+               const Presentation& presentation, const std::optional<SliceDisplay>& slices) {
+  writeFileAtomically(file, sceneToJson(scene, sources, bookmarks, animation, presentation, slices));
 }
 
 }  // namespace vobj::render

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <memory>
 
 #include "vobj/core/error.h"
@@ -124,6 +125,9 @@ void expectSameDocument(const ViewModel& a, const ViewModel& b) {
     EXPECT_EQ(a.bookmarks()[i].camera.position, b.bookmarks()[i].camera.position);
     EXPECT_EQ(a.bookmarks()[i].camera.target, b.bookmarks()[i].camera.target);
   }
+  EXPECT_EQ(a.windowLevel().window, b.windowLevel().window);
+  EXPECT_EQ(a.windowLevel().level, b.windowLevel().level);
+  EXPECT_EQ(a.overlayOpacity(), b.overlayOpacity());
 }
 
 // Applies `edit`, checks `after` holds, undoes (checks `before` holds and the document is as it
@@ -396,7 +400,7 @@ TEST(ViewModelEdits, CompositingSettingsAndBackground) {
   EXPECT_THROW(vm.setBackground({2, 0, 0, 1}), ArgumentError);
 }
 
-TEST(ViewModelEdits, CameraBookmarksAreEditsAndNavigationIsNot) {
+TEST(ViewModelEdits, CameraBookmarksAndCameraMovesAreEdits) {
   ViewModel vm = phantomDocument();
   const render::Camera front = vm.scene().camera;
   roundTrip(
@@ -405,17 +409,22 @@ TEST(ViewModelEdits, CameraBookmarksAreEditsAndNavigationIsNot) {
         ASSERT_EQ(vm.bookmarks().size(), 1u);
         EXPECT_EQ(vm.bookmarks()[0].camera.position, front.position);
       });
-  vm.standardView(StandardView::Left);
-  // The camera moved, but navigation records nothing.
-  EXPECT_EQ(vm.undoText(), "Bookmark front");
-  const dvec3 dir = glm::normalize(vm.scene().camera.target - vm.scene().camera.position);
-  EXPECT_NEAR(dir.x, -1.0, 1e-12);  // from the patient's left (+x) towards the right
+  // A standard view is one camera edit: undo returns to the view before it.
+  roundTrip(
+      vm, [&] { vm.standardView(StandardView::Left); },
+      [&] { EXPECT_EQ(vm.scene().camera.position, front.position); },
+      [&] {
+        const dvec3 dir = glm::normalize(vm.scene().camera.target - vm.scene().camera.position);
+        EXPECT_NEAR(dir.x, -1.0, 1e-12);  // from the patient's left (+x) towards the right
+      });
+  EXPECT_EQ(vm.undoText(), "View from the left");
   vm.addBookmark("left");
   roundTrip(
       vm, [&] { vm.renameBookmark(1, "lateral"); }, [&] { EXPECT_EQ(vm.bookmarks()[1].name, "left"); },
       [&] { EXPECT_EQ(vm.bookmarks()[1].name, "lateral"); });
   vm.goToBookmark(0);
   EXPECT_EQ(vm.scene().camera.position, front.position);
+  EXPECT_EQ(vm.undoText(), "Go to front");
   roundTrip(
       vm, [&] { vm.removeBookmark(0); }, [&] { EXPECT_EQ(vm.bookmarks().size(), 2u); },
       [&] {
@@ -450,8 +459,6 @@ TEST(ViewModelEdits, DirtyTracksTheSavedStateThroughUndoAndRedo) {
   const fs::path dir = tempFolder("dirty");
   ViewModel vm = phantomDocument();
   EXPECT_FALSE(vm.dirty());
-  vm.orbit(20.0, 0.0);
-  EXPECT_FALSE(vm.dirty());  // navigation is no edit
   vm.setVisible(0, false);
   EXPECT_TRUE(vm.dirty());
   vm.undo();
@@ -474,6 +481,112 @@ TEST(ViewModelEdits, DirtyTracksTheSavedStateThroughUndoAndRedo) {
   EXPECT_TRUE(vm.dirty());
   vm.save(dir / "a.json");
   EXPECT_FALSE(vm.dirty());
+}
+
+TEST(ViewModelEdits, CameraDragsAreOneUndoStepEachAndMakeTheDocumentDirty) {
+  const fs::path dir = tempFolder("camera");
+  ViewModel vm = phantomDocument();
+  vm.save(dir / "scene.json");
+  const render::Camera saved = vm.scene().camera;
+  const double distance = glm::length(saved.position - saved.target);
+  // One orbit drag of 30 mouse moves: one undo step, and the scene file's camera has changed.
+  for (int i = 0; i < 30; ++i) vm.orbit(3.0, 0.0);
+  vm.endInteraction();
+  EXPECT_TRUE(vm.dirty());
+  EXPECT_EQ(vm.undoText(), "Orbit");
+  EXPECT_NEAR(glm::length(vm.scene().camera.position - vm.scene().camera.target), distance, 1e-9);
+  const render::Camera orbited = vm.scene().camera;
+  // A run of wheel steps, then a pan drag: two more steps.
+  vm.zoom(1.1);
+  vm.zoom(1.1);
+  vm.pan(5.0, 0.0);
+  vm.pan(5.0, 0.0);
+  vm.endInteraction();
+  EXPECT_NEAR(glm::length(vm.scene().camera.position - vm.scene().camera.target), distance / 1.21, 1e-9);
+  EXPECT_EQ(vm.undoText(), "Pan");
+  vm.undo();
+  EXPECT_EQ(vm.undoText(), "Zoom");
+  EXPECT_NEAR(glm::length(vm.scene().camera.target - orbited.target), 0.0, 1e-12);
+  vm.undo();
+  EXPECT_EQ(vm.scene().camera.position, orbited.position);
+  vm.undo();  // the whole orbit drag
+  EXPECT_EQ(vm.scene().camera.position, saved.position);
+  EXPECT_FALSE(vm.dirty());  // back at the saved view
+  EXPECT_FALSE(vm.canUndo());
+  vm.redo();
+  EXPECT_EQ(vm.scene().camera.position, orbited.position);
+  EXPECT_TRUE(vm.dirty());
+  // Saving keeps the orbited view; reopening shows it.
+  vm.save(dir / "scene.json");
+  ViewModel loaded;
+  loaded.load(dir / "scene.json");
+  EXPECT_EQ(loaded.scene().camera.position, orbited.position);
+  // An edit of an object does not move the camera back when it is undone.
+  vm.orbit(10.0, 0.0);
+  vm.endInteraction();
+  const render::Camera last = vm.scene().camera;
+  vm.setVisible(0, false);
+  vm.undo();
+  EXPECT_EQ(vm.scene().camera.position, last.position);
+  EXPECT_THROW(vm.zoom(0.0), ArgumentError);
+  EXPECT_EQ(vm.scene().camera.position, last.position);
+}
+
+TEST(ViewModelEdits, SliceWindowLevelAndOverlayOpacityAreSavedWithTheScene) {
+  const fs::path dir = tempFolder("slices");
+  ViewModel vm = phantomDocument();
+  vm.setWindowLevel({1500.0, -600.0});  // lung
+  vm.setOverlayOpacity(0.25);
+  vm.save(dir / "scene.json");
+  ViewModel loaded;
+  loaded.load(dir / "scene.json");
+  EXPECT_EQ(loaded.windowLevel().window, 1500.0);
+  EXPECT_EQ(loaded.windowLevel().level, -600.0);
+  EXPECT_EQ(loaded.overlayOpacity(), 0.25);
+  EXPECT_FALSE(loaded.dirty());
+  // The saved values are the document's: changing and undoing them returns to the clean state.
+  loaded.setWindowLevel({80.0, 40.0});
+  EXPECT_TRUE(loaded.dirty());
+  loaded.undo();
+  EXPECT_FALSE(loaded.dirty());
+  EXPECT_EQ(loaded.windowLevel().window, 1500.0);
+  // A scene file without "slices" opens with the defaults, whatever the document before showed.
+  const render::SliceDisplay defaults;
+  ViewModel plain = phantomDocument();
+  plain.save(dir / "plain.json");
+  loaded.load(dir / "plain.json");
+  EXPECT_EQ(loaded.windowLevel().window, defaults.window);
+  EXPECT_EQ(loaded.windowLevel().level, defaults.level);
+  EXPECT_EQ(loaded.overlayOpacity(), defaults.overlayOpacity);
+  // Refused values in a file are errors at their JSON pointer; the document stays as it was.
+  const auto writeWith = [&](const std::string& slices) {
+    std::string text = render::sceneToJson(plain.scene(), plain.sourceSpecs());
+    text.insert(text.rfind('}'), ",\n  \"slices\": " + slices + "\n");
+    const fs::path p = dir / "bad.json";
+    std::ofstream(p) << text;
+    return p;
+  };
+  loaded.load(writeWith(R"({"window": 350, "overlay_opacity": 1})"));
+  EXPECT_EQ(loaded.windowLevel().window, 350.0);
+  EXPECT_EQ(loaded.windowLevel().level, defaults.level);
+  EXPECT_EQ(loaded.overlayOpacity(), 1.0);
+  const struct {
+    const char* slices;
+    const char* pointer;
+  } bad[] = {{R"({"window": 0})", "/slices/window"},
+             {R"({"overlay_opacity": 1.5})", "/slices/overlay_opacity"},
+             {R"({"level": "high"})", "/slices/level"},
+             {R"({"gamma": 2})", "/slices"}};
+  for (const auto& b : bad) {
+    SCOPED_TRACE(b.slices);
+    try {
+      loaded.load(writeWith(b.slices));
+      ADD_FAILURE() << "loaded";
+    } catch (const SceneError& e) {
+      EXPECT_NE(e.context().jsonPointer.find(b.pointer), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(loaded.windowLevel().window, 350.0);
+  }
 }
 
 TEST(ViewModelEdits, SaveAndLoadReproduceEveryEdit) {
@@ -504,6 +617,8 @@ TEST(ViewModelEdits, SaveAndLoadReproduceEveryEdit) {
   vm.addBookmark("tilted");
   vm.standardView(StandardView::Superior);
   vm.addBookmark("from above");
+  vm.setWindowLevel({2000.0, 300.0});
+  vm.setOverlayOpacity(0.7);
 
   vm.save(dir / "scene.json");
   ViewModel loaded;

@@ -232,6 +232,38 @@ TEST(ViewerWindow, DragRendersCoarseFramesThenOneFullFrame) {
   EXPECT_EQ(v.image(), full);
 }
 
+// The camera is saved with the scene: an orbit drag in the view makes the document dirty (closing
+// asks to save) and is one undo step however many mouse moves it took; Undo returns to the view.
+TEST(ViewerWindow, AnOrbitDragIsOneUndoStepAndMakesTheDocumentDirty) {
+  app();
+  ViewModel vm(render::synth::overlappingPair(0.25));
+  MainWindow w(vm, [](const std::string& p) -> render::LoadedScene { throw IoError("cannot open", {p, "", ""}); });
+  w.resize(300, 300);
+  w.show();
+  RenderView& v = w.view();
+  settle(v);
+  EXPECT_FALSE(vm.dirty());
+  EXPECT_FALSE(w.windowTitle().contains('*'));
+  const render::Camera before = vm.scene().camera;
+  const QPoint c = v.rect().center();
+  for (int drag = 0; drag < 2; ++drag) {
+    mouse(v, QEvent::MouseButtonPress, c);
+    for (int i = 1; i <= 5; ++i) dragTo(v, c + QPoint(8 * i, 0));
+    mouse(v, QEvent::MouseButtonRelease, c + QPoint(40, 0));
+  }
+  EXPECT_TRUE(vm.dirty());
+  EXPECT_TRUE(w.windowTitle().contains('*')) << w.windowTitle().toStdString();
+  EXPECT_EQ(vm.undoText(), "Orbit");
+  EXPECT_NE(vm.scene().camera.position, before.position);
+  vm.undo();
+  EXPECT_TRUE(vm.canUndo());  // the first drag
+  vm.undo();
+  EXPECT_FALSE(vm.canUndo());
+  EXPECT_FALSE(vm.dirty());
+  EXPECT_EQ(vm.scene().camera.position, before.position);
+  settle(v);
+}
+
 // A camera that rests while the button is still held gets its full frame after the idle delay;
 // the release then renders nothing more (that frame is already shown).
 TEST(ViewerWindow, ARestingCameraRefinesToAFullFrame) {

@@ -4,11 +4,13 @@
 // save/load through the scene file format. Widgets in gui/qt bind to it; tests drive it directly.
 //
 // Every edit is a command on the undo stack that stores the document before and after it (the
-// objects, sources, settings and bookmarks; never the camera, which, as in every viewer, is
-// navigation and not an edit). An edit is checked before it is stored: a refused value throws
+// objects, sources, settings, bookmarks, camera and slice display). The camera is saved in the
+// scene file, so moving it is an edit too: closing after orbiting asks to save, and Undo returns
+// to the previous view. An edit is checked before it is stored: a refused value throws
 // (ArgumentError / GeometryError with the render/validate.h message) and changes nothing.
 // Consecutive edits with the same merge key (one drag of a transfer-function point, of an object,
-// of a clip plane) become one undo step until endInteraction(), another edit, undo, redo or save.
+// of a clip plane, of the camera; a run of wheel zooms) become one undo step until
+// endInteraction(), another edit, undo, redo or save.
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -132,18 +134,20 @@ class ViewModel {
   void setStep(double stepMm);
   void setBackground(const glm::vec4& straightRgba);
 
-  // Camera bookmarks (undoable like edits; moving to one is navigation).
+  // Camera bookmarks (undoable; going to one is one camera edit).
   int addBookmark(const std::string& name);  // the current camera
   void removeBookmark(int bookmark);
   void renameBookmark(int bookmark, const std::string& name);
   void goToBookmark(int bookmark);
 
   // ---- Slice views ----------------------------------------------------------------------------
-  // The crosshair the slice views and the 3D view share (world mm); moving it is navigation.
+  // The crosshair the slice views and the 3D view share (world mm); moving it is navigation (not
+  // saved, not undone).
   const dvec3& cursor() const { return cursor_; }
   void setCursor(const dvec3& world);
   // Window/level of the slices' greyscale and the opacity of a PET overlay: undoable (one step
-  // per drag), not part of the scene file.
+  // per drag), saved as the scene file's "slices" (render::SliceDisplay; the defaults when a file
+  // has none).
   const WindowLevel& windowLevel() const { return windowLevel_; }
   void setWindowLevel(const WindowLevel& wl);  // throws ArgumentError for a window <= 0 or NaN
   double overlayOpacity() const { return overlayOpacity_; }
@@ -159,10 +163,11 @@ class ViewModel {
   // Ends the current drag: the next edit starts a new undo step even with the same merge key.
   void endInteraction() { mergeOpen_ = false; }
 
-  // ---- Camera navigation (not recorded for undo) ------------------------------------------------
+  // ---- Camera (undoable edits of the document) ------------------------------------------------
   // Orbit turns the camera about its target: yaw about the up vector, pitch about the camera's
-  // right vector.
-  void setCamera(const render::Camera& camera);  // throws GeometryError (render::check)
+  // right vector. Orbit, zoom and pan each merge while one drag (or run of wheel steps) lasts.
+  // Throws GeometryError (render::validate) for a camera it refuses.
+  void setCamera(const render::Camera& camera, const std::string& undoText = {});
   void orbit(double yawDegrees, double pitchDegrees);
   void zoom(double factor);               // distance to the target divided by factor (> 0)
   void pan(double rightMm, double upMm);  // moves position and target together
@@ -185,6 +190,7 @@ class ViewModel {
     std::vector<render::Light> lights;
     glm::vec4 background{0.0f};
     render::RenderSettings render;
+    render::Camera camera;
     std::vector<CameraBookmark> bookmarks;
     // Saved with the scene: they follow renamed, moved and removed objects and bookmarks.
     render::Animation animation;
@@ -206,7 +212,9 @@ class ViewModel {
   void checkIndex(int index) const;
   std::string uniqueObjectId(const std::string& base, int ignore = -1) const;
   std::string uniqueSourceId(const std::string& base) const;
-  void frame(const dvec3& viewDir, const dvec3& up);
+  void frame(const std::string& text, const dvec3& viewDir, const dvec3& up);
+  void moveCamera(const std::string& text, const std::function<void(render::Camera&)>& change,
+                  const std::string& mergeKey);
 
   render::Scene scene_;
   std::vector<render::SourceSpec> specs_;

@@ -76,6 +76,16 @@ struct CameraBookmark {
   std::vector<ObjectState> objects;
 };
 
+// "slices": how the viewer shows its slice views, so a reopened scene reads as it was left. The
+// greyscale's window / level (width / centre, in the shown objects' unit) and the opacity of a
+// PET overlay over it. Renderers ignore it.
+struct SliceDisplay {
+  double window = 400.0;         // > 0
+  double level = 40.0;           // finite
+  double overlayOpacity = 0.5;   // in [0, 1]
+  bool operator==(const SliceDisplay&) const = default;
+};
+
 // A scene file parsed and checked, before any source is read or generated.
 struct SceneSpec {
   std::vector<SourceSpec> sources;
@@ -87,6 +97,7 @@ struct SceneSpec {
   std::vector<CameraBookmark> bookmarks;
   Animation animation;        // "animation"; empty when the file has none
   Presentation presentation;  // "presentation" (its tracks are built by buildScene); empty when none
+  std::optional<SliceDisplay> slices;  // "slices"; absent: the viewer's defaults
 };
 
 struct LoadedScene {
@@ -95,6 +106,7 @@ struct LoadedScene {
   std::vector<CameraBookmark> bookmarks;
   Animation animation;        // the scene at time t: sceneAt(scene, animation, t)
   Presentation presentation;  // the scene at t seconds of the tour: presentationAt(scene, presentation, t)
+  std::optional<SliceDisplay> slices;
 };
 
 inline constexpr int sceneFormatVersion = 1;
@@ -116,13 +128,14 @@ LoadedScene buildScene(const SceneSpec& spec, const std::filesystem::path& file,
 // Transforms are written as matrices, so a load of the result reproduces the scene exactly. The
 // scene is one instant; `animation` is written back as it was read (Animation::text), so saving a
 // loaded scene keeps its tracks; the presentation's steps are written, its tracks rebuilt on load.
+// `slices` is written as "slices" when given.
 std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& sources,
                         const std::vector<CameraBookmark>& bookmarks = {}, const Animation& animation = {},
-                        const Presentation& presentation = {});
+                        const Presentation& presentation = {}, const std::optional<SliceDisplay>& slices = {});
 // Writes sceneToJson to `file`; throws IoError when it cannot be written.
 void saveScene(const std::filesystem::path& file, const Scene& scene, const std::vector<SourceSpec>& sources,
                const std::vector<CameraBookmark>& bookmarks = {}, const Animation& animation = {},
-               const Presentation& presentation = {});
+               const Presentation& presentation = {}, const std::optional<SliceDisplay>& slices = {});
 
 // The presentation's tracks for `scene` and its bookmarks (buildScene does it on load; an editor
 // after changing the objects or bookmarks). Every step must name a bookmark of `bookmarks`.
