@@ -11,6 +11,7 @@
 #include <QPushButton>
 #include <QSpinBox>
 #include <QVBoxLayout>
+#include <cmath>
 
 #include "transfer_editor.h"
 #include "vobj/core/error.h"
@@ -114,10 +115,22 @@ PropertiesPanel::PropertiesPanel(ViewModel& model, QWidget* parent) : QWidget(pa
   clipOffset_->setKeyboardTracking(true);
   auto* offsetRow = new QFormLayout;
   offsetRow->addRow("Offset", clipOffset_);
+  // The normal as two angles: a plane turns about the data's centre, keeping its distance from it.
+  const QString degree = QString::fromUtf8("\u00b0");
+  clipAzimuth_ = spin(-180.0, 180.0, 5.0, 1, degree);
+  clipAzimuth_->setWrapping(true);
+  clipAzimuth_->setToolTip("Direction of the normal in the x-y plane, from +x towards +y");
+  clipElevation_ = spin(-90.0, 90.0, 5.0, 1, degree);
+  clipElevation_->setToolTip("Tilt of the normal from the x-y plane towards +z");
+  auto* angleRow = new QHBoxLayout;
+  angleRow->addWidget(clipAzimuth_);
+  angleRow->addWidget(new QLabel("elevation"));
+  angleRow->addWidget(clipElevation_);
+  offsetRow->addRow("Normal azimuth", angleRow);
   clipLayout->addLayout(offsetRow);
   layout->addWidget(clipBox);
 
-  auto* xfBox = new QGroupBox("Position (world mm)");
+  auto* xfBox = new QGroupBox("Transform (translation in world mm)");
   auto* xfForm = new QFormLayout(xfBox);
   for (int a = 0; a < 3; ++a) {
     translate_[a] = spin(-10000.0, 10000.0, 1.0, 2, " mm");
@@ -130,6 +143,25 @@ PropertiesPanel::PropertiesPanel(ViewModel& model, QWidget* parent) : QWidget(pa
       model_.endInteraction();
     });
   }
+  auto* scaleRow = new QHBoxLayout;
+  for (int a = 0; a < 3; ++a) {
+    scale_[a] = spin(-1000.0, 1000.0, 0.05, 3);
+    scale_[a]->setPrefix(QString("%1 ").arg(QChar("xyz"[a])));
+    scale_[a]->setToolTip("Scale along the object's own axis, about the centre of its data (a negative "
+                          "value mirrors it, shown on z)");
+    scaleRow->addWidget(scale_[a]);
+    connect(scale_[a], &QDoubleSpinBox::valueChanged, this, [this, a](double value) {
+      if (syncing_ || model_.selected() < 0) return;
+      tryEdit([&] {
+        // The other axes as the model has them (the fields round them to their decimals).
+        dvec3 s = model_.objectScale(model_.selected());
+        s[a] = value;
+        model_.setObjectScale(model_.selected(), s);
+      });
+      model_.endInteraction();
+    });
+  }
+  xfForm->addRow("Scale", scaleRow);
   auto* rotateRow = new QHBoxLayout;
   auto* rotateAxis = new QComboBox;
   rotateAxis->addItems({"about x", "about y", "about z"});
@@ -146,6 +178,11 @@ PropertiesPanel::PropertiesPanel(ViewModel& model, QWidget* parent) : QWidget(pa
   auto* reset = new QPushButton("Reset transform");
   xfForm->addRow(reset);
   layout->addWidget(xfBox);
+  error_ = new QLabel;
+  error_->setObjectName("propertiesError");
+  error_->setWordWrap(true);
+  error_->setStyleSheet("color: #c0392b");
+  layout->addWidget(error_);
 
   connect(region_, &QComboBox::currentIndexChanged, this, [this] {
     if (!syncing_) sync();
@@ -180,12 +217,30 @@ PropertiesPanel::PropertiesPanel(ViewModel& model, QWidget* parent) : QWidget(pa
     c.offset = v * glm::length(c.normal);  // shown in mm along the unit normal
     model_.setClipPlane(model_.selected(), clips_->currentRow(), c);  // spinning merges into one step
   });
+  for (QDoubleSpinBox* angle : {clipAzimuth_, clipElevation_})
+    connect(angle, &QDoubleSpinBox::valueChanged, this, [this] {
+      if (syncing_ || model_.selected() < 0 || clips_->currentRow() < 0) return;
+      tryEdit([this] {
+        model_.setClipPlaneNormal(model_.selected(), clips_->currentRow(),
+                                  normalFromAngles(clipAzimuth_->value(), clipElevation_->value()));
+      });  // spinning merges into one step
+    });
   connect(reset, &QPushButton::clicked, this, [this] {
     if (model_.selected() >= 0) model_.setWorldFromObject(model_.selected(), dmat4(1.0));
     model_.endInteraction();
   });
   model_.onChanged([this] { sync(); });
   sync();
+}
+
+void PropertiesPanel::tryEdit(const std::function<void()>& edit) {
+  try {
+    edit();
+    error_->clear();
+  } catch (const Error& e) {
+    error_->setText(QString::fromStdString(e.what()));
+    sync();  // the fields show the model again
+  }
 }
 
 int PropertiesPanel::region() const {
@@ -272,11 +327,19 @@ void PropertiesPanel::sync() {
   const int clip = std::min(keepClip < 0 ? int(o.clipPlanes.size()) - 1 : keepClip, int(o.clipPlanes.size()) - 1);
   clips_->setCurrentRow(clip);
   clipOffset_->setEnabled(clip >= 0);
+  clipAzimuth_->setEnabled(clip >= 0);
+  clipElevation_->setEnabled(clip >= 0);
   if (clip >= 0) {
     const auto& c = o.clipPlanes[std::size_t(clip)];
     clipOffset_->setValue(c.offset / glm::length(c.normal));
+    const glm::dvec2 angles = anglesOfNormal(c.normal);
+    // At the poles the azimuth is free: keep the one being edited.
+    if (std::hypot(c.normal.x, c.normal.y) > 1e-9 * glm::length(c.normal)) clipAzimuth_->setValue(angles.x);
+    clipElevation_->setValue(angles.y);
   }
   for (int a = 0; a < 3; ++a) translate_[a]->setValue(o.worldFromObject[3][a]);
+  const dvec3 scale = model_.objectScale(i);
+  for (int a = 0; a < 3; ++a) scale_[a]->setValue(scale[a]);
   shownObject_ = i;
   syncing_ = false;
 }

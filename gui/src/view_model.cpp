@@ -38,12 +38,30 @@ void checkPlaneIndex(const render::VObject& o, int plane) {
     throw ArgumentError("object '" + o.id + "' has no clip plane " + str(plane) + " (it has " +
                         str(int(o.clipPlanes.size())) + ")");
 }
+// The centre of the object's voxel box in object space (the source's world space), about which
+// the properties panel turns, scales and tilts.
+dvec3 objectCentre(const render::VObject& o) {
+  const Volume& v = o.source->volume();
+  return transformPoint(v.worldFromVoxel(), (dvec3(v.dims()) - 1.0) * 0.5);
+}
 void checkFinite(const render::Material& m) {
   const float values[] = {m.ambient, m.diffuse, m.specular, m.shininess, m.emissive.x, m.emissive.y, m.emissive.z};
   for (float v : values)
     if (!std::isfinite(v) || v < 0.0f) throw ArgumentError("material values must be finite and not negative");
 }
 }  // namespace
+
+dvec3 normalFromAngles(double azimuthDegrees, double elevationDegrees) {
+  const double az = glm::radians(azimuthDegrees), el = glm::radians(elevationDegrees);
+  return {std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)};
+}
+
+glm::dvec2 anglesOfNormal(const dvec3& normal) {
+  const dvec3 n = glm::normalize(normal);
+  const double horizontal = std::hypot(n.x, n.y);
+  const double azimuth = horizontal > 1e-12 ? glm::degrees(std::atan2(n.y, n.x)) : 0.0;
+  return {azimuth, glm::degrees(std::atan2(n.z, horizontal))};
+}
 
 ViewModel::ViewModel(render::Scene scene, std::vector<render::SourceSpec> sources) {
   setScene(std::move(scene), std::move(sources));
@@ -372,6 +390,23 @@ void ViewModel::setWorldFromObject(int index, const dmat4& m) {
              "transform:" + str(index));
 }
 
+dvec3 ViewModel::objectScale(int index) const {
+  return decompose(object(index).worldFromObject).scale;
+}
+
+void ViewModel::setObjectScale(int index, const dvec3& scale) {
+  const render::VObject& o = object(index);
+  for (int a = 0; a < 3; ++a)
+    if (!std::isfinite(scale[a]) || scale[a] == 0.0)
+      throw ArgumentError(std::string("scale ") + "xyz"[a] + " of object '" + o.id + "' must be finite and non-zero");
+  AffineParts parts = decompose(o.worldFromObject);
+  parts.scale = scale;
+  dmat4 m = recompose(parts);
+  const dvec3 centre = objectCentre(o);
+  m = translation(transformPoint(o.worldFromObject, centre) - transformPoint(m, centre)) * m;
+  editObject(index, "Scale " + o.id, [&](render::VObject& v) { v.worldFromObject = m; }, "transform:" + str(index));
+}
+
 void ViewModel::translateObject(int index, const dvec3& delta) {
   checkIndex(index);
   setWorldFromObject(index, translation(delta) * scene_.objects[std::size_t(index)].worldFromObject);
@@ -471,6 +506,23 @@ void ViewModel::setClipPlane(int index, int plane, const render::ClipPlane& valu
   checkPlaneIndex(scene_.objects[std::size_t(index)], plane);
   editObject(index, "Move clip plane of " + scene_.objects[std::size_t(index)].id,
              [&](render::VObject& o) { o.clipPlanes[std::size_t(plane)] = value; },
+             "clip:" + str(index) + ":" + str(plane));
+}
+
+void ViewModel::setClipPlaneNormal(int index, int plane, const dvec3& normal) {
+  checkIndex(index);
+  const render::VObject& o = scene_.objects[std::size_t(index)];
+  checkPlaneIndex(o, plane);
+  const render::ClipPlane& c = o.clipPlanes[std::size_t(plane)];
+  render::ClipPlane turned{normal, 0.0};
+  if (!render::check(turned)) {
+    // The plane keeps its signed distance from the data's centre, so turning it back restores it.
+    const dvec3 centre = objectCentre(o);
+    const double distance = glm::dot(c.normal, centre) / glm::length(c.normal) - c.offset / glm::length(c.normal);
+    turned.normal = glm::normalize(normal);
+    turned.offset = glm::dot(turned.normal, centre) - distance;
+  }  // else validate() refuses the normal as given, with its message
+  editObject(index, "Turn clip plane of " + o.id, [&](render::VObject& v) { v.clipPlanes[std::size_t(plane)] = turned; },
              "clip:" + str(index) + ":" + str(plane));
 }
 

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 
 #include "vobj/core/error.h"
@@ -589,6 +590,114 @@ TEST(ViewModelEdits, SliceWindowLevelAndOverlayOpacityAreSavedWithTheScene) {
   }
 }
 
+TEST(ViewModelEdits, ClipPlanesTurnAboutTheDataCentreAndRefuseBadNormals) {
+  ViewModel vm = phantomDocument();
+  // The ball (16 voxels of 2 mm at the origin of its grid): its voxel box centre in object space.
+  const Volume& v = vm.object(1).source->volume();
+  const dvec3 centre = transformPoint(v.worldFromVoxel(), (dvec3(v.dims()) - 1.0) * 0.5);
+  // A plane 3 mm beyond the centre along x, its normal written 2 long (offset in those units).
+  vm.addClipPlane(1, {{2.0, 0.0, 0.0}, 2.0 * (centre.x + 3.0)});
+  // Signed distance of the centre from a plane (negative: on the side the normal points away from).
+  const auto distance = [&](const render::ClipPlane& c) {
+    return (glm::dot(c.normal, centre) - c.offset) / glm::length(c.normal);
+  };
+  EXPECT_NEAR(distance(vm.object(1).clipPlanes[0]), -3.0, 1e-12);
+  roundTrip(
+      vm, [&] { vm.setClipPlaneNormal(1, 0, {0.0, 0.0, 5.0}); },
+      [&] { EXPECT_EQ(vm.object(1).clipPlanes[0].normal, dvec3(2.0, 0.0, 0.0)); },
+      [&] {
+        const render::ClipPlane& c = vm.object(1).clipPlanes[0];
+        EXPECT_EQ(c.normal, dvec3(0.0, 0.0, 1.0));  // stored normalised
+        EXPECT_NEAR(distance(c), -3.0, 1e-12);  // 3 mm beyond the centre, now along z
+      });
+  // Turning by angles in one drag: one undo step, 3 mm from the centre all along.
+  vm.endInteraction();
+  for (double az = 10.0; az <= 60.0; az += 10.0) vm.setClipPlaneNormal(1, 0, normalFromAngles(az, 30.0));
+  vm.endInteraction();
+  EXPECT_EQ(vm.undoText(), "Turn clip plane of ball");
+  const render::ClipPlane& c = vm.object(1).clipPlanes[0];
+  EXPECT_NEAR(distance(c), -3.0, 1e-9);
+  const glm::dvec2 angles = anglesOfNormal(c.normal);
+  EXPECT_NEAR(angles.x, 60.0, 1e-9);
+  EXPECT_NEAR(angles.y, 30.0, 1e-9);
+  // Turned back to +x it is the plane it was.
+  vm.setClipPlaneNormal(1, 0, {1.0, 0.0, 0.0});
+  EXPECT_EQ(vm.object(1).clipPlanes[0].normal, dvec3(1.0, 0.0, 0.0));
+  EXPECT_NEAR(vm.object(1).clipPlanes[0].offset, centre.x + 3.0, 1e-9);
+  vm.undo();
+  vm.undo();  // the drag, as one step
+  EXPECT_EQ(vm.object(1).clipPlanes[0].normal, dvec3(0.0, 0.0, 1.0));
+  // Refused with render/validate.h's message; nothing changes, nothing is recorded.
+  const std::string undo = vm.undoText();
+  for (const dvec3& bad : {dvec3(0.0), dvec3(std::nan(""), 0.0, 1.0), dvec3(1e-300, 0.0, 0.0)}) {
+    try {
+      vm.setClipPlaneNormal(1, 0, bad);
+      ADD_FAILURE() << "accepted";
+    } catch (const ArgumentError& e) {
+      EXPECT_NE(std::string(e.what()).find("normal of a clip plane must be a finite, non-zero vector"), std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_EQ(vm.object(1).clipPlanes[0].normal, dvec3(0.0, 0.0, 1.0));
+  EXPECT_EQ(vm.undoText(), undo);
+  EXPECT_THROW(vm.setClipPlaneNormal(1, 3, {1, 0, 0}), ArgumentError);
+  // The angle conversions: the axes, and a round trip.
+  EXPECT_NEAR(glm::length(normalFromAngles(0.0, 0.0) - dvec3(1, 0, 0)), 0.0, 1e-15);
+  EXPECT_NEAR(glm::length(normalFromAngles(90.0, 0.0) - dvec3(0, 1, 0)), 0.0, 1e-15);
+  EXPECT_NEAR(glm::length(normalFromAngles(0.0, 90.0) - dvec3(0, 0, 1)), 0.0, 1e-15);
+  EXPECT_NEAR(anglesOfNormal({0, 0, -3}).y, -90.0, 1e-12);
+  EXPECT_NEAR(anglesOfNormal({-1, -1, 0}).x, -135.0, 1e-12);
+}
+
+TEST(ViewModelEdits, ScaleKeepsTheObjectsCentreAndRefusesZeroAndSingularScales) {
+  ViewModel vm = phantomDocument();
+  const dmat4 turned = translation({40.0, 0.0, 0.0}) * rotation({0, 0, 1}, 30.0);
+  vm.setWorldFromObject(1, turned);
+  vm.endInteraction();
+  const Volume& v = vm.object(1).source->volume();
+  const dvec3 centre = transformPoint(v.worldFromVoxel(), (dvec3(v.dims()) - 1.0) * 0.5);
+  const dvec3 worldCentre = transformPoint(turned, centre);
+  EXPECT_NEAR(glm::length(vm.objectScale(1) - dvec3(1.0)), 0.0, 1e-12);
+  roundTrip(
+      vm, [&] { vm.setObjectScale(1, {2.0, 1.0, 0.5}); },
+      [&] { EXPECT_EQ(vm.object(1).worldFromObject, turned); },
+      [&] {
+        const dmat4& m = vm.object(1).worldFromObject;
+        EXPECT_NEAR(glm::length(vm.objectScale(1) - dvec3(2.0, 1.0, 0.5)), 0.0, 1e-12);
+        // The rotation is kept: object x goes to world (cos 30, sin 30, 0), twice as long.
+        EXPECT_NEAR(glm::length(transformVector(m, {1, 0, 0}) - 2.0 * dvec3(std::sqrt(3.0) / 2.0, 0.5, 0.0)), 0.0,
+                    1e-12);
+        EXPECT_NEAR(glm::length(transformVector(m, {0, 0, 1}) - dvec3(0, 0, 0.5)), 0.0, 1e-12);
+        // The data's centre has not moved.
+        EXPECT_NEAR(glm::length(transformPoint(m, centre) - worldCentre), 0.0, 1e-9);
+      });
+  // Several values while one spin lasts: one undo step.
+  vm.endInteraction();
+  vm.setObjectScale(1, {2.5, 1.0, 0.5});
+  vm.setObjectScale(1, {3.0, 1.0, 0.5});
+  vm.endInteraction();
+  vm.undo();
+  EXPECT_NEAR(vm.objectScale(1).x, 2.0, 1e-12);
+  // Zero and non-finite scales are refused by name; a scale so small that the transform is
+  // singular is the renderer's GeometryError. Nothing changes.
+  const dmat4 kept = vm.object(1).worldFromObject;
+  const std::string undo = vm.undoText();
+  EXPECT_THROW(vm.setObjectScale(1, {0.0, 1.0, 1.0}), ArgumentError);
+  EXPECT_THROW(vm.setObjectScale(1, {1.0, std::numeric_limits<double>::infinity(), 1.0}), ArgumentError);
+  try {
+    vm.setObjectScale(1, {1e-120, 1e-120, 1e-120});
+    ADD_FAILURE() << "accepted a singular transform";
+  } catch (const GeometryError& e) {
+    EXPECT_NE(std::string(e.what()).find("object 'ball': transform is singular"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(vm.object(1).worldFromObject, kept);
+  EXPECT_EQ(vm.undoText(), undo);
+  // A negative scale mirrors the object; the decomposition shows the reflection on z.
+  vm.setObjectScale(1, {-1.0, 1.0, 1.0});
+  EXPECT_LT(glm::determinant(dmat3(vm.object(1).worldFromObject)), 0.0);
+  EXPECT_LT(vm.objectScale(1).z, 0.0);
+}
+
 TEST(ViewModelEdits, SaveAndLoadReproduceEveryEdit) {
   const fs::path dir = tempFolder("roundtrip");
   ViewModel vm = phantomDocument();
@@ -608,6 +717,8 @@ TEST(ViewModelEdits, SaveAndLoadReproduceEveryEdit) {
   vm.addClipPlane(0, {{1.0, 1.0, 0.0}, -2.0});
   vm.flipClipPlane(0, 0);
   vm.setWorldFromObject(0, translation({1.5, -2.0, 3.0}) * rotation({0, 0, 1}, 30.0));
+  vm.setObjectScale(0, {1.5, 1.0, 0.75});
+  vm.setClipPlaneNormal(1, 0, normalFromAngles(20.0, 35.0));
   render::RenderSettings s = vm.scene().render;
   s.stepMm = 0.75;
   s.earlyTermination = 0.95f;

@@ -386,6 +386,90 @@ TEST(ViewerWorkflow, DirectManipulationInThe3DViewMovesTheObjectAndItsClipPlane)
   EXPECT_EQ(vm.object(1).clipPlanes[0].offset, d0);
 }
 
+namespace {
+// Centroid and extent (pixels) of the pixels where blue dominates: the right ball.
+struct BlueSpot {
+  double x = 0, y = 0;
+  int left = 1 << 30, right = -1, top = 1 << 30, bottom = -1;
+  int count = 0;
+};
+BlueSpot blueSpot(const QImage& img) {
+  BlueSpot b;
+  for (int y = 0; y < img.height(); ++y)
+    for (int x = 0; x < img.width(); ++x) {
+      const QColor c = img.pixelColor(x, y);
+      if (c.blue() < 20 || c.blue() < 2 * c.red()) continue;
+      b.x += x;
+      b.y += y;
+      b.left = std::min(b.left, x);
+      b.right = std::max(b.right, x);
+      b.top = std::min(b.top, y);
+      b.bottom = std::max(b.bottom, y);
+      ++b.count;
+    }
+  if (b.count > 0) {
+    b.x /= b.count;
+    b.y /= b.count;
+  }
+  return b;
+}
+}  // namespace
+
+// The properties panel turns a clip plane by its angles (about its point nearest the data: a plane
+// through the ball's centre stays through it) and scales an object about its centre; a zero scale
+// is refused with its message and changes nothing.
+TEST(ViewerWorkflow, ThePanelTurnsAClipPlaneAndScalesTheObject) {
+  TwoBallsWindow t(1600, 1000);
+  ViewModel& vm = t.vm;
+  MainWindow& w = t.w;
+  PropertiesPanel& panel = w.properties();
+  const BlueSpot whole = blueSpot(t.first);
+  ASSERT_GT(whole.count, 100);
+  vm.select(1);
+  panel.addClipPlane(0);  // normal +x through the blue ball's centre: half of it is cut away
+  w.view().renderNow();
+  const BlueSpot half = blueSpot(w.view().image());
+  EXPECT_GT(std::abs(half.x - whole.x), 0.1 * (whole.right - whole.left));
+  EXPECT_NEAR(half.y, whole.y, 1.5);
+  EXPECT_NEAR(panel.clipAzimuth().value(), 0.0, 1e-9);
+  EXPECT_NEAR(panel.clipElevation().value(), 0.0, 1e-9);
+  // Tilted to +z: the cut is now horizontal through the centre.
+  panel.clipElevation().setValue(90.0);
+  const render::ClipPlane& c = vm.object(1).clipPlanes[0];
+  EXPECT_NEAR(glm::length(c.normal - dvec3(0, 0, 1)), 0.0, 1e-12);
+  EXPECT_EQ(vm.undoText(), "Turn clip plane of right");
+  w.view().renderNow();
+  const BlueSpot tilted = blueSpot(w.view().image());
+  EXPECT_GT(std::abs(tilted.y - whole.y), 0.1 * (whole.bottom - whole.top));
+  EXPECT_NEAR(tilted.x, whole.x, 1.5);
+  EXPECT_TRUE(w.properties().clipList().item(0)->text().startsWith("n = (")) ;
+  vm.undo();
+  EXPECT_NEAR(glm::length(vm.object(1).clipPlanes[0].normal - dvec3(1, 0, 0)), 0.0, 1e-12);
+  EXPECT_NEAR(panel.clipElevation().value(), 0.0, 1e-9);  // the panel follows the undo
+  vm.removeClipPlane(1, 0);
+
+  // Scale z by 1.5: the ball is 1.5 times as tall on screen (+z is up from the front), centred.
+  EXPECT_EQ(panel.scale(2).value(), 1.0);
+  panel.scale(2).setValue(1.5);
+  EXPECT_NEAR(vm.objectScale(1).z, 1.5, 1e-12);
+  w.view().renderNow();
+  const BlueSpot tall = blueSpot(w.view().image());
+  // Edge pixels of a shaded ball: a pixel or two either side.
+  EXPECT_NEAR(double(tall.bottom - tall.top), 1.5 * (whole.bottom - whole.top), 3.0);
+  EXPECT_NEAR(tall.y, whole.y, 1.5);
+  EXPECT_TRUE(panel.errorLabel().text().isEmpty());
+  const dmat4 kept = vm.object(1).worldFromObject;
+  const std::string undo = vm.undoText();
+  panel.scale(0).setValue(0.0);  // refused: shown, nothing changes
+  EXPECT_TRUE(panel.errorLabel().text().contains("must be finite and non-zero")) << panel.errorLabel().text().toStdString();
+  EXPECT_EQ(vm.object(1).worldFromObject, kept);
+  EXPECT_EQ(vm.undoText(), undo);
+  EXPECT_EQ(panel.scale(0).value(), 1.0);  // the field shows the model again
+  vm.undo();
+  EXPECT_EQ(panel.scale(2).value(), 1.0);
+  EXPECT_EQ(vm.object(1).worldFromObject, redLeftBlueRight().objects[1].worldFromObject);
+}
+
 // The moving object is the fixed one's voxels with their geometry moved by a known rigid motion:
 // the registration's answer is the motion's inverse, applied as one undoable edit.
 TEST(ViewerWorkflow, RegistrationRunsInTheBackgroundAndIsOneUndoStep) {

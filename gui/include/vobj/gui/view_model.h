@@ -36,6 +36,12 @@ enum class StandardView { Anterior, Posterior, Left, Right, Superior, Inferior }
 // (for voxels of no listed region) or one of its regions.
 inline constexpr int kObjectTransfer = -1;
 
+// A clip plane's unit normal from two angles in degrees, and back: the azimuth turns in the x-y
+// plane from +x towards +y, the elevation tilts from that plane towards +z. (1, 0, 0) is (0, 0),
+// (0, 0, 1) is elevation 90 (azimuth 0 there). anglesOfNormal takes any non-zero normal.
+dvec3 normalFromAngles(double azimuthDegrees, double elevationDegrees);
+glm::dvec2 anglesOfNormal(const dvec3& normal);  // (azimuth, elevation)
+
 class ViewModel {
  public:
   explicit ViewModel(render::Scene scene = {}, std::vector<render::SourceSpec> sources = {});
@@ -100,6 +106,14 @@ class ViewModel {
   // Direct volume rendering or maximum intensity projection within the object (render::Compositing).
   void setCompositing(int index, render::Compositing mode);
   void setWorldFromObject(int index, const dmat4& worldFromObject);
+  // The per-axis scale of the object's transform: the scale of core/affine.h's decomposition
+  // worldFromObject = T * R * diag(scale) * U (a reflection shows as a negative z).
+  dvec3 objectScale(int index) const;
+  // Sets that scale, the rotation and shear kept, the centre of the object's voxel box kept where
+  // it is in the world. Each component must be finite and non-zero (ArgumentError); a transform
+  // the renderer refuses (near singular, not finite) is a GeometryError with render/validate.h's
+  // message. Merges with the other transform edits while one drag lasts.
+  void setObjectScale(int index, const dvec3& scale);
   void translateObject(int index, const dvec3& deltaWorldMm);  // merges while one drag lasts
   // Any change to one object as one undoable step (validated as the scene file validates it):
   // what the named edits below are made of, and the way to edit fields they do not name.
@@ -124,6 +138,12 @@ class ViewModel {
   // Clip planes (object space, render::ClipPlane).
   int addClipPlane(int index, const render::ClipPlane& plane);
   void setClipPlane(int index, int plane, const render::ClipPlane& value);  // merges while one drag lasts
+  // Turns the plane to `normal` (object space, stored normalised) about the centre of the object's
+  // voxel box: the plane keeps its signed distance from that centre (a plane through it stays
+  // through it), so turning back restores the plane.
+  // A normal render/validate.h refuses (zero, not finite) is an ArgumentError with its message.
+  // Merges with setClipPlane while one drag lasts.
+  void setClipPlaneNormal(int index, int plane, const dvec3& normal);
   void flipClipPlane(int index, int plane);  // keeps the other side
   void removeClipPlane(int index, int plane);
 
