@@ -228,16 +228,22 @@ vobj::dvec3 parseVec3(const std::string& s, const char* what) {
   return v;
 }
 
-// World box of the voxels labelled `label`.
-std::pair<vobj::dvec3, vobj::dvec3> labelBox(const vobj::Volume& labels, int label) {
+// World box and voxel count of the voxels labelled `label`.
+struct LabelRegion {
+  vobj::dvec3 lo, hi;
+  long long voxels = 0;
+};
+LabelRegion labelBox(const vobj::Volume& labels, int label) {
   const glm::ivec3 n = labels.dims();
   glm::ivec3 lo(n), hi(-1);
+  long long count = 0;
   for (int k = 0; k < n.z; ++k)
     for (int j = 0; j < n.y; ++j)
       for (int i = 0; i < n.x; ++i)
         if (int(labels.value(i, j, k)) == label) {
           lo = glm::min(lo, glm::ivec3(i, j, k));
           hi = glm::max(hi, glm::ivec3(i, j, k));
+          ++count;
         }
   if (hi.x < 0) throw vobj::ArgumentError("no voxel has label " + std::to_string(label));
   vobj::dvec3 wlo(1e300), whi(-1e300);
@@ -247,7 +253,7 @@ std::pair<vobj::dvec3, vobj::dvec3> labelBox(const vobj::Volume& labels, int lab
     wlo = glm::min(wlo, p);
     whi = glm::max(whi, p);
   }
-  return {wlo, whi};
+  return {wlo, whi, count};
 }
 
 int runGhost(const GhostOptions& o) {
@@ -279,10 +285,16 @@ int runGhost(const GhostOptions& o) {
       return std::move(r.labels);
     }
     labelPath = relative(o.labels);
-    return io::loadOne(o.labels);
+    return io::loadLabels(o.labels, ct);  // a DICOM SEG is mapped onto the CT's grid
   }();
   if (labels.dims() != ct.dims()) throw ArgumentError("--labels: '" + o.labels + "' is not on the CT's grid");
-  const auto [rlo, rhi] = labelBox(labels, label);
+  const auto [rlo, rhi, regionVoxels] = labelBox(labels, label);
+  std::string labelName;
+  for (const LabelName& n : labels.metadata.labelNames)
+    if (n.value == label) labelName = n.name;
+  if (o.threshold.empty())
+    std::printf("%s: label %d%s: %lld voxels\n", o.labels.c_str(), label,
+                labelName.empty() ? "" : (" ('" + labelName + "')").c_str(), regionVoxels);
   const dvec3 size = rhi - rlo;
   const dvec3 move = o.move.empty() ? dvec3(-(1.2 * size.x + 40.0), -0.3 * size.y, 0.0) : parseVec3(o.move, "--move");
   const auto [blo, bhi] = worldBox(ct);
@@ -310,9 +322,13 @@ int runGhost(const GhostOptions& o) {
                                     {"material", {{"specular", 0.4}, {"shininess", 20}}}}});
   json doc;
   doc["version"] = render::sceneFormatVersion;
-  doc["description"] = "A region of " + o.ct + (o.threshold.empty() ? " (label " + std::to_string(label) + " of " + o.labels + ")"
-                                                                     : " (values " + o.threshold + ", largest connected piece)") +
-                       " moved out of the body by an animated transform while a transparent ghost of it stays in place (vobj scene ghost)";
+  doc["description"] =
+      "A region of " + o.ct +
+      (o.threshold.empty() ? " (label " + std::to_string(label) +
+                                 (labelName.empty() ? "" : " '" + labelName + "'") + " of " + o.labels + ")"
+                           : " (values " + o.threshold + ", largest connected piece)") +
+      " moved out of the body by an animated transform while a transparent ghost of it stays in place (vobj "
+      "scene ghost)";
   doc["sources"] = json::array({{{"id", "ct"}, {"path", relative(o.ct)}, {"label_path", labelPath}}});
   doc["objects"] = json::array({context, region});
   const double distance = 0.6 * std::max(extent.x, extent.z) / std::tan(glm::radians(14.0)) + 0.5 * extent.y;
@@ -495,8 +511,10 @@ vobj::cli::Registrar reg{
       ghost->add_option("ct", g->ct, "Volume: DICOM folder or NIfTI file")->required();
       ghost->add_option("--threshold", g->threshold,
                         "LO:HI: the largest connected piece of values in the range (ITK)");
-      ghost->add_option("--labels", g->labels, "Label volume on the same grid (NIfTI or DICOM)");
-      ghost->add_option("--label", g->label, "The region's label in --labels");
+      ghost->add_option(
+          "--labels", g->labels,
+          "Label volume on the same grid (NIfTI or DICOM), or a DICOM SEG of the CT (mapped onto its grid)");
+      ghost->add_option("--label", g->label, "The region's label in --labels (a DICOM SEG's Segment Number)");
       ghost->add_option("--move", g->move, "X,Y,Z mm the region moves (default: out to the right)");
       ghost->add_option("--seconds", g->seconds, "Length of the animation (default 2 s)");
       ghost->add_option("-o,--output", g->output, "Scene file to write")->required();

@@ -1,6 +1,14 @@
-# vobj::io: DICOM through DCMTK, JPEG 2000 through OpenJPEG, NIfTI through nifticlib, threshold regions
+# vobj::io: DICOM (images and SEG segmentations) through DCMTK, JPEG 2000 through OpenJPEG, NIfTI through
+# nifticlib, threshold regions
 # (connected components) through ITK. ITK headers stay in .cpp files.
 find_package(DCMTK REQUIRED)
+# DICOM Segmentation objects (src/dicom_seg*.cpp) through DCMTK's dcmseg, with its functional groups
+# (dcmfg) and IOD modules (dcmiod); Debian's libdcmtk-dev ships them with the rest.
+foreach(module dcmseg dcmfg dcmiod)
+  if(NOT TARGET DCMTK::${module})
+    message(FATAL_ERROR "DCMTK was found without its ${module} module (needed for DICOM SEG)")
+  endif()
+endforeach()
 # No ITKIONIFTI: its libITKniftiio exports nifticlib's symbol names with NIfTI-1-only structs and
 # would clash with libnifti2 in the same process (see io/src/nifti.cpp).
 find_package(ITK REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIOMeta ITKConnectedComponents)
@@ -21,7 +29,7 @@ if(VOBJ_SANITIZE)
 endif()
 target_include_directories(vobj_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(vobj_io PUBLIC vobj::core
-                      PRIVATE ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY} ${DCMTK_LIBRARIES} ${ITK_LIBRARIES} nlohmann_json::nlohmann_json
+                      PRIVATE ${NIFTI2_LIBRARY} ${ZNZ_LIBRARY} DCMTK::dcmseg DCMTK::dcmfg DCMTK::dcmiod ${DCMTK_LIBRARIES} ${ITK_LIBRARIES} nlohmann_json::nlohmann_json
                               vobj::warnings)
 # BEFORE: nifti2_io.h includes <znzlib.h>, and ITK's include directory has its own znzlib.h.
 target_include_directories(vobj_io SYSTEM BEFORE PRIVATE ${NIFTI_INCLUDE_DIR})

@@ -15,7 +15,10 @@
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 #include "vobj/core/volume.h"
+#include "vobj/io/dicom.h"
+#include "vobj/io/dicom_seg.h"
 #include "vobj/io/dicom_writer.h"
+#include "vobj/io/load.h"
 #include "vobj/io/nifti.h"
 #include "vobj/render/torso_phantom.h"
 
@@ -101,6 +104,40 @@ double bqmlPerSuv() {
   return kDoseBq * std::exp2(-kUptakeS / kHalfLifeS) / (kWeightKg * 1000.0);
 }
 
+// ct_seg.dcm: four organs of the CT's labels as a DICOM Segmentation of the CT series (one
+// frame per organ and slice it appears on), Segment Numbers 1-4; each description names its
+// label in ct_labels.nii.gz.
+void writeCtSeg(const Volume& labels, const std::vector<fs::path>& ctFiles, const fs::path& out) {
+  Timer timer;
+  struct Organ {
+    int label;
+    const char* name;
+    const char* code;  // SNOMED CT
+  };
+  const Organ organs[] = {{2, "Lungs", "SCT:39607008"},
+                          {3, "Heart", "SCT:80891009"},
+                          {4, "Liver", "SCT:10200004"},
+                          {5, "Kidneys", "SCT:64033007"}};
+  std::vector<int> values;
+  std::vector<io::DicomSegment> segments;
+  for (const Organ& o : organs) {
+    io::DicomSegment s;
+    s.label = o.name;
+    s.description = std::string(o.name) + ", label " + std::to_string(o.label) + " of ct_labels.nii.gz";
+    s.algorithmType = "AUTOMATIC";
+    s.category = "Anatomical Structure";
+    s.categoryCode = "SCT:123037004";
+    s.type = o.name;
+    s.typeCode = o.code;
+    values.push_back(o.label);
+    segments.push_back(std::move(s));
+  }
+  io::writeDicomSegFromLabels(labels, values, std::move(segments), ctFiles, out / "ct_seg.dcm",
+                              "vobj-phantom-torso-v1/ct-seg");
+  std::printf("vobj-phantoms: CT segmentation ct_seg.dcm (lungs, heart, liver, kidneys): %.2f s\n",
+              timer.seconds());
+}
+
 void writeCt(const fs::path& out) {
   Timer timer;
   const int n = 512, nz = 110;
@@ -127,12 +164,30 @@ void writeCt(const fs::path& out) {
       }
   });
   const double tModel = timer.seconds();
-  writeDicomSeries(ct, out / "ct", seriesParams("CT", 2, "075500", "CHEST", 40, 400));
+  const std::vector<fs::path> files =
+      writeDicomSeries(ct, out / "ct", seriesParams("CT", 2, "075500", "CHEST", 40, 400));
   labels.metadata.seriesDescription =
       "labels: 0 bg 1 body 2 lungs 3 heart 4 liver 5 kidneys 6 vessels 7 bone";
   io::writeNifti(labels, out / "ct_labels.nii.gz");
+  writeCtSeg(labels, files, out);
   std::printf("vobj-phantoms: CT %dx%dx%d (%.4g x %.4g x %.4g mm), labels: model %.2f s, total %.2f s\n", n,
               n, nz, pixel, pixel, thick, tModel, timer.seconds());
+}
+
+// The CT's files in slice order (writeDicomSeries names them by instance, slice 0 first).
+std::vector<fs::path> ctFiles(const fs::path& out) {
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(out / "ct"))
+    if (e.path().extension() == ".dcm") files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// The SEG is written alone from files already there (--only seg), so that sample data written
+// before it existed gains it without writing the phantoms again.
+void writeCtSegFromFiles(const fs::path& out) {
+  const Volume labels = io::loadOne(out / "ct_labels.nii.gz");
+  writeCtSeg(labels, ctFiles(out), out);
 }
 
 void writePet(const fs::path& out) {
@@ -215,7 +270,7 @@ void writeCardiac(const fs::path& out) {
 }
 
 int usage() {
-  std::fprintf(stderr, "usage: vobj-phantoms -o DIR [--only ct|pet|cardiac]\n");
+  std::fprintf(stderr, "usage: vobj-phantoms -o DIR [--only ct|pet|cardiac|seg]\n");
   return 2;
 }
 
@@ -236,13 +291,14 @@ int main(int argc, char** argv) {
       return usage();
   }
   if (out.empty()) return usage();
-  if (!only.empty() && only != "ct" && only != "pet" && only != "cardiac") return usage();
+  if (!only.empty() && only != "ct" && only != "pet" && only != "cardiac" && only != "seg") return usage();
   try {
     Timer timer;
     fs::create_directories(out);
     if (only.empty() || only == "ct") writeCt(out);
     if (only.empty() || only == "pet") writePet(out);
     if (only.empty() || only == "cardiac") writeCardiac(out);
+    if (only == "seg") writeCtSegFromFiles(out);
     std::printf("vobj-phantoms: wrote %s in %.2f s\n", out.string().c_str(), timer.seconds());
   } catch (const vobj::Error& e) {
     std::fprintf(stderr, "vobj-phantoms: %s: %s\n", e.kind(), e.what());

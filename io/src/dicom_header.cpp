@@ -311,6 +311,13 @@ void readIdentity(DcmDataset& ds, DcmMetaInfo& meta, const std::filesystem::path
   if (out.sopClassUid.empty()) out.sopClassUid = str(meta, DCM_MediaStorageSOPClassUID);
   if (out.sopClassUid == UID_MediaStorageDirectoryStorage)
     throw DicomError("is a DICOMDIR", ErrorContext{path.string(), "(0002,0002) MediaStorageSOPClassUID", ""});
+  // Its frames are segments, not slices: read as one they would stack organs as if they were
+  // positions or time points. io::load(file) and io::loadLabels() read it onto its image's grid.
+  if (out.sopClassUid == UID_SegmentationStorage)
+    throw DicomError(
+        "is a DICOM Segmentation (SEG): labels of another series, read with the image it segments "
+        "(a scene source's label_path, vobj scene ghost --labels, or the SEG file itself)",
+        ErrorContext{path.string(), "(0008,0016) SOPClassUID", ""});
   out.sopInstanceUid = str(ds, DCM_SOPInstanceUID);
   out.studyUid = str(ds, DCM_StudyInstanceUID);
   out.seriesUid = str(ds, DCM_SeriesInstanceUID);

@@ -7,6 +7,7 @@
 
 #include "vobj/core/error.h"
 #include "vobj/io/dicom.h"
+#include "vobj/io/dicom_seg.h"
 #if __has_include("vobj/io/nifti.h")
 #include "vobj/io/nifti.h"
 #define VOBJ_IO_HAVE_NIFTI 1
@@ -89,6 +90,17 @@ std::vector<Volume> loadPath(const std::filesystem::path& path, const LoadReques
 #endif
   }
 
+  if (isDicomSegFile(path)) {
+    // A segmentation is a label volume of another series: read onto that series' grid, never as
+    // an image of its own (its frames are segments, not slices).
+    if (request.timeIndex && *request.timeIndex != 0)
+      throw ArgumentError(
+          "time index " + std::to_string(*request.timeIndex) + " outside [0, 1) (a DICOM SEG)", where);
+    std::vector<Volume> one;
+    one.push_back(std::move(readDicomSeg(path).labels));
+    return one;
+  }
+
   DicomScan scan = scanDicom({path});
   std::vector<DicomSeries> series = groupDicom(scan, DicomGroupOptions{request.allowAmbiguous});
   for (const auto& [uid, p] : scan.ambiguous)
@@ -155,5 +167,10 @@ std::vector<Volume> loadPath(const std::filesystem::path& path, const LoadReques
   return out;
 }
 }  // namespace
+
+Volume loadLabels(const std::filesystem::path& path, const Volume& grid) {
+  if (isDicomSegFile(path)) return std::move(readDicomSeg(path, grid).labels);
+  return loadOne(path);
+}
 
 }  // namespace vobj::io

@@ -583,6 +583,7 @@ std::shared_ptr<DataSource> detail::buildSource(const Reader& r, const SourceSpe
     q.seriesUid.clear();
     q.timeIndex.reset();
     q.stack.reset();
+    q.labelGrid = volume;
     labels = resolve(q, lp);
   }
   if (labels && labels->dims() == volume->dims()) {

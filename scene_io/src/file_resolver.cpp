@@ -8,6 +8,8 @@ namespace vobj::scene_io {
 
 render::SourceResolver fileResolver() {
   return [](const render::SourceSpec& s) -> std::shared_ptr<const Volume> {
+    if (s.role == render::SourceSpec::Role::Labels && s.labelGrid)
+      return std::make_shared<const Volume>(io::loadLabels(s.resolved, *s.labelGrid));
     return std::make_shared<const Volume>(io::loadOne(s.resolved, {s.seriesUid, s.timeIndex, s.stack, false}));
   };
 }

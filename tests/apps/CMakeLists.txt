@@ -142,6 +142,14 @@ $<TARGET_FILE:vobj> animate ${G}/g.json -o ${G}/frames --frames 0:0 --size 48x32
   add_test(NAME Cli.SceneGhostEmptyRangeExitsTwo
            COMMAND sh -c "mkdir -p ${G} && $<TARGET_FILE:vobj> scene ghost ${VOBJ_SAMPLE_DATA_DIR}/phantoms/ct --threshold 5000:6000 -o ${G}/none.json 2>&1; test $? -eq 2")
   set_tests_properties(Cli.SceneGhostEmptyRangeExitsTwo PROPERTIES PASS_REGULAR_EXPRESSION "no voxel has a value from 5000")
+  # vobj scene ghost --labels with the phantom's DICOM SEG: the same region (voxel count, scene) as
+  # its NIfTI labels, and the scene renders (tests/apps/ghost_seg.sh).
+  if(EXISTS ${VOBJ_SAMPLE_DATA_DIR}/phantoms/ct_seg.dcm)
+    add_test(NAME Cli.SceneGhostSegLabelsEqualNiftiLabels
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ghost_seg.sh $<TARGET_FILE:vobj> ${VOBJ_SAMPLE_DATA_DIR}/phantoms ${G}_seg)
+    set_tests_properties(Cli.SceneGhostSegLabelsEqualNiftiLabels PROPERTIES
+      PASS_REGULAR_EXPRESSION "liver: seg [1-9][0-9]* voxels, nifti [1-9][0-9]* voxels\nscenes equal\n.*ok: ghost seg" FAIL_REGULAR_EXPRESSION "FAIL:")
+  endif()
 endif()
 # vobj scene fusion end to end: the written scene loaded as the front ends load it (objects,
 # geometry, SUV values, placement; typed errors), on the phantoms and on the ACRIN PET/CT.

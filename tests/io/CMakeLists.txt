@@ -4,3 +4,7 @@ foreach(src ${VOBJ_IO_TESTS})
   get_filename_component(name ${src} NAME_WE)
   vobj_add_test(${name} SOURCES ${src} LIBS vobj::io nlohmann_json::nlohmann_json)
 endforeach()
+# The DICOM SEG tests edit valid files into broken ones with DCMTK.
+find_package(DCMTK REQUIRED)
+target_link_libraries(test_dicom_seg PRIVATE DCMTK::dcmdata)
+target_include_directories(test_dicom_seg SYSTEM PRIVATE ${DCMTK_INCLUDE_DIRS})

@@ -11,6 +11,8 @@
 
 #include "test_data.h"
 #include "vobj/core/error.h"
+#include "vobj/io/dicom_seg.h"
+#include "vobj/io/dicom_writer.h"
 #include "vobj/io/load.h"
 #include "vobj/io/nifti.h"
 #include "vobj/render/synthetic.h"
@@ -124,4 +126,58 @@ TEST(SceneIo, FourDimensionalFileLoadsOnlyTheShownTimePoints) {
       ASSERT_EQ(v.storedValue(n), want.storedValue(n)) << "phase " << want.metadata.timeIndex << " voxel " << n;
   }
   std::filesystem::remove_all(dir);
+}
+
+// A scene source's label_path naming a DICOM SEG: the labels are the SEG's frames placed on the
+// source's voxels (a small CT written here, a SEG of two voxels on one slice and a box), and a
+// SEG of another series is an error at the source's label_path.
+TEST(SceneIo, DicomSegLabelPathIsMappedOntoTheSourcesGrid) {
+  const auto dir = std::filesystem::temp_directory_path() / "vobj_test_scene_seg";
+  std::filesystem::remove_all(dir);
+  dmat4 m = scaling({0.7, 0.7, 2.0});
+  m[3] = dvec4(-10, 5, -40, 1);
+  Volume ct({8, 6, 5}, VoxelType::Int16, m);
+  ct.metadata.modality = "CT";
+  Volume labels({8, 6, 5}, VoxelType::UInt8, m);
+  labels.voxels<std::uint8_t>()[labels.index(7, 5, 4)] = 9;
+  labels.voxels<std::uint8_t>()[labels.index(6, 5, 4)] = 9;
+  for (int k = 1; k <= 2; ++k)
+    for (int i = 2; i <= 4; ++i) labels.voxels<std::uint8_t>()[labels.index(i, 1, k)] = 4;
+  io::DicomSeriesParams p;
+  p.uidSeed = "scene-seg-test";
+  const auto files = io::writeDicomSeries(ct, dir / "ct", p);
+  std::vector<io::DicomSegment> segments(2);
+  segments[0].label = "Box";
+  segments[1].label = "Pair";
+  io::writeDicomSegFromLabels(labels, {4, 9}, segments, files, dir / "seg.dcm", "scene-seg-test/seg");
+  const auto scene = dir / "scene.json";
+  std::ofstream(scene) << R"({"version": 1, "sources": [{"id": "ct", "path": "ct", "label_path": "seg.dcm"}],
+      "objects": [{"id": "ct", "source": "ct", "transfer": [[0, 1, 1, 1, 0], [1, 1, 1, 1, 0.5]],
+                   "regions": [{"label": 2, "transfer": [[0, 1, 0, 0, 0], [1, 1, 0, 0, 1]]}]}]})";
+  const render::LoadedScene l = scene_io::loadScene(scene);
+  const Volume* got = l.scene.sources[0]->labels();
+  ASSERT_NE(got, nullptr);
+  ASSERT_EQ(got->dims(), ct.dims());
+  for (std::int64_t i = 0; i < got->voxelCount(); ++i) {
+    const int want = int(labels.storedValue(std::size_t(i)));
+    EXPECT_EQ(int(got->storedValue(std::size_t(i))), want == 4 ? 1 : want == 9 ? 2 : 0) << "voxel " << i;
+  }
+  ASSERT_EQ(got->metadata.labelNames.size(), 2u);
+  EXPECT_EQ(got->metadata.labelNames[1].name, "Pair");
+
+  // The same SEG as the labels of another series (same grid, another SeriesInstanceUID).
+  io::DicomSeriesParams q = p;
+  q.seriesNumber = 7;
+  io::writeDicomSeries(ct, dir / "other", q);
+  std::ofstream(dir / "other.json")
+      << R"({"version": 1, "sources": [{"id": "ct", "path": "other", "label_path": "seg.dcm"}],
+      "objects": [{"id": "ct", "source": "ct", "transfer": [[0, 1, 1, 1, 0], [1, 1, 1, 1, 0.5]]}]})";
+  try {
+    scene_io::loadScene(dir / "other.json");
+    FAIL() << "no error";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.context().jsonPointer, "/sources/0/label_path") << e.what();
+    EXPECT_NE(std::string(e.what()).find("(0008,1115) ReferencedSeriesSequence"), std::string::npos)
+        << e.what();
+  }
 }

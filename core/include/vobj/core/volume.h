@@ -47,6 +47,13 @@ decltype(auto) visitVoxelType(VoxelType t, F&& f) {
   return f(float{});
 }
 
+// What one value of a label volume stands for (a DICOM SEG's segment).
+struct LabelName {
+  int value = 0;
+  std::string name;         // Segment Label
+  std::string description;  // Segment Description, "" when none
+};
+
 // What a loader knows about where a volume came from and what its values mean.
 struct VolumeMetadata {
   std::string modality;             // DICOM Modality: CT, PT, MR, ... ("" when unknown)
@@ -71,6 +78,7 @@ struct VolumeMetadata {
   std::optional<double> suvFactor;    // value() * suvFactor = body-weight SUV (g/ml)
   std::string suvReason;              // why there is no SUV factor, when there is none
   bool monochrome1 = false;           // display inverted (values are not changed)
+  std::vector<LabelName> labelNames;  // a label volume's values, when its file names them (DICOM SEG)
   std::vector<std::string> warnings;  // geometry and value caveats found while loading
 };
 

@@ -44,6 +44,9 @@ struct SourceSpec {
   // Set when the resolver is asked for this source's label volume (path/resolved then hold the
   // label path and seriesUid/timeIndex/stack are cleared).
   Role role = Role::Volume;
+  // Role::Labels: the source's volume, whose grid the labels must lie on (a DICOM SEG is mapped
+  // onto it); null otherwise.
+  std::shared_ptr<const Volume> labelGrid;
   std::string jsonPointer;  // "/sources/<i>", for error messages
 };
 
