@@ -123,8 +123,25 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
   auto* sliceLayout = new QVBoxLayout(slicePanel);
   auto* sliceRow = new QHBoxLayout;
   for (int a = 0; a < 3; ++a) {
+    auto* column = new QVBoxLayout;
     slices_[a] = new SliceView(model_, SliceAxis(a));
-    sliceRow->addWidget(slices_[a], 1);
+    column->addWidget(slices_[a], 1);
+    auto* slider = new QSlider(Qt::Horizontal);
+    slider->setObjectName(slices_[a]->objectName() + "Position");
+    slider->setRange(0, 1000);
+    slider->setToolTip("Position of the plane (the wheel over the view steps it too)");
+    column->addWidget(slider);
+    sliceSliders_[a] = slider;
+    sliceRow->addLayout(column, 1);
+    // Axial planes move along z, coronal along y, sagittal along x (LPS world).
+    const int worldAxis = a == 0 ? 2 : a == 1 ? 1 : 0;
+    connect(slider, &QSlider::valueChanged, this, [this, worldAxis](int v) {
+      if (syncing_) return;
+      const auto [lo, hi] = model_.visibleBounds();
+      dvec3 c = model_.cursor();
+      c[worldAxis] = lo[worldAxis] + (hi[worldAxis] - lo[worldAxis]) * v / 1000.0;
+      model_.setCursor(c);
+    });
   }
   sliceLayout->addLayout(sliceRow, 1);
   auto* sliceControls = new QHBoxLayout;
@@ -136,7 +153,7 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
     windowPreset_->addItem(QString("%1 (W %2, L %3)").arg(QString::fromStdString(p.name)).arg(p.wl.window).arg(p.wl.level));
   sliceControls->addWidget(windowPreset_);
   sliceControls->addWidget(new QLabel("PET overlay"));
-  auto* opacity = new QSlider(Qt::Horizontal);
+  auto* opacity = overlay_ = new QSlider(Qt::Horizontal);
   opacity->setObjectName("overlayOpacity");
   opacity->setRange(0, 100);
   opacity->setValue(int(std::lround(100 * model_.overlayOpacity())));
@@ -263,8 +280,10 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
 
   model_.onChanged([this] {
     syncObjectList();
+    syncSlices();
     updateTitle();
   });
+  syncSlices();
   rebuildObjectList();
   updateTitle();
 }
@@ -479,6 +498,30 @@ void MainWindow::rebuildObjectList() {
   }
   syncing_ = false;
   syncObjectList();
+}
+
+bool MainWindow::slicesBusy() const {
+  return std::any_of(std::begin(slices_), std::end(slices_), [](const SliceView* v) { return v->busy(); });
+}
+
+void MainWindow::syncSlices() {
+  syncing_ = true;
+  const auto [lo, hi] = model_.visibleBounds();
+  for (int a = 0; a < 3; ++a) {
+    const int worldAxis = a == 0 ? 2 : a == 1 ? 1 : 0;
+    const double extent = hi[worldAxis] - lo[worldAxis];
+    const double t = extent > 0.0 ? (model_.cursor()[worldAxis] - lo[worldAxis]) / extent : 0.5;
+    sliceSliders_[a]->setValue(int(std::lround(1000.0 * std::clamp(t, 0.0, 1.0))));
+  }
+  overlay_->setValue(int(std::lround(100.0 * model_.overlayOpacity())));
+  // The preset the window/level is, or "(custom)".
+  int preset = 0;
+  for (std::size_t i = 0; i < ctWindowPresets().size(); ++i) {
+    const WindowLevel& p = ctWindowPresets()[i].wl;
+    if (p.window == model_.windowLevel().window && p.level == model_.windowLevel().level) preset = int(i) + 1;
+  }
+  windowPreset_->setCurrentIndex(preset);
+  syncing_ = false;
 }
 
 void MainWindow::syncObjectList() {

@@ -21,6 +21,7 @@ class QLabel;
 class QProgressBar;
 class QToolButton;
 class QMenu;
+class QSlider;
 
 namespace vobj::gui {
 
@@ -47,6 +48,12 @@ class MainWindow : public QMainWindow {
   QLabel& sourceLabel() { return *source_; }
   SliceView& slice(int axis) { return *slices_[axis]; }  // 0 axial, 1 coronal, 2 sagittal
   QComboBox& windowPresets() { return *windowPreset_; }
+  // The slider under slice view `axis`: the plane's position across the visible objects' bounds
+  // (0 at the low end of the axis, 1000 at the high end).
+  QSlider& sliceSlider(int axis) { return *sliceSliders_[axis]; }
+  QSlider& overlayOpacity() { return *overlay_; }
+  // True while a slice view's image lags the document (its plane is being sampled).
+  bool slicesBusy() const;
   bool openScene(const QString& path);  // false (and a message in the status bar) on error
   // Saves the document as a scene file; false (and the error in the status bar) when it fails.
   bool saveScene(const QString& path);
@@ -108,6 +115,9 @@ class MainWindow : public QMainWindow {
   QMenu* recent_ = nullptr;
   SliceView* slices_[3] = {};
   QComboBox* windowPreset_ = nullptr;
+  QSlider* sliceSliders_[3] = {};
+  QSlider* overlay_ = nullptr;
+  void syncSlices();
   QLabel* hover_ = nullptr;
   StudyLoader* studies_ = nullptr;
   QStringList loadErrors_;

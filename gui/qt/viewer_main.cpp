@@ -97,7 +97,11 @@ int main(int argc, char** argv) {
       window.view().renderNow();
       if (window.view().image().isNull()) throw vobj::Error("rendering failed");
       if (cli.isSet(screenshot)) vobj::gui::saveImageFile(window.view().image(), cli.value(screenshot));
-      if (cli.isSet(windowShot)) vobj::gui::saveImageFile(window.grab().toImage(), cli.value(windowShot));
+      if (cli.isSet(windowShot)) {
+        // The slice views sample their planes in a worker: the picture waits for them.
+        while (window.slicesBusy()) app.processEvents(QEventLoop::AllEvents, 20);
+        vobj::gui::saveImageFile(window.grab().toImage(), cli.value(windowShot));
+      }
       std::printf("vobj-viewer: %s (%dx%d, %s, %.0f ms)\n",
                   (cli.isSet(screenshot) ? cli.value(screenshot) : cli.value(windowShot)).toUtf8().constData(),
                   window.view().image().width(), window.view().image().height(),

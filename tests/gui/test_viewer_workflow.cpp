@@ -12,6 +12,8 @@
 #include <QMimeData>
 #include <QDir>
 #include <QPushButton>
+#include <QSlider>
+#include <QWheelEvent>
 #include <QSettings>
 #include <QTest>
 #include <QTreeWidget>
@@ -48,6 +50,12 @@ bool waitFor(const std::function<bool()>& done, int ms = 120000) {
 }
 
 render::LoadedScene noScenes(const std::string& p) { throw IoError("cannot open", ErrorContext{p}); }
+
+// The slice view's image once its worker has sampled the document's current plane.
+const QImage& settled(SliceView& v) {
+  EXPECT_TRUE(waitFor([&] { return !v.busy(); })) << "the slice view never caught up";
+  return v.image();
+}
 
 // Sum of one channel over columns [x0, x1) of the image.
 double channelSum(const QImage& img, int channel, int x0, int x1) {
@@ -313,7 +321,7 @@ TEST(ViewerWorkflow, SliceViewsShareTheCursorAndWindowLevelUndoes) {
   SliceView& axial = w.slice(0);
   SliceView& coronal = w.slice(1);
   ASSERT_GT(axial.width(), 50);
-  const QImage before = axial.image().copy();
+  const QImage before = settled(axial).copy();
   // Soft tissue (W 400, L 40): 200 maps to grey (200 - (-160)) / 400 = 0.9; bone (W 2000, L 300)
   // to (200 - (-700)) / 2000 = 0.45: the balls get darker, the background (0) too.
   w.windowPresets().setCurrentIndex(3);
@@ -325,13 +333,13 @@ TEST(ViewerWorkflow, SliceViewsShareTheCursorAndWindowLevelUndoes) {
   const dvec3 leftCentre = transformPoint(vm.object(0).worldFromVoxel(), dvec3(31.5));
   vm.setCursor(leftCentre);
   const glm::dvec2 px = axial.geometry().pixelOf(leftCentre);
-  const QColor c = axial.image().pixelColor(int(px.x), int(px.y));
+  const QColor c = settled(axial).pixelColor(int(px.x), int(px.y));
   EXPECT_NEAR(c.red(), 0.45 * 255, 1.5);
   EXPECT_TRUE(axial.valueAt(QPointF(px.x + 0.5, px.y + 0.5)).contains("left 200")) << axial.valueAt(QPointF(px.x, px.y)).toStdString();
   vm.undo();  // the window/level
   EXPECT_EQ(vm.windowLevel().window, 400.0);
   vm.setCursor(vm.cursor());  // no change
-  const QColor soft = axial.image().pixelColor(int(px.x), int(px.y));
+  const QColor soft = settled(axial).pixelColor(int(px.x), int(px.y));
   EXPECT_NEAR(soft.red(), 0.9 * 255, 1.5);
 
   // A click on the coronal view moves the cursor there; the axial view's plane follows its z.
@@ -343,6 +351,57 @@ TEST(ViewerWorkflow, SliceViewsShareTheCursorAndWindowLevelUndoes) {
   // The click recorded no edit: the undone window/level can still be redone.
   EXPECT_TRUE(vm.canRedo());
   EXPECT_EQ(vm.redoText(), "Window/level");
+}
+
+// The slice views sample in a worker: dragging a slice slider through many positions does not
+// wait for each plane; the requests in between are skipped (the one running, then the latest),
+// and the image shown ends as the synchronous sampling of the final plane.
+TEST(ViewerWorkflow, SliceSlidersSampleInTheBackgroundAndTheLatestPlaneWins) {
+  TwoBallsWindow t(1000, 800);
+  ViewModel& vm = t.vm;
+  MainWindow& w = t.w;
+  SliceView& axial = w.slice(0);
+  QSlider& slider = w.sliceSlider(0);
+  EXPECT_EQ(slider.value(), 500);  // the cursor starts at the centre
+  slider.setValue(800);
+  settled(axial);
+  EXPECT_EQ(axial.image(), axial.synchronousImage());
+  int shown = 0;
+  QObject::connect(&axial, &SliceView::imageShown, [&] { ++shown; });
+  const auto [lo, hi] = vm.visibleBounds();
+  for (int v = 0; v <= 500; v += 10) slider.setValue(v);  // one drag, no event handled meanwhile
+  EXPECT_NEAR(vm.cursor().z, 0.5 * (lo.z + hi.z), 1e-9);
+  EXPECT_TRUE(axial.busy());
+  const QImage& middle = settled(axial);
+  EXPECT_EQ(shown, 2);  // the first position's plane, then the last one's; none in between
+  EXPECT_EQ(middle, axial.synchronousImage());
+  EXPECT_NEAR(axial.geometry().worldAt(0, 0).z, vm.cursor().z, 1e-9);
+  // Through the balls' centres their discs are widest; at the bottom edge nothing is inside them.
+  const auto bright = [](const QImage& img) {
+    int n = 0;
+    for (int y = 0; y < img.height(); ++y)
+      for (int x = 0; x < img.width(); ++x) n += qGray(img.pixel(x, y)) > 128;
+    return n;
+  };
+  const int discs = bright(middle);
+  EXPECT_GT(discs, 1000);
+  slider.setValue(0);
+  EXPECT_NEAR(vm.cursor().z, lo.z, 1e-9);
+  EXPECT_LT(bright(settled(axial)), discs / 10);
+  EXPECT_EQ(axial.image(), axial.synchronousImage());
+  // The wheel steps the plane by one pixel of the view per notch, towards the head.
+  const double z = vm.cursor().z;
+  QWheelEvent wheel(QPointF(10, 10), axial.mapToGlobal(QPointF(10, 10)), QPoint(), QPoint(0, 240), Qt::NoButton,
+                    Qt::NoModifier, Qt::NoScrollPhase, false);
+  QApplication::sendEvent(&axial, &wheel);
+  EXPECT_NEAR(vm.cursor().z - z, 2.0 * glm::length(axial.geometry().right), 1e-9);
+  EXPECT_GT(w.sliceSlider(0).value(), 0);  // the slider follows the cursor
+  // Window/level recolours the samples there, at once.
+  settled(axial);
+  vm.setWindowLevel({2000.0, 300.0});
+  EXPECT_FALSE(axial.busy());
+  EXPECT_EQ(axial.image(), axial.synchronousImage());
+  EXPECT_EQ(vm.undoText(), "Window/level");  // the only edit: moving the cursor recorded nothing
 }
 
 namespace {
