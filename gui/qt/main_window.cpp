@@ -232,9 +232,13 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
   connect(studies_, &StudyLoader::scanned, this, [this](const StudyScan& scan) {
     for (const QString& p : scan.problems) loadErrors_ << p;
     std::vector<int> which;
+    std::vector<std::vector<int>> times;
     if (askOnScan_ && !scan.series.empty()) {
       SeriesBrowser browser(scan, this);
-      if (browser.exec() == QDialog::Accepted) which = browser.checked();
+      if (browser.exec() == QDialog::Accepted) {
+        which = browser.checked();
+        times = browser.timePoints();  // checked by the browser when Load was pressed
+      }
     } else {
       for (int i = 0; i < int(scan.series.size()); ++i)
         if (scan.series[std::size_t(i)].dims.z > 1) which.push_back(i);
@@ -249,7 +253,8 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
       return;
     }
     // Started after the scan's worker has returned (this runs from its queued signal).
-    QMetaObject::invokeMethod(this, [this, scan, which] { studies_->load(scan, which); }, Qt::QueuedConnection);
+    QMetaObject::invokeMethod(this, [this, scan, which, times] { studies_->load(scan, which, times); },
+                              Qt::QueuedConnection);
   });
   connect(studies_, &StudyLoader::seriesLoaded, this,
           [this](std::shared_ptr<const Volume> volume, const render::SourceSpec& spec) {

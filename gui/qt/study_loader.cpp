@@ -126,20 +126,62 @@ StudyScan scanStudy(const QStringList& paths) {
   return out;
 }
 
-std::shared_ptr<const Volume> loadSeries(const StudyScan& scan, const SeriesEntry& entry, render::SourceSpec* spec) {
+std::vector<int> parseTimePoints(const QString& text, int count) {
+  const QString t = text.trimmed();
+  std::vector<int> out;
+  if (t.compare("all", Qt::CaseInsensitive) == 0) {
+    for (int i = 0; i < count; ++i) out.push_back(i);
+    return out;
+  }
+  const QString range = QString("time points run from 0 to %1").arg(count - 1);
+  const auto index = [&](const QString& part) {
+    bool ok = false;
+    const int i = part.trimmed().toInt(&ok);
+    if (!ok)
+      throw ArgumentError("'" + part.trimmed().toStdString() +
+                          "' is not a time point (write e.g. \"0\", \"0, 5\", \"2-4\" or \"all\")");
+    if (i < 0 || i >= count) throw ArgumentError("no time point " + std::to_string(i) + ": " + range.toStdString());
+    return i;
+  };
+  for (const QString& part : t.split(',', Qt::SkipEmptyParts)) {
+    const QStringList ends = part.split('-');
+    if (ends.size() == 2) {
+      const int a = index(ends[0]), b = index(ends[1]);
+      if (a > b) throw ArgumentError("time points " + part.trimmed().toStdString() + " run backwards");
+      for (int i = a; i <= b; ++i) out.push_back(i);
+    } else {
+      out.push_back(index(part));
+    }
+  }
+  if (out.empty()) throw ArgumentError("no time point given (" + range.toStdString() + ")");
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+std::shared_ptr<const Volume> loadSeries(const StudyScan& scan, const SeriesEntry& entry, render::SourceSpec* spec,
+                                         int timeIndex, const SeriesProgress& progress) {
+  if (timeIndex < 0 || timeIndex >= std::max(1, entry.timePoints))
+    throw ArgumentError("series " + entry.description.toStdString() + " has no time point " + std::to_string(timeIndex));
   render::SourceSpec s;
   s.path = entry.path;
   s.resolved = std::filesystem::absolute(entry.path).lexically_normal();
   std::string id = entry.modality.toLower().toStdString();
   s.id = id.empty() ? "volume" : id;
-  if (entry.timePoints > 1) s.timeIndex = 0;
+  if (entry.timePoints > 1) {
+    s.timeIndex = timeIndex;
+    s.id += "-t" + std::to_string(timeIndex);
+  }
   std::shared_ptr<const Volume> volume;
   if (entry.group >= 0) {
     if (!scan.dicom || !scan.groups || entry.group >= int(scan.groups->size()))
       throw ArgumentError("series " + entry.seriesUid + " is not part of this scan");
     s.seriesUid = entry.seriesUid;
     if (entry.stackCount > 1) s.stack = entry.stack;
-    volume = std::make_shared<const Volume>(io::loadPlan(*scan.dicom, (*scan.groups)[std::size_t(entry.group)].volumes.front()));
+    const auto& plans = (*scan.groups)[std::size_t(entry.group)].volumes;
+    if (timeIndex >= int(plans.size()))
+      throw ArgumentError("series " + entry.seriesUid + " has no time point " + std::to_string(timeIndex));
+    volume = std::make_shared<const Volume>(io::loadPlan(*scan.dicom, plans[std::size_t(timeIndex)], 0, progress));
   } else {
     volume = std::make_shared<const Volume>(io::loadOne(entry.path, {"", s.timeIndex, std::nullopt, false}));
   }
@@ -164,22 +206,40 @@ void StudyLoader::scan(const QStringList& paths) {
   }));
 }
 
-void StudyLoader::load(const StudyScan& scan, const std::vector<int>& which) {
+void StudyLoader::load(const StudyScan& scan, const std::vector<int>& which,
+                       const std::vector<std::vector<int>>& timePoints) {
   watcher_.waitForFinished();
   cancel_ = false;
-  watcher_.setFuture(QtConcurrent::run([this, scan, which] {
-    const int total = int(which.size());
+  // One job per (series, time point), in the order asked.
+  std::vector<std::pair<int, int>> jobs;
+  for (std::size_t k = 0; k < which.size(); ++k) {
+    const bool given = k < timePoints.size() && !timePoints[k].empty();
+    for (int t : given ? timePoints[k] : std::vector<int>{0}) jobs.push_back({which[k], t});
+  }
+  watcher_.setFuture(QtConcurrent::run([this, scan, jobs] {
+    // Progress counts hundredths of a job, so the bar moves while one series decodes.
+    const int total = int(jobs.size());
     int done = 0;
-    for (int i : which) {
+    for (const auto& [i, t] : jobs) {
       if (cancel_) break;
       const SeriesEntry& e = scan.series[std::size_t(i)];
-      const QString what = e.modality + " " + e.description;
-      QMetaObject::invokeMethod(this, [this, done, total, what] { emit progress(done, total, "Loading " + what); },
+      const QString what = e.modality + " " + e.description + (e.timePoints > 1 ? QString(", time point %1").arg(t) : "");
+      QMetaObject::invokeMethod(this, [this, done, total, what] { emit progress(100 * done, 100 * total, "Loading " + what); },
                                 Qt::QueuedConnection);
+      const SeriesProgress files = [this, done, total, what](int decoded, int count) {
+        emit fileDecoded(decoded, count);
+        QMetaObject::invokeMethod(this, [this, done, total, what, decoded, count] {
+          emit progress(100 * done + 100 * decoded / std::max(1, count), 100 * total,
+                        QString("Loading %1: %2 of %3 files").arg(what).arg(decoded).arg(count));
+        }, Qt::QueuedConnection);
+        return !cancel_;
+      };
       try {
         render::SourceSpec spec;
-        auto volume = loadSeries(scan, e, &spec);
+        auto volume = loadSeries(scan, e, &spec, t, files);
         QMetaObject::invokeMethod(this, [this, volume, spec] { emit seriesLoaded(volume, spec); }, Qt::QueuedConnection);
+      } catch (const io::LoadCancelled&) {
+        break;  // the series being decoded is dropped; what was loaded before stays
       } catch (const Error& ex) {
         const QString message = what + ": " + ex.kind() + ": " + QString::fromStdString(ex.what());
         QMetaObject::invokeMethod(this, [this, message] { emit seriesFailed(message); }, Qt::QueuedConnection);
@@ -191,7 +251,7 @@ void StudyLoader::load(const StudyScan& scan, const std::vector<int>& which) {
     }
     const bool cancelled = cancel_;
     QMetaObject::invokeMethod(this, [this, done, total, cancelled] {
-      emit progress(done, total, cancelled ? "Cancelled" : "Loaded");
+      emit progress(100 * done, 100 * total, cancelled ? "Cancelled" : "Loaded");
       emit finished(cancelled);
     }, Qt::QueuedConnection);
   }));

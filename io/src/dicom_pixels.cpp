@@ -17,6 +17,7 @@
 #include <itkObject.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -646,7 +647,7 @@ void decodeInto(const DicomFile& f, const std::vector<FrameTarget>& targets, std
 
 }  // namespace
 
-Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads) {
+Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads, const DecodeProgress& progress) {
   if (plan.slices.empty()) throw DicomError("volume has no slices", ErrorContext{plan.metadata.sourcePath, "", ""});
   const DicomFile& first = scan.files[std::size_t(plan.slices.front().file)];
   const bool resample = !plan.resampleAt.empty();
@@ -719,9 +720,18 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
   };
   std::vector<std::pair<int, std::vector<FrameTarget>>> jobs(byFile.begin(), byFile.end());
   std::vector<std::vector<std::string>> jobWarnings(jobs.size());
+  std::mutex progressMutex;
+  int decoded = 0;
+  std::atomic<bool> stopped{false};
+  const auto report = [&] {
+    if (!progress) return;
+    std::lock_guard<std::mutex> lock(progressMutex);
+    if (!progress(++decoded, int(jobs.size()))) stopped = true;
+  };
   parallelFor(
       0, std::int64_t(jobs.size()),
       [&](std::int64_t j) {
+        if (stopped) throw LoadCancelled("loading cancelled", ErrorContext{plan.metadata.sourcePath, "", ""});
         const DicomFile& f = scan.files[std::size_t(jobs[std::size_t(j)].first)];
         if (f.rows != plan.dims.y || f.columns != plan.dims.x)
           fail(f, "Rows/Columns differ from the rest of the volume", "(0028,0010) Rows");
@@ -731,6 +741,7 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
           try {
             decodeInto(f, targets, &warnings);
             addRanges(targets);
+            report();
           } catch (const std::bad_alloc&) {
             fail(f, "not enough memory to decode the pixel data");
           }
@@ -744,6 +755,7 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
               continue;
             }
             addRanges(targets);
+            report();
             warnings = std::move(alternateWarnings);
             warnings.push_back("the pixel data of " + f.path.string() + " could not be decoded (" + e.message() +
                                "): its duplicate " + a.path.string() + " (same SOPInstanceUID and header) was used");
@@ -753,6 +765,8 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads)
         }
       },
       threads);
+  // A stop asked at the last file: no job was left to notice it.
+  if (stopped) throw LoadCancelled("loading cancelled", ErrorContext{plan.metadata.sourcePath, "", ""});
   for (const auto& w : jobWarnings) vol.metadata.warnings.insert(vol.metadata.warnings.end(), w.begin(), w.end());
   if (resample) {
     float* o = vol.voxels<float>().data();

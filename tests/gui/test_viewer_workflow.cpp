@@ -19,6 +19,7 @@
 #include <QTreeWidget>
 #include <QTimer>
 #include <QUrl>
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -32,6 +33,7 @@
 #include "test_data.h"
 #include "transfer_editor.h"
 #include "vobj/core/error.h"
+#include "vobj/core/parallel.h"
 #include "vobj/registration/evaluation.h"
 #include "vobj/render/synthetic.h"
 
@@ -178,6 +180,97 @@ TEST(ViewerWorkflow, SeriesBrowserListsWhatTheHeadersSay) {
   }
   EXPECT_TRUE(sawCardiac) << "the cardiac phantom is a time series";
   EXPECT_EQ(b.checked().size(), scan.series.size());
+}
+
+TEST(ViewerWorkflow, TimePointsAreReadAsTheSeriesBrowserShowsThem) {
+  EXPECT_EQ(parseTimePoints("0", 5), (std::vector<int>{0}));
+  EXPECT_EQ(parseTimePoints(" 3, 0 ,1-2,2 ", 5), (std::vector<int>{0, 1, 2, 3}));
+  EXPECT_EQ(parseTimePoints("ALL", 3), (std::vector<int>{0, 1, 2}));
+  for (const char* bad : {"", "x", "5", "-1", "3-1", "1-", "0,,9"}) EXPECT_THROW(parseTimePoints(bad, 5), ArgumentError) << bad;
+}
+
+// A 4D series: the user types the time points to load; each becomes an object on that time point
+// (its source names it by time_index, as a scene file does). Text that names no time point keeps
+// the browser open with the message.
+TEST(ViewerWorkflow, ChosenTimePointsOfA4dSeriesLoadAsObjects) {
+  VOBJ_REQUIRE_DIR(test::sampleData("phantoms/cardiac"));
+  const StudyScan scan = scanStudy({QString::fromStdString(test::sampleData("phantoms/cardiac").string())});
+  ASSERT_EQ(scan.series.size(), 1u);
+  const SeriesEntry& e = scan.series[0];
+  ASSERT_GE(e.timePoints, 3);
+  SeriesBrowser b(scan);
+  EXPECT_EQ(b.timePoints(), (std::vector<std::vector<int>>{{0}}));  // the first by default
+  b.setTimePoints(0, QString("0-%1").arg(e.timePoints + 3));
+  EXPECT_THROW(b.timePoints(), ArgumentError);
+  b.show();
+  b.accept();  // Load: refused, the dialog stays
+  EXPECT_TRUE(b.isVisible());
+  EXPECT_TRUE(b.findChild<QLabel*>("error")->text().contains("no time point")) << b.findChild<QLabel*>("error")->text().toStdString();
+  b.setTimePoints(0, QString("%1, 0").arg(e.timePoints - 1));
+  b.accept();
+  EXPECT_FALSE(b.isVisible());
+  const std::vector<int> last{0, e.timePoints - 1};
+  ASSERT_EQ(b.timePoints(), (std::vector<std::vector<int>>{last}));
+
+  ViewModel vm;
+  MainWindow w(vm, noScenes);
+  w.loader().load(scan, b.checked(), b.timePoints());
+  ASSERT_TRUE(waitFor([&] { return !w.loader().busy() && vm.objectCount() == 2; }));
+  for (int k = 0; k < 2; ++k) {
+    const render::SourceSpec& spec = vm.sourceSpecs()[std::size_t(k)];
+    ASSERT_TRUE(spec.timeIndex.has_value());
+    EXPECT_EQ(*spec.timeIndex, last[std::size_t(k)]);
+    EXPECT_TRUE(QString::fromStdString(spec.id).endsWith(QString("-t%1").arg(last[std::size_t(k)])));
+    // The voxels of that time point, as io/ reads it for a scene file's time_index.
+    render::SourceSpec again;
+    const auto direct = loadSeries(scan, e, &again, last[std::size_t(k)]);
+    const Volume& v = vm.object(k).source->volume();
+    ASSERT_EQ(v.dims(), direct->dims());
+    for (std::int64_t i = 0; i < v.voxelCount(); i += 97) ASSERT_EQ(v.storedValue(std::size_t(i)), direct->storedValue(std::size_t(i)));
+  }
+  // Two phases of a beating heart differ.
+  bool differ = false;
+  const Volume &a = vm.object(0).source->volume(), &c = vm.object(1).source->volume();
+  for (std::int64_t i = 0; i < a.voxelCount() && !differ; ++i) differ = a.storedValue(std::size_t(i)) != c.storedValue(std::size_t(i));
+  EXPECT_TRUE(differ);
+}
+
+// Cancel stops within a series: at the next file decoded, not after the whole volume. The cancel
+// comes at the third file of the CT phantom (from the loading thread, so at a known file); the
+// series is dropped and loading ends as cancelled.
+TEST(ViewerWorkflow, CancelStopsWithinASeries) {
+  VOBJ_REQUIRE_DIR(test::sampleData("phantoms/ct"));
+  const StudyScan scan = scanStudy({QString::fromStdString(test::sampleData("phantoms/ct").string())});
+  ASSERT_EQ(scan.series.size(), 1u);
+  ASSERT_GT(scan.series[0].dims.z, 20);
+  StudyLoader loader;
+  std::atomic<int> decoded{0};
+  const auto cancelAtTheThird = QObject::connect(&loader, &StudyLoader::fileDecoded, &loader, [&](int done, int) {
+    decoded = done;
+    if (done == 3) loader.cancel();
+  }, Qt::DirectConnection);
+  int loaded = 0, failed = 0, ended = 0;
+  bool cancelled = false;
+  QObject::connect(&loader, &StudyLoader::seriesLoaded, [&] { ++loaded; });
+  QObject::connect(&loader, &StudyLoader::seriesFailed, [&] { ++failed; });
+  QObject::connect(&loader, &StudyLoader::finished, [&](bool c) {
+    ++ended;
+    cancelled = c;
+  });
+  loader.load(scan, {0});
+  ASSERT_TRUE(waitFor([&] { return ended == 1; }));
+  EXPECT_TRUE(cancelled);
+  EXPECT_EQ(loaded, 0);
+  EXPECT_EQ(failed, 0);  // a cancellation is no error
+  // The other decoding threads finish the file each had begun, and start no more.
+  EXPECT_LE(decoded.load(), 3 + defaultThreadCount() - 1);
+  EXPECT_LT(decoded.load(), scan.series[0].dims.z);
+  // Without a cancel the same loader loads it whole.
+  QObject::disconnect(cancelAtTheThird);
+  loader.load(scan, {0});
+  ASSERT_TRUE(waitFor([&] { return ended == 2; }));
+  EXPECT_FALSE(cancelled);
+  EXPECT_EQ(loaded, 1);
 }
 
 TEST(ViewerWorkflow, DraggingATransferPointChangesOnlyThatObjectsPixelsAndUndoRestoresThem) {

@@ -20,6 +20,7 @@
 #include "vobj/core/error.h"
 #include "vobj/io/dicom_writer.h"
 #if __has_include("vobj/io/load.h")
+#include "vobj/io/dicom.h"
 #include "vobj/io/load.h"
 #define VOBJ_TEST_HAVE_LOAD 1
 #endif
@@ -334,5 +335,42 @@ TEST(DicomWriter, ReadBackThroughLoad) {
     for (int j = 0; j < 10; ++j)
       for (int i = 0; i < 12; ++i) ASSERT_EQ(r.value(i, j, k), v.value(i, j, k));
   EXPECT_EQ(r.metadata.modality, "CT");
+}
+
+// loadPlan tells its caller after each decoded file and stops when told: the viewer's Cancel
+// within a series. With one thread the files are decoded in order, so a stop after the third
+// decodes no fourth.
+TEST(DicomLoadPlan, ReportsEachFileAndStopsWhenTold) {
+  const fs::path dir = tempDir("progress");
+  Volume v({6, 5, 8}, VoxelType::Int16, scaling({1, 1, 2}));
+  for (std::size_t i = 0; i < std::size_t(v.voxelCount()); ++i) v.setStoredValue(i, double(i % 31) - 10);
+  DicomSeriesParams p;
+  p.uidSeed = "test-progress";
+  writeDicomSeries(v, dir, p);
+  io::DicomScan scan = io::scanDicom({dir});
+  const auto series = io::groupDicom(scan);
+  ASSERT_EQ(series.size(), 1u);
+  const io::DicomVolumePlan& plan = series[0].volumes.front();
+  std::vector<int> told;
+  const Volume all = io::loadPlan(scan, plan, 2, [&](int done, int total) {
+    EXPECT_EQ(total, 8);
+    told.push_back(done);  // one call at a time: no lock needed here
+    return true;
+  });
+  EXPECT_EQ(told, (std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8}));
+  for (int k = 0; k < 8; ++k)
+    for (int j = 0; j < 5; ++j)
+      for (int i = 0; i < 6; ++i) ASSERT_EQ(all.value(i, j, k), v.value(i, j, k));
+  int calls = 0;
+  try {
+    (void)io::loadPlan(scan, plan, 1, [&](int done, int) {
+      ++calls;
+      return done < 3;
+    });
+    ADD_FAILURE() << "not cancelled";
+  } catch (const io::LoadCancelled& e) {
+    EXPECT_STREQ(e.kind(), "cancelled");
+  }
+  EXPECT_EQ(calls, 3);
 }
 #endif

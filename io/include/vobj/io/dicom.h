@@ -7,11 +7,13 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "vobj/core/error.h"
 #include "vobj/core/volume.h"
 
 namespace vobj::io {
@@ -161,9 +163,22 @@ struct DicomGroupOptions {
 // (missing orientation, NaN spacing, ambiguous positions) are added to scan.problems.
 std::vector<DicomSeries> groupDicom(DicomScan& scan, const DicomGroupOptions& options = {});
 
+// Told after each file of a plan is decoded: the files decoded so far and the plan's file count.
+// Returning false stops the decode. Called from the decoding threads, one call at a time.
+using DecodeProgress = std::function<bool(int done, int total)>;
+
+// Thrown by loadPlan when its progress returned false: no volume is made.
+class LoadCancelled : public Error {
+ public:
+  using Error::Error;
+  const char* kind() const override { return "cancelled"; }
+};
+
 // Decodes the voxels of one plan, in parallel over slices. Throws DicomError for undecodable pixel
-// data (the message names the file, the tag and the transfer syntax).
-Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads = 0);
+// data (the message names the file, the tag and the transfer syntax), LoadCancelled when
+// `progress` stops it (the files not yet started are not read).
+Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads = 0,
+                const DecodeProgress& progress = {});
 
 // Stored values of every frame of a file, frame after frame (rows x columns each, row-major),
 // masked to BitsStored and sign-extended per PixelRepresentation. Throws DicomError. Caveats of
