@@ -6,6 +6,7 @@
 // accuracy` reports them). docs/performance.md, "Interaction", has the numbers.
 #if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_IO) && __has_include("vobj/render/level_of_detail.h")
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -34,7 +35,7 @@ struct Opts : CommonOpts {
   int frames = 8;
   double degrees = 3.0;
   std::string levels = "1x2,2x1,2x1.5,2x2,3x1,3x1.5,3x2,4x1";
-  double budgetMs = 100.0;
+  double budgetMs = 100.0;  // the goal of a frame while dragging; the adaptive drag's budget
 };
 
 // "PxS": pixel size P, step scale S ("2x1.5").
@@ -66,6 +67,54 @@ Camera orbited(const Camera& c, double degrees) {
   Camera o = c;
   o.position = c.target + transformVector(rotation(glm::normalize(c.up), degrees), c.position - c.target);
   return o;
+}
+
+// A drag as the viewer renders it: the orbit's frames in turn, --runs times over, each at the level
+// InteractiveDetail chooses from the frames before (the scene's level and --budget-ms), timed as
+// the viewer's frames are (the whole renderAtDetail call, wall clock).
+json adaptiveDrag(Renderer& renderer, const std::vector<Scene>& frames, const std::vector<Image>& full,
+                  const Opts& o) {
+  RenderSettings rs = frames.front().render;
+  rs.interactionBudgetMs = o.budgetMs;
+  InteractiveDetail detail(rs);
+  std::vector<double> wall, cpu;
+  std::vector<int> sizes;
+  double sumSq = 0.0, maxAbs = 0.0;
+  int within = 0;
+  const int n = std::max(1, o.runs) * int(frames.size());
+  for (int i = 0; i < n; ++i) {
+    const std::size_t f = std::size_t(i) % frames.size();
+    const LevelOfDetail l = detail.next();
+    const double cpu0 = processCpuMs();
+    const auto t = std::chrono::steady_clock::now();
+    const Image img = renderAtDetail(renderer, frames[f], l);
+    const double ms = msSince(t);
+    detail.record(l, ms);
+    wall.push_back(ms);
+    cpu.push_back(processCpuMs() - cpu0);
+    sizes.push_back(l.pixelSize);
+    within += ms <= o.budgetMs ? 1 : 0;
+    const FloatDifference d = compareFloat(img, full[f]);
+    sumSq += d.rmse * d.rmse;
+    maxAbs = std::max(maxAbs, d.maxAbs);
+  }
+  const double rmse = std::sqrt(sumSq / double(n));
+  std::string path;
+  for (const int p : sizes) path += (path.empty() ? "" : " ") + std::to_string(p);
+  std::printf(
+      "adaptive (budget %.0f ms, from the scene's level %s): %d of %d frames within the budget, wall median "
+      "%.1f ms, max %.1f ms, CPU median %.1f ms, RMSE %.5f, max error %.4f; pixel sizes: %s\n",
+      o.budgetMs, nameOf(rs.interaction).c_str(), within, n, median(wall),
+      *std::max_element(wall.begin(), wall.end()), median(cpu), rmse, maxAbs, path.c_str());
+  return {{"budget_ms", o.budgetMs},
+          {"start", nameOf(rs.interaction)},
+          {"frames", n},
+          {"within_budget", within},
+          {"wall_ms", wall},
+          {"cpu_ms", cpu},
+          {"pixel_sizes", sizes},
+          {"rmse", rmse},
+          {"max_abs", maxAbs}};
 }
 
 int run(const Opts& o) {
@@ -171,6 +220,7 @@ int run(const Opts& o) {
               "per frame; speedup: full frame's CPU time over the level's; errors against the full frame of "
               "the same camera, over all frames\n",
               o.budgetMs);
+  out["adaptive"] = adaptiveDrag(*renderer, frames, full, o);
   writeJson(o.json, out);
   return 0;
 }
@@ -189,7 +239,8 @@ const Registrar reg{"interaction",
                       sub.add_option("--levels", o->levels,
                                      "levels of detail as PIXELSxSTEPSCALE, comma separated (full detail is "
                                      "always measured)");
-                      sub.add_option("--budget-ms", o->budgetMs, "frame time the levels are held to");
+                      sub.add_option("--budget-ms", o->budgetMs,
+                                     "wall time a frame while dragging is held to (the adaptive drag)");
                       return [o] { return run(*o); };
                     }};
 

@@ -2,7 +2,7 @@
 // pyramid and sampling settings, and elastix on the same pair in the same run when it is
 // installed. The PET's geometry is moved by known rigid motions (new Frame of Reference), so the
 // truth is exact; TRE is measured over the PET's body. Measured, never asserted
-// (docs/performance.md).
+// (docs/registration.md, "Accuracy and speed").
 #if defined(VOBJ_HAVE_IO) && defined(VOBJ_HAVE_REGISTRATION)
 #include <sys/resource.h>
 #include <unistd.h>

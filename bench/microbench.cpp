@@ -8,10 +8,6 @@
 #include <random>
 #include <vector>
 
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
-
 #include "vobj/render/bricked_volume.h"
 #include "vobj/render/kernels.h"
 #include "vobj/render/synthetic.h"
@@ -96,67 +92,6 @@ void BM_BuildBricks(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(BrickedVolume(fixture().volume(), int(state.range(0))));
   state.SetBytesProcessed(state.iterations() * std::int64_t(fixture().volume().byteSize()));
 }
-
-#if defined(__x86_64__)
-// Hardware gather vs eight scalar loads and inserts (the packet kernel's choice, mono_packet.cpp):
-// 8 independent 8-lane gathers of 32-bit values from an L1-resident table per iteration.
-constexpr int kGatherTable = 4096;
-alignas(64) std::int32_t gatherTable[kGatherTable];
-
-__attribute__((target("avx2"))) void gatherIndices(__m256i* idx) {
-  for (int j = 0; j < 8; ++j)
-    idx[j] = _mm256_setr_epi32(j, 17 * j + 3, 300 + j, 901 - j, 2000 + 5 * j, 33 + j, 4000 - j, 77 + 9 * j);
-}
-
-__attribute__((target("avx2"))) void gatherHw(benchmark::State& state) {
-  __m256i idx[8];
-  gatherIndices(idx);
-  __m256i acc = _mm256_setzero_si256();
-  for (auto _ : state) {
-    for (int j = 0; j < 8; ++j) {
-      benchmark::DoNotOptimize(idx[j]);
-      acc = _mm256_add_epi32(acc, _mm256_i32gather_epi32(gatherTable, idx[j], 4));
-    }
-  }
-  benchmark::DoNotOptimize(acc);
-  state.SetItemsProcessed(state.iterations() * 8);
-}
-__attribute__((target("avx2"))) void gatherEmulated(benchmark::State& state) {
-  __m256i idx[8];
-  gatherIndices(idx);
-  __m256i acc = _mm256_setzero_si256();
-  for (auto _ : state) {
-    for (int j = 0; j < 8; ++j) {
-      benchmark::DoNotOptimize(idx[j]);
-      const __m128i lo = _mm256_castsi256_si128(idx[j]), hi = _mm256_extracti128_si256(idx[j], 1);
-      const long long q0 = _mm_cvtsi128_si64(lo), q1 = _mm_extract_epi64(lo, 1);
-      const long long q2 = _mm_cvtsi128_si64(hi), q3 = _mm_extract_epi64(hi, 1);
-      const auto at = [](long long q, int s) { return gatherTable[std::int32_t(q >> s)]; };
-      __m128i r0 = _mm_cvtsi32_si128(at(q0, 0));
-      r0 = _mm_insert_epi32(r0, at(q0, 32), 1);
-      r0 = _mm_insert_epi32(r0, at(q1, 0), 2);
-      r0 = _mm_insert_epi32(r0, at(q1, 32), 3);
-      __m128i r1 = _mm_cvtsi32_si128(at(q2, 0));
-      r1 = _mm_insert_epi32(r1, at(q2, 32), 1);
-      r1 = _mm_insert_epi32(r1, at(q3, 0), 2);
-      r1 = _mm_insert_epi32(r1, at(q3, 32), 3);
-      acc = _mm256_add_epi32(acc, _mm256_set_m128i(r1, r0));
-    }
-  }
-  benchmark::DoNotOptimize(acc);
-  state.SetItemsProcessed(state.iterations() * 8);
-}
-void BM_Gather8Hardware(benchmark::State& state) {
-  if (!__builtin_cpu_supports("avx2")) return state.SkipWithError("no AVX2");
-  gatherHw(state);
-}
-void BM_Gather8Emulated(benchmark::State& state) {
-  if (!__builtin_cpu_supports("avx2")) return state.SkipWithError("no AVX2");
-  gatherEmulated(state);
-}
-BENCHMARK(BM_Gather8Hardware);
-BENCHMARK(BM_Gather8Emulated);
-#endif
 
 BENCHMARK(BM_TrilinearLinear);
 BENCHMARK(BM_TrilinearBricked);

@@ -59,13 +59,14 @@ void RenderView::setRenderer(const std::string& name) {
   requestFrame(Request::Full);
 }
 
-FrameResult RenderView::renderScene(render::Renderer& renderer, const render::Scene& scene, std::uint64_t revision,
-                                    bool interactive) {
+FrameResult RenderView::renderScene(render::Renderer& renderer, const render::Scene& scene,
+                                    std::uint64_t revision, bool interactive, render::LevelOfDetail level) {
   FrameResult r;
   r.revision = revision;
   r.interactive = interactive;
+  r.level = level;
   try {
-    const auto image = interactive ? render::renderAtDetail(renderer, scene, scene.render.interaction, &r.stats)
+    const auto image = interactive ? render::renderAtDetail(renderer, scene, level, &r.stats)
                                    : renderer.render(scene, &r.stats);
     r.image = toQImage(image, scene.background);
   } catch (const render::RenderCancelled&) {
@@ -84,7 +85,7 @@ void RenderView::renderNow() {
   render::Scene scene = model_.scene();
   scene.render.width = std::max(1, width());
   scene.render.height = std::max(1, height());
-  FrameResult r = renderScene(*instance_, scene, model_.revision(), false);
+  FrameResult r = renderScene(*instance_, scene, model_.revision(), false, {});
   if (!r.error.isEmpty()) {
     emit renderFailed(r.error);
     return;
@@ -125,9 +126,28 @@ void RenderView::startFrame() {
   const std::uint64_t revision = model_.revision();
   runningInteractive_ = interactive;
   if (!interactive) fullRevision_ = revision;
-  watcher_.setFuture(QtConcurrent::run([renderer = instance_, scene = std::move(scene), revision, interactive] {
-    return renderScene(*renderer, scene, revision, interactive);
-  }));
+  const render::LevelOfDetail level =
+      interactive ? nextInteractiveLevel(scene.render) : render::LevelOfDetail{};
+  watcher_.setFuture(
+      QtConcurrent::run([renderer = instance_, scene = std::move(scene), revision, interactive, level] {
+        return renderScene(*renderer, scene, revision, interactive, level);
+      }));
+}
+
+render::LevelOfDetail RenderView::nextInteractiveLevel(const render::RenderSettings& rs) {
+  const bool same = detailSet_ && rs.width == detailFor_.width && rs.height == detailFor_.height &&
+                    rs.interaction == detailFor_.interaction &&
+                    rs.interactionBudgetMs == detailFor_.interactionBudgetMs;
+  if (!same) {
+    try {
+      detail_.reset(rs);
+    } catch (const ArgumentError&) {  // the view-model validates these: a bad level renders as given
+      return rs.interaction;
+    }
+    detailFor_ = rs;
+    detailSet_ = true;
+  }
+  return detail_.next();
 }
 
 void RenderView::frameDone() {
@@ -138,6 +158,7 @@ void RenderView::frameDone() {
   } else if (!r.error.isEmpty()) {
     emit renderFailed(r.error);
   } else {
+    if (r.interactive) detail_.record(r.level, r.stats.totalMs);
     image_ = r.image;
     stats_ = r.stats;
     update();

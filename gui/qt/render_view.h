@@ -1,7 +1,8 @@
 #pragma once
 // The 3D view: shows the view-model's scene, rendered off the GUI thread. While the camera moves
-// (a drag, the wheel) frames are rendered at the scene's interaction level of detail
-// (RenderSettings::interaction, render/level_of_detail.h); a full frame follows when the mouse is
+// (a drag, the wheel) frames are rendered at a level of detail held to the scene's interaction
+// budget (RenderSettings::interaction and interactionBudgetMs, InteractiveDetail in
+// render/level_of_detail.h: coarser when frames take longer); a full frame follows when the mouse is
 // released or the view has been still for idleDelayMs(). A full frame still running when the
 // camera moves again is cancelled (Renderer::setCancelFlag) instead of awaited.
 // Left drag orbits, right or middle drag pans, the wheel zooms; Shift + left drag moves the
@@ -20,6 +21,7 @@
 #include "vobj/gui/view_model.h"
 #include "vobj/render/image.h"
 #include "vobj/render/kernels.h"
+#include "vobj/render/level_of_detail.h"
 #include "vobj/render/renderer.h"
 
 namespace vobj::gui {
@@ -29,6 +31,7 @@ struct FrameResult {
   render::RenderStats stats;
   std::uint64_t revision = 0;
   bool interactive = false;
+  render::LevelOfDetail level;  // what an interactive frame was rendered at
   bool cancelled = false;  // given up for a newer camera (RenderCancelled): nothing to show
   QString error;
 };
@@ -60,9 +63,11 @@ class RenderView : public QWidget {
   // How long the camera must rest before the full frame follows a level-of-detail frame.
   int idleDelayMs() const { return idle_.interval(); }
   void setIdleDelayMs(int ms) { idle_.setInterval(ms); }
+  // The level of detail the next frame while the camera moves gets.
+  render::LevelOfDetail interactiveLevel() const { return detail_.next(); }
 
  signals:
-  // interactive: rendered at the scene's interaction level of detail.
+  // interactive: rendered at a level of detail (interactiveLevel()).
   void frameShown(double milliseconds, bool interactive);
   // A full frame was given up because the camera moved again.
   void frameCancelled();
@@ -85,8 +90,9 @@ class RenderView : public QWidget {
   double mmPerPixel() const;  // world mm per widget pixel at the target's depth
   void startFrame();
   void frameDone();
-  static FrameResult renderScene(render::Renderer& renderer, const render::Scene& scene, std::uint64_t revision,
-                                 bool interactive);
+  static FrameResult renderScene(render::Renderer& renderer, const render::Scene& scene,
+                                 std::uint64_t revision, bool interactive, render::LevelOfDetail level);
+  render::LevelOfDetail nextInteractiveLevel(const render::RenderSettings& rs);
 
   ViewModel& model_;
   std::string renderer_;
@@ -97,6 +103,11 @@ class RenderView : public QWidget {
   // which is lowered before each frame starts.
   std::shared_ptr<render::Renderer> instance_;
   std::atomic<bool> cancel_{false};
+  // The level of the frames while the camera moves, from the times of the frames before; started
+  // over when the view's size or the scene's interaction settings change.
+  render::InteractiveDetail detail_;
+  render::RenderSettings detailFor_;
+  bool detailSet_ = false;
   QImage image_;
   render::RenderStats stats_;
   QFutureWatcher<FrameResult> watcher_;

@@ -185,6 +185,19 @@ bool startsStream(const Uint8* bytes, std::size_t n) {
          (n >= 8 && bytes[0] == 0 && bytes[1] == 0 && bytes[2] == 0 && bytes[3] == 0x0C && bytes[4] == 0x6A);
 }
 
+// Reads f whole into ff and finds its Pixel Data element: a typed error naming the file when it
+// cannot be read (truncated, a length past its end) or has no pixel data.
+void openPixelData(const DicomFile& f, DcmFileFormat& ff, DcmDataset*& ds, DcmElement*& px) {
+  const OFCondition st = ff.loadFile(f.path.c_str());
+  if (st.bad())
+    fail(f,
+         std::string("cannot read pixel data: ") + st.text() + " (truncated file or a length past its end)",
+         "");
+  ds = ff.getDataset();
+  px = nullptr;
+  if (ds->findAndGetElement(DCM_PixelData, px).bad() || !px) fail(f, "missing: no pixel data in the file");
+}
+
 // Before decoding encapsulated JPEG, JPEG-LS, JPEG 2000 or RLE pixel data: every frame's stream
 // must state the Rows, Columns and SamplesPerPixel of the header, and there must be as many
 // frames as NumberOfFrames says. The decoders size their output from those tags, so a stream of
@@ -461,11 +474,9 @@ std::vector<double> decodeStoredFrames(const DicomFile& f, std::vector<std::stri
   const std::string tsName = transferSyntaxName(f.transferSyntaxUid) + " (" + f.transferSyntaxUid + ")";
 
   DcmFileFormat ff;
-  const OFCondition st = ff.loadFile(f.path.c_str());
-  if (st.bad()) fail(f, std::string("cannot read pixel data: ") + st.text() + " (truncated file or a length past its end)", "");
-  DcmDataset* ds = ff.getDataset();
+  DcmDataset* ds = nullptr;
   DcmElement* px = nullptr;
-  if (ds->findAndGetElement(DCM_PixelData, px).bad() || !px) fail(f, "missing: no pixel data in the file");
+  openPixelData(f, ff, ds, px);
 
   const DcmXfer xfer(ds->getOriginalXfer());
   if (xfer.isEncapsulated()) checkStreamHeaders(f, ds, px);
@@ -564,11 +575,9 @@ bool decodeGreyDirect(const DicomFile& f, std::vector<FrameTarget> targets, std:
   const std::size_t bytesPer = std::size_t(f.bitsAllocated / 8);
   const std::size_t frameBytes = n * bytesPer;
   DcmFileFormat ff;
-  const OFCondition st = ff.loadFile(f.path.c_str());
-  if (st.bad()) fail(f, std::string("cannot read pixel data: ") + st.text() + " (truncated file or a length past its end)", "");
-  DcmDataset* ds = ff.getDataset();
+  DcmDataset* ds = nullptr;
   DcmElement* px = nullptr;
-  if (ds->findAndGetElement(DCM_PixelData, px).bad() || !px) fail(f, "missing: no pixel data in the file");
+  openPixelData(f, ff, ds, px);
   const DcmXfer xfer(ds->getOriginalXfer());
   const BitUnpack unpack(f);
   std::sort(targets.begin(), targets.end(), [](const FrameTarget& a, const FrameTarget& b) { return a.frame < b.frame; });
@@ -645,29 +654,66 @@ void decodeInto(const DicomFile& f, const std::vector<FrameTarget>& targets, std
   guarded(f, [&] { decodeViaFrames(f, targets, warnings); });
 }
 
-}  // namespace
-
-Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads, const DecodeProgress& progress) {
-  if (plan.slices.empty()) throw DicomError("volume has no slices", ErrorContext{plan.metadata.sourcePath, "", ""});
-  const DicomFile& first = scan.files[std::size_t(plan.slices.front().file)];
-  const bool resample = !plan.resampleAt.empty();
-  bool sameRescale = true;
+bool sameRescale(const DicomVolumePlan& plan) {
   for (const auto& s : plan.slices)
-    if (s.slope != plan.slices.front().slope || s.intercept != plan.slices.front().intercept) sameRescale = false;
-  bool sameFormat = true;
+    if (s.slope != plan.slices.front().slope || s.intercept != plan.slices.front().intercept) return false;
+  return true;
+}
+
+// Stored values keep their type when one rescale serves every slice; otherwise physical floats.
+VoxelType storedTypeOf(const DicomScan& scan, const DicomVolumePlan& plan) {
+  const DicomFile& first = scan.files[std::size_t(plan.slices.front().file)];
   for (const auto& s : plan.slices) {
     const DicomFile& f = scan.files[std::size_t(s.file)];
     if (f.bitsAllocated != first.bitsAllocated || f.bitsStored != first.bitsStored ||
         f.pixelRepresentation != first.pixelRepresentation)
-      sameFormat = false;
+      return VoxelType::Float32;
   }
-  // Stored values keep their type when one rescale serves every slice; otherwise physical floats.
-  VoxelType type = VoxelType::Float32;
-  if (sameRescale && sameFormat && !resample && first.bitsStored <= 16) {
-    if (first.pixelRepresentation == 1) type = VoxelType::Int16;
-    else if (first.bitsStored <= 8) type = VoxelType::UInt8;
-    else type = VoxelType::UInt16;
+  if (!sameRescale(plan) || !plan.resampleAt.empty() || first.bitsStored > 16) return VoxelType::Float32;
+  if (first.pixelRepresentation == 1) return VoxelType::Int16;
+  return first.bitsStored <= 8 ? VoxelType::UInt8 : VoxelType::UInt16;
+}
+
+// Decodes f's frames into their targets; when that fails, a copy of the instance with the same
+// header (DicomFile::alternates) rewrites every target instead, saying so in `warnings`. `decoded`
+// is called with the targets once they hold their values.
+template <class Decoded>
+void decodeOrAlternate(const DicomFile& f, const std::vector<FrameTarget>& targets,
+                       std::vector<std::string>& warnings, const Decoded& decoded) {
+  try {
+    try {
+      decodeInto(f, targets, &warnings);
+      decoded(targets);
+    } catch (const std::bad_alloc&) {
+      fail(f, "not enough memory to decode the pixel data");
+    }
+  } catch (const DicomError& e) {
+    for (const DicomFile& a : f.alternates) {
+      std::vector<std::string> alternateWarnings;
+      try {
+        decodeInto(a, targets, &alternateWarnings);
+      } catch (const DicomError&) {
+        continue;
+      }
+      decoded(targets);
+      warnings = std::move(alternateWarnings);
+      warnings.push_back("the pixel data of " + f.path.string() + " could not be decoded (" + e.message() +
+                         "): its duplicate " + a.path.string() +
+                         " (same SOPInstanceUID and header) was used");
+      return;
+    }
+    throw;
   }
+}
+
+}  // namespace
+
+Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads,
+                const DecodeProgress& progress) {
+  if (plan.slices.empty())
+    throw DicomError("volume has no slices", ErrorContext{plan.metadata.sourcePath, "", ""});
+  const bool resample = !plan.resampleAt.empty();
+  const VoxelType type = storedTypeOf(scan, plan);
   // Every voxel is written below (each slice decoded, or resampled), so no zero fill.
   // A singular grid (coincident slice positions, a zero spacing) names the series' files.
   Volume vol = [&] {
@@ -681,7 +727,7 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads,
   if (type != VoxelType::Float32) {
     vol.rescaleSlope = plan.slices.front().slope;
     vol.rescaleIntercept = plan.slices.front().intercept;
-  } else if (!sameRescale) {
+  } else if (!sameRescale(plan)) {
     vol.metadata.warnings.push_back("RescaleSlope/Intercept vary between slices: stored as float physical values");
   }
 
@@ -735,34 +781,11 @@ Volume loadPlan(const DicomScan& scan, const DicomVolumePlan& plan, int threads,
         const DicomFile& f = scan.files[std::size_t(jobs[std::size_t(j)].first)];
         if (f.rows != plan.dims.y || f.columns != plan.dims.x)
           fail(f, "Rows/Columns differ from the rest of the volume", "(0028,0010) Rows");
-        const std::vector<FrameTarget>& targets = jobs[std::size_t(j)].second;
-        std::vector<std::string>& warnings = jobWarnings[std::size_t(j)];
-        try {
-          try {
-            decodeInto(f, targets, &warnings);
-            addRanges(targets);
-            report();
-          } catch (const std::bad_alloc&) {
-            fail(f, "not enough memory to decode the pixel data");
-          }
-        } catch (const DicomError& e) {
-          // A copy of the instance with the same header (DicomFile::alternates) rewrites every target.
-          for (const DicomFile& a : f.alternates) {
-            std::vector<std::string> alternateWarnings;
-            try {
-              decodeInto(a, targets, &alternateWarnings);
-            } catch (const DicomError&) {
-              continue;
-            }
-            addRanges(targets);
-            report();
-            warnings = std::move(alternateWarnings);
-            warnings.push_back("the pixel data of " + f.path.string() + " could not be decoded (" + e.message() +
-                               "): its duplicate " + a.path.string() + " (same SOPInstanceUID and header) was used");
-            return;
-          }
-          throw;
-        }
+        decodeOrAlternate(f, jobs[std::size_t(j)].second, jobWarnings[std::size_t(j)],
+                          [&](const std::vector<FrameTarget>& targets) {
+                            addRanges(targets);
+                            report();
+                          });
       },
       threads);
   // A stop asked at the last file: no job was left to notice it.

@@ -94,12 +94,12 @@ void validate(const DicomSegDocument& doc, const fs::path& file) {
   }
 }
 
-}  // namespace
+using SegmentationPtr = std::unique_ptr<DcmSegmentation, SegmentationDeleter>;
 
-void writeDicomSeg(const DicomSegDocument& doc, const std::vector<fs::path>& sourceFiles,
-                   const fs::path& file) {
-  validate(doc, file);
-  detail::registerCodecs();
+// The segmentation with its patient and study (from the first segmented image), Frame of
+// Reference, series and instance.
+SegmentationPtr createSegmentation(const DicomSegDocument& doc, const std::vector<fs::path>& sourceFiles,
+                                   const fs::path& file) {
   const IODGeneralEquipmentModule::EquipmentInfo equipment("VObjects", "vobj", "1", "vobj::io");
   const ContentIdentificationMacro content("1", "SEGMENTATION", doc.seriesDescription.c_str(), "VObjects");
   DcmSegmentation* raw = nullptr;
@@ -111,7 +111,7 @@ void writeDicomSeg(const DicomSegDocument& doc, const std::vector<fs::path>& sou
                              Uint16(doc.maxFractionalValue), equipment, content)
                        : DcmSegmentation::createBinarySegmentation(raw, rows, cols, equipment, content),
         file, "create");
-  std::unique_ptr<DcmSegmentation, SegmentationDeleter> seg(raw);
+  SegmentationPtr seg(raw);
   if (!sourceFiles.empty())
     check(seg->importFromSourceImage(sourceFiles.front().c_str()), file,
           "patient and study of " + sourceFiles.front().string());
@@ -129,6 +129,10 @@ void writeDicomSeg(const DicomSegDocument& doc, const std::vector<fs::path>& sou
   check(seg->getSeries().setSeriesDescription(doc.seriesDescription.c_str()), file, "SeriesDescription");
   check(seg->getSOPCommon().setSOPInstanceUID(instanceUid.c_str()), file, "SOPInstanceUID");
 
+  return seg;
+}
+
+void addSegments(DcmSegmentation& seg, const DicomSegDocument& doc, const fs::path& file) {
   for (const DicomSegment& s : doc.segments) {
     DcmSegment* segment = nullptr;
     check(DcmSegment::create(segment, s.label.c_str(),
@@ -138,32 +142,36 @@ void writeDicomSeg(const DicomSegDocument& doc, const std::vector<fs::path>& sou
           file, "segment " + std::to_string(s.number));
     if (!s.description.empty()) segment->setSegmentDescription(s.description.c_str(), OFFalse);
     Uint16 number = 0;
-    const OFCondition ac = seg->addSegment(segment, number);
+    const OFCondition ac = seg.addSegment(segment, number);
     if (ac.bad()) delete segment;
     check(ac, file, "segment " + std::to_string(s.number));
     if (number != s.number)
       throw IoError("DCMTK numbered a segment " + std::to_string(number), ErrorContext{file.string()});
   }
+}
 
+// Pixel measures and orientation for all frames, the dimensions (segment, then position along
+// the slice normal), and every frame with its position and source image.
+void addFrames(DcmSegmentation& seg, const DicomSegDocument& doc, const fs::path& file) {
   FGPixelMeasures measures;
   check(measures.setPixelSpacing((ds(doc.pixelSpacing[0]) + "\\" + ds(doc.pixelSpacing[1])).c_str()), file,
         "PixelSpacing");
   check(measures.setSliceThickness(ds(doc.sliceThickness).c_str()), file, "SliceThickness");
-  check(seg->addForAllFrames(measures), file, "PixelMeasuresSequence");
+  check(seg.addForAllFrames(measures), file, "PixelMeasuresSequence");
   FGPlaneOrientationPatient orientation;
   const auto& o = doc.orientation;
   check(orientation.setImageOrientationPatient(ds(o[0]).c_str(), ds(o[1]).c_str(), ds(o[2]).c_str(),
                                                ds(o[3]).c_str(), ds(o[4]).c_str(), ds(o[5]).c_str()),
         file, "ImageOrientationPatient");
-  check(seg->addForAllFrames(orientation), file, "PlaneOrientationSequence");
+  check(seg.addForAllFrames(orientation), file, "PlaneOrientationSequence");
 
   // Dimensions: segment, then position along the slice normal (its rank among the frames' positions).
   const std::string dimensionUid = deterministicUid(doc.uidSeed + "/dimensions");
-  check(seg->getDimensions().addDimensionIndex(DCM_ReferencedSegmentNumber, dimensionUid.c_str(),
-                                               DCM_SegmentIdentificationSequence, "ReferencedSegmentNumber"),
+  check(seg.getDimensions().addDimensionIndex(DCM_ReferencedSegmentNumber, dimensionUid.c_str(),
+                                              DCM_SegmentIdentificationSequence, "ReferencedSegmentNumber"),
         file, "DimensionIndexSequence");
-  check(seg->getDimensions().addDimensionIndex(DCM_ImagePositionPatient, dimensionUid.c_str(),
-                                               DCM_PlanePositionSequence, "ImagePositionPatient"),
+  check(seg.getDimensions().addDimensionIndex(DCM_ImagePositionPatient, dimensionUid.c_str(),
+                                              DCM_PlanePositionSequence, "ImagePositionPatient"),
         file, "DimensionIndexSequence");
   const dvec3 normal = glm::cross(dvec3(o[0], o[1], o[2]), dvec3(o[3], o[4], o[5]));
   std::map<long long, Uint32> rank;  // position along the normal in 1/1000 mm -> index from 1
@@ -197,12 +205,11 @@ void writeDicomSeg(const DicomSegDocument& doc, const std::vector<fs::path>& sou
       groups.push_back(derivation.get());
     }
     std::vector<Uint8> pixels(f.pixels.begin(), f.pixels.end());
-    check(seg->addFrame(pixels.data(), Uint16(f.segment), groups), file, "frame");
+    check(seg.addFrame(pixels.data(), Uint16(f.segment), groups), file, "frame");
   }
+}
 
-  DcmFileFormat ff;
-  DcmDataset& out = *ff.getDataset();
-  check(seg->writeDataset(out), file, "dataset");
+void setDates(DcmDataset& out, const fs::path& file) {
   // Deterministic output: times from the segmented study (DCMTK writes the time of writing).
   const auto put = [&](const DcmTagKey& key, const std::string& value) {
     check(out.putAndInsertString(key, value.c_str()), file, "UIDs and dates");
@@ -214,48 +221,65 @@ void writeDicomSeg(const DicomSegDocument& doc, const std::vector<fs::path>& sou
     if (out.tagExists(k) || k == DCM_ContentDate) put(k, studyDate.empty() ? "20000101" : studyDate.c_str());
   for (const DcmTagKey& k : {DCM_ContentTime, DCM_SeriesTime, DCM_InstanceCreationTime})
     if (out.tagExists(k) || k == DCM_ContentTime) put(k, studyTime.empty() ? "000000" : studyTime.c_str());
+}
 
-  if (!doc.fractional) {
-    // PS3.5 8.1.1: 1-bit frames follow each other without padding, so a frame of rows x columns
-    // not divisible by 8 starts inside a byte. DCMTK 3.6.7 misplaces the bits of such frames (the
-    // fifth frame of a 6x5 SEG came out empty), so the bits are packed here, in frame order.
-    const std::size_t perFrame = std::size_t(doc.rows) * std::size_t(doc.columns);
-    std::vector<Uint8> packed((doc.frames.size() * perFrame + 7) / 8 + 1, 0);
-    packed.resize(packed.size() & ~std::size_t(1));  // even length
-    std::size_t bit = 0;
-    for (const DicomSegFrame& f : doc.frames)
-      for (const std::uint8_t v : f.pixels) {
-        if (v) packed[bit / 8] |= Uint8(1u << (bit % 8));
-        ++bit;
-      }
-    check(out.putAndInsertUint8Array(DCM_PixelData, packed.data(), static_cast<unsigned long>(packed.size())),
-          file, "PixelData");
-  }
+void packBinaryFrames(DcmDataset& out, const DicomSegDocument& doc, const fs::path& file) {
+  // PS3.5 8.1.1: 1-bit frames follow each other without padding, so a frame of rows x columns
+  // not divisible by 8 starts inside a byte. DCMTK 3.6.7 misplaces the bits of such frames (the
+  // fifth frame of a 6x5 SEG came out empty), so the bits are packed here, in frame order.
+  const std::size_t perFrame = std::size_t(doc.rows) * std::size_t(doc.columns);
+  std::vector<Uint8> packed((doc.frames.size() * perFrame + 7) / 8 + 1, 0);
+  packed.resize(packed.size() & ~std::size_t(1));  // even length
+  std::size_t bit = 0;
+  for (const DicomSegFrame& f : doc.frames)
+    for (const std::uint8_t v : f.pixels) {
+      if (v) packed[bit / 8] |= Uint8(1u << (bit % 8));
+      ++bit;
+    }
+  check(out.putAndInsertUint8Array(DCM_PixelData, packed.data(), static_cast<unsigned long>(packed.size())),
+        file, "PixelData");
+}
 
-  if (!sourceFiles.empty()) {
-    // PS3.3 C.12.2 Common Instance Reference: the series segmented and its instances.
-    out.findAndDeleteElement(DCM_ReferencedSeriesSequence);
-    std::map<std::string, std::vector<SourceImage>> bySeries;
-    for (const fs::path& p : sourceFiles) {
-      SourceImage s = sourceOf(p);
-      bySeries[s.seriesUid].push_back(std::move(s));
-    }
-    for (const auto& [uid, images] : bySeries) {
-      DcmItem* item = nullptr;
-      check(out.findOrCreateSequenceItem(DCM_ReferencedSeriesSequence, item, -2), file,
-            "ReferencedSeriesSequence");
-      check(item->putAndInsertString(DCM_SeriesInstanceUID, uid.c_str()), file, "ReferencedSeriesSequence");
-      for (const SourceImage& s : images) {
-        DcmItem* inst = nullptr;
-        check(item->findOrCreateSequenceItem(DCM_ReferencedInstanceSequence, inst, -2), file,
-              "ReferencedInstanceSequence");
-        check(inst->putAndInsertString(DCM_ReferencedSOPClassUID, s.sopClassUid.c_str()), file,
-              "ReferencedInstanceSequence");
-        check(inst->putAndInsertString(DCM_ReferencedSOPInstanceUID, s.sopInstanceUid.c_str()), file,
-              "ReferencedInstanceSequence");
-      }
+void addReferencedSeries(DcmDataset& out, const std::vector<fs::path>& sourceFiles, const fs::path& file) {
+  // PS3.3 C.12.2 Common Instance Reference: the series segmented and its instances.
+  out.findAndDeleteElement(DCM_ReferencedSeriesSequence);
+  std::map<std::string, std::vector<SourceImage>> bySeries;
+  for (const fs::path& p : sourceFiles) {
+    SourceImage s = sourceOf(p);
+    bySeries[s.seriesUid].push_back(std::move(s));
+  }
+  for (const auto& [uid, images] : bySeries) {
+    DcmItem* item = nullptr;
+    check(out.findOrCreateSequenceItem(DCM_ReferencedSeriesSequence, item, -2), file,
+          "ReferencedSeriesSequence");
+    check(item->putAndInsertString(DCM_SeriesInstanceUID, uid.c_str()), file, "ReferencedSeriesSequence");
+    for (const SourceImage& s : images) {
+      DcmItem* inst = nullptr;
+      check(item->findOrCreateSequenceItem(DCM_ReferencedInstanceSequence, inst, -2), file,
+            "ReferencedInstanceSequence");
+      check(inst->putAndInsertString(DCM_ReferencedSOPClassUID, s.sopClassUid.c_str()), file,
+            "ReferencedInstanceSequence");
+      check(inst->putAndInsertString(DCM_ReferencedSOPInstanceUID, s.sopInstanceUid.c_str()), file,
+            "ReferencedInstanceSequence");
     }
   }
+}
+
+}  // namespace
+
+void writeDicomSeg(const DicomSegDocument& doc, const std::vector<fs::path>& sourceFiles,
+                   const fs::path& file) {
+  validate(doc, file);
+  detail::registerCodecs();
+  const SegmentationPtr seg = createSegmentation(doc, sourceFiles, file);
+  addSegments(*seg, doc, file);
+  addFrames(*seg, doc, file);
+  DcmFileFormat ff;
+  DcmDataset& out = *ff.getDataset();
+  check(seg->writeDataset(out), file, "dataset");
+  setDates(out, file);
+  if (!doc.fractional) packBinaryFrames(out, doc, file);
+  if (!sourceFiles.empty()) addReferencedSeries(out, sourceFiles, file);
   writeFileAtomically(file, [&](const fs::path& tmp) {
     const OFCondition sc =
         ff.saveFile(tmp.c_str(), EXS_LittleEndianExplicit, EET_ExplicitLength, EGL_recalcGL, EPD_noChange);

@@ -281,7 +281,8 @@ class LambdaCommand : public itk::Command {
 // does; no step moves a point further than maxStepMm times the gain's decay, so a gradient far
 // larger than the first cannot throw the volume away. (elastix's adaptive variant, whose time
 // advances only while successive gradients disagree, measured less accurate here:
-// docs/performance.md.) No convergence test: a noisy metric value says nothing about convergence.
+// docs/registration.md, "Accuracy and speed".) No convergence test: a noisy metric value says nothing about
+// convergence.
 class StochasticDescent : public itk::GradientDescentOptimizerv4Template<double> {
  public:
   using Self = StochasticDescent;
@@ -597,7 +598,7 @@ class Runner {
     if (stochastic) {
       auto sgd = StochasticDescent::New();
       // Finer levels (and later rounds) start within about a voxel of their optimum: a step of a
-      // voxel would first throw them away from it (measured: docs/performance.md).
+      // voxel would first throw them away from it (measured: docs/registration.md, "Accuracy and speed").
       sgd->maxStepMm = firstStep * (level > 0 || round > 0 ? 0.3 : 1.0);
       sgd->A = p.gainA;
       sgd->alpha = p.gainAlpha;

@@ -122,4 +122,46 @@ Image renderAtDetail(Renderer& renderer, const Scene& scene, const LevelOfDetail
   return img;
 }
 
+void InteractiveDetail::reset(const RenderSettings& rs) {
+  validateLod(rs.interaction);
+  if (const auto p = checkInteractionBudgetMs(rs.interactionBudgetMs))
+    throw ArgumentError("interaction " + p->message);
+  base_ = rs.interaction;
+  width_ = rs.width;
+  height_ = rs.height;
+  budgetMs_ = rs.interactionBudgetMs;
+  pixelSize_ = base_.pixelSize;
+  msPerRay_ = -1.0;
+}
+
+double InteractiveDetail::raysAt(int pixelSize) const {
+  RenderSettings rs;
+  rs.width = width_;
+  rs.height = height_;
+  const Blocks b = blocksOf(rs, pixelSize);
+  return double(b.width) * double(b.height);
+}
+
+double InteractiveDetail::predictedMs(int pixelSize) const {
+  return msPerRay_ < 0.0 ? -1.0 : msPerRay_ * raysAt(pixelSize);
+}
+
+void InteractiveDetail::record(const LevelOfDetail& used, double wallMs) {
+  if (!(budgetMs_ > 0.0) || !(wallMs >= 0.0) || !std::isfinite(wallMs)) return;
+  if (const auto p = check(used)) throw ArgumentError("level of detail " + p->message);
+  const double perRay = wallMs / raysAt(used.pixelSize);
+  msPerRay_ = msPerRay_ < 0.0 ? perRay : 0.5 * (msPerRay_ + perRay);
+  const auto finest = [&](double limitMs) {
+    int p = base_.pixelSize;
+    while (p < kMaxLodPixelSize && predictedMs(p) > limitMs) ++p;
+    return p;
+  };
+  const int coarsen = finest(budgetMs_);
+  if (coarsen > pixelSize_) {
+    pixelSize_ = coarsen;
+    return;
+  }
+  pixelSize_ = std::min(pixelSize_, finest(kRefineMargin * budgetMs_));
+}
+
 }  // namespace vobj::render

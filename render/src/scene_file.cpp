@@ -504,7 +504,7 @@ RenderSettings parseRender(const Reader& r, const json& rs) {
     s.exactBoundaries = r.boolean(*x, "/render/exact_boundaries");
   if (const json* x = r.opt(rs, "interaction")) {
     const std::string ptr = "/render/interaction";
-    r.keys(*x, ptr, {"pixel_size", "step_scale"});
+    r.keys(*x, ptr, {"pixel_size", "step_scale", "budget_ms"});
     if (const json* v = r.opt(*x, "pixel_size")) {
       const long long n = r.integer(*v, ptr + "/pixel_size", -(1LL << 53), 1LL << 53);
       if (const auto p = checkLodPixelSize(n)) r.fail(ptr + "/pixel_size", p->message);
@@ -512,6 +512,11 @@ RenderSettings parseRender(const Reader& r, const json& rs) {
     }
     if (const json* v = r.opt(*x, "step_scale")) s.interaction.stepScale = r.number(*v, ptr + "/step_scale");
     if (const auto p = check(s.interaction)) r.fail(child(ptr, p->key), p->message);
+    if (const json* v = r.opt(*x, "budget_ms")) {
+      s.interactionBudgetMs = r.number(*v, ptr + "/budget_ms");
+      if (const auto p = checkInteractionBudgetMs(s.interactionBudgetMs))
+        r.fail(ptr + "/budget_ms", p->message);
+    }
   }
   if (const auto p = check(s)) r.fail(child("/render", p->key), p->message);
   return s;
@@ -758,6 +763,127 @@ json cameraJson(const Camera& c) {
 
 }  // namespace
 
+namespace {
+
+// The "sources" array: every source the scene holds or an object shows, once, as its spec says.
+json sourcesJson(const Scene& scene, const std::vector<SourceSpec>& specs) {
+  const auto specOf = [&](const std::string& id) -> const SourceSpec& {
+    for (const SourceSpec& s : specs)
+      if (s.id == id) return s;
+    throw ArgumentError("source '" + id + "' has no file or phantom description to write");
+  };
+  std::vector<const DataSource*> written;
+  json sources = json::array();
+  const auto addSource = [&](const DataSource& ds) {
+    if (std::find(written.begin(), written.end(), &ds) != written.end()) return;
+    for (const DataSource* w : written)
+      if (w->id() == ds.id())
+        throw ArgumentError("two different data sources share the id '" + ds.id() + "'");
+    written.push_back(&ds);
+    const SourceSpec& s = specOf(ds.id());
+    json j;
+    j["id"] = s.id;
+    if (s.phantom)
+      j["phantom"] = phantomJson(*s.phantom);
+    else
+      j["path"] = s.path;
+    if (!s.seriesUid.empty()) j["series_uid"] = s.seriesUid;
+    if (s.timeIndex) j["time_index"] = *s.timeIndex;
+    if (s.stack) j["stack"] = *s.stack;
+    if (s.units == SourceSpec::Units::Suv) j["units"] = "suv";
+    if (s.labelPhantom)
+      j["label_phantom"] = phantomJson(*s.labelPhantom);
+    else if (!s.labelPath.empty())
+      j["label_path"] = s.labelPath;
+    if (!s.phantom && s.path.empty())
+      throw ArgumentError("source '" + s.id + "' has neither path nor phantom");
+    sources.push_back(j);
+  };
+  for (const auto& ds : scene.sources)
+    if (ds) addSource(*ds);
+  for (const VObject& o : scene.objects) {
+    if (!o.source) throw ArgumentError("object '" + o.id + "' has no source");
+    addSource(*o.source);
+  }
+  return sources;
+}
+
+json objectJson(const VObject& o) {
+  json j;
+  j["id"] = o.id;
+  j["source"] = o.source->id();
+  j["transfer"] = transferJson(o.transfer);
+  j["material"] = materialJson(o.material);
+  if (!o.regions.empty()) {
+    json regions = json::array();
+    for (const Region& r : o.regions)
+      regions.push_back({{"label", r.label},
+                         {"transfer", transferJson(r.transfer)},
+                         {"material", materialJson(r.material)}});
+    j["regions"] = regions;
+  }
+  j["shading"] = o.shading;
+  if (!o.clipPlanes.empty()) j["clip_planes"] = clipPlanesJson(o.clipPlanes);
+  if (o.worldFromObject != dmat4(1.0)) {
+    json m = json::array();
+    for (int row = 0; row < 4; ++row)
+      for (int col = 0; col < 4; ++col) m.push_back(o.worldFromObject[col][row]);
+    j["transform"] = {{"matrix", m}};
+  }
+  j["visible"] = o.visible;
+  if (o.compositing == Compositing::Mip) j["compositing"] = "mip";
+  return j;
+}
+
+json bookmarksJson(const std::vector<CameraBookmark>& bookmarks) {
+  json marks = json::array();
+  for (const CameraBookmark& b : bookmarks) {
+    json m = {{"name", b.name}, {"camera", cameraJson(b.camera)}};
+    if (!b.objects.empty()) {
+      json os = json::object();
+      for (const ObjectState& st : b.objects) {
+        json o = json::object();
+        if (st.transfer) o["transfer"] = transferJson(*st.transfer);
+        if (st.opacity) o["opacity"] = *st.opacity;
+        if (st.clipPlanes) o["clip_planes"] = clipPlanesJson(*st.clipPlanes);
+        if (st.visible) o["visible"] = *st.visible;
+        os[st.object] = o;
+      }
+      m["objects"] = os;
+    }
+    marks.push_back(m);
+  }
+  return marks;
+}
+
+json lightsJson(const std::vector<Light>& sceneLights) {
+  json lights = json::array();
+  for (const Light& l : sceneLights) {
+    json j;
+    j["type"] = l.type == Light::Type::Headlight ? "headlight" : "directional";
+    if (l.type == Light::Type::Directional) j["direction"] = vecJson(l.direction);
+    j["color"] = {l.color.r, l.color.g, l.color.b};
+    j["intensity"] = l.intensity;
+    lights.push_back(j);
+  }
+  return lights;
+}
+
+json renderJson(const RenderSettings& rs) {
+  return {{"width", rs.width},
+          {"height", rs.height},
+          {"step_mm", rs.stepMm},
+          {"opacity_unit_mm", rs.opacityUnitMm},
+          {"early_termination", rs.earlyTermination},
+          {"exact_boundaries", rs.exactBoundaries},
+          {"interaction",
+           {{"pixel_size", rs.interaction.pixelSize},
+            {"step_scale", rs.interaction.stepScale},
+            {"budget_ms", rs.interactionBudgetMs}}}};
+}
+
+}  // namespace
+
 std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs,
                         const std::vector<CameraBookmark>& bookmarks, const Animation& animation,
                         const Presentation& presentation, const std::optional<SliceDisplay>& slices) {
@@ -801,58 +927,14 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
     if (!o.source) throw ArgumentError("object '" + o.id + "' has no source");
     addSource(*o.source);
   }
-  doc["sources"] = sources;
+  doc["sources"] = sourcesJson(scene, specs);
 
   json objects = json::array();
-  for (const VObject& o : scene.objects) {
-    json j;
-    j["id"] = o.id;
-    j["source"] = o.source->id();
-    j["transfer"] = transferJson(o.transfer);
-    j["material"] = materialJson(o.material);
-    if (!o.regions.empty()) {
-      json regions = json::array();
-      for (const Region& r : o.regions)
-        regions.push_back({{"label", r.label},
-                           {"transfer", transferJson(r.transfer)},
-                           {"material", materialJson(r.material)}});
-      j["regions"] = regions;
-    }
-    j["shading"] = o.shading;
-    if (!o.clipPlanes.empty()) j["clip_planes"] = clipPlanesJson(o.clipPlanes);
-    if (o.worldFromObject != dmat4(1.0)) {
-      json m = json::array();
-      for (int row = 0; row < 4; ++row)
-        for (int col = 0; col < 4; ++col) m.push_back(o.worldFromObject[col][row]);
-      j["transform"] = {{"matrix", m}};
-    }
-    j["visible"] = o.visible;
-    if (o.compositing == Compositing::Mip) j["compositing"] = "mip";
-    objects.push_back(j);
-  }
+  for (const VObject& o : scene.objects) objects.push_back(objectJson(o));
   doc["objects"] = objects;
 
   doc["camera"] = cameraJson(scene.camera);
-  if (!bookmarks.empty()) {
-    json marks = json::array();
-    for (const CameraBookmark& b : bookmarks) {
-      json m = {{"name", b.name}, {"camera", cameraJson(b.camera)}};
-      if (!b.objects.empty()) {
-        json os = json::object();
-        for (const ObjectState& st : b.objects) {
-          json o = json::object();
-          if (st.transfer) o["transfer"] = transferJson(*st.transfer);
-          if (st.opacity) o["opacity"] = *st.opacity;
-          if (st.clipPlanes) o["clip_planes"] = clipPlanesJson(*st.clipPlanes);
-          if (st.visible) o["visible"] = *st.visible;
-          os[st.object] = o;
-        }
-        m["objects"] = os;
-      }
-      marks.push_back(m);
-    }
-    doc["bookmarks"] = marks;
-  }
+  if (!bookmarks.empty()) doc["bookmarks"] = bookmarksJson(bookmarks);
   if (!presentation.empty()) {
     json steps = json::array();
     for (const PresentationStep& p : presentation.steps)
@@ -860,29 +942,12 @@ std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs
     doc["presentation"] = {
         {"fps", presentation.fps}, {"easing", presentation.smooth ? "smooth" : "linear"}, {"steps", steps}};
   }
-  json lights = json::array();
-  for (const Light& l : scene.lights) {
-    json j;
-    j["type"] = l.type == Light::Type::Headlight ? "headlight" : "directional";
-    if (l.type == Light::Type::Directional) j["direction"] = vecJson(l.direction);
-    j["color"] = {l.color.r, l.color.g, l.color.b};
-    j["intensity"] = l.intensity;
-    lights.push_back(j);
-  }
-  doc["lights"] = lights;
+  doc["lights"] = lightsJson(scene.lights);
   if (!animation.text.empty()) doc["animation"] = json::parse(animation.text);
   if (slices)
     doc["slices"] = {{"window", slices->window}, {"level", slices->level}, {"overlay_opacity", slices->overlayOpacity}};
   doc["background"] = {scene.background.r, scene.background.g, scene.background.b, scene.background.a};
-  doc["render"] = {{"width", scene.render.width},
-                   {"height", scene.render.height},
-                   {"step_mm", scene.render.stepMm},
-                   {"opacity_unit_mm", scene.render.opacityUnitMm},
-                   {"early_termination", scene.render.earlyTermination},
-                   {"exact_boundaries", scene.render.exactBoundaries},
-                   {"interaction",
-                    {{"pixel_size", scene.render.interaction.pixelSize},
-                     {"step_scale", scene.render.interaction.stepScale}}}};
+  doc["render"] = renderJson(scene.render);
   return doc.dump(2) + "\n";
 }
 

@@ -55,6 +55,12 @@ std::optional<Problem> checkLodStepScale(double scale) {
   return problem("step_scale", scale, "a number from 1 to " + shownNumber(kMaxLodStepScale));
 }
 
+std::optional<Problem> checkInteractionBudgetMs(double ms) {
+  if (ms == 0.0 || (ms >= 1.0 && ms <= kMaxInteractionBudgetMs)) return std::nullopt;  // NaN fails
+  return problem("budget_ms", ms,
+                 "0 (no budget) or a number from 1 to " + shownNumber(kMaxInteractionBudgetMs) + " ms");
+}
+
 std::optional<Problem> check(const LevelOfDetail& lod) {
   if (auto p = checkLodPixelSize(lod.pixelSize)) return p;
   return checkLodStepScale(lod.stepScale);
@@ -67,6 +73,8 @@ std::optional<Problem> check(const RenderSettings& s) {
   if (auto p = checkOpacityUnitMm(s.opacityUnitMm)) return p;
   if (auto p = checkEarlyTermination(s.earlyTermination)) return p;
   if (auto p = check(s.interaction)) return Problem{"interaction", "interaction " + p->message};
+  if (auto p = checkInteractionBudgetMs(s.interactionBudgetMs))
+    return Problem{"interaction", "interaction " + p->message};
   return std::nullopt;
 }
 

@@ -237,3 +237,64 @@ TEST(LevelOfDetail, ARaisedCancelFlagStopsTheFrame) {
     EXPECT_EQ(r->render(s).pixels, expected.pixels);  // no flag: never cancelled
   }
 }
+
+// InteractiveDetail against frames whose time is a known function of their rays (a fixed part and
+// a cost per coarse ray, as a renderer's frame has): from the scene's level it coarsens until the
+// frames are within the budget, stays there (no swing between two levels), refines when frames get
+// cheaper, never goes finer than the scene's level, and holds every frame at the scene's level
+// without a budget.
+TEST(LevelOfDetail, InteractiveFramesAreHeldToTheBudget) {
+  RenderSettings rs;
+  rs.width = 800;
+  rs.height = 600;
+  rs.interaction = {2, 1.5};
+  rs.interactionBudgetMs = 100.0;
+  const auto rays = [&](int p) { return double((rs.width + p - 1) / p) * double((rs.height + p - 1) / p); };
+  double usPerRay = 3.0;  // 360 ms at 400 x 300 rays
+  const auto frameMs = [&](const LevelOfDetail& l) { return 8.0 + usPerRay * 1e-3 * rays(l.pixelSize); };
+
+  InteractiveDetail d(rs);
+  EXPECT_EQ(d.next(), rs.interaction) << "the first frame is at the scene's level";
+  EXPECT_LT(d.predictedMs(2), 0.0);
+  std::vector<int> sizes;
+  for (int f = 0; f < 12; ++f) {
+    const LevelOfDetail l = d.next();
+    EXPECT_EQ(l.stepScale, 1.5);
+    d.record(l, frameMs(l));
+    sizes.push_back(d.next().pixelSize);
+  }
+  // The finest pixel size within 100 ms for this cost is 4 (200 x 150 rays: 98 ms; 3: 168 ms).
+  ASSERT_LE(frameMs({4, 1.5}), 100.0);
+  ASSERT_GT(frameMs({3, 1.5}), 100.0);
+  for (std::size_t f = 2; f < sizes.size(); ++f) EXPECT_EQ(sizes[f], 4) << "frame " << f;
+  EXPECT_GT(d.predictedMs(4), 0.0);
+
+  // Cheaper frames (a simpler view): back to the scene's level, not finer.
+  usPerRay = 0.1;
+  for (int f = 0; f < 6; ++f) d.record(d.next(), frameMs(d.next()));
+  EXPECT_EQ(d.next().pixelSize, 2);
+
+  // Dearer frames: coarsens at the first frame over the budget.
+  usPerRay = 20.0;
+  d.record(d.next(), frameMs(d.next()));
+  EXPECT_GT(d.next().pixelSize, 4);
+  for (int f = 0; f < 6; ++f) d.record(d.next(), frameMs(d.next()));
+  EXPECT_LE(frameMs(d.next()), 100.0);
+  EXPECT_GT(frameMs({d.next().pixelSize - 1, 1.5}), InteractiveDetail::kRefineMargin * 100.0)
+      << "a finer level would have been within the refinement margin";
+
+  // No budget: the scene's level whatever the frames take.
+  rs.interactionBudgetMs = 0.0;
+  d.reset(rs);
+  for (int f = 0; f < 4; ++f) {
+    d.record(d.next(), 5000.0);
+    EXPECT_EQ(d.next(), rs.interaction);
+  }
+  // A bad budget is refused with the scene file's rule.
+  rs.interactionBudgetMs = -3.0;
+  EXPECT_THROW(d.reset(rs), ArgumentError);
+  ASSERT_TRUE(checkInteractionBudgetMs(-3.0));
+  EXPECT_TRUE(checkInteractionBudgetMs(std::nan("")));
+  EXPECT_FALSE(checkInteractionBudgetMs(0.0));
+  EXPECT_FALSE(checkInteractionBudgetMs(RenderSettings{}.interactionBudgetMs));
+}

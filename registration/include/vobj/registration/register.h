@@ -77,7 +77,7 @@ struct RegistrationParams {
   int histogramBins = 32;       // Mattes MI
   // Mattes MI: this fraction of the values at each end is clamped, so that the histogram's bins
   // span where most voxels are; 0: the full range (measured more accurate on PET/CT with the
-  // stochastic optimiser, less with the regular-step one: docs/performance.md).
+  // stochastic optimiser, less with the regular-step one: docs/registration.md).
   double histogramClamp = 0.0;
   Optimiser optimiser = Optimiser::Stochastic;
   // Per level: Stochastic runs exactly this many; RegularStep at most this many per round.

@@ -1,9 +1,9 @@
 #pragma once
 // The per-sample work of the segmented renderer's packet kernel alone (`vobj bench bound`,
-// docs/performance.md "Session 6"): the kernel's own reconstruction from gradient records,
-// classification, Blinn-Phong shading and Eq. 1 compositing, for every lane at every step, with
-// no traversal, no empty space, no leaf test, no lane refill and no segment queue. Whatever a
-// traversal does, mono segments cannot take shaded samples faster than this on the same CPU.
+// docs/performance.md, "Where the time of a frame goes"): the kernel's own reconstruction from gradient
+// records, classification, Blinn-Phong shading and Eq. 1 compositing, for every lane at every step, with no
+// traversal, no empty space, no leaf test, no lane refill and no segment queue. Whatever a traversal does,
+// mono segments cannot take shaded samples faster than this on the same CPU.
 #include <cstdint>
 #include <string>
 

@@ -27,4 +27,37 @@ Image upsample(const Image& coarse, const Scene& scene, const LevelOfDetail& lod
 // counters lod_pixel_size and lod_step_scale, phase upsample, totalMs the whole call.
 Image renderAtDetail(Renderer& renderer, const Scene& scene, const LevelOfDetail& lod, RenderStats* stats = nullptr);
 
+// The level of each frame while the camera moves, held to a wall-time budget
+// (RenderSettings::interactionBudgetMs). The step scale is the scene's; the pixel size starts at
+// the scene's interaction.pixelSize (the finest it goes) and follows the frames' measured times:
+// the time of a frame is taken as proportional to its coarse rays, at a cost per ray that is the
+// average of the last frames' (each new frame weighs half), and the next frame gets the finest
+// pixel size whose predicted time is within the budget. It refines only when the finer level's
+// prediction is within kRefineMargin of the budget, so that it does not swing between two levels
+// whose times straddle the budget; it coarsens at once when a frame was over. The measured time
+// includes what does not scale with the rays (upsampling, segmentation set-up), so the prediction
+// errs towards coarser levels. Without a budget every frame is at the scene's level.
+class InteractiveDetail {
+ public:
+  static constexpr double kRefineMargin = 0.8;
+  InteractiveDetail() = default;
+  explicit InteractiveDetail(const RenderSettings& rs) { reset(rs); }
+  // Starts over for a scene (its size, level and budget), as when a drag begins on another scene.
+  void reset(const RenderSettings& rs);
+  // The level for the next frame.
+  LevelOfDetail next() const { return {pixelSize_, base_.stepScale}; }
+  // A frame at `used` took `wallMs` from request to image (renderAtDetail's whole call).
+  void record(const LevelOfDetail& used, double wallMs);
+  // Predicted wall time of a frame at pixel size p (negative before the first record).
+  double predictedMs(int pixelSize) const;
+
+ private:
+  double raysAt(int pixelSize) const;
+  LevelOfDetail base_{};
+  int width_ = 1, height_ = 1;
+  double budgetMs_ = 0.0;
+  int pixelSize_ = 1;
+  double msPerRay_ = -1.0;
+};
+
 }  // namespace vobj::render

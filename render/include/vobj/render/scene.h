@@ -186,6 +186,11 @@ struct RenderSettings {
   // The level of detail of frames while the camera moves (`vobj bench interaction` measures each
   // level's time and error on the ACRIN CT/PET fusion: docs/performance.md, "Interaction").
   LevelOfDetail interaction{3, 1.0};
+  // Wall time a frame while the camera moves is held to: the viewer coarsens the pixel size of
+  // those frames past interaction.pixelSize when they take longer, and refines it back down to
+  // interaction.pixelSize when they are well within (InteractiveDetail, level_of_detail.h). 0 keeps
+  // the level fixed at `interaction`.
+  double interactionBudgetMs = 100.0;
 };
 
 struct Scene {

@@ -34,7 +34,7 @@ namespace vobj::render {
 
 struct SegmentedOptions {
   // Bricks of brickSize^3 voxels. 32: with the packet kernel the fastest of 8, 16 and 32 in every
-  // view of `vobj bench layout` (docs/performance.md, "Layout and traversal").
+  // view of `vobj bench layout` (docs/performance.md, "Where the time of a frame goes").
   int brickSize = 32;
   int leafSize = 4;   // octree leaves of leafSize^3 cells
   int tileSize = 32;  // screen tile edge in pixels

@@ -38,6 +38,9 @@ inline constexpr int kMaxLodPixelSize = 64;
 inline constexpr double kMaxLodStepScale = 64.0;
 std::optional<Problem> checkLodPixelSize(long long pixels);
 std::optional<Problem> checkLodStepScale(double scale);
+// The interaction budget (RenderSettings::interactionBudgetMs): 0 (no budget) or 1 to 10000 ms.
+inline constexpr double kMaxInteractionBudgetMs = 10000.0;
+std::optional<Problem> checkInteractionBudgetMs(double ms);
 std::optional<Problem> check(const LevelOfDetail& lod);
 // The first problem of all render settings, in the scene file's order; a problem of the
 // interaction level has the key "interaction" and a message that starts with it.
