@@ -131,6 +131,8 @@ void InteractiveDetail::reset(const RenderSettings& rs) {
   height_ = rs.height;
   budgetMs_ = rs.interactionBudgetMs;
   pixelSize_ = base_.pixelSize;
+  sw_ = sx_ = sy_ = sxx_ = sxy_ = 0.0;
+  fixedMs_ = 0.0;
   msPerRay_ = -1.0;
 }
 
@@ -143,25 +145,56 @@ double InteractiveDetail::raysAt(int pixelSize) const {
 }
 
 double InteractiveDetail::predictedMs(int pixelSize) const {
-  return msPerRay_ < 0.0 ? -1.0 : msPerRay_ * raysAt(pixelSize);
+  return msPerRay_ < 0.0 ? -1.0 : fixedMs_ + msPerRay_ * raysAt(pixelSize);
+}
+
+void InteractiveDetail::fit() {
+  // Least squares of y = a + b x; a spread of the rays under 1 % of their mean fits the cost per
+  // ray alone (a = 0). Neither part may be negative: the other then takes all of the time.
+  const double mean = sx_ / sw_;
+  const double var = sxx_ / sw_ - mean * mean;
+  if (var > 1e-4 * mean * mean) {
+    const double b = (sxy_ / sw_ - mean * (sy_ / sw_)) / var;
+    const double a = sy_ / sw_ - b * mean;
+    if (a >= 0.0 && b >= 0.0) {
+      fixedMs_ = a;
+      msPerRay_ = b;
+      return;
+    }
+    if (b < 0.0) {
+      fixedMs_ = sy_ / sw_;
+      msPerRay_ = 0.0;
+      return;
+    }
+  }
+  fixedMs_ = 0.0;
+  msPerRay_ = sy_ / sx_;
 }
 
 void InteractiveDetail::record(const LevelOfDetail& used, double wallMs) {
   if (!(budgetMs_ > 0.0) || !(wallMs >= 0.0) || !std::isfinite(wallMs)) return;
   if (const auto p = check(used)) throw ArgumentError("level of detail " + p->message);
-  const double perRay = wallMs / raysAt(used.pixelSize);
-  msPerRay_ = msPerRay_ < 0.0 ? perRay : 0.5 * (msPerRay_ + perRay);
+  const double x = raysAt(used.pixelSize);
+  // Each new frame weighs as much as all before it (the sums halve), so the model follows a
+  // change of view or load within a few frames.
+  sw_ = 0.5 * sw_ + 1.0;
+  sx_ = 0.5 * sx_ + x;
+  sy_ = 0.5 * sy_ + wallMs;
+  sxx_ = 0.5 * sxx_ + x * x;
+  sxy_ = 0.5 * sxy_ + x * wallMs;
+  fit();
+  const double limit = fixedMs_ < 0.75 * budgetMs_ ? budgetMs_ : fixedMs_ + 0.25 * budgetMs_;
   const auto finest = [&](double limitMs) {
     int p = base_.pixelSize;
     while (p < kMaxLodPixelSize && predictedMs(p) > limitMs) ++p;
     return p;
   };
-  const int coarsen = finest(budgetMs_);
+  const int coarsen = finest(limit);
   if (coarsen > pixelSize_) {
     pixelSize_ = coarsen;
     return;
   }
-  pixelSize_ = std::min(pixelSize_, finest(kRefineMargin * budgetMs_));
+  pixelSize_ = std::min(pixelSize_, finest(fixedMs_ + kRefineMargin * (limit - fixedMs_)));
 }
 
 }  // namespace vobj::render

@@ -241,8 +241,8 @@ TEST(LevelOfDetail, ARaisedCancelFlagStopsTheFrame) {
 // InteractiveDetail against frames whose time is a known function of their rays (a fixed part and
 // a cost per coarse ray, as a renderer's frame has): from the scene's level it coarsens until the
 // frames are within the budget, stays there (no swing between two levels), refines when frames get
-// cheaper, never goes finer than the scene's level, and holds every frame at the scene's level
-// without a budget.
+// cheaper, never goes finer than the scene's level, does not coarsen without end when the fixed
+// part alone is over the budget, and holds every frame at the scene's level without a budget.
 TEST(LevelOfDetail, InteractiveFramesAreHeldToTheBudget) {
   RenderSettings rs;
   rs.width = 800;
@@ -282,6 +282,16 @@ TEST(LevelOfDetail, InteractiveFramesAreHeldToTheBudget) {
   EXPECT_LE(frameMs(d.next()), 100.0);
   EXPECT_GT(frameMs({d.next().pixelSize - 1, 1.5}), InteractiveDetail::kRefineMargin * 100.0)
       << "a finer level would have been within the refinement margin";
+
+  // A fixed part over the budget (a busy machine): no pixel size can meet it, so the rays get a
+  // quarter of the budget on top of it rather than the coarsest level. 150 ms + 1 us per ray: the
+  // finest pixel size whose rays take at most 25 ms is 5 (160 x 120 rays; 4: 200 x 150).
+  usPerRay = 1.0;
+  const auto busyMs = [&](const LevelOfDetail& l) { return 150.0 + usPerRay * 1e-3 * rays(l.pixelSize); };
+  d.reset(rs);
+  for (int f = 0; f < 12; ++f) d.record(d.next(), busyMs(d.next()));
+  EXPECT_EQ(d.next().pixelSize, 5);
+  EXPECT_NEAR(d.fixedMs(), 150.0, 1.0);
 
   // No budget: the scene's level whatever the frames take.
   rs.interactionBudgetMs = 0.0;

@@ -29,14 +29,17 @@ Image renderAtDetail(Renderer& renderer, const Scene& scene, const LevelOfDetail
 
 // The level of each frame while the camera moves, held to a wall-time budget
 // (RenderSettings::interactionBudgetMs). The step scale is the scene's; the pixel size starts at
-// the scene's interaction.pixelSize (the finest it goes) and follows the frames' measured times:
-// the time of a frame is taken as proportional to its coarse rays, at a cost per ray that is the
-// average of the last frames' (each new frame weighs half), and the next frame gets the finest
-// pixel size whose predicted time is within the budget. It refines only when the finer level's
-// prediction is within kRefineMargin of the budget, so that it does not swing between two levels
-// whose times straddle the budget; it coarsens at once when a frame was over. The measured time
-// includes what does not scale with the rays (upsampling, segmentation set-up), so the prediction
-// errs towards coarser levels. Without a budget every frame is at the scene's level.
+// the scene's interaction.pixelSize (the finest it goes) and follows the frames' measured times.
+// A frame's time is modelled as a fixed part (upsampling to the full image, set-up, and on a busy
+// machine the wait for a core) plus a cost per coarse ray, fitted by least squares to the frames
+// so far with each new frame weighing as much as all before it (one level alone gives no fixed
+// part: the time is then taken as proportional to the rays). The next frame gets the finest pixel
+// size whose predicted time is within the budget. When the fixed part alone takes most of the
+// budget no pixel size can meet it, and coarser levels would only lose detail: then the rays may
+// take a quarter of the budget on top of the fixed part. It refines only when the finer level's
+// prediction is within kRefineMargin of that limit, so that it does not swing between two levels
+// whose times straddle it; it coarsens at once when a frame was over. Without a budget every frame
+// is at the scene's level.
 class InteractiveDetail {
  public:
   static constexpr double kRefineMargin = 0.8;
@@ -50,14 +53,19 @@ class InteractiveDetail {
   void record(const LevelOfDetail& used, double wallMs);
   // Predicted wall time of a frame at pixel size p (negative before the first record).
   double predictedMs(int pixelSize) const;
+  // The model's fixed part in ms (0 until frames at two levels are recorded).
+  double fixedMs() const { return fixedMs_; }
 
  private:
   double raysAt(int pixelSize) const;
+  void fit();
   LevelOfDetail base_{};
   int width_ = 1, height_ = 1;
   double budgetMs_ = 0.0;
   int pixelSize_ = 1;
-  double msPerRay_ = -1.0;
+  // Weighted sums of the records (rays x, time y in ms): w, x, y, xx, xy.
+  double sw_ = 0.0, sx_ = 0.0, sy_ = 0.0, sxx_ = 0.0, sxy_ = 0.0;
+  double fixedMs_ = 0.0, msPerRay_ = -1.0;
 };
 
 }  // namespace vobj::render
