@@ -260,9 +260,8 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
           [this](std::shared_ptr<const Volume> volume, const render::SourceSpec& spec) {
             try {
               const bool first = model_.objectCount() == 0;
-              model_.addVolume(std::move(volume), spec);
+              model_.addVolume(std::move(volume), spec);  // the first is framed in the same step
               if (first) {
-                model_.fitCamera();
                 const auto [lo, hi] = model_.visibleBounds();
                 model_.setCursor(0.5 * (lo + hi));
               }

@@ -44,6 +44,43 @@ dvec3 objectCentre(const render::VObject& o) {
   const Volume& v = o.source->volume();
   return transformPoint(v.worldFromVoxel(), (dvec3(v.dims()) - 1.0) * 0.5);
 }
+std::pair<dvec3, dvec3> boundsOf(const std::vector<render::VObject>& objects) {
+  dvec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
+  bool any = false;
+  for (const auto& o : objects) {
+    if (!o.visible || !o.source) continue;
+    const glm::ivec3 n = o.source->volume().dims();
+    const dmat4 m = o.worldFromVoxel();
+    for (int corner = 0; corner < 8; ++corner) {
+      const dvec3 ijk((corner & 1) ? n.x - 0.5 : -0.5, (corner & 2) ? n.y - 0.5 : -0.5, (corner & 4) ? n.z - 0.5 : -0.5);
+      const dvec3 p = transformPoint(m, ijk);
+      lo = glm::min(lo, p);
+      hi = glm::max(hi, p);
+      any = true;
+    }
+  }
+  if (!any) return {dvec3(0.0), dvec3(0.0)};
+  return {lo, hi};
+}
+
+// `c` looking along viewDir at the box [lo, hi], its bounding sphere filling the view.
+render::Camera framing(render::Camera c, const std::pair<dvec3, dvec3>& box, const dvec3& viewDir, const dvec3& up) {
+  const auto [lo, hi] = box;
+  const dvec3 centre = 0.5 * (lo + hi);
+  const double radius = std::max(0.5 * glm::length(hi - lo), 1.0);
+  double distance;
+  if (c.projection == render::Camera::Projection::Perspective) {
+    distance = radius / std::sin(glm::radians(c.fovDegrees) * 0.5);
+  } else {
+    c.heightMm = 2.0 * radius;
+    distance = 2.0 * radius;
+  }
+  c.target = centre;
+  c.position = centre - glm::normalize(viewDir) * distance;
+  c.up = up;
+  return c;
+}
+
 void checkFinite(const render::Material& m) {
   const float values[] = {m.ambient, m.diffuse, m.specular, m.shininess, m.emissive.x, m.emissive.y, m.emissive.z};
   for (float v : values)
@@ -274,6 +311,12 @@ int ViewModel::addVolume(std::shared_ptr<const Volume> volume, render::SourceSpe
   o.transfer = std::move(transfer);
   const int index = objectCount();
   edit("Add " + o.id, [&](State& s) {
+    // The first volume of an empty document is framed as fitCamera() frames (in the same step).
+    if (s.objects.empty()) {
+      dvec3 dir = s.camera.target - s.camera.position;
+      if (!(glm::length(dir) > 0.0)) dir = dvec3(0.0, 1.0, 0.0);
+      s.camera = framing(s.camera, boundsOf({o}), dir, s.camera.up);
+    }
     s.sources.push_back(source);
     s.specs.push_back(spec);
     s.objects.push_back(o);
@@ -675,41 +718,11 @@ void ViewModel::pan(double rightMm, double upMm) {
   }, "camera:pan");
 }
 
-std::pair<dvec3, dvec3> ViewModel::visibleBounds() const {
-  dvec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
-  bool any = false;
-  for (const auto& o : scene_.objects) {
-    if (!o.visible || !o.source) continue;
-    const glm::ivec3 n = o.source->volume().dims();
-    const dmat4 m = o.worldFromVoxel();
-    for (int corner = 0; corner < 8; ++corner) {
-      const dvec3 ijk((corner & 1) ? n.x - 0.5 : -0.5, (corner & 2) ? n.y - 0.5 : -0.5, (corner & 4) ? n.z - 0.5 : -0.5);
-      const dvec3 p = transformPoint(m, ijk);
-      lo = glm::min(lo, p);
-      hi = glm::max(hi, p);
-      any = true;
-    }
-  }
-  if (!any) return {dvec3(0.0), dvec3(0.0)};
-  return {lo, hi};
-}
+
+std::pair<dvec3, dvec3> ViewModel::visibleBounds() const { return boundsOf(scene_.objects); }
 
 void ViewModel::frame(const std::string& text, const dvec3& viewDir, const dvec3& up) {
-  const auto [lo, hi] = visibleBounds();
-  render::Camera c = scene_.camera;
-  const dvec3 centre = 0.5 * (lo + hi);
-  const double radius = std::max(0.5 * glm::length(hi - lo), 1.0);
-  double distance;
-  if (c.projection == render::Camera::Projection::Perspective) {
-    distance = radius / std::sin(glm::radians(c.fovDegrees) * 0.5);
-  } else {
-    c.heightMm = 2.0 * radius;
-    distance = 2.0 * radius;
-  }
-  c.target = centre;
-  c.position = centre - glm::normalize(viewDir) * distance;
-  c.up = up;
-  setCamera(c, text);
+  setCamera(framing(scene_.camera, visibleBounds(), viewDir, up), text);
 }
 
 void ViewModel::fitCamera() {

@@ -173,6 +173,34 @@ TEST(ViewModelEdits, AddVolumeGetsUniqueIdsAndTheModalityPreset) {
   EXPECT_THROW(vm.addVolume(nullptr, spec), ArgumentError);
 }
 
+// Opening a study into an empty viewer shows it: the first volume is framed in its own Add step,
+// so one Undo leaves the empty document with its camera as it was.
+TEST(ViewModelEdits, TheFirstVolumeIsFramedInItsAddStep) {
+  ViewModel vm;
+  const render::Camera before = vm.scene().camera;
+  Volume v = render::synth::makeSlab({10, 10, 10}, dvec3(2.0), 100.0);
+  v.setWorldFromVoxel(translation({300.0, -200.0, 50.0}) * scaling(dvec3(2.0)));
+  render::SourceSpec spec;
+  spec.id = "far";
+  spec.path = "far.nii";
+  vm.addVolume(std::make_shared<Volume>(v), spec);
+  EXPECT_EQ(vm.undoText(), "Add far");
+  const auto [lo, hi] = vm.visibleBounds();
+  EXPECT_NEAR(glm::length(vm.scene().camera.target - 0.5 * (lo + hi)), 0.0, 1e-9);
+  const dvec3 dir = glm::normalize(vm.scene().camera.target - vm.scene().camera.position);
+  EXPECT_NEAR(glm::length(dir - glm::normalize(before.target - before.position)), 0.0, 1e-12);  // same direction
+  // A second volume does not move the camera.
+  const render::Camera framed = vm.scene().camera;
+  spec.id = "near";
+  vm.addVolume(std::make_shared<Volume>(render::synth::makeSlab({4, 4, 4}, dvec3(1.0), 7.0)), spec);
+  EXPECT_EQ(vm.scene().camera.position, framed.position);
+  vm.undo();
+  vm.undo();
+  EXPECT_EQ(vm.objectCount(), 0);
+  EXPECT_EQ(vm.scene().camera.position, before.position);
+  EXPECT_FALSE(vm.canUndo());
+}
+
 TEST(ViewModelEdits, DuplicateSharesTheSourceAndRemoveKeepsItWhileUsed) {
   ViewModel vm = phantomDocument();
   const auto* source = vm.object(1).source.get();

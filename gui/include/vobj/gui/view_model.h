@@ -88,7 +88,8 @@ class ViewModel {
   // ---- Undoable edits: objects (each throws ArgumentError for an index out of range) --------
   // Adds a source read from `spec` (its id made unique) and one object showing it with `transfer`
   // (an empty function: the preset of the volume's modality, presets.h). Returns the object's
-  // index; the new object is selected.
+  // index; the new object is selected. The first object of an empty document is framed by the
+  // camera as fitCamera() frames it, in the same undo step.
   int addVolume(std::shared_ptr<const Volume> volume, render::SourceSpec spec,
                 render::TransferFunction transfer = {});
   // Appends `object` (its id made unique); its source must be one of scene().sources.
