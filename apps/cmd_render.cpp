@@ -35,6 +35,8 @@ struct Options {
   double stepMm = 0.0;
   double memoryBudgetMb = 0.0;
   bool exactBoundaries = false;
+  bool preIntegration = false;
+  int preIntegrationSize = 0;
 };
 
 // An option checked by the library's rule (vobj/render/validate.h), so the command line refuses
@@ -67,6 +69,8 @@ void writeStats(const std::string& path, const std::string& renderer, const vobj
   j["height"] = scene.render.height;
   j["step_mm"] = scene.render.stepMm;
   j["exact_boundaries"] = scene.render.exactBoundaries;
+  j["pre_integration"] = scene.render.preIntegration;
+  j["pre_integration_size"] = scene.render.preIntegrationSize;
   j["threads"] = threads;
   j["rays"] = st.rays;
   j["samples"] = st.samples;
@@ -112,6 +116,8 @@ int run(const Options& o) {
   if (o.height > 0) scene.render.height = o.height;
   if (o.stepMm > 0.0) scene.render.stepMm = o.stepMm;
   if (o.exactBoundaries) scene.render.exactBoundaries = true;
+  if (o.preIntegration) scene.render.preIntegration = true;
+  if (o.preIntegrationSize > 0) scene.render.preIntegrationSize = o.preIntegrationSize;
   scene.render.threads = o.threads > 0 ? o.threads : vobj::defaultThreadCount();
   if (o.memoryBudgetMb > 0.0) setDefaultMemoryBudget(std::size_t(o.memoryBudgetMb * 1048576.0));
   const std::string name = o.renderer.empty() ? defaultRenderer() : o.renderer;
@@ -147,6 +153,12 @@ vobj::cli::Registrar reg{
       sub.add_flag("--exact-boundaries", o->exactBoundaries,
                    "Shorten the first and last step of every object to its boundary (box, clip planes), "
                    "opacity corrected for the length (overrides the scene's render.exact_boundaries)");
+      sub.add_flag("--pre-integration", o->preIntegration,
+                   "Pre-integrated transfer functions: each step classified by the integral of the transfer "
+                   "function along its linear value ramp (overrides the scene's render.pre_integration)");
+      sub.add_option("--pre-integration-size", o->preIntegrationSize,
+                     "Entries per axis of the pre-integration tables (overrides render.pre_integration_size)")
+          ->check(rule<long long>(checkPreIntegrationSize, "16-1024"));
       std::string names;
       for (const auto& n : vobj::render::rendererNames()) names += (names.empty() ? "" : "|") + n;
       sub.add_option("--renderer", o->renderer,

@@ -9,6 +9,7 @@ struct FrameSettings {
   double stepMm = 1.0;
   float earlyTermination = 1.0f;
   bool exactBoundaries = false;  // RenderSettings::exactBoundaries (exact_boundaries.h)
+  bool preIntegration = false;   // RenderSettings::preIntegration (pre_integration.h)
   int width = 0, height = 0;
 
   static FrameSettings of(const Scene& scene) {
@@ -17,6 +18,7 @@ struct FrameSettings {
     f.stepMm = scene.render.stepMm;
     f.earlyTermination = scene.render.earlyTermination;
     f.exactBoundaries = scene.render.exactBoundaries;
+    f.preIntegration = scene.render.preIntegration;
     f.width = scene.render.width;
     f.height = scene.render.height;
     return f;

@@ -31,6 +31,33 @@ Ray RayGenerator::ray(int x, int y) const {
   return {position_ + u * right_ + v * up_, forward_};
 }
 
+namespace {
+// The pre-integration tables of every region of p, over the source's value range (cached on the
+// source: one pass over its voxels, the first time) and the transfer function's points.
+void preparePreIntegration(PreparedObject& p, const RenderSettings& rs) {
+  const VObject& obj = *p.object;
+  const auto range = obj.source->derived<std::pair<double, double>>(
+      "value-range", [&] { return obj.source->volume().valueRange(); });
+  const std::vector<const TransferFunction*> fns = [&] {
+    std::vector<const TransferFunction*> v{&obj.transfer};
+    for (const Region& r : obj.regions) v.push_back(&r.transfer);
+    return v;
+  }();
+  for (std::size_t i = 0; i < p.regions.size(); ++i)
+    p.regions[i].preIntegrated =
+        PreIntegrationTable::shared(*fns[i], range.first, range.second, rs.stepMm, rs.opacityUnitMm,
+                                    rs.preIntegrationSize);
+  p.preIntegrated = true;
+  // Half a step in voxels along each axis: the rows of voxelFromWorld's linear part, scaled.
+  float reach = 0.0f;
+  for (int ax = 0; ax < 3; ++ax) {
+    const dvec3 row(p.voxelFromWorld[0][ax], p.voxelFromWorld[1][ax], p.voxelFromWorld[2][ax]);
+    reach = std::max(reach, float(0.5 * rs.stepMm * glm::length(row)));
+  }
+  p.preIntegrationReach = reach;
+}
+}  // namespace
+
 std::vector<PreparedObject> prepareObjects(const Scene& scene) {
   std::vector<PreparedObject> out;
   const RenderSettings& rs = scene.render;
@@ -62,15 +89,16 @@ std::vector<PreparedObject> prepareObjects(const Scene& scene) {
       const dvec3 n = glm::transpose(a) * cp.normal;
       p.voxelClipPlanes.emplace_back(n, cp.offset - glm::dot(cp.normal, b));
     }
-    p.regions.push_back({TransferTable(obj.transfer, rs.stepMm, rs.opacityUnitMm), obj.material});
+    p.regions.push_back({TransferTable(obj.transfer, rs.stepMm, rs.opacityUnitMm), obj.material, nullptr});
     int maxLabel = -1;
     for (const Region& r : obj.regions) maxLabel = std::max(maxLabel, r.label);
     p.regionOfLabel.assign(std::size_t(maxLabel + 1), 0);
     for (const Region& r : obj.regions) {
       if (r.label < 0) throw ArgumentError("object '" + obj.id + "': negative region label");
       p.regionOfLabel[std::size_t(r.label)] = std::uint16_t(p.regions.size());
-      p.regions.push_back({TransferTable(r.transfer, rs.stepMm, rs.opacityUnitMm), r.material});
+      p.regions.push_back({TransferTable(r.transfer, rs.stepMm, rs.opacityUnitMm), r.material, nullptr});
     }
+    if (rs.preIntegration) preparePreIntegration(p, rs);
     p.fullyTransparent = true;
     for (const PreparedRegion& r : p.regions)
       p.fullyTransparent = p.fullyTransparent && r.table.fullyTransparent();

@@ -48,7 +48,8 @@ struct RayScratch {
   std::vector<detail::MipHit> mip;  // by object: a MIP object's sample on this ray
 };
 
-// Marches one ray. `sample(a, p, toViewer, out)` samples object a of the frame; `scanMip(a, r,
+// Marches one ray. `sample(a, r, k, p, toViewer, out)` samples object a of the frame at sample k
+// of its object ray r (position p); `scanMip(a, r,
 // toViewer)` finds MIP object a's sample on its object ray r: the object is then defined at that
 // one sample, where it contributes the projected maximum.
 template <class Sample, class ScanMip>
@@ -98,7 +99,7 @@ glm::vec4 marchRay(const Frame& f, const Ray& ray, RayScratch& s, TileStats& st,
       const glm::vec3 p = samplePosition(r, k, f.stepMm);
       glm::vec4 c;
       ++st.perObject[std::size_t(a)];
-      if (!sample(a, p, toViewer, c)) continue;
+      if (!sample(a, r, k, p, toViewer, c)) continue;
       if (f.exactBoundaries && BoundarySteps::boundary(r, k) &&
           !shortenStep(c, s.steps[std::size_t(a)].at(r, k)))
         continue;
@@ -176,7 +177,11 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
     using T = decltype(tag);
     std::vector<LinearAccessor<T>> acc;
     for (const AnyAccessor& a : f.accessors) acc.push_back(std::get<LinearAccessor<T>>(a));
-    run([&](int a, const glm::vec3& p, const glm::vec3& toViewer, glm::vec4& out) {
+    run([&](int a, const ObjectRay& r, std::int64_t k, const glm::vec3& p, const glm::vec3& toViewer,
+            glm::vec4& out) {
+      if (f.preIntegration)
+        return sampleObjectPreIntegrated(f.objects[std::size_t(a)], acc[std::size_t(a)], r, k, f.stepMm, toViewer,
+                                         f.lights, out);
       return sampleObject(f.objects[std::size_t(a)], acc[std::size_t(a)], p, toViewer, f.lights, out);
     });
   };
@@ -185,9 +190,13 @@ Image ReferenceRenderer::render(const Scene& scene, RenderStats* stats) {
   } else if (uniform) {
     visitVoxelType(f.objects[0].volume->type(), runTyped);
   } else {
-    run([&](int a, const glm::vec3& p, const glm::vec3& toViewer, glm::vec4& out) {
+    run([&](int a, const ObjectRay& r, std::int64_t k, const glm::vec3& p, const glm::vec3& toViewer,
+            glm::vec4& out) {
       return std::visit(
           [&](const auto& acc) {
+            if (f.preIntegration)
+              return sampleObjectPreIntegrated(f.objects[std::size_t(a)], acc, r, k, f.stepMm, toViewer, f.lights,
+                                               out);
             return sampleObject(f.objects[std::size_t(a)], acc, p, toViewer, f.lights, out);
           },
           f.accessors[std::size_t(a)]);

@@ -488,7 +488,8 @@ SliceDisplay parseSlices(const Reader& r, const json& v) {
 
 RenderSettings parseRender(const Reader& r, const json& rs) {
   r.keys(rs, "/render",
-         {"width", "height", "step_mm", "opacity_unit_mm", "early_termination", "exact_boundaries", "interaction"});
+         {"width", "height", "step_mm", "opacity_unit_mm", "early_termination", "exact_boundaries", "pre_integration",
+          "pre_integration_size", "interaction"});
   RenderSettings s;
   for (const auto& [key, edge] : {std::pair{"width", &s.width}, std::pair{"height", &s.height}})
     if (const json* x = r.opt(rs, key)) {
@@ -502,6 +503,13 @@ RenderSettings parseRender(const Reader& r, const json& rs) {
     s.earlyTermination = float(r.number(*x, "/render/early_termination", -1e30, 1e30, "early_termination"));
   if (const json* x = r.opt(rs, "exact_boundaries"))
     s.exactBoundaries = r.boolean(*x, "/render/exact_boundaries");
+  if (const json* x = r.opt(rs, "pre_integration"))
+    s.preIntegration = r.boolean(*x, "/render/pre_integration");
+  if (const json* x = r.opt(rs, "pre_integration_size")) {
+    const long long v = r.integer(*x, "/render/pre_integration_size", -(1LL << 53), 1LL << 53);
+    if (const auto p = checkPreIntegrationSize(v)) r.fail("/render/pre_integration_size", p->message);
+    s.preIntegrationSize = int(v);
+  }
   if (const json* x = r.opt(rs, "interaction")) {
     const std::string ptr = "/render/interaction";
     r.keys(*x, ptr, {"pixel_size", "step_scale", "budget_ms"});
@@ -876,6 +884,8 @@ json renderJson(const RenderSettings& rs) {
           {"opacity_unit_mm", rs.opacityUnitMm},
           {"early_termination", rs.earlyTermination},
           {"exact_boundaries", rs.exactBoundaries},
+          {"pre_integration", rs.preIntegration},
+          {"pre_integration_size", rs.preIntegrationSize},
           {"interaction",
            {{"pixel_size", rs.interaction.pixelSize},
             {"step_scale", rs.interaction.stepScale},

@@ -219,7 +219,11 @@ struct TileContext {
               const float* steps = nullptr) {
     counted(a, pixel, k);
     glm::vec4 c;
-    if (!sampleObject(f.objects[a].prep, acc, p, s.toViewer[pixel], f.lights, c)) return false;
+    const PreparedObject& o = f.objects[a].prep;
+    if (!(o.preIntegrated ? sampleObjectPreIntegrated(o, acc, objRay(pixel, a), k, f.stepMm, s.toViewer[pixel],
+                                                      f.lights, c)
+                          : sampleObject(o, acc, p, s.toViewer[pixel], f.lights, c)))
+      return false;
     if (steps && !shortenStep(c, *steps)) return false;
     compositeOver(s.acc[pixel], c);
     ++st.shaded;
@@ -316,7 +320,10 @@ struct MonoStage : TileContext {
     const glm::ivec3 n = o.prep.dims;
     const bool skip = f.options.skipEmpty;
     constexpr bool offsetAccessor = OffsetAccessor<Acc>;
-    const bool cached = offsetAccessor && f.options.brickCache && (1 << o.brickShift) <= detail::BrickCache::maxBrickSize;
+    // The cell invisibility cache tests a sample's own cell; a pre-integrated sample also reads
+    // its front and back values, so it takes the plain path.
+    const bool cached = offsetAccessor && f.options.brickCache && !o.prep.preIntegrated &&
+                        (1 << o.brickShift) <= detail::BrickCache::maxBrickSize;
     detail::BrickCache& cache = s.cache;
     if (cached) cache.begin(b, o.brickShift);
     const std::uint64_t cells0 = cache.cellsClassified, corners0 = cache.cornersComputed;
@@ -620,7 +627,7 @@ void orderBricks(FrameObject& o, const PreparedObject& p, const Camera& camera, 
 void preparePacket(FrameObject& fo, const DataSource& src, const SegmentedOptions& options,
                    const FrameLights& lights) {
   if (!options.simd || !fo.bricked || options.traversal != SegmentedOptions::Traversal::BrickWise ||
-      !detail::packetKernelAvailable())
+      !detail::packetKernelAvailable() || fo.prep.preIntegrated)
     return;
   fo.packet = detail::packetObject(fo.prep, *fo.bricked, *fo.vis, options.skipEmpty, lights,
                                    detail::packetLanes(options.simdLanes), fo.packetObject);
@@ -775,7 +782,11 @@ Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const Segment
     const MinMaxOctree& tree = MinMaxOctree::of(src, options.brickSize, options.leafSize);
     o.vis = cache.get(p, tree, rs.stepMm, rs.opacityUnitMm);
     if (options.skipEmpty && o.vis->visibleLeaves == 0) continue;
-    if (options.layout == SegmentedOptions::Layout::Bricked) o.bricked = &BrickedVolume::of(src, options.brickSize);
+    // Bricks hold a sample's reads when they lie in its brick's neighbours (markNeeded()): the
+    // gradient reaches two voxels, pre-integration's front and back values half a step.
+    const bool fitsBricks = !p.preIntegrated || p.preIntegrationReach + 2.0f <= float(options.brickSize);
+    if (options.layout == SegmentedOptions::Layout::Bricked && fitsBricks)
+      o.bricked = &BrickedVolume::of(src, options.brickSize);
     o.acc = makeAccessor(src, o.bricked);
     o.brickShift = tree.bricks().shift;
     o.bricks = tree.bricks().nodes;

@@ -44,6 +44,13 @@ std::optional<Problem> checkEarlyTermination(double opacity) {
   return problem("early_termination", opacity, "a positive opacity (1 or more: no early termination)");
 }
 
+std::optional<Problem> checkPreIntegrationSize(long long entries) {
+  if (entries >= kMinPreIntegrationSize && entries <= kMaxPreIntegrationSize) return std::nullopt;
+  return Problem{"pre_integration_size", "pre_integration_size " + std::to_string(entries) +
+                                             " is not a whole number from " + std::to_string(kMinPreIntegrationSize) +
+                                             " to " + std::to_string(kMaxPreIntegrationSize)};
+}
+
 std::optional<Problem> checkLodPixelSize(long long pixels) {
   if (pixels >= 1 && pixels <= kMaxLodPixelSize) return std::nullopt;
   return Problem{"pixel_size", "pixel_size " + std::to_string(pixels) + " is not a whole number from 1 to " +
@@ -72,6 +79,7 @@ std::optional<Problem> check(const RenderSettings& s) {
   if (auto p = checkStepMm(s.stepMm)) return p;
   if (auto p = checkOpacityUnitMm(s.opacityUnitMm)) return p;
   if (auto p = checkEarlyTermination(s.earlyTermination)) return p;
+  if (auto p = checkPreIntegrationSize(s.preIntegrationSize)) return p;
   if (auto p = check(s.interaction)) return Problem{"interaction", "interaction " + p->message};
   if (auto p = checkInteractionBudgetMs(s.interactionBudgetMs))
     return Problem{"interaction", "interaction " + p->message};

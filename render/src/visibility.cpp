@@ -92,6 +92,42 @@ void buildCoarseLevels(ObjectVisibility& v) {
   }
 }
 
+// Leaves a sample's reads reach beyond its own leaf: ceil(ceil(reach) / leaf size).
+int dilationLeaves(float reachVoxels, int leafCells) {
+  const double r = std::ceil(std::min(double(reachVoxels), 1e6));
+  return int(std::ceil(r / double(leafCells)));
+}
+
+// Per node, the hull of the ranges of the nodes within `radius` along each axis (a box): NaN
+// (non-finite data) spreads like a range.
+void dilateRanges(std::vector<float>& lo, std::vector<float>& hi, const glm::ivec3& n, int radius) {
+  if (radius <= 0) return;
+  const auto pass = [&](int axis) {
+    const int len = n[axis];
+    const glm::ivec3 stride(1, n.x, n.x * n.y);
+    std::vector<float> srcLo(lo), srcHi(hi);
+    for (int z = 0; z < n.z; ++z)
+      for (int y = 0; y < n.y; ++y)
+        for (int x = 0; x < n.x; ++x) {
+          const glm::ivec3 c(x, y, z);
+          const std::size_t i = std::size_t(x) + std::size_t(n.x) * (std::size_t(y) + std::size_t(n.y) * std::size_t(z));
+          float l = srcLo[i], h = srcHi[i];
+          for (int d = std::max(0, c[axis] - radius); d <= std::min(len - 1, c[axis] + radius); ++d) {
+            const std::size_t j = i + std::size_t((d - c[axis]) * stride[axis]);
+            if (std::isnan(srcLo[j]) || std::isnan(l)) {
+              l = h = NAN;
+              break;
+            }
+            l = std::min(l, srcLo[j]);
+            h = std::max(h, srcHi[j]);
+          }
+          lo[i] = l;
+          hi[i] = h;
+        }
+  };
+  for (int axis = 0; axis < 3; ++axis) pass(axis);
+}
+
 }  // namespace
 
 ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& tree) {
@@ -140,23 +176,43 @@ ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& 
   const MinMaxOctree::Level& leaves = tree.leaves();
   const int L = leaves.cellSize;
   std::vector<std::uint8_t>& out = v.visible.front();
+  // A pre-integrated lookup interpolates its table's entries: its values reach to the entries around.
+  const auto regionVisible = [&](std::size_t r, float lo, float hi) {
+    if (o.preIntegrated && o.regions[r].preIntegrated) o.regions[r].preIntegrated->widen(lo, hi);
+    return tests[r].visible(lo, hi);
+  };
+  // Pre-integration: a sample classifies the values on the straight ramp between its front and
+  // back value, which its reconstruction passes within preIntegrationReach voxels of the sample
+  // (intermediate values), so a leaf tests its own labels' regions over the value range of every
+  // leaf within that reach.
+  const std::vector<float>* leafLo = &leaves.lo;
+  const std::vector<float>* leafHi = &leaves.hi;
+  std::vector<float> dilatedLo, dilatedHi;
+  if (o.preIntegrated) {
+    const int radius = dilationLeaves(o.preIntegrationReach, L);
+    dilatedLo = leaves.lo;
+    dilatedHi = leaves.hi;
+    dilateRanges(dilatedLo, dilatedHi, leaves.nodes, radius);
+    leafLo = &dilatedLo;
+    leafHi = &dilatedHi;
+  }
   parallelFor(0, std::int64_t(leaves.nodes.z) * leaves.nodes.y, [&](std::int64_t row) {
     const int ly = int(row % leaves.nodes.y), lz = int(row / leaves.nodes.y);
     for (int lx = 0; lx < leaves.nodes.x; ++lx) {
       const std::size_t i = leaves.index(lx, ly, lz);
       float a, b;
-      physical(leaves.lo[i], leaves.hi[i], a, b);
-      if (std::isnan(leaves.lo[i])) a = b = NAN;
+      physical((*leafLo)[i], (*leafHi)[i], a, b);
+      if (std::isnan((*leafLo)[i])) a = b = NAN;
       bool vis = false;
       if (!labelled) {
-        vis = tests[0].visible(a, b);
+        vis = regionVisible(0, a, b);
       } else {
         std::uint64_t m = leaves.labels[i];
         while (m && !vis) {
           const int bit = std::countr_zero(m);
           m &= m - 1;
           for (const int r : regionsOfBit[std::size_t(bit)])
-            if (tests[std::size_t(r)].visible(a, b)) {
+            if (regionVisible(std::size_t(r), a, b)) {
               vis = true;
               break;
             }
@@ -213,7 +269,8 @@ std::shared_ptr<const ObjectVisibility> VisibilityCache::get(const PreparedObjec
     k.push_back(double(tf.points().size()));
     for (const TransferPoint& p : tf.points()) k.insert(k.end(), {p.value, p.alpha});
   };
-  k.insert(k.end(), {stepMm, opacityUnitMm, double(o.rescaleSlope), double(o.rescaleIntercept), o.labels ? 1.0 : 0.0});
+  k.insert(k.end(), {stepMm, opacityUnitMm, double(o.rescaleSlope), double(o.rescaleIntercept), o.labels ? 1.0 : 0.0,
+                     o.preIntegrated ? double(dilationLeaves(o.preIntegrationReach, tree.leaves().cellSize)) : -1.0});
   addTf(obj.transfer);
   k.push_back(double(obj.regions.size()));
   for (const Region& r : obj.regions) {

@@ -15,7 +15,7 @@ endforeach()
 # SegmentedRenderer::packetKernelName() says which ran) and with the scalar kernel alone, so
 # every compiled target's images are compared with the scalar kernel's on a machine that has them all.
 foreach(simd ${VOBJ_SIMD_TARGETS} 0)
-  foreach(t test_segmented test_segmented_random test_reference test_visibility test_kernel_bound)
+  foreach(t test_segmented test_segmented_random test_reference test_visibility test_kernel_bound test_pre_integration)
     add_test(NAME ${t}.VOBJ_SIMD=${simd} COMMAND ${t})
     set_tests_properties(${t}.VOBJ_SIMD=${simd} PROPERTIES ENVIRONMENT "VOBJ_SIMD=${simd};QT_QPA_PLATFORM=offscreen")
   endforeach()

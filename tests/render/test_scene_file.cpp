@@ -121,6 +121,13 @@ TEST(SceneFile, ReadsEveryKey) {
   json off = fullScene();
   off["render"].erase("exact_boundaries");
   EXPECT_FALSE(parse(off).scene.render.exactBoundaries) << "off by default: images stay what they were";
+  EXPECT_FALSE(s.render.preIntegration) << "off by default";
+  json pre = fullScene();
+  pre["render"]["pre_integration"] = true;
+  pre["render"]["pre_integration_size"] = 512;
+  const Scene p = parse(pre).scene;
+  EXPECT_TRUE(p.render.preIntegration);
+  EXPECT_EQ(p.render.preIntegrationSize, 512);
 }
 
 TEST(SceneFile, TwoObjectsOnOneSourceShareOneCopyOfTheVoxels) {
@@ -367,6 +374,11 @@ TEST(SceneFile, MalformedFilesNameTheJsonPointer) {
       {"shading not bool", [](json& j) { j["objects"][0]["shading"] = 1; }, "/objects/0/shading"},
       {"exact boundaries not bool", [](json& j) { j["render"]["exact_boundaries"] = "yes"; },
        "/render/exact_boundaries"},
+      {"pre-integration not bool", [](json& j) { j["render"]["pre_integration"] = 1; }, "/render/pre_integration"},
+      {"pre-integration table too small", [](json& j) { j["render"]["pre_integration_size"] = 8; },
+       "/render/pre_integration_size"},
+      {"pre-integration table too large", [](json& j) { j["render"]["pre_integration_size"] = 4096; },
+       "/render/pre_integration_size"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.what);

@@ -14,12 +14,14 @@
 #include <concepts>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include <glm/glm.hpp>
 
 #include "vobj/core/volume.h"
 #include "vobj/render/image.h"
+#include "vobj/render/pre_integration.h"
 #include "vobj/render/scene.h"
 #include "vobj/render/transfer_function.h"
 
@@ -105,6 +107,8 @@ struct LabelAccessor {
 struct PreparedRegion {
   TransferTable table;
   Material material;
+  // RenderSettings::preIntegration: the region's table for the frame's step (else null).
+  std::shared_ptr<const PreIntegrationTable> preIntegrated;
 };
 
 struct PreparedObject {
@@ -125,6 +129,11 @@ struct PreparedObject {
   std::vector<PreparedRegion> regions;
   std::vector<std::uint16_t> regionOfLabel;
   bool fullyTransparent = true;  // every region's table is transparent
+  // RenderSettings::preIntegration (sampleObjectPreIntegrated()): every region has its table, and
+  // preIntegrationReach is how far, in voxels along any axis, a sample's front and back values
+  // lie from the sample (half a step through voxelFromWorld).
+  bool preIntegrated = false;
+  float preIntegrationReach = 0.0f;
 
   const PreparedRegion& regionAt(int label) const {
     const std::size_t l = std::size_t(label < 0 ? 0 : label);
@@ -387,18 +396,14 @@ namespace detail {
 
 }  // namespace detail
 
-// Classification, shading and opacity correction of one reconstructed sample: `stored` is the
-// trilinear stored value at voxel position p, `halfGradient()` the voxel-space gradient (as
-// detail::gradient() returns it), called only when the sample is visible. Every reconstruction
-// path (sampleObject() below, the segmented renderer's brick cache) ends here, so they classify
-// and shade with one piece of code.
+// Shading of one classified sample: c is the region's colour and step-corrected opacity
+// (a transfer or a pre-integration table's), `halfGradient()` the voxel-space gradient at p (as
+// detail::gradient() returns it), called only when the sample is visible.
 template <class GradientFn>
-[[gnu::always_inline]] inline bool classifyShade(const PreparedObject& o, const glm::vec3& p, float stored,
-                                                 GradientFn&& halfGradient, const glm::vec3& toViewer,
-                                                 const FrameLights& lights, glm::vec4& out) {
-  const float value = stored * o.rescaleSlope + o.rescaleIntercept;
-  const PreparedRegion& region = o.labels ? o.regionAt(o.labelAccess.at(p)) : o.regions[0];
-  const glm::vec4 c = region.table.lookup(value);
+[[gnu::always_inline]] inline bool shadeClassified(const PreparedObject& o, const PreparedRegion& region,
+                                                   const glm::vec4& c, GradientFn&& halfGradient,
+                                                   const glm::vec3& toViewer, const FrameLights& lights,
+                                                   glm::vec4& out) {
   if (!(c.a > 0.0f)) [[likely]]
     return false;
   glm::vec3 rgb(c);
@@ -408,6 +413,18 @@ template <class GradientFn>
   }
   out = glm::vec4(rgb * c.a, c.a);
   return true;
+}
+
+// Classification, shading and opacity correction of one reconstructed sample: `stored` is the
+// trilinear stored value at voxel position p. Every reconstruction path (sampleObject() below,
+// the segmented renderer's brick cache) ends here, so they classify and shade with one piece of code.
+template <class GradientFn>
+[[gnu::always_inline]] inline bool classifyShade(const PreparedObject& o, const glm::vec3& p, float stored,
+                                                 GradientFn&& halfGradient, const glm::vec3& toViewer,
+                                                 const FrameLights& lights, glm::vec4& out) {
+  const float value = stored * o.rescaleSlope + o.rescaleIntercept;
+  const PreparedRegion& region = o.labels ? o.regionAt(o.labelAccess.at(p)) : o.regions[0];
+  return shadeClassified(o, region, region.table.lookup(value), halfGradient, toViewer, lights, out);
 }
 
 // Classified, shaded, opacity-corrected contribution of one object at voxel position p:
@@ -425,6 +442,34 @@ template <class Accessor>
   const detail::Cell cell = detail::cell(ad, p, a.dims());
   return classifyShade(
       o, p, detail::value(ad, cell), [&] { return detail::gradient(ad, cell); }, toViewer, lights, out);
+}
+
+// Pre-integrated classification (RenderSettings::preIntegration, pre_integration.h). Sample k
+// stands for the same step as without it, [t_k - step / 2, t_k + step / 2], and takes its colour
+// and opacity from the pre-integration table of the region at p (the label at the sample) for
+// the front value, the reconstruction at t_k - step / 2, and the back value, at t_k + step / 2
+// (both at t = float(double(2k -/+ 1) * (step / 2)), the grid of half steps, so a sample's back
+// value is bit for bit the next sample's front value). Equal front and back values take the
+// transfer table's entry (exactly the post-classified sample). Shading: the table's colour, shaded
+// with the gradient at p (the middle of the slab), as a post-classified sample's.
+inline glm::vec3 halfStepPosition(const ObjectRay& r, std::int64_t halfIndex, double stepMm) {
+  return r.origin + r.direction * float(sampleT(halfIndex, 0.5 * stepMm));
+}
+inline glm::vec4 classifyPreIntegrated(const PreparedRegion& region, float front, float back) {
+  if (front == back) return region.table.lookup(front);
+  return region.preIntegrated->lookup(front, back);
+}
+template <class Accessor>
+[[gnu::flatten]] inline bool sampleObjectPreIntegrated(const PreparedObject& o, const Accessor& a,
+                                                       const ObjectRay& r, std::int64_t k, double stepMm,
+                                                       const glm::vec3& toViewer, const FrameLights& lights,
+                                                       glm::vec4& out) {
+  const glm::vec3 p = samplePosition(r, k, stepMm);
+  const float front = trilinear(a, halfStepPosition(r, 2 * k - 1, stepMm)) * o.rescaleSlope + o.rescaleIntercept;
+  const float back = trilinear(a, halfStepPosition(r, 2 * k + 1, stepMm)) * o.rescaleSlope + o.rescaleIntercept;
+  const PreparedRegion& region = o.labels ? o.regionAt(o.labelAccess.at(p)) : o.regions[0];
+  return shadeClassified(
+      o, region, classifyPreIntegrated(region, front, back), [&] { return gradient(a, p); }, toViewer, lights, out);
 }
 
 // Eq. 1 of the paper, front to back, premultiplied: acc += (1 - acc.a) * s.

@@ -15,6 +15,7 @@
 
 #include "vobj/core/affine.h"
 #include "vobj/core/volume.h"
+#include "vobj/render/pre_integration.h"
 #include "vobj/render/transfer_function.h"
 
 namespace vobj::render {
@@ -182,6 +183,10 @@ struct RenderSettings {
   // The first and last sample of each object's interval stand for the exact length from the
   // boundary (object box, clip planes), their opacity corrected for it (exact_boundaries.h).
   bool exactBoundaries = false;
+  // Pre-integrated transfer functions (pre_integration.h): each sample's colour and opacity are
+  // those of the step's linear value ramp from its front to its back value, not of one value.
+  bool preIntegration = false;
+  int preIntegrationSize = PreIntegrationTable::defaultSize;  // entries per axis of its tables
   int threads = 0;                 // 0: vobj::defaultThreadCount()
   // The level of detail of frames while the camera moves (`vobj bench interaction` measures each
   // level's time and error on the ACRIN CT/PET fusion: docs/performance.md, "Interaction").

@@ -31,6 +31,11 @@ std::optional<Problem> checkImageEdge(const char* key, long long pixels);  // ke
 std::optional<Problem> checkStepMm(double stepMm);
 std::optional<Problem> checkOpacityUnitMm(double mm);
 std::optional<Problem> checkEarlyTermination(double opacity);
+// Entries per axis of a pre-integration table (pre_integration_size): 16 to 1024 (a table of
+// 1024 x 1024 entries is 16 MB per transfer function and takes seconds to build).
+inline constexpr int kMinPreIntegrationSize = 16;
+inline constexpr int kMaxPreIntegrationSize = 1024;
+std::optional<Problem> checkPreIntegrationSize(long long entries);
 // A level of detail (RenderSettings::interaction): pixel_size a whole number from 1 to
 // kMaxLodPixelSize, step_scale from 1 to kMaxLodStepScale (a level is never finer than the frame
 // it stands for). The key is "pixel_size" or "step_scale".
