@@ -6,6 +6,7 @@
 // (scripts/plot-accuracy, python3-matplotlib). docs/accuracy.md has the numbers.
 #if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_SCENE_IO)
 #include <algorithm>
+#include <chrono>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -25,6 +26,7 @@
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 #include "vobj/render/ground_truth.h"
+#include "vobj/render/pre_integration.h"
 #include "vobj/render/presets.h"
 #include "vobj/render/scene_file.h"
 #include "vobj/render/segmented_renderer.h"
@@ -179,6 +181,8 @@ struct OptionSet {
   std::string summary;
   std::string renderer = "segmented";
   bool exactBoundaries = false;
+  bool preIntegration = false;
+  int preIntegrationSize = PreIntegrationTable::defaultSize;
   bool opacityCorrection = true;
   bool gradientRecords = true;
   bool earlyTermination = true;  // the scene's threshold; false: every ray runs to its end
@@ -186,7 +190,7 @@ struct OptionSet {
 
 const std::vector<OptionSet>& optionSets() {
   static const std::vector<OptionSet> all = [] {
-    std::vector<OptionSet> v(6);
+    std::vector<OptionSet> v(8);
     v[0].name = "default", v[0].summary = "segmented renderer as shipped: opacity corrected, gradient records";
     v[1].name = "exact", v[1].summary = "exact boundaries (render.exact_boundaries)", v[1].exactBoundaries = true;
     v[2].name = "no-correction",
@@ -197,6 +201,10 @@ const std::vector<OptionSet>& optionSets() {
     v[4].name = "no-termination", v[4].summary = "no early ray termination (the ground truth has none)",
     v[4].earlyTermination = false;
     v[5].name = "reference", v[5].summary = "brute-force reference renderer", v[5].renderer = "reference";
+    v[6].name = "pre-integrated", v[6].summary = "pre-integrated transfer functions (render.pre_integration)",
+    v[6].preIntegration = true;
+    v[7].name = "pre-integrated-512", v[7].summary = "pre-integration with 512 x 512 tables (render.pre_integration_size)",
+    v[7].preIntegration = true, v[7].preIntegrationSize = 512;
     return v;
   }();
   return all;
@@ -214,6 +222,8 @@ Scene configured(const Scene& base, const OptionSet& set, double stepMm) {
   Scene s = base;
   s.render.stepMm = stepMm;
   s.render.exactBoundaries = set.exactBoundaries;
+  s.render.preIntegration = set.preIntegration;
+  s.render.preIntegrationSize = set.preIntegrationSize;
   // Without correction each sample composites the transfer function's alpha as is: the same as
   // correcting to an opacity unit of one step.
   if (!set.opacityCorrection) s.render.opacityUnitMm = stepMm;
@@ -274,7 +284,11 @@ std::string groundTruthKey(const Scene& scene, const GroundTruthSettings& gs) {
   s.sources.clear();
   Fnv f;
   // Bump the version when the ground truth's integrator changes what it computes.
-  f.add("vobj ground truth 1\n" + sceneToJson(s, specs));
+  // Render settings the ground truth does not depend on are left out, so the cache stays valid
+  // when they are added.
+  json doc = json::parse(sceneToJson(s, specs));
+  for (const char* key : {"pre_integration", "pre_integration_size"}) doc["render"].erase(key);
+  f.add("vobj ground truth 1\n" + doc.dump(2) + "\n");
   char b[96];
   std::snprintf(b, sizeof b, "\ntolerance %.17g depth %d", gs.tolerance, gs.maxDepth);
   f.add(b);
@@ -401,6 +415,30 @@ json runScene(const BenchScene& b, const std::vector<const OptionSet*>& sets, co
                 double(truth.stats.pieces) * 1e-6, double(truth.stats.evaluations) * 1e-6,
                 o.noCache ? "(--no-cache: not saved)" : truth.file.string().c_str());
 
+  // What the pre-integration tables of the scene's objects cost, at a step of one voxel.
+  json tables = json::array();
+  for (const int size : {PreIntegrationTable::defaultSize, 512}) {
+    double ms = 0.0;
+    std::size_t bytes = 0;
+    int count = 0;
+    for (const VObject& obj : b.scene.objects) {
+      if (!obj.visible || !obj.source) continue;
+      const auto range = obj.source->volume().valueRange();
+      std::vector<const TransferFunction*> fns{&obj.transfer};
+      for (const Region& r : obj.regions) fns.push_back(&r.transfer);
+      for (const TransferFunction* fn : fns) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const PreIntegrationTable t(*fn, range.first, range.second, b.voxelMm, b.scene.render.opacityUnitMm, size);
+        ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        bytes += t.bytes();
+        ++count;
+      }
+    }
+    std::printf("  pre-integration tables %dx%d: %d, %.2f MB, built in %.1f ms\n", size, size, count,
+                double(bytes) / 1048576.0, ms);
+    tables.push_back({{"size", size}, {"tables", count}, {"bytes", bytes}, {"build_ms", ms}});
+  }
+
   std::vector<Point> points;
   for (const OptionSet* set : sets) {
     for (const double sv : steps) {
@@ -446,6 +484,8 @@ json runScene(const BenchScene& b, const std::vector<const OptionSet*>& sets, co
     jp.push_back({{"set", p.label},
                   {"renderer", p.set->renderer},
                   {"exact_boundaries", p.set->exactBoundaries},
+                  {"pre_integration", p.set->preIntegration},
+                  {"pre_integration_size", p.set->preIntegration ? json(p.set->preIntegrationSize) : json(nullptr)},
                   {"opacity_correction", p.set->opacityCorrection},
                   {"gradient_records", p.set->renderer == "segmented" && p.set->gradientRecords},
                   {"early_termination", p.set->earlyTermination},
@@ -474,6 +514,7 @@ json runScene(const BenchScene& b, const std::vector<const OptionSet*>& sets, co
                {"ms", truth.cached ? json(nullptr) : json(truth.ms)},
                {"pieces", truth.cached ? json(nullptr) : json(truth.stats.pieces)},
                {"evaluations", truth.cached ? json(nullptr) : json(truth.stats.evaluations)}}},
+             {"pre_integration_tables", tables},
              {"points", jp}};
   // The goal in numbers: at most today's error, how much faster than today's default.
   const auto today = std::find_if(points.begin(), points.end(), [](const Point& p) { return p.label == "today"; });
@@ -588,7 +629,7 @@ const Registrar reg{
     [](CLI::App& sub) {
       auto o = std::make_shared<Opts>();
       sub.add_option("--scenes", o->scenes, "scenes (default all: ct-bone pet-threshold fusion overlap-clip)");
-      sub.add_option("--sets", o->sets, "option sets (default all: default exact no-correction on-the-fly no-termination reference)");
+      sub.add_option("--sets", o->sets, "option sets (default all: default exact no-correction on-the-fly no-termination reference pre-integrated pre-integrated-512)");
       sub.add_option("--steps", o->steps, "comma-separated sample steps in voxels of the finest spacing (2,1,0.5,0.25)");
       sub.add_option("--today-step", o->todayStepMm, "the shipped default step in mm, measured as 'today' (0.5)");
       sub.add_option("--data", o->data, "folder of real studies (../shared/data)");

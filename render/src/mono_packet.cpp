@@ -26,6 +26,8 @@ bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const O
     pr.tableLo = r.table.domainLo();
     pr.tableScale = r.table.scale();
     pr.material = r.material;
+    pr.transfer = &r.table;
+    pr.preIntegrated = r.preIntegrated.get();
     if (pr.tableSize < 2) {  // an empty table: lookup() gives 0; a two-entry zero table does too
       static const glm::vec4 transparent[2] = {glm::vec4(0.0f), glm::vec4(0.0f)};
       pr.table = transparent;
@@ -57,6 +59,7 @@ bool packetObject(const PreparedObject& o, const BrickedVolume& bricked, const O
   out.slope = o.rescaleSlope;
   out.icpt = o.rescaleIntercept;
   out.shading = o.shading;
+  out.preIntegrated = o.preIntegrated;
   out.gradientToWorld = o.gradientToWorld;
   out.lights = &lights;
   return true;

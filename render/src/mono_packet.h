@@ -65,8 +65,14 @@ struct PacketObject {
     int tableSize = 0;
     float tableLo = 0.0f, tableScale = 0.0f;
     Material material;
+    // Pre-integration: the region's tables, looked up lane by lane with classifyPreIntegrated().
+    const TransferTable* transfer = nullptr;
+    const PreIntegrationTable* preIntegrated = nullptr;
   };
   std::vector<Region> regions;
+  // PreparedObject::preIntegrated: lanes take their front and back values half a step either
+  // side of the sample (sampleObjectPreIntegrated()); gradient records are not read.
+  bool preIntegrated = false;
   // Label volume (PreparedObject::labelAccess) and PreparedObject::regionOfLabel, when labelled.
   bool labelled = false;
   LabelAccessor labels;

@@ -702,7 +702,8 @@ struct ObjectKernel {
 
   // Classification, part 1: the region of every lane (PreparedObject::regionAt(labelAccess.at(p)))
   // and its table and material as lane vectors; one broadcast when all working lanes share one.
-  VOBJ_AI void region(const Pos& q, unsigned work, Region& R) const {
+  // regionOut (when given) receives every lane's region index.
+  VOBJ_AI void region(const Pos& q, unsigned work, Region& R, std::int32_t* regionOut = nullptr) const {
     alignas(64) std::int32_t reg[N] = {};
     if (o.labelled) {
       const LabelAccessor& la = o.labels;
@@ -738,6 +739,7 @@ struct ObjectKernel {
         }
       }
     }
+    if (regionOut) std::memcpy(regionOut, reg, sizeof reg);
     const PacketObject::Region& r0 = o.regions[std::size_t(reg[std::countr_zero(work)])];
     R.shininess = unsigned(r0.material.shininess);
     if (R.uniform) {
@@ -1038,6 +1040,52 @@ struct ObjectKernel {
   }
 };
 
+// sampleObjectPreIntegrated() for the lanes of `work`: the front and back values at positions qf
+// and qb, each lane's colour and opacity from its region's tables by the scalar
+// classifyPreIntegrated() itself, the gradient and lighting at q.
+template <int U, class T>
+VOBJ_AI inline unsigned shadePreIntegrated(const ObjectKernel<U, T>& K, const typename ObjectKernel<U, T>::Pos& q,
+                                           const typename ObjectKernel<U, T>::Pos& qf,
+                                           const typename ObjectKernel<U, T>::Pos& qb, unsigned work, V<U> tvx,
+                                           V<U> tvy, V<U> tvz, V<U>& r, V<U>& g, V<U>& b, V<U>& alpha) {
+  constexpr int N = U * kV;
+  typename ObjectKernel<U, T>::Region R;
+  alignas(64) std::int32_t reg[N];
+  K.region(q, work, R, reg);
+  typename ObjectKernel<U, T>::Cell cf, cb;
+  K.cell(qf, work, cf);
+  K.cell(qb, work, cb);
+  alignas(64) float sf[N], sb[N], c[4][N] = {};
+  storeV(sf, add(mul(K.value(cf), K.slope), K.icpt));
+  storeV(sb, add(mul(K.value(cb), K.slope), K.icpt));
+  forEachLane(work, [&](int l) {
+    const PacketObject::Region& rg = K.o.regions[std::size_t(reg[l])];
+    const glm::vec4 e = classifyPreIntegrated(*rg.transfer, *rg.preIntegrated, sf[l], sb[l]);
+    for (int ch = 0; ch < 4; ++ch) c[ch][l] = e[ch];
+  });
+  r = loadV<U>(c[0]);
+  g = loadV<U>(c[1]);
+  b = loadV<U>(c[2]);
+  alpha = loadV<U>(c[3]);
+  const unsigned contrib = work & bits(cmpgt(alpha, K.zero));
+  if (contrib && K.o.shading) {
+    typename ObjectKernel<U, T>::Cell cm;
+    K.cell(q, contrib, cm);
+    V<U> wx, wy, wz;
+    K.gradient(q, cm, wx, wy, wz);
+    K.light(R, wx, wy, wz, tvx, tvy, tvz, r, g, b);
+  }
+  return contrib;
+}
+
+// The front and back positions of pre-integration: t = float(double(2k -/+ 1) * (step / 2)).
+template <int U, class P>
+VOBJ_AI inline void halfStepPositions(const P& position, I<U> k, double stepMm, V<U>* f, V<U>* b) {
+  const I<U> k2 = iadd(k, k), one = set1i<U>(1);
+  position(sampleT(isub(k2, one), 0.5 * stepMm), f[0], f[1], f[2]);
+  position(sampleT(iadd(k2, one), 0.5 * stepMm), b[0], b[1], b[2]);
+}
+
 // ---------------------------------------------------------------------------------------------
 // The mono kernel: the segments queued at one brick, one per lane, refilled as they leave it.
 template <int U, class T>
@@ -1115,8 +1163,16 @@ void run(const PacketObject& o, const PacketRays& rays, const glm::ivec3& brick,
       counters.samples += unsigned(std::popcount(work));
       if (hooks.record) forEachLane(work, [&](int l) { hooks.record(hooks.ctx, L.pixel[l], L.k[l]); });
       V<U> r, g, b, alpha;
-      const unsigned contrib =
-          K.shade(q, work, loadV<U>(L.tx), loadV<U>(L.ty), loadV<U>(L.tz), r, g, b, alpha);
+      unsigned contrib;
+      if (o.preIntegrated) {
+        V<U> f[3], bk[3];
+        halfStepPositions<U>([&](V<U> t, V<U>& x, V<U>& y, V<U>& z) { L.position(t, x, y, z); }, k, rays.stepMm, f,
+                             bk);
+        contrib = shadePreIntegrated(K, q, K.position(f[0], f[1], f[2]), K.position(bk[0], bk[1], bk[2]), work,
+                                     loadV<U>(L.tx), loadV<U>(L.ty), loadV<U>(L.tz), r, g, b, alpha);
+      } else {
+        contrib = K.shade(q, work, loadV<U>(L.tx), loadV<U>(L.ty), loadV<U>(L.tz), r, g, b, alpha);
+      }
       if (contrib) {
         L.composite(contrib, r, g, b, alpha);
         counters.shaded += unsigned(std::popcount(contrib));
@@ -1152,16 +1208,26 @@ struct alignas(64) MultiLanes {
 // One object's step: positions from the lanes' rays for this object, leaf test, shading; returns
 // the contributing lanes (worked: the lanes sampled). `kernel` is the object's ObjectKernel.
 template <int U, class T>
-unsigned multiObjectStep(const void* kernel, const MultiLanes<U>& ml, int j, V<U> t, unsigned active,
-                         V<U> tvx, V<U> tvy, V<U> tvz, V<U>& r, V<U>& g, V<U>& b, V<U>& alpha,
+unsigned multiObjectStep(const void* kernel, const MultiLanes<U>& ml, int j, I<U> k, double stepMm, V<U> t,
+                         unsigned active, V<U> tvx, V<U> tvy, V<U> tvz, V<U>& r, V<U>& g, V<U>& b, V<U>& alpha,
                          unsigned& worked) {
   const ObjectKernel<U, T>& K = *static_cast<const ObjectKernel<U, T>*>(kernel);
-  const V<U> px = add(loadV<U>(ml.ox[j]), mul(loadV<U>(ml.dx[j]), t));
-  const V<U> py = add(loadV<U>(ml.oy[j]), mul(loadV<U>(ml.dy[j]), t));
-  const V<U> pz = add(loadV<U>(ml.oz[j]), mul(loadV<U>(ml.dz[j]), t));
+  const auto position = [&](V<U> s, V<U>& x, V<U>& y, V<U>& z) VOBJ_AI {
+    x = add(loadV<U>(ml.ox[j]), mul(loadV<U>(ml.dx[j]), s));
+    y = add(loadV<U>(ml.oy[j]), mul(loadV<U>(ml.dy[j]), s));
+    z = add(loadV<U>(ml.oz[j]), mul(loadV<U>(ml.dz[j]), s));
+  };
+  V<U> px, py, pz;
+  position(t, px, py, pz);
   const typename ObjectKernel<U, T>::Pos q = K.position(px, py, pz);
   worked = K.leafVisible(q, active);
   if (!worked) return 0;
+  if (K.o.preIntegrated) {
+    V<U> f[3], bk[3];
+    halfStepPositions<U>(position, k, stepMm, f, bk);
+    return shadePreIntegrated(K, q, K.position(f[0], f[1], f[2]), K.position(bk[0], bk[1], bk[2]), worked, tvx, tvy,
+                              tvz, r, g, b, alpha);
+  }
   return K.shade(q, worked, tvx, tvy, tvz, r, g, b, alpha);
 }
 
@@ -1169,8 +1235,8 @@ template <int U>
 void multi(const PacketObject* const* objects, const std::size_t* objectIndex, int objectCount,
            const PacketRays& rays, const MultiSeg* segs, std::size_t count, PacketCounters* counters,
            const PacketHooks& hooks) {
-  using StepFn = unsigned (*)(const void*, const MultiLanes<U>&, int, V<U>, unsigned, V<U>, V<U>, V<U>, V<U>&,
-                              V<U>&, V<U>&, V<U>&, unsigned&);
+  using StepFn = unsigned (*)(const void*, const MultiLanes<U>&, int, I<U>, double, V<U>, unsigned, V<U>, V<U>, V<U>,
+                              V<U>&, V<U>&, V<U>&, V<U>&, unsigned&);
   using AnyKernel = std::variant<std::monostate, ObjectKernel<U, std::uint8_t>, ObjectKernel<U, std::int16_t>,
                                  ObjectKernel<U, std::uint16_t>, ObjectKernel<U, float>>;
   constexpr int N = U * kV;
@@ -1224,7 +1290,8 @@ void multi(const PacketObject* const* objects, const std::size_t* objectIndex, i
     for (int j = 0; j < objectCount; ++j) {
       V<U> r, g, b, alpha;
       unsigned worked = 0;
-      const unsigned contrib = fns[j](kernel[j], ml, j, t, active, tvx, tvy, tvz, r, g, b, alpha, worked);
+      const unsigned contrib =
+          fns[j](kernel[j], ml, j, k, rays.stepMm, t, active, tvx, tvy, tvz, r, g, b, alpha, worked);
       counters[j].leafSkipped += unsigned(std::popcount(active & ~worked));
       counters[j].samples += unsigned(std::popcount(worked));
       if (hooks.recordObject)

@@ -261,8 +261,9 @@ struct TileContext {
     return true;
   }
 
-  // Whether sample indices [k0, k1] fit the packet kernels' 32-bit lanes.
-  static bool fitsLanes(std::int64_t k0, std::int64_t k1) { return k0 >= 0 && k1 < std::int64_t(INT32_MAX) - 1; }
+  // Whether sample indices [k0, k1] fit the packet kernels' 32-bit lanes (also as the half-step
+  // indices 2k + 1 of pre-integration).
+  static bool fitsLanes(std::int64_t k0, std::int64_t k1) { return k0 >= 0 && k1 < (std::int64_t(1) << 30) - 1; }
 
   // The tile's rays as the packet kernels see them (object: the mono kernel's object index).
   detail::PacketRays packetRays(std::size_t object) {
@@ -627,14 +628,16 @@ void orderBricks(FrameObject& o, const PreparedObject& p, const Camera& camera, 
 void preparePacket(FrameObject& fo, const DataSource& src, const SegmentedOptions& options,
                    const FrameLights& lights) {
   if (!options.simd || !fo.bricked || options.traversal != SegmentedOptions::Traversal::BrickWise ||
-      !detail::packetKernelAvailable() || fo.prep.preIntegrated)
+      !detail::packetKernelAvailable())
     return;
   fo.packet = detail::packetObject(fo.prep, *fo.bricked, *fo.vis, options.skipEmpty, lights,
                                    detail::packetLanes(options.simdLanes), fo.packetObject);
   if (!fo.packet) return;
   fo.packetPlain = fo.packetObject;
   // Records only for objects the packet kernels take; their bricks are filled as segments enter.
-  if (options.gradientRecords && GradientRecords::supports(src.volume().type())) {
+  // A pre-integrated sample's front and back values may lie in a brick on the low side, whose
+  // records recordsReady() does not fill: those objects gather voxels.
+  if (options.gradientRecords && GradientRecords::supports(src.volume().type()) && !fo.prep.preIntegrated) {
     fo.records = &GradientRecords::of(src, options.brickSize);
     if (fo.records->available())
       detail::useRecords(fo.packetObject, *fo.records);

@@ -125,9 +125,9 @@ TEST(SceneFile, ReadsEveryKey) {
   json pre = fullScene();
   pre["render"]["pre_integration"] = true;
   pre["render"]["pre_integration_size"] = 512;
-  const Scene p = parse(pre).scene;
-  EXPECT_TRUE(p.render.preIntegration);
-  EXPECT_EQ(p.render.preIntegrationSize, 512);
+  const Scene withPre = parse(pre).scene;
+  EXPECT_TRUE(withPre.render.preIntegration);
+  EXPECT_EQ(withPre.render.preIntegrationSize, 512);
 }
 
 TEST(SceneFile, TwoObjectsOnOneSourceShareOneCopyOfTheVoxels) {

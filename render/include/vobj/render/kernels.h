@@ -455,9 +455,13 @@ template <class Accessor>
 inline glm::vec3 halfStepPosition(const ObjectRay& r, std::int64_t halfIndex, double stepMm) {
   return r.origin + r.direction * float(sampleT(halfIndex, 0.5 * stepMm));
 }
+inline glm::vec4 classifyPreIntegrated(const TransferTable& table, const PreIntegrationTable& pre, float front,
+                                       float back) {
+  if (front == back) return table.lookup(front);
+  return pre.lookup(front, back);
+}
 inline glm::vec4 classifyPreIntegrated(const PreparedRegion& region, float front, float back) {
-  if (front == back) return region.table.lookup(front);
-  return region.preIntegrated->lookup(front, back);
+  return classifyPreIntegrated(region.table, *region.preIntegrated, front, back);
 }
 template <class Accessor>
 [[gnu::flatten]] inline bool sampleObjectPreIntegrated(const PreparedObject& o, const Accessor& a,
