@@ -288,6 +288,7 @@ std::string groundTruthKey(const Scene& scene, const GroundTruthSettings& gs) {
   // when they are added.
   json doc = json::parse(sceneToJson(s, specs));
   for (const char* key : {"pre_integration", "pre_integration_size"}) doc["render"].erase(key);
+  doc["render"]["interaction"].erase("budget_ms");
   f.add("vobj ground truth 1\n" + doc.dump(2) + "\n");
   char b[96];
   std::snprintf(b, sizeof b, "\ntolerance %.17g depth %d", gs.tolerance, gs.maxDepth);
