@@ -897,46 +897,8 @@ json renderJson(const RenderSettings& rs) {
 std::string sceneToJson(const Scene& scene, const std::vector<SourceSpec>& specs,
                         const std::vector<CameraBookmark>& bookmarks, const Animation& animation,
                         const Presentation& presentation, const std::optional<SliceDisplay>& slices) {
-  const auto specOf = [&](const std::string& id) -> const SourceSpec& {
-    for (const SourceSpec& s : specs)
-      if (s.id == id) return s;
-    throw ArgumentError("source '" + id + "' has no file or phantom description to write");
-  };
   json doc;
   doc["version"] = sceneFormatVersion;
-  std::vector<const DataSource*> written;
-  json sources = json::array();
-  const auto addSource = [&](const DataSource& ds) {
-    if (std::find(written.begin(), written.end(), &ds) != written.end()) return;
-    for (const DataSource* w : written)
-      if (w->id() == ds.id())
-        throw ArgumentError("two different data sources share the id '" + ds.id() + "'");
-    written.push_back(&ds);
-    const SourceSpec& s = specOf(ds.id());
-    json j;
-    j["id"] = s.id;
-    if (s.phantom)
-      j["phantom"] = phantomJson(*s.phantom);
-    else
-      j["path"] = s.path;
-    if (!s.seriesUid.empty()) j["series_uid"] = s.seriesUid;
-    if (s.timeIndex) j["time_index"] = *s.timeIndex;
-    if (s.stack) j["stack"] = *s.stack;
-    if (s.units == SourceSpec::Units::Suv) j["units"] = "suv";
-    if (s.labelPhantom)
-      j["label_phantom"] = phantomJson(*s.labelPhantom);
-    else if (!s.labelPath.empty())
-      j["label_path"] = s.labelPath;
-    if (!s.phantom && s.path.empty())
-      throw ArgumentError("source '" + s.id + "' has neither path nor phantom");
-    sources.push_back(j);
-  };
-  for (const auto& ds : scene.sources)
-    if (ds) addSource(*ds);
-  for (const VObject& o : scene.objects) {
-    if (!o.source) throw ArgumentError("object '" + o.id + "' has no source");
-    addSource(*o.source);
-  }
   doc["sources"] = sourcesJson(scene, specs);
 
   json objects = json::array();
