@@ -221,10 +221,24 @@ void RenderView::mouseMoveEvent(QMouseEvent* e) {
   const dvec3 right = glm::normalize(glm::cross(forward, c.up));
   const dvec3 up = glm::cross(right, forward);
   const int selected = model_.selected();
-  if (dragButton_ == Qt::LeftButton && (dragModifiers_ & Qt::ShiftModifier) && selected >= 0) {
+  const bool ctrl = dragModifiers_ & Qt::ControlModifier, shift = dragModifiers_ & Qt::ShiftModifier;
+  if (dragButton_ == Qt::LeftButton && ctrl && shift && selected >= 0 &&
+      !model_.object(selected).clipPlanes.empty()) {
+    // Ctrl + Shift + drag turns the selected object's last clip plane about the data's centre, as
+    // the camera's orbit turns the view: half a degree per pixel, a horizontal drag about the
+    // screen's up axis, a vertical one about its right axis (world normals, mapped to the object).
+    const auto& o = model_.object(selected);
+    const int p = int(o.clipPlanes.size()) - 1;
+    const dvec3 nWorld = glm::normalize(transformVector(glm::transpose(invertAffine(o.worldFromObject)),
+                                                        o.clipPlanes[std::size_t(p)].normal));
+    const dmat4 turn = rotation(right, d.y() * 0.5) * rotation(up, d.x() * 0.5);
+    const dvec3 turned = transformVector(turn, nWorld);
+    model_.setClipPlaneNormal(selected, p,
+                              glm::normalize(transformVector(glm::transpose(o.worldFromObject), turned)));
+  } else if (dragButton_ == Qt::LeftButton && shift && selected >= 0) {
     // Shift + drag moves the selected object in the view plane, with the mouse.
     model_.translateObject(selected, (right * double(d.x()) - up * double(d.y())) * mmPerPixel());
-  } else if (dragButton_ == Qt::LeftButton && (dragModifiers_ & Qt::ControlModifier) && selected >= 0 &&
+  } else if (dragButton_ == Qt::LeftButton && ctrl && selected >= 0 &&
              !model_.object(selected).clipPlanes.empty()) {
     // Ctrl + drag pushes the selected object's last clip plane along its normal: the mouse's
     // motion projected on the normal as seen on screen, in mm.

@@ -6,8 +6,8 @@
 // released or the view has been still for idleDelayMs(). A full frame still running when the
 // camera moves again is cancelled (Renderer::setCancelFlag) instead of awaited.
 // Left drag orbits, right or middle drag pans, the wheel zooms; Shift + left drag moves the
-// selected object in the view plane and Ctrl + left drag its last clip plane along its normal
-// (each drag one undo step).
+// selected object in the view plane, Ctrl + left drag its last clip plane along its normal and
+// Ctrl + Shift + left drag turns that plane about the data's centre (each drag one undo step).
 #include <QElapsedTimer>
 #include <QFutureWatcher>
 #include <QImage>

@@ -536,6 +536,36 @@ TEST(ViewerWorkflow, DirectManipulationInThe3DViewMovesTheObjectAndItsClipPlane)
   EXPECT_EQ(vm.undoText(), "Move clip plane of right");
   vm.undo();
   EXPECT_EQ(vm.object(1).clipPlanes[0].offset, d0);
+
+  // Ctrl + Shift + drag turns it: 30 pixels to the right is 15 degrees about the screen's up axis
+  // (+z from the front), so the normal stays horizontal; the plane keeps its distance from the
+  // ball's centre; 20 pixels down then turns it 10 degrees about the screen's right axis (+x), which
+  // keeps its x component and lifts its y component of sin 15 degrees by sin 10 degrees.
+  const render::ClipPlane p0 = vm.object(1).clipPlanes[0];
+  // Clip planes live in object space, the source's patient space: the centre of its voxel box.
+  const Volume& ball = vm.object(1).source->volume();
+  const dvec3 centre = ball.worldPosition((dvec3(ball.dims()) - 1.0) * 0.5);
+  const auto distance = [&](const render::ClipPlane& p) {
+    return (glm::dot(p.normal, centre) - p.offset) / glm::length(p.normal);
+  };
+  drag(view, Qt::ControlModifier | Qt::ShiftModifier, c, c + QPoint(30, 0));
+  const render::ClipPlane p1 = vm.object(1).clipPlanes[0];
+  const double degrees = glm::degrees(
+      std::acos(std::clamp(glm::dot(glm::normalize(p0.normal), glm::normalize(p1.normal)), -1.0, 1.0)));
+  EXPECT_NEAR(degrees, 15.0, 1e-6);
+  EXPECT_NEAR(p1.normal.z, 0.0, 1e-9);
+  EXPECT_NEAR(distance(p1), distance(p0), 1e-9);
+  EXPECT_EQ(vm.undoText(), "Turn clip plane of right");
+  EXPECT_EQ(cam.position, vm.scene().camera.position);  // the camera stayed
+  drag(view, Qt::ControlModifier | Qt::ShiftModifier, c, c + QPoint(0, 20));
+  const render::ClipPlane p2 = vm.object(1).clipPlanes[0];
+  EXPECT_NEAR(glm::normalize(p2.normal).x, glm::normalize(p1.normal).x, 1e-9);
+  EXPECT_NEAR(std::abs(glm::normalize(p2.normal).z),
+              std::sin(glm::radians(15.0)) * std::sin(glm::radians(10.0)), 1e-9);
+  vm.undo();
+  vm.undo();
+  EXPECT_EQ(vm.object(1).clipPlanes[0].normal, p0.normal);
+  EXPECT_EQ(vm.object(1).clipPlanes[0].offset, p0.offset);
 }
 
 namespace {
