@@ -18,7 +18,7 @@ option(VOBJ_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer
 option(VOBJ_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the fuzz preset)" OFF)
 # The Highway targets the packet kernels are compiled for, besides the scalar baseline that
 # Highway always builds (names as VOBJ_SIMD takes them). Sanitizer builds take none: GCC 12 needs
-# over 15 minutes of CPU for the AVX2 target of render/src/packet_kernel.cpp alone under ASan (5 s
+# over 15 minutes of CPU for the AVX2 target of render/src/kernels/packet_kernel.cpp alone under ASan (5 s
 # for the baseline), which a 2-core CI run cannot afford. Their suite then runs the scalar kernels,
 # which the release suite compares bit for bit with every compiled target's.
 if(VOBJ_SANITIZE)

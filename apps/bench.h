@@ -19,9 +19,9 @@
 #include "command.h"
 
 #if defined(VOBJ_HAVE_RENDER)
-#include "vobj/render/image.h"
-#include "vobj/render/renderer.h"
-#include "vobj/render/scene.h"
+#include "vobj/render/image/image.h"
+#include "vobj/render/renderers/renderer.h"
+#include "vobj/render/scene/scene.h"
 #endif
 
 namespace vobj::bench {

@@ -1,5 +1,5 @@
 // `vobj bench accuracy`: frame time against error. Each scene is rendered once by the
-// double-precision ground truth (render/ground_truth.h: the renderers' emission-absorption model
+// double-precision ground truth (render/renderers/ground_truth.h: the renderers' emission-absorption model
 // integrated exactly along every ray), cached on disk; then every option set at every step is
 // timed (median of runs) and compared with it (RMSE, maximum error and PSNR on premultiplied
 // RGBA). The points on the Pareto front of time against RMSE are marked; --plot draws them
@@ -25,12 +25,12 @@
 #include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
-#include "vobj/render/ground_truth.h"
-#include "vobj/render/pre_integration.h"
-#include "vobj/render/presets.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/kernels/pre_integration.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/ground_truth.h"
+#include "vobj/render/renderers/segmented_renderer.h"
+#include "vobj/render/scene/presets.h"
+#include "vobj/render/scene/scene_file.h"
 #if defined(VOBJ_HAVE_IO) && __has_include("vobj/io/load.h")
 #include "fusion_scene.h"
 #define VOBJ_ACCURACY_WITH_IO 1
@@ -607,7 +607,7 @@ int runAccuracy(Opts o) {
               {"ground_truth_tolerance", o.tolerance},
               {"metrics",
                "premultiplied RGBA (background not included), all four channels, against the ground truth "
-               "(render/ground_truth.h); PSNR = 20 log10(1 / RMSE); Pareto front of frame_ms against rmse"},
+               "(render/renderers/ground_truth.h); PSNR = 20 log10(1 / RMSE); Pareto front of frame_ms against rmse"},
               {"sets", json::array()},
               {"scenes", json::array()}};
   for (const OptionSet* s : sets) out["sets"].push_back({{"name", s->name}, {"summary", s->summary}});

@@ -1,4 +1,4 @@
-// `vobj bench bound`: the packet kernel's per-sample work alone (render/kernel_bound.h), on one
+// `vobj bench bound`: the packet kernel's per-sample work alone (render/kernels/kernel_bound.h), on one
 // core: cache resident with 100 / 75 / 50 / 25 % of the lanes working, and streaming a CT-sized
 // volume's records brick by brick with and without the kernel's prefetch.
 #if defined(VOBJ_HAVE_RENDER)
@@ -11,8 +11,8 @@
 
 #include "bench.h"
 #include "vobj/core/error.h"
-#include "vobj/render/kernel_bound.h"
-#include "vobj/render/segmented_renderer.h"
+#include "vobj/render/kernels/kernel_bound.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 
 namespace vobj::bench {
 namespace {

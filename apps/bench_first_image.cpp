@@ -7,7 +7,7 @@
 // (written once as NIfTI into the cache folder) and five of twenty generated cardiac phases of
 // 512x512x300 fanned side by side. Measured, never asserted (docs/performance.md).
 #if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_SCENE_IO) && defined(VOBJ_HAVE_IO) && \
-    __has_include("vobj/render/reference_renderer.h")
+    __has_include("vobj/render/renderers/reference_renderer.h")
 #include <spawn.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -27,10 +27,10 @@
 #include "vobj/core/parallel.h"
 #include "vobj/io/load.h"
 #include "vobj/io/nifti.h"
-#include "vobj/render/brick_slots.h"
-#include "vobj/render/image_io.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/accel/brick_slots.h"
+#include "vobj/render/image/image_io.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/scene/scene_file.h"
 #include "vobj/scene_io/file_resolver.h"
 
 extern char** environ;

@@ -1,10 +1,10 @@
 // `vobj bench interaction`: the frames a viewer shows while the camera is dragged. The CT/PET fusion
 // of `vobj scene fusion` at the viewer's size orbits in small turns; every frame of the orbit is
-// rendered at full detail and at each level of detail (render/level_of_detail.h) by one segmented
+// rendered at full detail and at each level of detail (render/renderers/level_of_detail.h) by one segmented
 // renderer with the viewer's options, and each level's frames are timed and compared with the full
 // frames of the same cameras (RMSE, maximum error and PSNR on premultiplied RGBA, as `vobj bench
 // accuracy` reports them). docs/performance.md, "Interaction", has the numbers.
-#if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_IO) && __has_include("vobj/render/level_of_detail.h")
+#if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_IO) && __has_include("vobj/render/renderers/level_of_detail.h")
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -19,8 +19,8 @@
 #include "fusion_scene.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
-#include "vobj/render/level_of_detail.h"
-#include "vobj/render/validate.h"
+#include "vobj/render/renderers/level_of_detail.h"
+#include "vobj/render/scene/validate.h"
 
 namespace vobj::bench {
 namespace {

@@ -11,8 +11,8 @@
 
 #include "bench.h"
 #include "vobj/core/parallel.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 
 namespace vobj::bench {
 namespace {

@@ -1,6 +1,6 @@
 // `vobj bench overlap`: the segmented renderer against the reference renderer on two objects of one
 // CT overlapping by 0-100 % of their width (the paper's Figure 7). Medians of interleaved renders.
-#if defined(VOBJ_HAVE_RENDER) && __has_include("vobj/render/reference_renderer.h")
+#if defined(VOBJ_HAVE_RENDER) && __has_include("vobj/render/renderers/reference_renderer.h")
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -10,8 +10,8 @@
 
 #include "bench.h"
 #include "vobj/core/parallel.h"
-#include "vobj/render/reference_renderer.h"
-#include "vobj/render/segmented_renderer.h"
+#include "vobj/render/renderers/reference_renderer.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 
 namespace vobj::bench {
 namespace {

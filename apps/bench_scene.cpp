@@ -9,7 +9,7 @@
 
 #include "bench.h"
 #include "vobj/core/error.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
 #if defined(VOBJ_HAVE_IO) && __has_include("vobj/io/load.h")
 #include "vobj/io/load.h"
 #define VOBJ_BENCH_WITH_IO 1

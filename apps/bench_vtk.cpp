@@ -23,8 +23,8 @@
 #include "bench.h"
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
-#include "vobj/render/image_io.h"
-#include "vobj/render/segmented_renderer.h"
+#include "vobj/render/image/image_io.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 #include "vobj/scene_io/file_resolver.h"
 
 #ifndef VOBJ_VTK_PEER_SCRIPT

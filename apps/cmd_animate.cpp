@@ -28,11 +28,11 @@
 #include "vobj/core/parallel.h"
 
 #if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_SCENE_IO)
-#include "vobj/render/animation.h"
-#include "vobj/render/image_io.h"
-#include "vobj/render/renderer.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/validate.h"
+#include "vobj/render/image/image_io.h"
+#include "vobj/render/renderers/renderer.h"
+#include "vobj/render/scene/animation.h"
+#include "vobj/render/scene/scene_file.h"
+#include "vobj/render/scene/validate.h"
 #include "vobj/scene_io/file_resolver.h"
 
 namespace {

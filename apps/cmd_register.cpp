@@ -23,7 +23,7 @@
 #include "vobj/core/error.h"
 #include "vobj/io/load.h"
 #include "vobj/registration/register.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/scene/scene_file.h"
 
 namespace {
 

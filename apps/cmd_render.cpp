@@ -15,11 +15,11 @@
 #include "vobj/core/parallel.h"
 
 #if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_SCENE_IO)
-#include "vobj/render/brick_slots.h"
-#include "vobj/render/image_io.h"
-#include "vobj/render/renderer.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/validate.h"
+#include "vobj/render/accel/brick_slots.h"
+#include "vobj/render/image/image_io.h"
+#include "vobj/render/renderers/renderer.h"
+#include "vobj/render/scene/scene_file.h"
+#include "vobj/render/scene/validate.h"
 #include "vobj/scene_io/file_resolver.h"
 
 namespace {
@@ -39,7 +39,7 @@ struct Options {
   int preIntegrationSize = 0;
 };
 
-// An option checked by the library's rule (vobj/render/validate.h), so the command line refuses
+// An option checked by the library's rule (vobj/render/scene/validate.h), so the command line refuses
 // what a scene file and the renderers refuse, with the same message. Text that is no number at
 // all is left to CLI11's conversion error.
 template <class T, class Check>

@@ -29,10 +29,10 @@
 #include "vobj/io/load.h"
 #include "vobj/io/nifti.h"
 #include "vobj/io/segment.h"
-#include "vobj/render/presets.h"
-#include "vobj/render/registration_file.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/scene/presets.h"
+#include "vobj/render/scene/registration_file.h"
+#include "vobj/render/scene/scene_file.h"
 #if defined(VOBJ_HAVE_REGISTRATION)
 #include "vobj/registration/register.h"
 #endif

@@ -9,7 +9,7 @@
 #include "frame_share.h"
 #include "vobj/core/parallel.h"
 #ifdef VOBJ_HAVE_RENDER
-#include "vobj/render/segmented_renderer.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 #endif
 
 namespace {

@@ -6,7 +6,7 @@
 #include <memory>
 
 #include "vobj/core/affine.h"
-#include "vobj/render/scene.h"
+#include "vobj/render/scene/scene.h"
 
 namespace vobj::apps {
 

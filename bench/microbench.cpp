@@ -8,9 +8,9 @@
 #include <random>
 #include <vector>
 
-#include "vobj/render/bricked_volume.h"
-#include "vobj/render/kernels.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/accel/bricked_volume.h"
+#include "vobj/render/kernels/shading.h"
+#include "vobj/render/phantoms/synthetic.h"
 
 namespace {
 using namespace vobj;

@@ -1,5 +1,5 @@
 # vobj::render: scene model, scene files, reference and segmented raycasters. GLM + OpenMP only.
-file(GLOB VOBJ_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+file(GLOB_RECURSE VOBJ_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(vobj_render ${VOBJ_RENDER_SOURCES})
 add_library(vobj::render ALIAS vobj_render)
 target_include_directories(vobj_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -27,13 +27,13 @@ foreach(simd ${VOBJ_SIMD_TARGETS})
     message(FATAL_ERROR "VOBJ_SIMD_TARGETS: '${simd}' is not one of avx512, avx2, sse4")
   endif()
 endforeach()
-set_source_files_properties(src/packet_kernel.cpp src/kernel_bound_packet.cpp PROPERTIES COMPILE_DEFINITIONS
+set_source_files_properties(src/kernels/packet_kernel.cpp src/kernels/kernel_bound_packet.cpp PROPERTIES COMPILE_DEFINITIONS
   "HWY_DISABLED_TARGETS=(${vobj_hwy_disabled})")
-set_source_files_properties(src/packet_kernel.cpp src/kernel_bound_packet.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+set_source_files_properties(src/kernels/packet_kernel.cpp src/kernels/kernel_bound_packet.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 # The fuzz targets parse scene and registration files and never run a packet kernel, whose two
 # Highway files clang 14 does not finish compiling in an hour with ASan + UBSan at -O2: in the
 # fuzz build they are compiled at -O1 without the sanitizers. Everything a fuzzer reaches keeps them.
 if(VOBJ_FUZZ)
-  set_source_files_properties(src/packet_kernel.cpp src/kernel_bound_packet.cpp PROPERTIES COMPILE_OPTIONS
+  set_source_files_properties(src/kernels/packet_kernel.cpp src/kernels/kernel_bound_packet.cpp PROPERTIES COMPILE_OPTIONS
     "-ffp-contract=off;-O1;-fno-sanitize=address,undefined")
 endif()

@@ -20,14 +20,14 @@
 #include "vobj/io/dicom_writer.h"
 #include "vobj/io/load.h"
 #include "vobj/io/nifti.h"
-#include "vobj/render/torso_phantom.h"
+#include "vobj/render/phantoms/torso_phantom.h"
 
 namespace fs = std::filesystem;
 using namespace vobj;
 
 namespace {
 
-// ---- patient model: the torso phantom of vobj/render/torso_phantom.h ----------------------------
+// ---- patient model: the torso phantom of vobj/render/phantoms/torso_phantom.h ----------------------------
 using render::synth::kTorsoZ0;
 using render::synth::LeftVentricle;
 using render::synth::Tissue;

@@ -36,7 +36,7 @@
 #include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
 #include "vobj/registration/register.h"
-#include "vobj/render/renderer.h"
+#include "vobj/render/renderers/renderer.h"
 #include <QtConcurrent/QtConcurrent>
 
 namespace vobj::gui {

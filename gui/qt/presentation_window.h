@@ -13,7 +13,7 @@
 #include <memory>
 
 #include "vobj/gui/view_model.h"
-#include "vobj/render/renderer.h"
+#include "vobj/render/renderers/renderer.h"
 
 namespace vobj::gui {
 

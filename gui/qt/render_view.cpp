@@ -10,9 +10,9 @@
 #include <cstring>
 
 #include "vobj/core/error.h"
-#include "vobj/render/image_io.h"
-#include "vobj/render/level_of_detail.h"
-#include "vobj/render/renderer.h"
+#include "vobj/render/image/image_io.h"
+#include "vobj/render/renderers/level_of_detail.h"
+#include "vobj/render/renderers/renderer.h"
 
 namespace vobj::gui {
 

@@ -2,7 +2,7 @@
 // The 3D view: shows the view-model's scene, rendered off the GUI thread. While the camera moves
 // (a drag, the wheel) frames are rendered at a level of detail held to the scene's interaction
 // budget (RenderSettings::interaction and interactionBudgetMs, InteractiveDetail in
-// render/level_of_detail.h: coarser when frames take longer); a full frame follows when the mouse is
+// render/renderers/level_of_detail.h: coarser when frames take longer); a full frame follows when the mouse is
 // released or the view has been still for idleDelayMs(). A full frame still running when the
 // camera moves again is cancelled (Renderer::setCancelFlag) instead of awaited.
 // Left drag orbits, right or middle drag pans, the wheel zooms; Shift + left drag moves the
@@ -19,10 +19,11 @@
 #include <string>
 
 #include "vobj/gui/view_model.h"
-#include "vobj/render/image.h"
-#include "vobj/render/kernels.h"
-#include "vobj/render/level_of_detail.h"
-#include "vobj/render/renderer.h"
+#include "vobj/render/image/image.h"
+#include "vobj/render/kernels/shading.h"
+#include "vobj/render/renderers/level_of_detail.h"
+#include "vobj/render/renderers/render_stats.h"
+#include "vobj/render/renderers/renderer.h"
 
 namespace vobj::gui {
 

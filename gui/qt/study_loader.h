@@ -17,7 +17,7 @@
 #include <QFutureWatcher>
 
 #include "vobj/core/volume.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/scene/scene_file.h"
 
 namespace vobj::io {
 struct DicomScan;

@@ -15,8 +15,8 @@
 #include "main_window.h"
 #include "vobj/core/atomic_file.h"
 #include "vobj/core/error.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/scene/scene_file.h"
 #ifdef VOBJ_HAVE_SCENE_IO
 #include "vobj/scene_io/file_resolver.h"
 #endif

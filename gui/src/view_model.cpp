@@ -6,7 +6,7 @@
 
 #include "vobj/core/error.h"
 #include "vobj/gui/presets.h"
-#include "vobj/render/validate.h"
+#include "vobj/render/scene/validate.h"
 
 namespace vobj::gui {
 

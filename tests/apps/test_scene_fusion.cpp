@@ -16,8 +16,8 @@
 #include "test_data.h"
 #include "vobj/core/affine.h"
 #include "vobj/io/load.h"
-#include "vobj/render/presets.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/scene/presets.h"
+#include "vobj/render/scene/scene_file.h"
 #include "vobj/scene_io/file_resolver.h"
 
 using namespace vobj;

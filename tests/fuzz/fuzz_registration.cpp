@@ -8,7 +8,7 @@
 #include "fuzz_support.h"
 #include "vobj/core/affine.h"
 #include "vobj/core/error.h"
-#include "vobj/render/registration_file.h"
+#include "vobj/render/scene/registration_file.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);

@@ -8,8 +8,8 @@
 
 #include "fuzz_support.h"
 #include "vobj/core/error.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/scene/scene_file.h"
 
 namespace {
 

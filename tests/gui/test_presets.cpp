@@ -6,7 +6,7 @@
 
 #include "vobj/core/error.h"
 #include "vobj/gui/presets.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
 
 using namespace vobj;
 using namespace vobj::gui;

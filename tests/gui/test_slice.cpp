@@ -7,7 +7,7 @@
 #include "vobj/core/error.h"
 #include "vobj/gui/slice.h"
 #include "vobj/gui/view_model.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
 
 using namespace vobj;
 using namespace vobj::gui;

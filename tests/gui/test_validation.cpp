@@ -1,4 +1,4 @@
-// One validation (vobj/render/validate.h) behind every front end: the scene parser, both
+// One validation (vobj/render/scene/validate.h) behind every front end: the scene parser, both
 // renderers, the command line and the viewer's view-model refuse the same bad values with the
 // same message. Expected messages come from the rule itself, so each assertion fails as soon as
 // one front end applies a rule or words of its own.
@@ -17,12 +17,12 @@
 
 #include "vobj/core/error.h"
 #include "vobj/gui/view_model.h"
-#include "vobj/render/kernels.h"
-#include "vobj/render/reference_renderer.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
-#include "vobj/render/validate.h"
+#include "vobj/render/kernels/ray.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/reference_renderer.h"
+#include "vobj/render/renderers/segmented_renderer.h"
+#include "vobj/render/scene/scene_file.h"
+#include "vobj/render/scene/validate.h"
 
 using namespace vobj;
 using namespace vobj::render;

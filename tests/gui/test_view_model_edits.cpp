@@ -10,7 +10,7 @@
 #include "vobj/core/error.h"
 #include "vobj/gui/presets.h"
 #include "vobj/gui/view_model.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
 
 using namespace vobj;
 using namespace vobj::gui;
@@ -655,7 +655,7 @@ TEST(ViewModelEdits, ClipPlanesTurnAboutTheDataCentreAndRefuseBadNormals) {
   vm.undo();
   vm.undo();  // the drag, as one step
   EXPECT_EQ(vm.object(1).clipPlanes[0].normal, dvec3(0.0, 0.0, 1.0));
-  // Refused with render/validate.h's message; nothing changes, nothing is recorded.
+  // Refused with render/scene/validate.h's message; nothing changes, nothing is recorded.
   const std::string undo = vm.undoText();
   for (const dvec3& bad : {dvec3(0.0), dvec3(std::nan(""), 0.0, 1.0), dvec3(1e-300, 0.0, 0.0)}) {
     try {

@@ -11,7 +11,7 @@
 
 #include "vobj/core/error.h"
 #include "vobj/gui/view_model.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/scene/scene_file.h"
 
 using namespace vobj;
 using namespace vobj::gui;

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "test_data.h"
-#include "vobj/render/image_io.h"
+#include "vobj/render/image/image_io.h"
 
 using namespace vobj;
 namespace fs = std::filesystem;

@@ -17,10 +17,10 @@
 #include "presentation_window.h"
 #include "render_view.h"
 #include "vobj/core/error.h"
-#include "vobj/render/image_io.h"
-#include "vobj/render/renderer.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/image/image_io.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/renderer.h"
+#include "vobj/render/scene/scene_file.h"
 
 using namespace vobj;
 using namespace vobj::gui;
@@ -190,7 +190,7 @@ struct Shown {
 }  // namespace
 
 // While the camera is dragged the view renders the scene's interaction level of detail: a quarter
-// of the rays in each direction at pixel size 4 (render/level_of_detail.h), shown at the view's
+// of the rays in each direction at pixel size 4 (render/renderers/level_of_detail.h), shown at the view's
 // size; the release brings one full frame, which is the renderer's frame of the final camera.
 TEST(ViewerWindow, DragRendersCoarseFramesThenOneFullFrame) {
   app();

@@ -35,7 +35,7 @@
 #include "vobj/core/error.h"
 #include "vobj/core/parallel.h"
 #include "vobj/registration/evaluation.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
 
 using namespace vobj;
 using namespace vobj::gui;

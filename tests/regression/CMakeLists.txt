@@ -43,7 +43,7 @@ vobj_image_test(cardiac_pair cardiac_pair.json 128 128 1.0)
 # Odd size (tiles cut at the border), same scene: a tiling bug shows as a seam.
 vobj_image_test(ball_shaded_odd ball_shaded.json 77 53 1.0)
 # The segmented renderer must match the reference baselines (invariant 1: same samples).
-if(EXISTS ${PROJECT_SOURCE_DIR}/render/include/vobj/render/segmented_renderer.h)
+if(EXISTS ${PROJECT_SOURCE_DIR}/render/include/vobj/render/renderers/segmented_renderer.h)
   # Same tolerances: the method changes which samples are skipped (none visible), not their values.
   foreach(case ball_shaded overlap_order clip_scale_ortho cardiac_pair)
     vobj_image_test(${case}_segmented ${case}.json 128 128 1.0 RENDERER segmented BASELINE ${case})

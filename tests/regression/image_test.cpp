@@ -17,9 +17,9 @@
 #include <string>
 
 #include "vobj/core/error.h"
-#include "vobj/render/image_io.h"
-#include "vobj/render/renderer.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/image/image_io.h"
+#include "vobj/render/renderers/renderer.h"
+#include "vobj/render/scene/scene_file.h"
 
 namespace fs = std::filesystem;
 using namespace vobj::render;

@@ -11,10 +11,10 @@
 #include <string>
 
 #include "brute_force.h"
-#include "vobj/render/ground_truth.h"
-#include "vobj/render/reference_renderer.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/ground_truth.h"
+#include "vobj/render/renderers/reference_renderer.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 
 namespace vobj::render::stress {
 

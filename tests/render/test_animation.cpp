@@ -8,10 +8,10 @@
 #include <nlohmann/json.hpp>
 
 #include "vobj/core/error.h"
-#include "vobj/render/animation.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/segmented_renderer.h"
+#include "vobj/render/scene/animation.h"
+#include "vobj/render/scene/scene_file.h"
 #include "brute_force.h"
 
 using namespace vobj;

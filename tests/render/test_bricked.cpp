@@ -5,11 +5,11 @@
 
 #include "vobj/core/error.h"
 #include "vobj/core/voxel_ranges.h"
-#include "vobj/render/brick_octree.h"
-#include "vobj/render/bricked_volume.h"
-#include "vobj/render/gradient_records.h"
-#include "vobj/render/kernels.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/accel/brick_octree.h"
+#include "vobj/render/accel/bricked_volume.h"
+#include "vobj/render/accel/gradient_records.h"
+#include "vobj/render/kernels/reconstruction.h"
+#include "vobj/render/phantoms/synthetic.h"
 
 using namespace vobj;
 using namespace vobj::render;

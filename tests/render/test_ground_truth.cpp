@@ -4,9 +4,9 @@
 
 #include <cmath>
 
-#include "vobj/render/ground_truth.h"
-#include "vobj/render/renderer.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/ground_truth.h"
+#include "vobj/render/renderers/renderer.h"
 
 using namespace vobj;
 using namespace vobj::render;
@@ -167,7 +167,7 @@ TEST(GroundTruth, FlatShadingOfAConstantVolume) {
   s.objects[0].shading = true;
   const Material m = s.objects[0].material;
   const glm::dvec4 c = groundTruthRay(s, ray({3.5, 3.5, -2.0}, {0, 0, 1}));
-  // Zero gradient: ambient plus full diffuse from the one headlight (kernels.h shade()).
+  // Zero gradient: ambient plus full diffuse from the one headlight (kernels/shading.h shade()).
   const double alpha = 1.0 - std::pow(0.8, 8.0);
   EXPECT_NEAR(c.r, 0.5 * (m.ambient + m.diffuse) * alpha, 1e-6);
 }

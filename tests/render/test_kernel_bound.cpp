@@ -5,8 +5,8 @@
 #include <gtest/gtest.h>
 
 #include "vobj/core/error.h"
-#include "vobj/render/kernel_bound.h"
-#include "vobj/render/segmented_renderer.h"
+#include "vobj/render/kernels/kernel_bound.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 
 using namespace vobj;
 using namespace vobj::render;

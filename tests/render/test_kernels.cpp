@@ -1,4 +1,4 @@
-// Shared kernels (kernels.h, transfer_function.h): exactness on linear data, gradients carried to
+// Shared kernels (kernels/ray.h, reconstruction.h, shading.h; transfer_function.h): exactness on linear data, gradients carried to
 // world space, conservative maxAlpha, finite shading, intersect() ranges, Eq. 1 associativity.
 #include <gtest/gtest.h>
 
@@ -6,8 +6,8 @@
 #include <random>
 
 #include "vobj/core/error.h"
-#include "vobj/render/kernels.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/kernels/shading.h"
+#include "vobj/render/phantoms/synthetic.h"
 
 using namespace vobj;
 using namespace vobj::render;
@@ -144,7 +144,7 @@ TEST(Kernels, ShadingOfZeroOrNonFiniteGradientIsFinite) {
     const glm::vec3 c = shade(rgb, m, g, glm::vec3(0, -1, 0), lights);
     for (int i = 0; i < 3; ++i) ASSERT_TRUE(std::isfinite(c[i])) << g.x << " " << g.y << " " << g.z;
   }
-  // Zero gradient: fully lit diffuse, no specular (documented in kernels.h).
+  // Zero gradient: fully lit diffuse, no specular (documented in kernels/shading.h).
   Material plain;
   const glm::vec3 flat = shade(rgb, plain, glm::vec3(0.0f), glm::vec3(0, -1, 0), lights);
   const glm::vec3 expected = rgb * (plain.ambient + plain.diffuse * 2.0f);

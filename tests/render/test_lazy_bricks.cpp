@@ -9,15 +9,15 @@
 #include <string>
 #include <vector>
 
-#include "vobj/render/brick_octree.h"
-#include "vobj/render/brick_slots.h"
-#include "vobj/render/bricked_volume.h"
-#include "vobj/render/gradient_records.h"
-#include "vobj/render/reference_renderer.h"
 #include "vobj/core/parallel.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
-#include "vobj/render/visibility.h"
+#include "vobj/render/accel/brick_octree.h"
+#include "vobj/render/accel/brick_slots.h"
+#include "vobj/render/accel/bricked_volume.h"
+#include "vobj/render/accel/gradient_records.h"
+#include "vobj/render/accel/visibility.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/reference_renderer.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 #include "brute_force.h"
 
 using namespace vobj;

@@ -11,11 +11,11 @@
 #include <thread>
 
 #include "vobj/core/error.h"
-#include "vobj/render/level_of_detail.h"
-#include "vobj/render/reference_renderer.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
-#include "vobj/render/validate.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/level_of_detail.h"
+#include "vobj/render/renderers/reference_renderer.h"
+#include "vobj/render/renderers/segmented_renderer.h"
+#include "vobj/render/scene/validate.h"
 
 using namespace vobj;
 using namespace vobj::render;

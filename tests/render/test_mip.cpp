@@ -6,10 +6,10 @@
 #include <cmath>
 
 #include "vobj/core/error.h"
-#include "vobj/render/reference_renderer.h"
-#include "vobj/render/scene_file.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/reference_renderer.h"
+#include "vobj/render/renderers/segmented_renderer.h"
+#include "vobj/render/scene/scene_file.h"
 #include "brute_force.h"
 
 using namespace vobj;

@@ -8,11 +8,11 @@
 #include <cmath>
 
 #include "brute_force.h"
-#include "vobj/render/ground_truth.h"
-#include "vobj/render/pre_integration.h"
-#include "vobj/render/reference_renderer.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/kernels/pre_integration.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/ground_truth.h"
+#include "vobj/render/renderers/reference_renderer.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 
 using namespace vobj;
 using namespace vobj::render;

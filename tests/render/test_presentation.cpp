@@ -11,8 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "vobj/core/error.h"
-#include "vobj/render/presentation.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/scene/presentation.h"
+#include "vobj/render/scene/scene_file.h"
 
 using namespace vobj;
 using namespace vobj::render;

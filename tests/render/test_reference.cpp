@@ -8,9 +8,9 @@
 #include <cstring>
 
 #include "vobj/core/error.h"
-#include "vobj/render/reference_renderer.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/reference_renderer.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 
 using namespace vobj;
 using namespace vobj::render;

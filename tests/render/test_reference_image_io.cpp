@@ -6,7 +6,7 @@
 #include <fstream>
 
 #include "vobj/core/error.h"
-#include "vobj/render/image_io.h"
+#include "vobj/render/image/image_io.h"
 
 using namespace vobj;
 using namespace vobj::render;

@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vobj/core/error.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/scene/scene_file.h"
 
 using namespace vobj;
 using namespace vobj::render;

@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 
 #include "vobj/core/error.h"
-#include "vobj/render/reference_renderer.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/renderers/reference_renderer.h"
+#include "vobj/render/scene/scene_file.h"
 
 using namespace vobj;
 using namespace vobj::render;

@@ -5,11 +5,11 @@
 
 #include <random>
 
-#include "vobj/render/brick_octree.h"
-#include "vobj/render/kernels.h"
-#include "vobj/render/segmentation.h"
-#include "vobj/render/synthetic.h"
-#include "vobj/render/visibility.h"
+#include "vobj/render/accel/brick_octree.h"
+#include "vobj/render/accel/segmentation.h"
+#include "vobj/render/accel/visibility.h"
+#include "vobj/render/kernels/prepared_object.h"
+#include "vobj/render/phantoms/synthetic.h"
 
 using namespace vobj;
 using namespace vobj::render;

@@ -6,14 +6,15 @@
 #include <set>
 
 #include "vobj/core/parallel.h"
-#include "vobj/render/kernels.h"
-#include "vobj/render/brick_slots.h"
-#include "vobj/render/gradient_records.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/accel/brick_slots.h"
+#include "vobj/render/accel/gradient_records.h"
+#include "vobj/render/kernels/shading.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/render_stats.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 #include "brute_force.h"
-#if __has_include("vobj/render/reference_renderer.h")
-#include "vobj/render/reference_renderer.h"
+#if __has_include("vobj/render/renderers/reference_renderer.h")
+#include "vobj/render/renderers/reference_renderer.h"
 #define VOBJ_TEST_HAVE_REFERENCE 1
 #endif
 

@@ -18,9 +18,9 @@
 #include <set>
 #include <sstream>
 
-#include "vobj/render/reference_renderer.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/reference_renderer.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 #include "brute_force.h"
 
 using namespace vobj;

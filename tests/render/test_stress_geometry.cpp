@@ -12,7 +12,7 @@
 
 #include "stress_support.h"
 #include "vobj/core/error.h"
-#include "vobj/render/brick_slots.h"
+#include "vobj/render/accel/brick_slots.h"
 
 using namespace vobj;
 using namespace vobj::render;

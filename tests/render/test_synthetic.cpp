@@ -5,8 +5,8 @@
 #include <cstring>
 
 #include "vobj/core/error.h"
-#include "vobj/render/kernels.h"
-#include "vobj/render/synthetic.h"
+#include "vobj/render/kernels/prepared_object.h"
+#include "vobj/render/phantoms/synthetic.h"
 
 using namespace vobj;
 using namespace vobj::render;

@@ -4,11 +4,11 @@
 
 #include <random>
 
-#include "vobj/render/brick_octree.h"
-#include "vobj/render/kernels.h"
-#include "vobj/render/segmented_renderer.h"
-#include "vobj/render/synthetic.h"
-#include "vobj/render/visibility.h"
+#include "vobj/render/accel/brick_octree.h"
+#include "vobj/render/accel/visibility.h"
+#include "vobj/render/kernels/shading.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/renderers/segmented_renderer.h"
 
 using namespace vobj;
 using namespace vobj::render;

@@ -5,8 +5,8 @@
 #include <filesystem>
 
 #include "vobj/core/error.h"
-#include "vobj/render/image_io.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/image/image_io.h"
+#include "vobj/render/scene/scene_file.h"
 #include "write_checks.h"
 
 namespace fs = std::filesystem;

@@ -15,8 +15,8 @@
 #include "vobj/io/dicom_writer.h"
 #include "vobj/io/load.h"
 #include "vobj/io/nifti.h"
-#include "vobj/render/synthetic.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/scene/scene_file.h"
 #include "vobj/scene_io/file_resolver.h"
 
 using namespace vobj;

@@ -9,11 +9,12 @@
 #include <limits>
 #include <vector>
 
-#include "vobj/render/exact_boundaries.h"
-#include "vobj/render/image.h"
-#include "vobj/render/kernels.h"
-#include "vobj/render/scene.h"
-#include "vobj/render/segmented_renderer.h"
+#include "vobj/render/image/image.h"
+#include "vobj/render/kernels/exact_boundaries.h"
+#include "vobj/render/kernels/shading.h"
+#include "vobj/render/renderers/render_stats.h"
+#include "vobj/render/renderers/segmented_renderer.h"
+#include "vobj/render/scene/scene.h"
 
 namespace vobj::render::test {
 

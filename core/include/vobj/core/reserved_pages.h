@@ -1,7 +1,7 @@
 #pragma once
 // Zero-filled storage that is reserved, not committed: a page costs memory only once it is
 // written, and release() gives whole pages back to the system (they read as zeros again). For
-// derived data filled brick by brick on demand (render/brick_slots.h), so a table laid out for a
+// derived data filled brick by brick on demand (render/accel/brick_slots.h), so a table laid out for a
 // whole volume takes memory only for the bricks a scene uses. On Linux: an anonymous private
 // mapping (MAP_NORESERVE), optionally advised for transparent huge pages; elsewhere calloc, whose
 // release() is a no-op.

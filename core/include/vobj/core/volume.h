@@ -163,7 +163,7 @@ class Volume {
   void setRanges(std::shared_ptr<const VoxelRanges> r);
 
   // One copy of the voxels. A renderer that holds every voxel of this volume in a layout of its
-  // own (render/bricked_volume.h) may take them out of this volume's memory, so that the process
+  // own (render/accel/bricked_volume.h) may take them out of this volume's memory, so that the process
   // keeps one copy: moveVoxelsOut(copyOut, bringBack) calls copyOut(voxels, release), which copies
   // the voxels out and calls release(byteBegin, byteEnd) for the byte ranges it has copied (their
   // memory is returned to the system at once, so the two copies never coexist whole). Any later

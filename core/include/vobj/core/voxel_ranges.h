@@ -1,7 +1,7 @@
 #pragma once
 // Ranges of a volume's stored voxel values over small blocks, built slice by slice while the voxels
 // are written (generated, decoded, read), so that a renderer gets the leaves of its min/max octree
-// (render/brick_octree.h) without a pass of its own over every voxel: the slice is still in cache
+// (render/accel/brick_octree.h) without a pass of its own over every voxel: the slice is still in cache
 // when its ranges are taken. A Volume carries them (Volume::ranges()), so every object of a source
 // shares them.
 //

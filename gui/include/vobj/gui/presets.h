@@ -1,7 +1,7 @@
 #pragma once
-// The transfer-function presets and value histograms live in render/ (vobj/render/presets.h), where
+// The transfer-function presets and value histograms live in render/ (vobj/render/scene/presets.h), where
 // the scene builders use them too; the viewer names them in its own namespace.
-#include "vobj/render/presets.h"
+#include "vobj/render/scene/presets.h"
 
 namespace vobj::gui {
 

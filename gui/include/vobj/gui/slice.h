@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "vobj/render/scene.h"
+#include "vobj/render/scene/scene.h"
 
 namespace vobj::gui {
 

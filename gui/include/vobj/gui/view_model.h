@@ -7,7 +7,7 @@
 // objects, sources, settings, bookmarks, camera and slice display). The camera is saved in the
 // scene file, so moving it is an edit too: closing after orbiting asks to save, and Undo returns
 // to the previous view. An edit is checked before it is stored: a refused value throws
-// (ArgumentError / GeometryError with the render/validate.h message) and changes nothing.
+// (ArgumentError / GeometryError with the render/scene/validate.h message) and changes nothing.
 // Consecutive edits with the same merge key (one drag of a transfer-function point, of an object,
 // of a clip plane, of the camera; a run of wheel zooms) become one undo step until
 // endInteraction(), another edit, undo, redo or save.
@@ -20,8 +20,8 @@
 #include <vector>
 
 #include "vobj/gui/slice.h"
-#include "vobj/render/scene.h"
-#include "vobj/render/scene_file.h"
+#include "vobj/render/scene/scene.h"
+#include "vobj/render/scene/scene_file.h"
 
 namespace vobj::gui {
 
@@ -112,7 +112,7 @@ class ViewModel {
   dvec3 objectScale(int index) const;
   // Sets that scale, the rotation and shear kept, the centre of the object's voxel box kept where
   // it is in the world. Each component must be finite and non-zero (ArgumentError); a transform
-  // the renderer refuses (near singular, not finite) is a GeometryError with render/validate.h's
+  // the renderer refuses (near singular, not finite) is a GeometryError with render/scene/validate.h's
   // message. Merges with the other transform edits while one drag lasts.
   void setObjectScale(int index, const dvec3& scale);
   void translateObject(int index, const dvec3& deltaWorldMm);  // merges while one drag lasts
@@ -142,7 +142,7 @@ class ViewModel {
   // Turns the plane to `normal` (object space, stored normalised) about the centre of the object's
   // voxel box: the plane keeps its signed distance from that centre (a plane through it stays
   // through it), so turning back restores the plane.
-  // A normal render/validate.h refuses (zero, not finite) is an ArgumentError with its message.
+  // A normal render/scene/validate.h refuses (zero, not finite) is an ArgumentError with its message.
   // Merges with setClipPlane while one drag lasts.
   void setClipPlaneNormal(int index, int plane, const dvec3& normal);
   void flipClipPlane(int index, int plane);  // keeps the other side

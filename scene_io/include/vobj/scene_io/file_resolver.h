@@ -5,7 +5,7 @@
 // images as they are, a DICOM SEG mapped onto the source volume's grid.
 #include <filesystem>
 
-#include "vobj/render/scene_file.h"
+#include "vobj/render/scene/scene_file.h"
 
 namespace vobj::scene_io {
 
