@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "brute_force.h"
 #include "vobj/render/kernels/exact_boundaries.h"
@@ -236,4 +237,78 @@ TEST(ExactBoundaries, ShortenStepCorrectsOpacityAndColourForTheLength) {
   EXPECT_EQ(opaque.a, 1.0f);
   glm::vec4 none(0.1f, 0.1f, 0.1f, 0.2f);
   EXPECT_FALSE(shortenStep(none, 0.0f)) << "a zero-length interval contributes nothing";
+}
+
+TEST(ExactBoundaries, WithPreIntegrationTheSlabIsStillTheClosedForm) {
+  // Pre-integration takes a step's front and back values half a step either side of the sample;
+  // on a constant slab both are the slab's value (the box clamps to its edge), so the table gives
+  // the post-classified step and the end samples' shortening makes the thickness exact, as
+  // without pre-integration. Fails if the pre-integrated path skips the shortening.
+  for (const double stepVoxels : {2.0, 0.5}) {
+    const double step = stepVoxels * kSpacing;
+    Scene s = slabScene(0.3f, step);
+    s.render.exactBoundaries = true;
+    s.render.preIntegration = true;
+    const double transmit = std::pow(0.7, kThickness);
+    for (const double offset : {0.0, 0.37, 0.73}) {
+      lookAlongZ(s, 20.0 + offset * step);
+      for (const auto& [name, img] : renderAll(s)) {
+        SCOPED_TRACE(name + ", step " + std::to_string(stepVoxels) + " voxel, grid offset " +
+                     std::to_string(offset));
+        for (const glm::vec4& p : img.pixels) ASSERT_NEAR(1.0 - double(p.a), transmit, 1e-4);
+      }
+    }
+  }
+}
+
+TEST(ExactBoundaries, WithPreIntegrationOnARampTheEndSamplesStayClose) {
+  // A value ramp along z cut by a clip plane between samples: an end sample's ramp runs from half
+  // a step before it to half a step after, past the boundary, while it stands only for the part
+  // inside; its opacity is shortened as if the value were constant over that part. So the
+  // combination is approximate at the two end samples, by the opacity change over the half step
+  // they reach past the boundary. Against the exact integral (the ground truth), at a 2-voxel
+  // step on a transfer function whose opacity nearly doubles across the slab: measured up to
+  // 0.0029 over the grid offsets, held under 0.006 (twice that), while the grid dependence that
+  // exact boundaries remove stays removed (without them: up to 0.034, so at least 5x worse).
+  Scene s;
+  s.sources.push_back(synth::makeSource(
+      "ramp", synth::makeLinearRamp({16, 16, 24}, dvec3(kSpacing), glm::dvec4(0.0, 0.0, 10.0, 100.0))));
+  VObject o;
+  o.id = "ramp";
+  o.source = s.sources.back();
+  o.transfer = TransferFunction({{0.0f, {1.0f, 0.5f, 0.25f}, 0.05f}, {400.0f, {0.25f, 0.5f, 1.0f}, 0.2f}});
+  o.shading = false;
+  o.clipPlanes.push_back({dvec3(0.0, 0.0, 1.0), 0.37 * kSpacing});
+  s.objects.push_back(o);
+  s.render.width = 3;
+  s.render.height = 3;
+  s.render.opacityUnitMm = 1.0;
+  s.render.earlyTermination = 1.0f;
+  s.render.threads = 1;
+  s.render.preIntegration = true;
+  const double step = 2.0 * kSpacing;
+  s.render.stepMm = step;
+  const double front = -kSpacing * 24 / 2.0;
+  double worstExact = 0.0, worstPlain = 0.0;
+  for (const double offset : {0.0, 0.1, 0.25, 0.37, 0.5, 0.73, 0.999}) {
+    s.camera.projection = Camera::Projection::Orthographic;
+    s.camera.position = dvec3(0.4, -0.3, front - 20.0 - offset * step);
+    s.camera.target = s.camera.position + dvec3(0.0, 0.0, 1.0);
+    s.camera.up = dvec3(0.0, 1.0, 0.0);
+    s.camera.heightMm = 6.0;
+    const Image truth = renderGroundTruth(s);
+    ASSERT_GT(truth.pixels[4].a, 0.5f) << "the ramp must be visible";
+    s.render.exactBoundaries = true;
+    for (const auto& [name, img] : renderAll(s)) {
+      SCOPED_TRACE(name + ", grid offset " + std::to_string(offset));
+      worstExact = std::max(worstExact, double(maxDiff(img, truth)));
+      EXPECT_LE(maxDiff(img, truth), 6e-3f);
+    }
+    s.render.exactBoundaries = false;
+    ReferenceRenderer ref;
+    worstPlain = std::max(worstPlain, double(maxDiff(ref.render(s), truth)));
+  }
+  EXPECT_GT(worstPlain, 5.0 * worstExact) << "exact boundaries must still remove the grid dependence";
+  std::printf("pre-integrated ramp, worst error: exact boundaries %.5f, without %.5f\n", worstExact,
+              worstPlain);
 }

@@ -60,7 +60,11 @@ class PreIntegrationTable {
   int size() const { return size_; }
   float domainLo() const { return lo_; }
   float domainHi() const { return hi_; }
-  std::size_t bytes() const { return entries_.size() * sizeof(glm::vec4) + axis_.size() * sizeof(float); }
+  // Everything the table keeps: entries, axis, entry values and the prefix integrals integrate() uses.
+  std::size_t bytes() const {
+    return entries_.size() * sizeof(glm::vec4) + (axis_.size() + values_.size()) * sizeof(float) +
+           prefix_.size() * sizeof(glm::dvec4);
+  }
 
   // Axis coordinate of value v in [0, size - 1] (NaN to 0, values outside [lo, hi] clamped).
   float coordinate(float v) const {
