@@ -3,7 +3,6 @@
 #include "presentation_window.h"
 
 #include <QAction>
-#include <cmath>
 #include <QApplication>
 #include <QCloseEvent>
 #include <QComboBox>
@@ -24,10 +23,12 @@
 #include <QProgressBar>
 #include <QPushButton>
 #include <QScrollArea>
+#include <QScrollBar>
 #include <QSettings>
 #include <QStatusBar>
 #include <QToolButton>
 #include <QVBoxLayout>
+#include <cmath>
 
 #include "properties_panel.h"
 #include "slice_view.h"
@@ -110,9 +111,13 @@ MainWindow::MainWindow(ViewModel& model, SceneLoader loader, QWidget* parent)
 
   properties_ = new PropertiesPanel(model_);
   auto* scroll = new QScrollArea;
-  scroll->setMinimumWidth(340);
   scroll->setWidget(properties_);
   scroll->setWidgetResizable(true);
+  // Wide enough for the whole panel beside its vertical scroll bar: the panel scrolls down, never
+  // sideways, so no field or button is cut off at the dock's default width.
+  scroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
+  scroll->setMinimumWidth(properties_->minimumSizeHint().width() +
+                          scroll->verticalScrollBar()->sizeHint().width() + 2 * scroll->frameWidth());
   auto* propDock = new QDockWidget("Properties", this);
   propDock->setObjectName("propertiesDock");
   propDock->setWidget(scroll);

@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <QApplication>
+#include <QDockWidget>
 #include <QElapsedTimer>
 #include <QListWidget>
+#include <QScrollArea>
+#include <QScrollBar>
 #include <QStatusBar>
 #include <memory>
 
@@ -103,6 +106,30 @@ TEST(ViewerWindow, RendersAndFollowsTheObjectList) {
 
   vm.undo();
   EXPECT_EQ(w.objectList().item(1)->checkState(), Qt::Checked);
+}
+
+// The properties panel scrolls down, never sideways: at the dock's default width every field and
+// button of the panel fits, with or without a selected object (a sideways scroll bar would hide
+// the ends of the transfer-function and clip-plane rows).
+TEST(ViewerWindow, ThePropertiesPanelFitsItsDockWidth) {
+  app();
+  ViewModel vm(render::synth::overlappingPair(0.25));
+  MainWindow w(vm, [](const std::string& p) -> render::LoadedScene {
+    throw IoError("cannot open", {p, "", ""});
+  });
+  w.resize(900, 700);
+  w.show();
+  app().processEvents();
+  auto* dock = w.findChild<QDockWidget*>("propertiesDock");
+  ASSERT_NE(dock, nullptr);
+  auto* scroll = qobject_cast<QScrollArea*>(dock->widget());
+  ASSERT_NE(scroll, nullptr);
+  ASSERT_NE(scroll->widget(), nullptr);
+  EXPECT_FALSE(scroll->horizontalScrollBar()->isVisible());
+  EXPECT_GE(scroll->viewport()->width(), scroll->widget()->minimumSizeHint().width());
+  w.objectList().setCurrentRow(0);  // a selected object fills the panel
+  app().processEvents();
+  EXPECT_GE(scroll->viewport()->width(), scroll->widget()->minimumSizeHint().width());
 }
 
 TEST(ViewerWindow, CameraMovesRenderAsynchronously) {
