@@ -25,9 +25,7 @@ struct Rgba8Image {
   int width = 0;
   int height = 0;
   std::vector<std::uint8_t> rgba;
-  const std::uint8_t* at(int x, int y) const {
-    return &rgba[(std::size_t(y) * std::size_t(width) + std::size_t(x)) * 4];
-  }
+  const std::uint8_t* at(int x, int y) const { return &rgba[pixelIndex(x, y, width) * 4]; }
 };
 
 Rgba8Image toRgba8(const Image& premultiplied, const glm::vec4& background);

@@ -68,14 +68,9 @@ class PreIntegrationTable {
 
   // Axis coordinate of value v in [0, size - 1] (NaN to 0, values outside [lo, hi] clamped).
   float coordinate(float v) const {
-    float x = (v - lo_) * axisScale_;
-    x = x > 0.0f ? x : 0.0f;  // also maps NaN to entry 0
-    const float last = float(axisSize - 1);
-    x = x < last ? x : last;
-    int m = int(x);
-    m = m < axisSize - 2 ? m : axisSize - 2;
-    const float f = x - float(m);
-    return axis_[std::size_t(m)] + (axis_[std::size_t(m) + 1] - axis_[std::size_t(m)]) * f;
+    const TableCell c = tableCell(v, lo_, axisScale_, axisSize);
+    const std::size_t m = std::size_t(c.index);
+    return axis_[m] + (axis_[m + 1] - axis_[m]) * c.fraction;
   }
   // Premultiplied colour and opacity of the slab from front value sf to back value sb.
   glm::vec4 premultiplied(float sf, float sb) const {

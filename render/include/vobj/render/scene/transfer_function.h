@@ -8,6 +8,26 @@
 
 namespace vobj::render {
 
+// Where a value falls in a table of n >= 2 evenly spaced entries, the first at value lo and
+// 1 / scale apart: the entry below it (at most n - 2, so that the next one exists) and the
+// fraction of the way to the next. NaN and values below lo go to entry 0, values past the last
+// entry to the last one. TransferTable::lookup and PreIntegrationTable::coordinate both take it;
+// the packet kernels repeat these float operations in this order, so the images stay the same
+// bit for bit: keep them.
+struct TableCell {
+  int index = 0;
+  float fraction = 0.0f;
+};
+inline TableCell tableCell(float value, float lo, float scale, int n) {
+  float x = (value - lo) * scale;
+  x = x > 0.0f ? x : 0.0f;  // also maps NaN to entry 0
+  const float last = float(n - 1);
+  x = x < last ? x : last;
+  int i = int(x);
+  i = i < n - 2 ? i : n - 2;
+  return {i, x - float(i)};
+}
+
 struct TransferPoint {
   float value = 0.0f;
   glm::vec3 rgb{1.0f};
@@ -57,16 +77,10 @@ class TransferTable {
 
   glm::vec4 lookup(float value) const {
     if (size_ == 0) return glm::vec4(0.0f);
-    float x = (value - lo_) * scale_;
-    x = x > 0.0f ? x : 0.0f;  // also maps NaN to entry 0
-    const float last = float(size_ - 1);
-    x = x < last ? x : last;
-    int i = int(x);
-    i = i < size_ - 1 ? i : size_ - 2;
-    const float f = x - float(i);
-    const glm::vec4& a = entries_[i];
-    const glm::vec4& b = entries_[i + 1];
-    return a + (b - a) * f;
+    const TableCell c = tableCell(value, lo_, scale_, size_);
+    const glm::vec4& a = entries_[c.index];
+    const glm::vec4& b = entries_[c.index + 1];
+    return a + (b - a) * c.fraction;
   }
   // Largest corrected alpha lookup() returns for a value in [lo, hi] (lo <= hi).
   float maxAlpha(float lo, float hi) const;
