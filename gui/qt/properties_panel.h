@@ -24,9 +24,6 @@ class PropertiesPanel : public QWidget {
  public:
   explicit PropertiesPanel(ViewModel& model, QWidget* parent = nullptr);
   TransferEditor& transferEditor() { return *editor_; }
-  QComboBox& presetBox() { return *preset_; }
-  QComboBox& regionBox() { return *region_; }
-  QComboBox& compositingBox() { return *compositing_; }
   QListWidget& clipList() { return *clips_; }
   QDoubleSpinBox& clipOffset() { return *clipOffset_; }
   // The selected plane's normal as two angles (normalFromAngles in view_model.h), in degrees.

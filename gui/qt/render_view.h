@@ -2,9 +2,9 @@
 // The 3D view: shows the view-model's scene, rendered off the GUI thread. While the camera moves
 // (a drag, the wheel) frames are rendered at a level of detail held to the scene's interaction
 // budget (RenderSettings::interaction and interactionBudgetMs, InteractiveDetail in
-// render/renderers/level_of_detail.h: coarser when frames take longer); a full frame follows when the mouse is
-// released or the view has been still for idleDelayMs(). A full frame still running when the
-// camera moves again is cancelled (Renderer::setCancelFlag) instead of awaited.
+// render/renderers/level_of_detail.h: coarser when frames take longer); a full frame follows when the
+// mouse is released or the view has been still for the idle delay (setIdleDelayMs()). A full frame
+// still running when the camera moves again is cancelled (Renderer::setCancelFlag) instead of awaited.
 // Left drag orbits, right or middle drag pans, the wheel zooms; Shift + left drag moves the
 // selected object in the view plane, Ctrl + left drag its last clip plane along its normal and
 // Ctrl + Shift + left drag turns that plane about the data's centre (each drag one undo step).
@@ -62,13 +62,10 @@ class RenderView : public QWidget {
   }
   QSize sizeHint() const override { return {640, 640}; }
   // How long the camera must rest before the full frame follows a level-of-detail frame.
-  int idleDelayMs() const { return idle_.interval(); }
   void setIdleDelayMs(int ms) { idle_.setInterval(ms); }
-  // The level of detail the next frame while the camera moves gets.
-  render::LevelOfDetail interactiveLevel() const { return detail_.next(); }
 
  signals:
-  // interactive: rendered at a level of detail (interactiveLevel()).
+  // interactive: rendered at a level of detail (while the camera moves).
   void frameShown(double milliseconds, bool interactive);
   // A full frame was given up because the camera moved again.
   void frameCancelled();

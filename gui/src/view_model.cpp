@@ -325,19 +325,6 @@ int ViewModel::addVolume(std::shared_ptr<const Volume> volume, render::SourceSpe
   return index;
 }
 
-int ViewModel::addObject(render::VObject object) {
-  if (!object.source || std::none_of(scene_.sources.begin(), scene_.sources.end(),
-                                     [&](const auto& s) { return s.get() == object.source.get(); }))
-    throw ArgumentError("object '" + object.id + "': its source is not one of the scene's sources");
-  object.id = uniqueObjectId(object.id);
-  const int index = objectCount();
-  edit("Add " + object.id, [&](State& s) {
-    s.objects.push_back(object);
-    s.selected = index;
-  });
-  return index;
-}
-
 int ViewModel::duplicateObject(int index) {
   checkIndex(index);
   render::VObject copy = scene_.objects[std::size_t(index)];

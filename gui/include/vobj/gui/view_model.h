@@ -92,8 +92,6 @@ class ViewModel {
   // camera as fitCamera() frames it, in the same undo step.
   int addVolume(std::shared_ptr<const Volume> volume, render::SourceSpec spec,
                 render::TransferFunction transfer = {});
-  // Appends `object` (its id made unique); its source must be one of scene().sources.
-  int addObject(render::VObject object);
   // A copy of the object on the same DataSource (no voxel copied), placed after it, selected.
   int duplicateObject(int index);
   // Removes the object, and its source when no other object uses it (undo restores both).

@@ -61,7 +61,6 @@ struct ObjectVisibility {
   float rescaleSlope = 1.0f, rescaleIntercept = 0.0f;
 
   const std::uint8_t* leafBits() const { return visible.front().data(); }
-  const std::uint8_t* brickBits() const { return visible.back().data(); }
   // Cell (clamped floor of a sample position) -> is its leaf possibly visible.
   bool leafVisible(const glm::ivec3& c) const {
     return visible.front()[std::size_t(c.x >> leafShift) +

@@ -103,11 +103,6 @@ class PreIntegrationTable {
   // from `subSlabs` sub-slabs (values clamped to [lo, hi]; tests and the choice of size).
   glm::dvec4 integrate(double sf, double sb, int subSlabs = pieces) const;
 
-  // Raw layout for the packet kernels: entries_[front + size * back], axis coordinate per dense value.
-  const glm::vec4* entries() const { return entries_.data(); }
-  const float* axis() const { return axis_.data(); }
-  float axisScale() const { return axisScale_; }
-
   // The table of these inputs, built once and shared (a process-wide cache of the most recent
   // tables, keyed on every input): objects and frames with the same classification reuse it.
   static std::shared_ptr<const PreIntegrationTable> shared(const TransferFunction& tf, double dataLo, double dataHi,

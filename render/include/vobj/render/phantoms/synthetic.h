@@ -52,11 +52,6 @@ Volume makeLinearRamp(glm::ivec3 dims, dvec3 spacing, glm::dvec4 c, VoxelType ty
 // smooth (smoothstep) radial falloff of total width 2 * falloffMm around the radius.
 Volume makeBall(glm::ivec3 dims, dvec3 spacing, double radiusMm, double inside = 200.0, double outside = 0.0,
                 double falloffMm = 2.0, VoxelType type = VoxelType::Float32);
-// Alias kept for readability at call sites that think of spheres.
-inline Volume makeSphere(glm::ivec3 dims, dvec3 spacing, double radiusMm, double inside = 200.0,
-                         double outside = 0.0, double falloffMm = 2.0, VoxelType type = VoxelType::Float32) {
-  return makeBall(dims, spacing, radiusMm, inside, outside, falloffMm, type);
-}
 
 // Sum of a few anisotropic Gaussians of peak `peak` at fixed, off-centre positions (relative to
 // the extent): smooth, non-symmetric, with gradients in every direction. Values in [0, ~peak].

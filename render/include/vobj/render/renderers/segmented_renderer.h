@@ -124,7 +124,6 @@ class SegmentedRenderer : public Renderer {
   static std::string packetTargets();
 
   const SegmentedOptions& options() const { return options_; }
-  void setOptions(const SegmentedOptions& o) { options_ = o; }
   // Per-object visibility structures computed so far by this renderer (rebuild counter).
   std::uint64_t visibilityBuildCount() const { return cache_.buildCount(); }
   // Debug hook: when set, every sampleObject() call of the next renders is appended (unsorted).
