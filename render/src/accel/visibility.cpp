@@ -128,6 +128,60 @@ void dilateRanges(std::vector<float>& lo, std::vector<float>& hi, const glm::ive
   for (int axis = 0; axis < 3; ++axis) pass(axis);
 }
 
+// Regions a label bit of the octree can select (regionAt()), those that can show at all; bit 63
+// stands for every label >= 63.
+std::vector<std::vector<int>> regionsOfLabelBits(const PreparedObject& o,
+                                                 const std::vector<AlphaRangeTest>& tests) {
+  std::vector<std::vector<int>> regionsOfBit(64);
+  for (int b = 0; b < 63; ++b)
+    regionsOfBit[std::size_t(b)].push_back(
+        std::size_t(b) < o.regionOfLabel.size() ? o.regionOfLabel[std::size_t(b)] : 0);
+  std::vector<int>& high = regionsOfBit[63];
+  high.push_back(0);
+  for (std::size_t l = 63; l < o.regionOfLabel.size(); ++l) high.push_back(o.regionOfLabel[l]);
+  for (auto& list : regionsOfBit) {
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+    std::erase_if(list, [&](int r) { return tests[std::size_t(r)].visible(-INFINITY, INFINITY) == false; });
+  }
+  return regionsOfBit;
+}
+
+// Whether the leaf at `leaf` (cells of L voxels) lies wholly outside one of the clip planes.
+// Its sample positions lie in [c0 - 0.5, c0 + L + 0.5] (clamped border cells reach the box edge
+// at -0.5 / n - 0.5); outside any one plane means outside the region.
+bool leafClippedAway(const std::vector<glm::dvec4>& voxelClipPlanes, const glm::ivec3& leaf, int L) {
+  const glm::dvec3 lo(leaf.x * L - 0.5, leaf.y * L - 0.5, leaf.z * L - 0.5), hi = lo + glm::dvec3(L + 1.0);
+  for (const glm::dvec4& p : voxelClipPlanes) {
+    double m = 0.0;
+    for (int ax = 0; ax < 3; ++ax) m += p[ax] * (p[ax] > 0.0 ? lo[ax] : hi[ax]);
+    if (m > p.w) return true;
+  }
+  return false;
+}
+
+// Each level above the leaves: a node is visible when any of its (up to 8) children is.
+void propagateVisibility(ObjectVisibility& v, const MinMaxOctree& tree) {
+  for (int l = 1; l < tree.levelCount(); ++l) {
+    const MinMaxOctree::Level& c = tree.level(l - 1);
+    const MinMaxOctree::Level& p = tree.level(l);
+    const std::vector<std::uint8_t>& cv = v.visible[std::size_t(l - 1)];
+    std::vector<std::uint8_t>& pv = v.visible[std::size_t(l)];
+    for (int z = 0; z < p.nodes.z; ++z)
+      for (int y = 0; y < p.nodes.y; ++y)
+        for (int x = 0; x < p.nodes.x; ++x) {
+          std::uint8_t any = 0;
+          for (int dz = 0; dz < 2; ++dz)
+            for (int dy = 0; dy < 2; ++dy)
+              for (int dx = 0; dx < 2; ++dx) {
+                const int cx = 2 * x + dx, cy = 2 * y + dy, cz = 2 * z + dz;
+                if (cx < c.nodes.x && cy < c.nodes.y && cz < c.nodes.z) any |= cv[c.index(cx, cy, cz)];
+              }
+          pv[p.index(x, y, z)] = any;
+        }
+  }
+}
+
 }  // namespace
 
 ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& tree) {
@@ -156,21 +210,9 @@ ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& 
   // Unlabelled objects classify with region 0 only (PreparedObject::regionAt is not consulted).
   for (std::size_t r = 0; r < (o.labels ? tests.size() : std::size_t(1)); ++r)
     if (tests[r].visible(-INFINITY, INFINITY)) v.regionTests.push_back(tests[r]);
-  // Regions a label bit of the octree can select (regionAt()); bit 63 stands for every label >= 63.
   const bool labelled = o.labels != nullptr && tree.hasLabels();
-  std::vector<std::vector<int>> regionsOfBit(64);
-  if (labelled) {
-    for (int b = 0; b < 63; ++b)
-      regionsOfBit[std::size_t(b)].push_back(std::size_t(b) < o.regionOfLabel.size() ? o.regionOfLabel[std::size_t(b)] : 0);
-    std::vector<int>& high = regionsOfBit[63];
-    high.push_back(0);
-    for (std::size_t l = 63; l < o.regionOfLabel.size(); ++l) high.push_back(o.regionOfLabel[l]);
-    for (auto& list : regionsOfBit) {
-      std::sort(list.begin(), list.end());
-      list.erase(std::unique(list.begin(), list.end()), list.end());
-      std::erase_if(list, [&](int r) { return tests[std::size_t(r)].visible(-INFINITY, INFINITY) == false; });
-    }
-  }
+  const std::vector<std::vector<int>> regionsOfBit =
+      labelled ? regionsOfLabelBits(o, tests) : std::vector<std::vector<int>>{};
   const float slope = o.rescaleSlope, icpt = o.rescaleIntercept;
   const auto physical = [&](float lo, float hi, float& a, float& b) { physicalRange(slope, icpt, lo, hi, a, b); };
   const MinMaxOctree::Level& leaves = tree.leaves();
@@ -218,40 +260,11 @@ ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& 
             }
         }
       }
-      if (vis && !o.voxelClipPlanes.empty()) {
-        // Sample positions of this leaf lie in [c0 - 0.5, c0 + L + 0.5] (clamped border cells
-        // reach the box edge at -0.5 / n - 0.5); outside any one plane means outside the region.
-        const glm::dvec3 lo(lx * L - 0.5, ly * L - 0.5, lz * L - 0.5), hi = lo + glm::dvec3(L + 1.0);
-        for (const glm::dvec4& p : o.voxelClipPlanes) {
-          double m = 0.0;
-          for (int ax = 0; ax < 3; ++ax) m += p[ax] * (p[ax] > 0.0 ? lo[ax] : hi[ax]);
-          if (m > p.w) {
-            vis = false;
-            break;
-          }
-        }
-      }
+      if (vis && leafClippedAway(o.voxelClipPlanes, glm::ivec3(lx, ly, lz), L)) vis = false;
       out[i] = vis ? 1 : 0;
     }
   });
-  for (int l = 1; l < tree.levelCount(); ++l) {
-    const MinMaxOctree::Level& c = tree.level(l - 1);
-    const MinMaxOctree::Level& p = tree.level(l);
-    const std::vector<std::uint8_t>& cv = v.visible[std::size_t(l - 1)];
-    std::vector<std::uint8_t>& pv = v.visible[std::size_t(l)];
-    for (int z = 0; z < p.nodes.z; ++z)
-      for (int y = 0; y < p.nodes.y; ++y)
-        for (int x = 0; x < p.nodes.x; ++x) {
-          std::uint8_t any = 0;
-          for (int dz = 0; dz < 2; ++dz)
-            for (int dy = 0; dy < 2; ++dy)
-              for (int dx = 0; dx < 2; ++dx) {
-                const int cx = 2 * x + dx, cy = 2 * y + dy, cz = 2 * z + dz;
-                if (cx < c.nodes.x && cy < c.nodes.y && cz < c.nodes.z) any |= cv[c.index(cx, cy, cz)];
-              }
-          pv[p.index(x, y, z)] = any;
-        }
-  }
+  propagateVisibility(v, tree);
   for (auto x : v.visible.front()) v.visibleLeaves += x;
   for (auto x : v.visible.back()) v.visibleBricks += x;
   buildCoarseLevels(v);
