@@ -37,6 +37,28 @@ std::string tagName(std::uint16_t group, std::uint16_t element, const char* keyw
   return buf + std::string(keyword);
 }
 
+std::string tagOf(const DcmTagKey& key) {
+  DcmTag tag(key);
+  return tagName(key.getGroup(), key.getElement(), tag.getTagName());
+}
+
+[[noreturn]] void fail(const std::filesystem::path& file, const DcmTagKey& key, const std::string& message) {
+  throw DicomError(message, ErrorContext{file.string(), tagOf(key), ""});
+}
+
+std::string str(DcmItem& item, const DcmTagKey& key) {
+  OFString v;
+  if (item.findAndGetOFStringArray(key, v).good()) return trim(v.c_str());
+  return "";
+}
+
+DcmItem* functionalGroup(DcmItem* perFrame, DcmItem* shared, const DcmTagKey& sequence) {
+  DcmItem* item = nullptr;
+  if (perFrame && perFrame->findAndGetSequenceItem(sequence, item, 0).good() && item) return item;
+  if (shared && shared->findAndGetSequenceItem(sequence, item, 0).good() && item) return item;
+  return nullptr;
+}
+
 bool looksLikeDicom(const std::filesystem::path& path, std::uintmax_t size) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return false;
@@ -55,13 +77,11 @@ bool looksLikeDicom(const std::filesystem::path& path, std::uintmax_t size) {
 
 namespace {
 
+using detail::fail;
+using detail::functionalGroup;
+using detail::str;
+using detail::tagOf;
 using detail::trim;
-
-std::string str(DcmItem& item, const DcmTagKey& key) {
-  OFString v;
-  if (item.findAndGetOFStringArray(key, v).good()) return trim(v.c_str());
-  return "";
-}
 // A DS or IS value that is present but not a number (an empty component, "1A", an overflow):
 // readDicomHeader() turns it into a DicomError naming the file and the tag. DCMTK's own
 // conversion reads such strings as 0, a prefix or infinity, which would be a silent misreading.
@@ -118,13 +138,6 @@ int count(DcmItem& item, const DcmTagKey& key) {
   if (item.findAndGetElement(key, e).bad() || !e) return 0;
   return int(e->getVM());
 }
-std::string tagOf(const DcmTagKey& key) {
-  DcmTag tag(key);
-  return detail::tagName(key.getGroup(), key.getElement(), tag.getTagName());
-}
-[[noreturn]] void fail(const std::filesystem::path& path, const DcmTagKey& key, const std::string& message) {
-  throw DicomError(message, ErrorContext{path.string(), tagOf(key), ""});
-}
 // For values the image does not depend on (SUV inputs, echo time, series and instance numbers):
 // read(item, key), where a malformed value is left out with a warning instead of making the whole
 // file unreadable.
@@ -150,11 +163,6 @@ DcmItem* firstItem(DcmItem* item, const DcmTagKey& seq) {
   DcmItem* out = nullptr;
   if (item->findAndGetSequenceItem(seq, out, 0).good()) return out;
   return nullptr;
-}
-// Functional group macro `seq` for one frame: the per-frame item wins over the shared one.
-DcmItem* group(DcmItem* perFrame, DcmItem* shared, const DcmTagKey& seq) {
-  if (DcmItem* i = firstItem(perFrame, seq)) return i;
-  return firstItem(shared, seq);
 }
 
 // Reads position / orientation / spacing / rescale / timing of one frame from `src` items.
@@ -261,7 +269,7 @@ std::vector<DcmTagKey> dimensionPointers(DcmItem& ds, DicomFile& file) {
 // The same keys of one enhanced frame, from its functional groups.
 void readFrameVolumeKeys(DcmItem* pf, DcmItem* shared, const std::vector<DcmTagKey>& dimensions, DicomFrame& f,
                          DicomFile& file) {
-  if (DcmItem* g = group(pf, shared, DCM_FrameContentSequence)) {
+  if (DcmItem* g = functionalGroup(pf, shared, DCM_FrameContentSequence)) {
     f.dimensionIndex.clear();
     for (std::size_t k = 0; k < dimensions.size(); ++k) {
       const DcmTagKey& key = dimensions[k];
@@ -271,10 +279,10 @@ void readFrameVolumeKeys(DcmItem* pf, DcmItem* shared, const std::vector<DcmTagK
     }
   }
   for (const DcmTagKey& seq : {DCM_MRImageFrameTypeSequence, DCM_CTImageFrameTypeSequence})
-    if (DcmItem* g = group(pf, shared, seq)) f.frameType = str(*g, DCM_FrameType);
-  if (DcmItem* g = group(pf, shared, DCM_MREchoSequence))
+    if (DcmItem* g = functionalGroup(pf, shared, seq)) f.frameType = str(*g, DCM_FrameType);
+  if (DcmItem* g = functionalGroup(pf, shared, DCM_MREchoSequence))
     if (auto t = optionalNum(*g, DCM_EffectiveEchoTime, file.warnings)) f.echoTimeMs = *t;
-  if (DcmItem* g = group(pf, shared, DCM_MRDiffusionSequence)) {
+  if (DcmItem* g = functionalGroup(pf, shared, DCM_MRDiffusionSequence)) {
     if (auto b = optionalNum(*g, DCM_DiffusionBValue, file.warnings)) f.bValue = *b;
     if (DcmItem* d = firstItem(g, DCM_DiffusionGradientDirectionSequence); d && count(*d, DCM_DiffusionGradientOrientation) == 3)
       f.gradient = dvec3(*num(*d, DCM_DiffusionGradientOrientation, 0), *num(*d, DCM_DiffusionGradientOrientation, 1),
@@ -441,23 +449,23 @@ void readEnhancedFrames(DcmSequenceOfItems* perFrameSeq, DcmItem* shared, const 
     DcmItem* pf = perFrameSeq ? perFrameSeq->getItem(unsigned(i)) : nullptr;
     DicomFrame f = base;
     f.index = i;
-    if (DcmItem* g = group(pf, shared, DCM_PlanePositionSequence)) readGeometry(*g, f, path);
-    if (DcmItem* g = group(pf, shared, DCM_PlaneOrientationSequence)) readGeometry(*g, f, path);
-    if (DcmItem* g = group(pf, shared, DCM_PixelMeasuresSequence)) readGeometry(*g, f, path);
-    if (DcmItem* g = group(pf, shared, DCM_PixelValueTransformationSequence)) {
+    if (DcmItem* g = functionalGroup(pf, shared, DCM_PlanePositionSequence)) readGeometry(*g, f, path);
+    if (DcmItem* g = functionalGroup(pf, shared, DCM_PlaneOrientationSequence)) readGeometry(*g, f, path);
+    if (DcmItem* g = functionalGroup(pf, shared, DCM_PixelMeasuresSequence)) readGeometry(*g, f, path);
+    if (DcmItem* g = functionalGroup(pf, shared, DCM_PixelValueTransformationSequence)) {
       readRescale(*g, f);
       if (out.rescaleType.empty()) out.rescaleType = str(*g, DCM_RescaleType);
     }
     readFrameVolumeKeys(pf, shared, dimensions, f, out);
-    if (DcmItem* g = group(pf, shared, DCM_FrameContentSequence)) {
+    if (DcmItem* g = functionalGroup(pf, shared, DCM_FrameContentSequence)) {
       if (auto t = integer(*g, DCM_TemporalPositionIndex)) f.temporalPosition = *t;
       if (auto dt = parseDicomDateTime(str(*g, DCM_FrameAcquisitionDateTime))) f.acquisitionTimeS = std::fmod(*dt, 86400.0);
     }
-    if (DcmItem* g = group(pf, shared, DCM_CardiacSynchronizationSequence)) {
+    if (DcmItem* g = functionalGroup(pf, shared, DCM_CardiacSynchronizationSequence)) {
       if (auto t = num(*g, DCM_NominalCardiacTriggerDelayTime)) f.triggerTimeMs = *t;
       if (auto p = num(*g, DCM_NominalPercentageOfCardiacPhase)) f.cardiacPhasePercent = *p;
     }
-    if (DcmItem* g = group(pf, shared, DCM_TemporalPositionSequence))
+    if (DcmItem* g = functionalGroup(pf, shared, DCM_TemporalPositionSequence))
       if (auto t = num(*g, DCM_TemporalPositionTimeOffset)) f.triggerTimeMs = *t * 1000.0;
     validateFrame(f, path);
     out.frames.push_back(f);

@@ -7,6 +7,7 @@
 #include <vector>
 
 class DcmItem;
+class DcmTagKey;
 
 namespace vobj::io {
 struct DicomFile;
@@ -18,6 +19,15 @@ namespace vobj::io::detail {
 std::string trim(const char* s);
 // "(gggg,eeee) Keyword"
 std::string tagName(std::uint16_t group, std::uint16_t element, const char* keyword);
+// "(gggg,eeee) Keyword" of a tag DCMTK's dictionary knows.
+std::string tagOf(const DcmTagKey& key);
+// Throws DicomError(message) naming `file` and the tag.
+[[noreturn]] void fail(const std::filesystem::path& file, const DcmTagKey& key, const std::string& message);
+// The element's value as one trimmed string (all components, backslash separated); "" when absent.
+std::string str(DcmItem& item, const DcmTagKey& key);
+// Functional group macro `sequence` for one frame: the per-frame item wins over the shared one;
+// nullptr when neither has it.
+DcmItem* functionalGroup(DcmItem* perFrame, DcmItem* shared, const DcmTagKey& sequence);
 // Part 10 preamble, or a bare dataset that starts with a group 0002/0008 element.
 bool looksLikeDicom(const std::filesystem::path& path, std::uintmax_t size);
 // Registers the DCMTK decoders (RLE, JPEG, JPEG-LS) once per process.

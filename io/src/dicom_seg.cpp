@@ -41,20 +41,9 @@ struct Grid {
   std::string note;  // said instead of the series check (the SEG's own grid)
 };
 
-std::string tagOf(const DcmTagKey& key) {
-  DcmTag t(key);
-  return detail::tagName(key.getGroup(), key.getElement(), t.getTagName());
-}
-
-[[noreturn]] void fail(const fs::path& file, const DcmTagKey& key, const std::string& message) {
-  throw DicomError(message, ErrorContext{file.string(), tagOf(key), ""});
-}
-
-std::string str(DcmItem& item, const DcmTagKey& key) {
-  OFString v;
-  if (item.findAndGetOFStringArray(key, v, OFFalse).good()) return detail::trim(v.c_str());
-  return "";
-}
+using detail::fail;
+using detail::str;
+using detail::tagOf;
 
 std::optional<long> integerOf(DcmItem& item, const DcmTagKey& key) {
   Sint32 si = 0;
@@ -483,14 +472,6 @@ Grid gridOf(const Volume& v) {
               .note = ""};
 }
 
-// The item of a functional group for one frame: per-frame first, else shared.
-DcmItem* groupItem(DcmItem* perFrame, DcmItem* shared, const DcmTagKey& sequence) {
-  DcmItem* item = nullptr;
-  if (perFrame && perFrame->findAndGetSequenceItem(sequence, item, 0).good() && item) return item;
-  if (shared && shared->findAndGetSequenceItem(sequence, item, 0).good() && item) return item;
-  return nullptr;
-}
-
 std::vector<double> numbers(DcmItem* item, const DcmTagKey& key) {
   std::vector<double> v;
   if (!item) return v;
@@ -521,10 +502,10 @@ Grid ownGrid(const fs::path& file, const std::vector<std::string>& wanted, const
   for (int f = 0; f < h.frames; ++f) {
     DcmItem* pf = perFrame->getItem(static_cast<unsigned long>(f));
     const std::vector<double> p =
-        numbers(groupItem(pf, shared, DCM_PlanePositionSequence), DCM_ImagePositionPatient);
-    const std::vector<double> fo =
-        numbers(groupItem(pf, shared, DCM_PlaneOrientationSequence), DCM_ImageOrientationPatient);
-    DcmItem* measures = groupItem(pf, shared, DCM_PixelMeasuresSequence);
+        numbers(detail::functionalGroup(pf, shared, DCM_PlanePositionSequence), DCM_ImagePositionPatient);
+    const std::vector<double> fo = numbers(detail::functionalGroup(pf, shared, DCM_PlaneOrientationSequence),
+                                           DCM_ImageOrientationPatient);
+    DcmItem* measures = detail::functionalGroup(pf, shared, DCM_PixelMeasuresSequence);
     const std::vector<double> fs = numbers(measures, DCM_PixelSpacing);
     const std::string which = "frame " + std::to_string(f + 1) + ": ";
     if (p.size() != 3) fail(file, DCM_ImagePositionPatient, which + "no Plane Position (Patient)");
