@@ -9,6 +9,7 @@
 #include <dcmtk/dcmdata/dcfilefo.h>
 
 #include <algorithm>
+#include <cmath>
 #include <functional>
 #include <random>
 
@@ -29,8 +30,9 @@ namespace {
 
 // 6 x 5 x 7 voxels, anisotropic, away from the origin, optionally rotated about z: 30 pixels per
 // frame, so a SEG's 1-bit frames do not start on byte boundaries.
+const dvec3 kGridSpacing{0.8, 0.9, 2.5};
 Volume referenceGrid(double degrees = 0.0) {
-  dmat4 m = rotation(dvec3(0, 0, 1), degrees) * scaling({0.8, 0.9, 2.5});
+  dmat4 m = rotation(dvec3(0, 0, 1), degrees) * scaling(kGridSpacing);
   m[3] = dvec4(-12.5, 30.25, -101.0, 1.0);
   return Volume({6, 5, 7}, VoxelType::UInt8, m);
 }
@@ -64,19 +66,19 @@ std::vector<DicomSegment> threeSegments() {
   return s;
 }
 
-// A SEG document of `truth` on grid `g`: one frame per segment and slice holding it (a subset of
-// the slices), in shuffled order. Frame geometry from g's axes.
-DicomSegDocument documentOf(const Volume& g, const std::vector<int>& truth, unsigned shuffleSeed = 7) {
+// A SEG document of `truth` on referenceGrid(degrees): one frame per segment and slice holding it
+// (a subset of the slices), in shuffled order. The frame geometry is the grid's as stated by
+// referenceGrid: rows along x turned by `degrees` about z, columns along y turned alike.
+DicomSegDocument documentOf(double degrees, const std::vector<int>& truth, unsigned shuffleSeed = 7) {
+  const Volume g = referenceGrid(degrees);
   const glm::ivec3 n = g.dims();
-  const dmat4& m = g.worldFromVoxel();
-  const dvec3 sp = g.spacing();
+  const double cosA = std::cos(glm::radians(degrees)), sinA = std::sin(glm::radians(degrees));
   DicomSegDocument doc;
   doc.rows = n.y;
   doc.columns = n.x;
-  const dvec3 r = dvec3(m[0]) / sp.x, c = dvec3(m[1]) / sp.y;
-  doc.orientation = {r.x, r.y, r.z, c.x, c.y, c.z};
-  doc.pixelSpacing = {sp.y, sp.x};
-  doc.sliceThickness = sp.z;
+  doc.orientation = {cosA, sinA, 0.0, -sinA, cosA, 0.0};
+  doc.pixelSpacing = {kGridSpacing.y, kGridSpacing.x};
+  doc.sliceThickness = kGridSpacing.z;
   doc.segments = threeSegments();
   for (int s = 1; s <= 3; ++s)
     for (int k = 0; k < n.z; ++k) {
@@ -148,7 +150,7 @@ TEST(DicomSeg, ShuffledFramesOfSomeSlicesLabelExactlyTheirVoxels) {
   const auto dir = freshDir("seg_shuffled");
   const Volume g = referenceGrid();
   const std::vector<int> truth = truthLabels(g);
-  const DicomSegDocument doc = documentOf(g, truth);
+  const DicomSegDocument doc = documentOf(0.0, truth);
   ASSERT_EQ(doc.frames.size(), 3u + 1u + 1u) << "frames only where a segment has voxels";
   io::writeDicomSeg(doc, {}, dir / "seg.dcm");
   ASSERT_TRUE(io::isDicomSegFile(dir / "seg.dcm"));
@@ -169,7 +171,7 @@ TEST(DicomSeg, ShuffledFramesOfSomeSlicesLabelExactlyTheirVoxels) {
   EXPECT_EQ(r.labels.metadata.labelNames[1].name, "Nodule");
   EXPECT_EQ(r.labels.metadata.modality, "SEG");
   // Another shuffle of the same frames gives the same volume.
-  io::writeDicomSeg(documentOf(g, truth, 12345), {}, dir / "seg2.dcm");
+  io::writeDicomSeg(documentOf(0.0, truth, 12345), {}, dir / "seg2.dcm");
   expectLabels(io::readDicomSeg(dir / "seg2.dcm", g).labels, g, truth);
 }
 
@@ -179,10 +181,10 @@ TEST(DicomSeg, RotatedGridAndReversedRowsMapExactly) {
   const auto dir = freshDir("seg_rotated");
   const Volume g = referenceGrid(30.0);
   const std::vector<int> truth = truthLabels(g);
-  io::writeDicomSeg(documentOf(g, truth), {}, dir / "seg.dcm");
+  io::writeDicomSeg(documentOf(30.0, truth), {}, dir / "seg.dcm");
   expectLabels(io::readDicomSeg(dir / "seg.dcm", g).labels, g, truth);
 
-  DicomSegDocument flipped = documentOf(g, truth);
+  DicomSegDocument flipped = documentOf(30.0, truth);
   for (double& v : std::span(flipped.orientation).first(3)) v = -v;
   const int nx = g.dims().x, ny = g.dims().y;
   for (DicomSegFrame& f : flipped.frames) {
@@ -200,7 +202,7 @@ TEST(DicomSeg, RotatedGridAndReversedRowsMapExactly) {
 TEST(DicomSeg, FractionalSegmentsAreThresholded) {
   const auto dir = freshDir("seg_fractional");
   const Volume g = referenceGrid();
-  DicomSegDocument doc = documentOf(g, truthLabels(g));
+  DicomSegDocument doc = documentOf(0.0, truthLabels(g));
   doc.fractional = true;
   doc.maxFractionalValue = 200;
   doc.segments.resize(1);
@@ -240,7 +242,7 @@ TEST(DicomSeg, FramesOffTheGridAreTypedErrors) {
   const auto dir = freshDir("seg_off_grid");
   const Volume g = referenceGrid();
   const std::vector<int> truth = truthLabels(g);
-  const DicomSegDocument base = documentOf(g, truth);
+  const DicomSegDocument base = documentOf(0.0, truth);
   const dvec3 normal(0, 0, 1);
 
   DicomSegDocument between = base;
@@ -289,7 +291,7 @@ TEST(DicomSeg, OverlappingSegmentsAreAnErrorOrTheHigherNumberWins) {
   const auto dir = freshDir("seg_overlap");
   const Volume g = referenceGrid();
   std::vector<int> truth = truthLabels(g);
-  DicomSegDocument doc = documentOf(g, truth);
+  DicomSegDocument doc = documentOf(0.0, truth);
   DicomSegFrame over;
   over.segment = 2;
   over.position = g.worldPosition(dvec3(0, 0, 3));
@@ -308,7 +310,7 @@ TEST(DicomSeg, OverlappingSegmentsAreAnErrorOrTheHigherNumberWins) {
 TEST(DicomSeg, BrokenHeadersAreTypedErrorsNamingTheTag) {
   const auto dir = freshDir("seg_headers");
   const Volume g = referenceGrid();
-  const DicomSegDocument doc = documentOf(g, truthLabels(g));
+  const DicomSegDocument doc = documentOf(0.0, truthLabels(g));
   const auto fresh = [&](const char* name) {
     io::writeDicomSeg(doc, {}, dir / name);
     return dir / name;
