@@ -26,6 +26,15 @@
 
 namespace vobj::bench {
 
+// Every benchmark writes files and JSON.
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// The folder of real studies the benchmarks read by default (--data).
+inline constexpr const char* kDataDir = "../shared/data";
+// --data DIR: that folder.
+void addDataOption(CLI::App& c, std::string& data);
+
 struct Registrar {
   Registrar(std::string name, std::string summary, cli::Setup setup);
 };
@@ -64,13 +73,20 @@ struct CommonOpts {
 // `threads` is false, --threads.
 void addCommonOptions(CLI::App& c, CommonOpts& o, const std::string& runs, bool threads = true);
 
+// Options of the benchmarks on the real studies in `data`, or on the synthetic torso phantom
+// (when asked, or when the studies are not there).
+struct StudyOpts : CommonOpts {
+  std::string data = kDataDir;
+  bool synthetic = false;
+};
+// --data and --synthetic.
+void addStudyOptions(CLI::App& c, StudyOpts& o);
+
 #if defined(VOBJ_HAVE_RENDER)
 // Options of the whole-renderer benchmarks on the benchmark CT (overlap, layout).
-struct RenderOpts : CommonOpts {
-  std::string data = "../shared/data";
+struct RenderOpts : StudyOpts {
   int width = 512, height = 512;
   double stepMm = 1.0;
-  bool synthetic = false;
   int tile = 0;  // segmented renderer's screen tile edge (0: the default)
 };
 void addRenderOptions(CLI::App& c, RenderOpts& o);

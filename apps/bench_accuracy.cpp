@@ -46,13 +46,9 @@
 namespace vobj::bench {
 namespace {
 
-namespace fs = std::filesystem;
 using namespace vobj::render;
-using nlohmann::json;
 
-struct Opts : CommonOpts {
-  std::string data = "../shared/data";
-  bool synthetic = false;
+struct Opts : StudyOpts {
   std::vector<std::string> scenes;  // empty: all
   std::vector<std::string> sets;    // empty: all
   std::string steps = "2,1,0.5,0.25";
@@ -633,8 +629,7 @@ const Registrar reg{
       sub.add_option("--sets", o->sets, "option sets (default all: default exact no-correction on-the-fly no-termination reference pre-integrated pre-integrated-512)");
       sub.add_option("--steps", o->steps, "comma-separated sample steps in voxels of the finest spacing (2,1,0.5,0.25)");
       sub.add_option("--today-step", o->todayStepMm, "the shipped default step in mm, measured as 'today' (0.5)");
-      sub.add_option("--data", o->data, "folder of real studies (../shared/data)");
-      sub.add_flag("--synthetic", o->synthetic, "use the torso phantom even when the ACRIN study is there");
+      addStudyOptions(sub, *o);
       sub.add_option("--width", o->width, "image width (160)");
       sub.add_option("--height", o->height, "image height (160)");
       sub.add_option("--tolerance", o->tolerance, "ground truth: absolute error per ray and channel (1e-6)");

@@ -18,7 +18,6 @@ namespace vobj::bench {
 namespace {
 
 using namespace vobj::render;
-using nlohmann::json;
 
 struct Opts : CommonOpts {
   std::uint64_t boundSteps = 4000000;

@@ -38,12 +38,10 @@ extern char** environ;
 namespace vobj::bench {
 namespace {
 
-namespace fs = std::filesystem;
 using namespace vobj::render;
-using nlohmann::json;
 
 struct Opts : CommonOpts {
-  std::string data = "../shared/data";
+  std::string data = kDataDir;
   std::string cache;  // "": <temporary folder>/vobj-bench-first-image
   std::vector<std::string> only;
   // Child mode: one case in this process.
@@ -314,7 +312,7 @@ const Registrar reg{"first-image",
                       auto o = std::make_shared<Opts>();
                       o->runs = 3;
                       addCommonOptions(sub, *o, "fresh processes per case (median)");
-                      sub.add_option("--data", o->data, "folder of real studies (../shared/data)");
+                      addDataOption(sub, o->data);
                       sub.add_option("--cache", o->cache,
                                      "folder for the scene files and the generated torso (default: the "
                                      "temporary folder's vobj-bench-first-image)");

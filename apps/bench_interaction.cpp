@@ -26,11 +26,8 @@ namespace vobj::bench {
 namespace {
 
 using namespace vobj::render;
-using nlohmann::json;
 
-struct Opts : CommonOpts {
-  std::string data = "../shared/data";
-  bool synthetic = false;
+struct Opts : StudyOpts {
   int width = 800, height = 600;
   int frames = 8;
   double degrees = 3.0;
@@ -230,8 +227,7 @@ const Registrar reg{"interaction",
                     [](CLI::App& sub) {
                       auto o = std::make_shared<Opts>();
                       addCommonOptions(sub, *o, "renders of every orbit frame per level (median)");
-                      sub.add_option("--data", o->data, "folder of real studies (../shared/data)");
-                      sub.add_flag("--synthetic", o->synthetic, "use the synthetic torso phantom");
+                      addStudyOptions(sub, *o);
                       sub.add_option("--width", o->width, "image width (the viewer's)");
                       sub.add_option("--height", o->height, "image height");
                       sub.add_option("--frames", o->frames, "orbit frames");

@@ -18,7 +18,6 @@ namespace vobj::bench {
 namespace {
 
 using namespace vobj::render;
-using nlohmann::json;
 
 struct Opts : RenderOpts {
   bool ceiling = false;  // the kernels' ceiling (small cache-resident volume, every sample shaded)

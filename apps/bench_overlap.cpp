@@ -17,7 +17,6 @@ namespace vobj::bench {
 namespace {
 
 using namespace vobj::render;
-using nlohmann::json;
 
 struct Opts : RenderOpts {
   bool scalar = false;  // segmented renderer without the packet kernel

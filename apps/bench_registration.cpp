@@ -29,12 +29,10 @@
 namespace vobj::bench {
 namespace {
 
-namespace fs = std::filesystem;
 using namespace vobj::registration;
-using json = nlohmann::json;
 
 struct Opts {
-  std::string data = "../shared/data";
+  std::string data = kDataDir;
   std::string elastixParams = "../shared/tools/elastix-rigid.txt";
   std::string json;
   int threads = 2;
@@ -304,7 +302,7 @@ int run(const Opts& o) {
 
 const Registrar reg{"registration", "time vs TRE on the ACRIN PET/CT pair (and elastix when installed)", [](CLI::App& sub) {
                       auto o = std::make_shared<Opts>();
-                      sub.add_option("--data", o->data, "folder of real studies (../shared/data)");
+                      addDataOption(sub, o->data);
                       sub.add_option("--elastix-params", o->elastixParams,
                                      "elastix parameter file (../shared/tools/elastix-rigid.txt)");
                       sub.add_flag("--no-elastix", o->noElastix, "do not run elastix even when installed");

@@ -21,11 +21,10 @@ using namespace vobj::render;
 
 void addRenderOptions(CLI::App& c, RenderOpts& o) {
   addCommonOptions(c, o, "renders per case (median)");
-  c.add_option("--data", o.data, "folder of real studies (../shared/data)");
+  addStudyOptions(c, o);
   c.add_option("--width", o.width, "image width");
   c.add_option("--height", o.height, "image height");
   c.add_option("--step", o.stepMm, "sample step in mm");
-  c.add_flag("--synthetic", o.synthetic, "use the synthetic torso CT");
   c.add_option("--tile", o.tile, "segmented renderer's screen tile edge in pixels (default: the renderer's)");
 }
 
@@ -42,7 +41,6 @@ double phase(const RenderStats& s, const std::string& name) {
 }
 
 std::shared_ptr<DataSource> loadCt(const RenderOpts& o, std::string& what) {
-  namespace fs = std::filesystem;
 #ifdef VOBJ_BENCH_WITH_IO
   if (!o.synthetic) {
     const std::vector<fs::path> candidates = {fs::path(o.data) / "acrin-nsclc-fdg-pet" / "CT",
@@ -66,7 +64,6 @@ std::shared_ptr<DataSource> loadCt(const RenderOpts& o, std::string& what) {
 }
 
 FusionSources loadFusionSources(const std::string& data, bool synthetic) {
-  namespace fs = std::filesystem;
   FusionSources s;
 #ifdef VOBJ_BENCH_WITH_IO
   const fs::path study = fs::path(data) / "acrin-nsclc-fdg-pet";

@@ -34,9 +34,7 @@
 namespace vobj::bench {
 namespace {
 
-namespace fs = std::filesystem;
 using namespace vobj::render;
-using nlohmann::json;
 
 struct Opts {
   std::string peer = "../shared/tools/vtk-peer";

@@ -52,6 +52,15 @@ void Timings::run(const std::function<void()>& f) {
   cpu.push_back(processCpuMs() - c);
 }
 
+void addDataOption(CLI::App& c, std::string& data) {
+  c.add_option("--data", data, std::string("folder of real studies (") + kDataDir + ")");
+}
+
+void addStudyOptions(CLI::App& c, StudyOpts& o) {
+  addDataOption(c, o.data);
+  c.add_flag("--synthetic", o.synthetic, "use the synthetic torso phantom even when the studies are there");
+}
+
 void addCommonOptions(CLI::App& c, CommonOpts& o, const std::string& runs, bool threads) {
   c.add_option("--json", o.json, "write results as JSON");
   c.add_option("--runs", o.runs, runs);

@@ -62,6 +62,16 @@ dmat4 axialGrid(int n, double pixel, double thickness, double cx, double cy, dou
   return m;
 }
 
+// A volume on the torso's axial grid (centred on x 0, y 10, slices upward from kZ0 + 2): n x n
+// pixels of `pixel` mm, nz slices `thick` mm apart.
+Volume torsoGridVolume(int n, int nz, double pixel, double thick, VoxelType type, const std::string& modality,
+                       const std::string& description) {
+  Volume v({n, n, nz}, type, axialGrid(n, pixel, thick, 0, 10, kZ0 + 2));
+  v.metadata.modality = modality;
+  v.metadata.seriesDescription = description;
+  return v;
+}
+
 struct Timer {
   std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
   double seconds() const {
@@ -142,12 +152,9 @@ void writeCt(const fs::path& out) {
   Timer timer;
   const int n = 512, nz = 110;
   const double pixel = 0.78125, thick = 3.2;
-  const dmat4 m = axialGrid(n, pixel, thick, 0, 10, kZ0 + 2);
-  Volume ct({n, n, nz}, VoxelType::UInt16, m);
+  Volume ct = torsoGridVolume(n, nz, pixel, thick, VoxelType::UInt16, "CT", "Phantom CT torso, contrast");
   ct.rescaleIntercept = -1024;
-  ct.metadata.modality = "CT";
-  ct.metadata.seriesDescription = "Phantom CT torso, contrast";
-  Volume labels({n, n, nz}, VoxelType::UInt8, m);
+  Volume labels({n, n, nz}, VoxelType::UInt8, ct.worldFromVoxel());
   const LeftVentricle lv = LeftVentricle::atPhase(0.0);
   auto hu = ct.voxels<std::uint16_t>();
   auto lab = labels.voxels<std::uint8_t>();
@@ -194,10 +201,8 @@ void writePet(const fs::path& out) {
   Timer timer;
   const int n = 128, nz = 88;
   const double pixel = 4.0, thick = 4.0;
-  const dmat4 m = axialGrid(n, pixel, thick, 0, 10, kZ0 + 2);
-  Volume pet({n, n, nz}, VoxelType::Float32, m);
-  pet.metadata.modality = "PT";
-  pet.metadata.seriesDescription = "Phantom FDG PET, attenuation corrected";
+  Volume pet = torsoGridVolume(n, nz, pixel, thick, VoxelType::Float32, "PT",
+                               "Phantom FDG PET, attenuation corrected");
   const LeftVentricle lv = LeftVentricle::atPhase(0.3);  // time-averaged heart
   const double scale = bqmlPerSuv();
   auto vals = pet.voxels<float>();
