@@ -304,3 +304,23 @@ TEST(Kernels, TransferTableSizeStaysInBoundsForAnyPoints) {
     EXPECT_NEAR(t.lookup(values.back()).a, 0.5f, 1e-4);
   }
 }
+
+// The cell both table lookups take (TransferTable::lookup, PreIntegrationTable::coordinate): a
+// table of 5 entries from 10 with spacing 0.5 (scale 2), entries at 10, 10.5, ..., 12.
+TEST(Kernels, TableCellClampsToTheTableAndKeepsTheNextEntry) {
+  const auto cell = [](float v) { return tableCell(v, 10.0f, 2.0f, 5); };
+  EXPECT_EQ(cell(10.0f).index, 0);
+  EXPECT_EQ(cell(10.0f).fraction, 0.0f);
+  EXPECT_EQ(cell(10.75f).index, 1);
+  EXPECT_EQ(cell(10.75f).fraction, 0.5f);
+  // Below the first entry, NaN and -inf: entry 0; the last entry and beyond: the last cell at
+  // fraction 1, so that index + 1 is always an entry.
+  for (const float v : {9.0f, -INFINITY, NAN}) {
+    EXPECT_EQ(cell(v).index, 0) << v;
+    EXPECT_EQ(cell(v).fraction, 0.0f) << v;
+  }
+  for (const float v : {12.0f, 13.0f, INFINITY}) {
+    EXPECT_EQ(cell(v).index, 3) << v;
+    EXPECT_EQ(cell(v).fraction, 1.0f) << v;
+  }
+}
