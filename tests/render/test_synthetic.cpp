@@ -3,8 +3,10 @@
 
 #include <algorithm>
 #include <cstring>
+#include <map>
 
 #include "vobj/core/error.h"
+#include "vobj/core/voxel_ranges.h"
 #include "vobj/render/kernels/prepared_object.h"
 #include "vobj/render/phantoms/synthetic.h"
 
@@ -116,6 +118,46 @@ TEST(Synthetic, CardiacCavityShrinksTowardsMidCycle) {
   EXPECT_GT(sa, sb * 1.3);  // radius -25 % -> volume about -58 %
   EXPECT_EQ(b.metadata.timeIndex, 5);
   EXPECT_THROW(synth::makeCardiacPhase(10, 10), ArgumentError);
+}
+
+// makeCardiacPhase fills the constant spans of each row and evaluates only the voxels near the
+// cavity's and the wall's surfaces: every voxel must be what evaluating it gives, on grids where
+// the wall is thick, thinner than its smooth edges, and where the cavity's edge reaches the centre,
+// anisotropic and of odd sizes, in every type (uint8 clamps the 300 HU cavity).
+TEST(Synthetic, CardiacSpansEqualEvaluatingEveryVoxel) {
+  struct Grid {
+    glm::ivec3 dims;
+    dvec3 spacing;
+  };
+  const Grid grids[] = {{{64, 64, 64}, {1.5, 1.5, 1.5}},
+                        {{37, 29, 23}, {0.7, 1.1, 0.9}},
+                        {{12, 12, 12}, {3.0, 3.0, 3.0}},
+                        {{6, 7, 6}, {4.0, 4.0, 4.0}},
+                        {{1, 9, 9}, {1.0, 1.0, 1.0}}};
+  for (const Grid& g : grids)
+    for (const VoxelType type : {VoxelType::Int16, VoxelType::UInt8, VoxelType::Float32})
+      for (int phase = 0; phase < 8; phase += 3) {
+        SCOPED_TRACE(testing::Message() << g.dims.x << "x" << g.dims.y << "x" << g.dims.z << " " << toString(type)
+                                        << " phase " << phase);
+        const Volume spans = synth::makeCardiacPhase(phase, 8, g.dims, g.spacing, type);
+        const Volume each = synth::makeVolume(g.dims, g.spacing, type, [&](const dvec3& p) {
+          return synth::cardiacPhaseValue(p, phase, 8, g.dims, g.spacing);
+        });
+        std::size_t differing = 0;
+        for (std::size_t i = 0; i < std::size_t(each.voxelCount()); ++i) differing += spans.storedValue(i) != each.storedValue(i);
+        EXPECT_EQ(differing, 0u);
+        ASSERT_NE(spans.ranges(), nullptr);
+        EXPECT_EQ(spans.ranges()->lo(), each.ranges()->lo());
+        EXPECT_EQ(spans.ranges()->hi(), each.ranges()->hi());
+      }
+  // The large grid has all three plateaus and the shells between them, so the spans are used.
+  const Volume v = synth::makeCardiacPhase(0, 8, {64, 64, 64}, {1.5, 1.5, 1.5});
+  std::map<double, std::size_t> count;
+  for (std::size_t i = 0; i < std::size_t(v.voxelCount()); ++i) ++count[v.storedValue(i)];
+  EXPECT_GT(count[300.0], 1000u);
+  EXPECT_GT(count[100.0], 1000u);
+  EXPECT_GT(count[40.0], 1000u);
+  EXPECT_GT(count.size(), 20u);  // values between the plateaus
 }
 
 TEST(Synthetic, PhantomByNameValidatesParameters) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include "vobj/core/error.h"
@@ -64,22 +65,33 @@ double hashNoise(int i, int j, int k, std::uint32_t seed) {
   return double(h) / double(0xFFFFFFFFu) * 2.0 - 1.0;
 }
 
-Volume makeVolume(glm::ivec3 dims, const dmat4& worldFromVoxel, VoxelType type,
-                  const std::function<double(const dvec3&)>& f) {
-  Volume v(dims, type, worldFromVoxel);
-  // Each slice's block ranges are taken right after it is written, while it is in cache, so the
-  // renderers' octrees need no pass over the voxels (voxel_ranges.h).
+namespace {
+
+// A volume whose rows (j, k) row(v, j, k) writes, every voxel of it, slices in parallel. Each
+// slice's block ranges are taken right after it is written, while it is in cache, so the
+// renderers' octrees need no pass over the voxels (voxel_ranges.h).
+Volume fillByRows(glm::ivec3 dims, const dmat4& worldFromVoxel, VoxelType type,
+                  const std::function<void(Volume&, int, int)>& row) {
+  Volume v(dims, type, worldFromVoxel, VoxelInit::Uninitialized);
   auto ranges = std::make_shared<VoxelRanges>(dims, type);
   const std::byte* bytes = v.rawBytes().data();
   const std::size_t sliceBytes = std::size_t(dims.x) * std::size_t(dims.y) * voxelSize(type);
   parallelFor(0, dims.z, [&](std::int64_t k) {
-    for (int j = 0; j < dims.y; ++j)
-      for (int i = 0; i < dims.x; ++i)
-        v.setStoredValue(v.index(i, j, int(k)), f(transformPoint(worldFromVoxel, dvec3(i, j, double(k)))));
+    for (int j = 0; j < dims.y; ++j) row(v, j, int(k));
     ranges->addSlice(int(k), bytes + sliceBytes * std::size_t(k));
   });
   v.setRanges(std::move(ranges));
   return v;
+}
+
+}  // namespace
+
+Volume makeVolume(glm::ivec3 dims, const dmat4& worldFromVoxel, VoxelType type,
+                  const std::function<double(const dvec3&)>& f) {
+  return fillByRows(dims, worldFromVoxel, type, [&](Volume& v, int j, int k) {
+    for (int i = 0; i < dims.x; ++i)
+      v.setStoredValue(v.index(i, j, k), f(transformPoint(worldFromVoxel, dvec3(i, j, double(k)))));
+  });
 }
 
 Volume makeVolume(glm::ivec3 dims, dvec3 spacing, VoxelType type,
@@ -195,20 +207,117 @@ Volume makeTorsoPet(glm::ivec3 dims, dvec3 spacing, VoxelType type, double lesio
   return v;
 }
 
-Volume makeCardiacPhase(int phase, int phaseCount, glm::ivec3 dims, dvec3 spacing, VoxelType type) {
+namespace {
+
+// The beating ventricle of makeCardiacPhase(): a function of the distance d = |(x, y, z / 1.4)| from
+// the grid centre alone, constant (the clamped ends of its two smoothsteps) except in two shells
+// of width 2 soft around the cavity radius rc and the wall's outer radius rc + wall.
+struct CardiacShape {
+  double rc = 0, wall = 0, soft = 0;
+
+  static double value(double inWall, double inPool) { return 40.0 + 60.0 * inWall + 200.0 * inPool; }
+  double at(const dvec3& p) const {
+    const double d = glm::length(p / dvec3(1.0, 1.0, 1.4));
+    const double inPool = 1.0 - smoothstep(rc - soft, rc + soft, d);
+    const double inWall = 1.0 - smoothstep(rc + wall - soft, rc + wall + soft, d);
+    return value(inWall, inPool);
+  }
+};
+
+CardiacShape cardiacShape(int phase, int phaseCount, glm::ivec3 dims, dvec3 spacing) {
   if (phaseCount <= 0 || phase < 0 || phase >= phaseCount)
     throw ArgumentError("cardiac phantom: phase must be in [0, phase_count)");
   checkGrid(dims, spacing);
   const dvec3 e = extentOf(dims, spacing);
   const double m = std::min({e.x, e.y, e.z});
-  const double r0 = 0.22 * m, wall = 0.08 * m;
-  const double rc = r0 * (1.0 - 0.25 * (1.0 - std::cos(2.0 * std::numbers::pi * phase / phaseCount)) / 2.0);
-  const double soft = 1.5 * std::min({spacing.x, spacing.y, spacing.z});
-  Volume v = makeVolume(dims, spacing, type, [=](const dvec3& p) {
-    const double d = glm::length(p / dvec3(1.0, 1.0, 1.4));
-    const double inPool = 1.0 - smoothstep(rc - soft, rc + soft, d);
-    const double inWall = 1.0 - smoothstep(rc + wall - soft, rc + wall + soft, d);
-    return 40.0 + 60.0 * inWall + 200.0 * inPool;
+  const double r0 = 0.22 * m;
+  CardiacShape s;
+  s.wall = 0.08 * m;
+  s.rc = r0 * (1.0 - 0.25 * (1.0 - std::cos(2.0 * std::numbers::pi * phase / phaseCount)) / 2.0);
+  s.soft = 1.5 * std::min({spacing.x, spacing.y, spacing.z});
+  return s;
+}
+
+// Index spans of a row of voxels x_i = x0 + i sx (sx > 0) at squared distance c from the centre in
+// the other two coordinates, for a sphere of radius r: `inside` holds only voxels with
+// x_i^2 + c < r^2, everything outside `near` has x_i^2 + c > r^2, each with a margin of a voxel
+// (far beyond rounding), so the voxels between the spans are the only ones left to evaluate.
+struct RowSpan {
+  int lo = 0, hi = 0;  // [lo, hi)
+};
+// Voxels [index, index + count) of v set to `value`: the first as setStoredValue() rounds it, its
+// bytes copied to the rest in doubling blocks.
+void fillStored(Volume& v, std::size_t index, std::size_t count, double value) {
+  if (count == 0) return;
+  v.setStoredValue(index, value);
+  const std::size_t total = count * voxelSize(v.type());
+  std::byte* first = v.rawBytes().data() + index * voxelSize(v.type());
+  for (std::size_t done = voxelSize(v.type()); done < total;) {
+    const std::size_t n = std::min(done, total - done);
+    std::memcpy(first + done, first, n);
+    done += n;
+  }
+}
+RowSpan clampedSpan(double lo, double hi, int n) {
+  const auto c = [n](double v) { return int(std::clamp(v, 0.0, double(n))); };
+  RowSpan s{c(lo), c(hi)};
+  if (s.hi < s.lo) s.hi = s.lo;
+  return s;
+}
+RowSpan insideSpan(double r, double c, double x0, double sx, int n) {
+  if (!(r > 0.0) || r * r - c <= 0.0) return {};
+  const double h = std::sqrt(r * r - c);
+  return clampedSpan(std::floor((-h - x0) / sx) + 2.0, std::ceil((h - x0) / sx) - 1.0, n);
+}
+RowSpan nearSpan(double r, double c, double x0, double sx, int n) {
+  if (c > r * r * (1.0 + 1e-9) + 1e-300) return {};
+  const double h = std::sqrt(std::max(0.0, r * r - c)) + sx;
+  return clampedSpan(std::floor((-h - x0) / sx) - 1.0, std::ceil((h - x0) / sx) + 2.0, n);
+}
+
+}  // namespace
+
+Volume makeCardiacPhase(int phase, int phaseCount, glm::ivec3 dims, dvec3 spacing, VoxelType type) {
+  const CardiacShape shape = cardiacShape(phase, phaseCount, dims, spacing);
+  const dmat4 w = centeredWorldFromVoxel(dims, spacing);
+  // Per row, the constant spans (cavity 300, wall 100, outside 40) are filled at once and only the
+  // voxels in the two shells are evaluated: a few dozen of a row's hundreds, with the values of
+  // evaluating every voxel (tests/render/test_synthetic.cpp).
+  const double r1 = shape.rc - shape.soft, r2 = shape.rc + shape.soft;
+  const double r3 = shape.rc + shape.wall - shape.soft, r4 = shape.rc + shape.wall + shape.soft;
+  const double pool = CardiacShape::value(1.0, 1.0), wall = CardiacShape::value(1.0, 0.0),
+               outside = CardiacShape::value(0.0, 0.0);
+  const int n = dims.x;
+  Volume v = fillByRows(dims, w, type, [&](Volume& vol, int j, int k) {
+    const dvec3 p0 = transformPoint(w, dvec3(0.0, j, double(k)));
+    const double c = p0.y * p0.y + (p0.z / 1.4) * (p0.z / 1.4);
+    const double x0 = p0.x, sx = spacing.x;
+    const std::size_t row = vol.index(0, j, k);
+    const RowSpan near = nearSpan(r4, c, x0, sx, n);
+    fillStored(vol, row, std::size_t(near.lo), outside);
+    fillStored(vol, row + std::size_t(near.hi), std::size_t(n - near.hi), outside);
+    // Cavity, then the wall on either side of the cavity's shell: disjoint, in order.
+    const RowSpan cavity = insideSpan(r1, c, x0, sx, n), inWall = insideSpan(r3, c, x0, sx, n),
+                  nearCavity = nearSpan(r2, c, x0, sx, n);
+    struct Fill {
+      RowSpan s;
+      double value;
+    };
+    const Fill fills[] = {{{inWall.lo, std::min(inWall.hi, nearCavity.lo)}, wall},
+                          {cavity, pool},
+                          {{std::max(inWall.lo, nearCavity.hi), inWall.hi}, wall}};
+    int i = near.lo;
+    const auto evaluate = [&](int end) {
+      for (; i < end; ++i) vol.setStoredValue(row + std::size_t(i), shape.at(transformPoint(w, dvec3(i, j, double(k)))));
+    };
+    for (const Fill& f : fills) {
+      const int lo = std::clamp(f.s.lo, i, near.hi), hi = std::clamp(f.s.hi, lo, near.hi);
+      if (hi == lo) continue;
+      evaluate(lo);
+      fillStored(vol, row + std::size_t(lo), std::size_t(hi - lo), f.value);
+      i = hi;
+    }
+    evaluate(near.hi);
   });
   v.metadata.modality = "CT";
   v.metadata.valueUnit = "HU";
@@ -216,6 +325,10 @@ Volume makeCardiacPhase(int phase, int phaseCount, glm::ivec3 dims, dvec3 spacin
   v.metadata.timeCount = phaseCount;
   v.metadata.seriesDescription = "synthetic cardiac phase";
   return v;
+}
+
+double cardiacPhaseValue(const dvec3& world, int phase, int phaseCount, glm::ivec3 dims, dvec3 spacing) {
+  return cardiacShape(phase, phaseCount, dims, spacing).at(world);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -87,6 +87,11 @@ Volume makeTorsoPet(glm::ivec3 dims = {48, 32, 40}, dvec3 spacing = {8.0, 8.0, 8
 // r(phase) = r0 * (1 - 0.25 * (1 - cos(2 pi phase / phaseCount)) / 2).
 Volume makeCardiacPhase(int phase, int phaseCount, glm::ivec3 dims = {64, 64, 64},
                         dvec3 spacing = {1.5, 1.5, 1.5}, VoxelType type = VoxelType::Int16);
+// The value (HU) of that phase at a world point of the same grid, before rounding to the voxel
+// type: what makeCardiacPhase() stores at every voxel centre (it evaluates it only near the two
+// surfaces and fills the constant spans between them).
+double cardiacPhaseValue(const dvec3& world, int phase, int phaseCount, glm::ivec3 dims = {64, 64, 64},
+                         dvec3 spacing = {1.5, 1.5, 1.5});
 
 // ---------------------------------------------------------------------------------------------
 // Named generators, for scene-file `phantom` sources:
