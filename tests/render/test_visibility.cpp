@@ -103,3 +103,39 @@ TEST(Visibility, RebuiltOnlyWhenClassificationChanges) {
   r.render(scene);
   EXPECT_EQ(r.visibilityBuildCount(), builds + 2);
 }
+
+// Leaves are classified only inside bricks whose own range may be visible (computeVisibility):
+// every leaf must get the verdict it gets tested on its own, which an octree whose bricks are its
+// leaves gives (brick size = leaf size). Labels and regions, clip planes, non-finite voxels,
+// rescaled values and transfer functions whose visible band is narrower than a brick's range.
+TEST(Visibility, BricksTestedFirstGiveEveryLeafItsOwnVerdict) {
+  std::vector<Scene> scenes;
+  scenes.push_back(synth::torsoScene({48, 32, 40}, {8.0, 8.0, 8.0}, 32, 32));
+  scenes.back().objects[0].clipPlanes.push_back({dvec3(1.0, 0.2, 0.0), 30.0});
+  for (const float band : {0.5f, 20.0f}) {
+    Volume v = synth::makeVolume({45, 38, 29}, dvec3(1.0), VoxelType::Float32, [](const dvec3& p) {
+      return 100.0 + 90.0 * std::sin(0.21 * p.x) * std::cos(0.17 * p.y) + 5.0 * synth::hashNoise(int(p.x), int(p.y), int(p.z), 3);
+    });
+    v.setStoredValue(v.index(30, 5, 7), std::nan(""));
+    v.rescaleSlope = 0.5;
+    v.rescaleIntercept = 20.0;
+    Scene s = synth::singleObjectScene();
+    s.sources = {synth::makeSource("wave", std::move(v))};
+    s.objects[0].source = s.sources[0];
+    // Stored 170 (physical 105) and up: the wave's crests only.
+    s.objects[0].transfer = TransferFunction({{105.0f, glm::vec3(1), 0.0f},
+                                              {105.0f + band, glm::vec3(1), 0.4f},
+                                              {105.0f + 2 * band, glm::vec3(1), 0.0f}});
+    scenes.push_back(s);
+  }
+  for (const Scene& scene : scenes) {
+    const auto prepared = prepareObjects(scene);
+    const PreparedObject& o = prepared[0];
+    const MinMaxOctree tree(*o.volume, o.labels, 8, 2), leavesOnly(*o.volume, o.labels, 2, 2);
+    const ObjectVisibility vis = computeVisibility(o, tree), own = computeVisibility(o, leavesOnly);
+    EXPECT_EQ(vis.visible.front(), own.visible.front());
+    EXPECT_EQ(vis.visibleLeaves, own.visibleLeaves);
+    EXPECT_GT(vis.visibleLeaves, 0u);
+    EXPECT_LT(vis.visibleBricks, tree.bricks().count()) << "every brick visible: the bricks skip nothing";
+  }
+}

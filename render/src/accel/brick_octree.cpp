@@ -70,8 +70,10 @@ MinMaxOctree::MinMaxOctree(const Volume& volume, const Volume* labels, int brick
     l.shift = s;
     l.nodes = (dims_ + glm::ivec3(l.cellSize - 1)) / l.cellSize;
     const std::size_t count = std::size_t(l.nodes.x) * l.nodes.y * l.nodes.z;
-    l.lo.resize(count);
-    l.hi.resize(count);
+    if (s > ls) {  // the leaves' ranges are copied whole below
+      l.lo.resize(count);
+      l.hi.resize(count);
+    }
     if (hasLabels_) l.labels.resize(count);
     levels_.push_back(std::move(l));
   }

@@ -167,7 +167,8 @@ void propagateVisibility(ObjectVisibility& v, const MinMaxOctree& tree) {
     const MinMaxOctree::Level& p = tree.level(l);
     const std::vector<std::uint8_t>& cv = v.visible[std::size_t(l - 1)];
     std::vector<std::uint8_t>& pv = v.visible[std::size_t(l)];
-    for (int z = 0; z < p.nodes.z; ++z)
+    parallelFor(0, p.nodes.z, [&](std::int64_t zi) {
+      const int z = int(zi);
       for (int y = 0; y < p.nodes.y; ++y)
         for (int x = 0; x < p.nodes.x; ++x) {
           std::uint8_t any = 0;
@@ -179,6 +180,7 @@ void propagateVisibility(ObjectVisibility& v, const MinMaxOctree& tree) {
               }
           pv[p.index(x, y, z)] = any;
         }
+    });
   }
 }
 
@@ -238,28 +240,47 @@ ObjectVisibility computeVisibility(const PreparedObject& o, const MinMaxOctree& 
     leafLo = &dilatedLo;
     leafHi = &dilatedHi;
   }
+  // A node's classification: its range (physical, NaN for non-finite data) against the regions
+  // its labels select.
+  const auto rangeVisible = [&](float lo, float hi, std::uint64_t labels) {
+    float a, b;
+    physical(lo, hi, a, b);
+    if (std::isnan(lo)) a = b = NAN;
+    if (!labelled) return regionVisible(0, a, b);
+    for (std::uint64_t m = labels; m; m &= m - 1)
+      for (const int r : regionsOfBit[std::size_t(std::countr_zero(m))])
+        if (regionVisible(std::size_t(r), a, b)) return true;
+    return false;
+  };
+  // Bricks first: a brick's range and labels hold those of each of its leaves and the test is
+  // monotone in both, so the leaves of a brick that classifies invisible are invisible without a
+  // test of their own (most leaves of a scene that shows a small part of its data). The brick's
+  // range is widened by the most that physicalRange() pads a leaf's (2e-6 of the largest
+  // magnitude), so that its padded range holds every leaf's padded range. Dilated leaf ranges
+  // (pre-integration) are not within the bricks' ranges: then every leaf is tested.
+  const MinMaxOctree::Level& bricks = tree.bricks();
+  std::vector<std::uint8_t> brickMaybe(bricks.count(), 1);
+  if (!o.preIntegrated)
+    parallelFor(
+        0, std::int64_t(bricks.count()),
+        [&](std::int64_t b) {
+          const std::size_t i = std::size_t(b);
+          const float lo = bricks.lo[i], hi = bricks.hi[i];
+          const float widen = 2e-6f * std::max(std::fabs(lo), std::fabs(hi));
+          brickMaybe[i] = rangeVisible(lo - widen, hi + widen, labelled ? bricks.labels[i] : 0) ? 1 : 0;
+        },
+        0, 256);
+  const int leafToBrick = bricks.shift - leaves.shift;
   parallelFor(0, std::int64_t(leaves.nodes.z) * leaves.nodes.y, [&](std::int64_t row) {
     const int ly = int(row % leaves.nodes.y), lz = int(row / leaves.nodes.y);
+    const std::size_t brickRow = bricks.index(0, ly >> leafToBrick, lz >> leafToBrick);
     for (int lx = 0; lx < leaves.nodes.x; ++lx) {
       const std::size_t i = leaves.index(lx, ly, lz);
-      float a, b;
-      physical((*leafLo)[i], (*leafHi)[i], a, b);
-      if (std::isnan((*leafLo)[i])) a = b = NAN;
-      bool vis = false;
-      if (!labelled) {
-        vis = regionVisible(0, a, b);
-      } else {
-        std::uint64_t m = leaves.labels[i];
-        while (m && !vis) {
-          const int bit = std::countr_zero(m);
-          m &= m - 1;
-          for (const int r : regionsOfBit[std::size_t(bit)])
-            if (regionVisible(std::size_t(r), a, b)) {
-              vis = true;
-              break;
-            }
-        }
+      if (!brickMaybe[brickRow + std::size_t(lx >> leafToBrick)]) {
+        out[i] = 0;
+        continue;
       }
+      bool vis = rangeVisible((*leafLo)[i], (*leafHi)[i], labelled ? leaves.labels[i] : 0);
       if (vis && leafClippedAway(o.voxelClipPlanes, glm::ivec3(lx, ly, lz), L)) vis = false;
       out[i] = vis ? 1 : 0;
     }

@@ -102,7 +102,7 @@ struct Frame : detail::FrameSettings {
   std::size_t budget = SIZE_MAX;
   // Preparation's counts (RenderStats counters).
   std::uint64_t bricksNeeded = 0, bricksFilled = 0, bricksEvicted = 0, linearObjects = 0, singleCopySources = 0;
-  double bricksMs = 0.0;
+  double bricksMs = 0.0, octreesMs = 0.0, visibilityMs = 0.0, packetMs = 0.0;
   // Record bricks this frame may still fill (SegmentedOptions::recordBricksPerFrame); null: any.
   std::unique_ptr<std::atomic<std::int64_t>> recordQuota;
 };
@@ -782,8 +782,12 @@ Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const Segment
     if (p.fullyTransparent) continue;  // contributes nothing: no interval, no sample
     FrameObject o;
     const DataSource& src = *p.object->source;
+    auto t = Clock::now();
     const MinMaxOctree& tree = MinMaxOctree::of(src, options.brickSize, options.leafSize);
+    f.octreesMs += msSince(t);
+    t = Clock::now();
     o.vis = cache.get(p, tree, rs.stepMm, rs.opacityUnitMm);
+    f.visibilityMs += msSince(t);
     if (options.skipEmpty && o.vis->visibleLeaves == 0) continue;
     // Bricks hold a sample's reads when they lie in its brick's neighbours (markNeeded()): the
     // gradient reaches two voxels, pre-integration's front and back values half a step.
@@ -801,11 +805,13 @@ Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const Segment
   }
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
   prepareBricks(f, scene);
+  const auto t = Clock::now();
   for (FrameObject& o : f.objects) {
     if (o.mip) continue;
     preparePacket(o, *o.prep.object->source, options, f.lights);
     if (options.skipEmpty) checkRecords(o, f.frame);
   }
+  f.packetMs = msSince(t);
   return f;
 }
 
@@ -1024,7 +1030,8 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
   stats->earlyTerminations = sum.earlyTerminations;
   const double th = double(std::max<std::int64_t>(1, std::min<std::int64_t>(threads, tiles)));
   stats->phaseMs = {
-      {"prepare", prepareMs},      {"prepare_bricks", f.bricksMs}, {"segmentation", sum.segmentationMs / th}, {"mono", sum.monoMs / th},
+      {"prepare", prepareMs},      {"prepare_octrees", f.octreesMs}, {"prepare_visibility", f.visibilityMs},
+      {"prepare_bricks", f.bricksMs}, {"prepare_packets", f.packetMs}, {"segmentation", sum.segmentationMs / th}, {"mono", sum.monoMs / th},
       {"multi", sum.multiMs / th}, {"compositing", sum.compositingMs / th},   {"march", marchMs}};
   stats->counters = sum.named();
   stats->counters.insert(stats->counters.end(),

@@ -106,8 +106,10 @@ class SegmentedRenderer : public Renderer {
   // whose bricks hold all their voxels, the source's own copy out of memory: with
   // DataSource::singleCopy(), once the needed bricks exceed half of a source), derived_bytes and
   // derived_peak_bytes (brick data of the process now and at most), memory_budget_bytes,
-  // peak_rss_bytes (the process's peak resident memory); phaseMs prepare, prepare_bricks (filling
-  // the needed bricks), march (wall time),
+  // peak_rss_bytes (the process's peak resident memory); phaseMs prepare and its parts
+  // prepare_octrees (min/max octrees built for sources new to the renderer), prepare_visibility
+  // (brick and leaf visibility of new classifications), prepare_bricks (filling the needed
+  // bricks), prepare_packets (packet-kernel set-up, records checked), march (wall time),
   // segmentation, mono, multi, compositing (CPU time of the worker threads summed over tiles,
   // divided by the thread count, so time lost to other processes on a shared machine is not
   // counted).
