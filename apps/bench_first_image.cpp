@@ -4,8 +4,11 @@
 // process's peak resident memory then. The same process then renders the second frame after a
 // camera move and after a transfer-function change, the frames of interaction. Scenes: the ACRIN
 // CT (one object, and two objects at 10 % overlap), the generated torso CT of 512x512x900
-// (written once as NIfTI into the cache folder) and five of twenty generated cardiac phases of
-// 512x512x300 fanned side by side. Measured, never asserted (docs/performance.md).
+// (written once as NIfTI into the cache folder), five of twenty generated cardiac phases of
+// 512x512x300 fanned side by side, and all twenty played as four fans of five (a scene file
+// whose animation steps the five objects' time points), with the peak memory and the segmented
+// renderer's derived data against the default memory budget. Measured, never asserted
+// (docs/performance.md).
 #if defined(VOBJ_HAVE_RENDER) && defined(VOBJ_HAVE_SCENE_IO) && defined(VOBJ_HAVE_IO) && \
     __has_include("vobj/render/renderers/reference_renderer.h")
 #include <spawn.h>
@@ -30,6 +33,7 @@
 #include "vobj/render/accel/brick_slots.h"
 #include "vobj/render/image/image_io.h"
 #include "vobj/render/phantoms/synthetic.h"
+#include "vobj/render/scene/animation.h"
 #include "vobj/render/scene/scene_file.h"
 #include "vobj/scene_io/file_resolver.h"
 
@@ -66,14 +70,29 @@ TransferFunction shifted(const TransferFunction& tf, float by) {
   return TransferFunction(p);
 }
 
+// The scene's sources and those its animation's time-point tracks switch to, each once.
+std::vector<std::shared_ptr<DataSource>> allSources(const LoadedScene& l) {
+  std::vector<std::shared_ptr<DataSource>> all = l.scene.sources;
+  for (const Track& t : l.animation.tracks)
+    for (const auto& [n, src] : t.sources)
+      if (std::find(all.begin(), all.end(), src) == all.end()) all.push_back(src);
+  return all;
+}
+
 int runChild(const Opts& o) {
   const auto t0 = std::chrono::steady_clock::now();
   LoadedScene loaded = scene_io::loadScene(o.childScene);
   json out;
   out["load_ms"] = msSince(t0);
-  Scene& s = loaded.scene;
-  for (const auto& src : s.sources) src->setSingleCopy(true);  // as `vobj render` does
-  if (o.threads > 0) s.render.threads = o.threads;
+  const std::vector<std::shared_ptr<DataSource>> sources = allSources(loaded);
+  for (const auto& src : sources) src->setSingleCopy(true);  // as `vobj render` does
+  if (o.threads > 0) loaded.scene.render.threads = o.threads;
+  // An animated scene is played as `vobj animate` does, one frame per second of it: the first
+  // image is its frame at 0 s, then the later frames, then the interaction frames on the last.
+  double end = 0.0;
+  for (const Track& tr : loaded.animation.tracks) end = std::max(end, tr.keys.back().time);
+  const int frames = int(std::floor(end)) + 1;
+  Scene s = frames > 1 ? sceneAt(loaded.scene, loaded.animation, 0.0) : loaded.scene;
   const auto renderer = makeRenderer(o.childRenderer);
   auto t = std::chrono::steady_clock::now();
   RenderStats st;
@@ -83,9 +102,20 @@ int runChild(const Opts& o) {
   out["first_render_ms"] = msSince(t);
   for (const auto& [k, v] : st.phaseMs) out["first_phase_ms"][k] = v;
   out["first_peak_rss_bytes"] = peakResidentBytes();
+  double derivedPeak = counter(st, "derived_peak_bytes");
   std::size_t voxels = 0;
-  for (const auto& src : s.sources) voxels += src->volume().byteSize();
+  for (const auto& src : sources) voxels += src->volume().byteSize();
   out["voxel_bytes"] = voxels;
+  out["frames"] = frames;
+  double laterMs = 0.0;
+  for (int frame = 1; frame < frames; ++frame) {
+    s = sceneAt(loaded.scene, loaded.animation, double(frame));
+    t = std::chrono::steady_clock::now();
+    renderer->render(s, &st);
+    laterMs += msSince(t);
+    derivedPeak = std::max(derivedPeak, counter(st, "derived_peak_bytes"));
+  }
+  out["later_frames_ms"] = laterMs;
   // Interaction: the camera orbits 15 degrees about its up axis, then every transfer function
   // moves 100 units down (more of the data becomes visible).
   orbit(s.camera, 15.0);
@@ -100,6 +130,8 @@ int runChild(const Opts& o) {
   renderer->render(s, &st);
   out["transfer_change_ms"] = msSince(t);
   out["peak_rss_bytes"] = peakResidentBytes();
+  out["derived_peak_bytes"] = std::max(derivedPeak, counter(st, "derived_peak_bytes"));
+  out["memory_budget_bytes"] = defaultMemoryBudget();
   std::ofstream(o.childOut + ".json") << out.dump() << "\n";
   return 0;
 }
@@ -177,7 +209,7 @@ std::vector<Case> prepareCases(const Opts& o, const fs::path& dir) {
     saveScene(f, ctScene(standIn, info.dims, info.worldFromVoxel, 512), {fileSource("ct", nii)});
     cases.push_back({"torso-900", "generated torso CT 512x512x900 (NIfTI), one object, 512x512", f, true});
   }
-  if (wanted("cardiac-fan")) {
+  if (wanted("cardiac-fan") || wanted("cardiac-20")) {
     // Five of twenty phases of a beating heart, side by side (the paper's fanning in time): one
     // generated source per shown phase, so the scene pays for five.
     const glm::ivec3 dims(512, 512, 300);
@@ -204,16 +236,43 @@ std::vector<Case> prepareCases(const Opts& o, const fs::path& dir) {
     s.render.width = 768;
     s.render.height = 384;
     s.render.stepMm = 0.5;
-    const fs::path f = dir / "cardiac_fan.json";
-    saveScene(f, s, specs);
-    cases.push_back({"cardiac-fan", "5 of 20 generated cardiac phases 512x512x300, fanned, 768x384", f, false});
+    if (wanted("cardiac-fan")) {
+      const fs::path f = dir / "cardiac_fan.json";
+      saveScene(f, s, specs);
+      cases.push_back({"cardiac-fan", "5 of 20 generated cardiac phases 512x512x300, fanned, 768x384", f, false});
+    }
+    if (wanted("cardiac-20")) {
+      // All twenty: the same fan steps through phases 0-4, 5-9, 10-14 and 15-19, one fan a second
+      // (each object a step track of its source's time point; the scene loads every phase a track
+      // names).
+      for (int i = 0; i < 5; ++i) {
+        specs[std::size_t(i)].id = "phase" + std::to_string(i);
+        specs[std::size_t(i)].phantom->params["phase"] = double(i);
+        s.sources[std::size_t(i)] = synth::makeSource(specs[std::size_t(i)].id, Volume({1, 1, 1}, VoxelType::Int16, dmat4(1.0)));
+        s.objects[std::size_t(i)].source = s.sources[std::size_t(i)];
+      }
+      const fs::path f = dir / "cardiac_20.json";
+      saveScene(f, s, specs);
+      json doc = json::parse(std::ifstream(f));
+      json tracks = json::array();
+      for (int i = 0; i < 5; ++i) {
+        json keys = json::array();
+        for (int fan = 0; fan < 4; ++fan) keys.push_back({{"time", fan}, {"value", 5 * fan + i}});
+        tracks.push_back({{"object", s.objects[std::size_t(i)].id}, {"property", "time_index"},
+                          {"interpolation", "step"}, {"keys", keys}});
+      }
+      doc["animation"] = {{"tracks", tracks}};
+      std::ofstream(f) << doc.dump(2) << "\n";
+      cases.push_back({"cardiac-20", "all 20 generated cardiac phases 512x512x300 as four fans of five, 768x384", f, false});
+    }
   }
   return cases;
 }
 
 struct Result {
   double firstMs = 0, loadMs = 0, renderMs = 0, firstPeakMb = 0, cameraMs = 0, transferMs = 0, peakMb = 0,
-         voxelMb = 0, cpuMs = 0;
+         voxelMb = 0, cpuMs = 0, laterFramesMs = 0, derivedPeakMb = 0, budgetMb = 0;
+  int frames = 1;
 };
 
 Result runCase(const Opts& o, const Case& c, const std::string& renderer, const fs::path& dir) {
@@ -245,6 +304,10 @@ Result runCase(const Opts& o, const Case& c, const std::string& renderer, const 
   r.renderMs = j["first_render_ms"].get<double>();
   r.peakMb = j["peak_rss_bytes"].get<double>() / 1048576.0;
   r.voxelMb = j["voxel_bytes"].get<double>() / 1048576.0;
+  r.frames = j["frames"].get<int>();
+  r.laterFramesMs = j["later_frames_ms"].get<double>();
+  r.derivedPeakMb = j["derived_peak_bytes"].get<double>() / 1048576.0;
+  r.budgetMb = j["memory_budget_bytes"].get<double>() / 1048576.0;
   r.cpuMs = double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 + double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-3;
   return r;
 }
@@ -291,7 +354,16 @@ int runFirstImage(const Opts& o) {
                   {"transfer_change_ms", med(*rs, &Result::transferMs)},
                   {"peak_rss_mb", med(*rs, &Result::peakMb)},
                   {"process_cpu_ms", med(*rs, &Result::cpuMs)},
-                  {"voxel_mb", voxel}};
+                  {"voxel_mb", voxel},
+                  {"frames", rs->front().frames},
+                  {"later_frames_ms", med(*rs, &Result::laterFramesMs)},
+                  {"derived_peak_mb", med(*rs, &Result::derivedPeakMb)},
+                  {"memory_budget_mb", med(*rs, &Result::budgetMb)}};
+      if (rs->front().frames > 1)
+        std::printf("%-17s %-10s %d frames: later frames %.0f ms in all; peak %.0f MB, derived data at most %.0f MB, "
+                    "default memory budget %.0f MB\n",
+                    "", name.c_str(), rs->front().frames, med(*rs, &Result::laterFramesMs), med(*rs, &Result::peakMb),
+                    med(*rs, &Result::derivedPeakMb), med(*rs, &Result::budgetMb));
     }
     const double speedup = med(ref, &Result::firstMs) / med(seg, &Result::firstMs);
     const double renderSpeedup = med(ref, &Result::renderMs) / med(seg, &Result::renderMs);
@@ -316,7 +388,7 @@ const Registrar reg{"first-image",
                       sub.add_option("--cache", o->cache,
                                      "folder for the scene files and the generated torso (default: the "
                                      "temporary folder's vobj-bench-first-image)");
-                      sub.add_option("--only", o->only, "cases to run: acrin-ct, acrin-ct-overlap, torso-900, cardiac-fan");
+                      sub.add_option("--only", o->only, "cases to run: acrin-ct, acrin-ct-overlap, torso-900, cardiac-fan, cardiac-20");
                       sub.add_option("--child-scene", o->childScene)->group("");  // one case (internal)
                       sub.add_option("--child-renderer", o->childRenderer)->group("");
                       sub.add_option("--child-out", o->childOut)->group("");
