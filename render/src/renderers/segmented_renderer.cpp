@@ -6,6 +6,7 @@
 #include <cmath>
 #include <ctime>
 #include <memory>
+#include <optional>
 #include <queue>
 #include <variant>
 
@@ -778,17 +779,21 @@ Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const Segment
   f.budget = options.memoryBudgetBytes > 0 ? options.memoryBudgetBytes : defaultMemoryBudget();
   if (!options.recordsFromFirstUse && options.recordBricksPerFrame > 0)
     f.recordQuota = std::make_unique<std::atomic<std::int64_t>>(options.recordBricksPerFrame);
-  for (PreparedObject& p : prepareObjects(scene)) {
-    if (p.fullyTransparent) continue;  // contributes nothing: no interval, no sample
+  std::vector<PreparedObject> prepared = prepareObjects(scene);
+  std::vector<std::optional<FrameObject>> built(prepared.size());
+  std::vector<double> octreeMs(prepared.size(), 0.0), visibilityMs(prepared.size(), 0.0);
+  const auto prepareOne = [&](std::int64_t i) {
+    PreparedObject& p = prepared[std::size_t(i)];
+    if (p.fullyTransparent) return;  // contributes nothing: no interval, no sample
     FrameObject o;
     const DataSource& src = *p.object->source;
     auto t = Clock::now();
     const MinMaxOctree& tree = MinMaxOctree::of(src, options.brickSize, options.leafSize);
-    f.octreesMs += msSince(t);
+    octreeMs[std::size_t(i)] = msSince(t);
     t = Clock::now();
     o.vis = cache.get(p, tree, rs.stepMm, rs.opacityUnitMm);
-    f.visibilityMs += msSince(t);
-    if (options.skipEmpty && o.vis->visibleLeaves == 0) continue;
+    visibilityMs[std::size_t(i)] = msSince(t);
+    if (options.skipEmpty && o.vis->visibleLeaves == 0) return;
     // Bricks hold a sample's reads when they lie in its brick's neighbours (markNeeded()): the
     // gradient reaches two voxels, pre-integration's front and back values half a step.
     const bool fitsBricks = !p.preIntegrated || p.preIntegrationReach + 2.0f <= float(options.brickSize);
@@ -801,7 +806,25 @@ Frame prepareFrame(const Scene& scene, const RayGenerator& rayGen, const Segment
     o.mip = p.object->compositing == Compositing::Mip;
     if (o.mip) o.mipPrep = detail::mipPrepared(p, rs.opacityUnitMm);
     o.prep = std::move(p);
-    f.objects.push_back(std::move(o));
+    built[std::size_t(i)] = std::move(o);
+  };
+  // Objects of different sources build their octrees and visibility at once, one object per
+  // thread (each build's own parallel loops then run on its thread): many small builds waste
+  // less than each one spread over every thread in turn, as in a fan of time points. Objects
+  // sharing a source take turns, so that each octree and classification is built once.
+  bool distinct = prepared.size() > 1;
+  for (std::size_t a = 0; a < prepared.size() && distinct; ++a)
+    for (std::size_t b = 0; b < a && distinct; ++b)
+      distinct = prepared[a].object->source != prepared[b].object->source;
+  if (distinct)
+    parallelFor(0, std::int64_t(prepared.size()), prepareOne, rs.threads);
+  else
+    for (std::size_t i = 0; i < prepared.size(); ++i) prepareOne(std::int64_t(i));
+  for (std::optional<FrameObject>& o : built)
+    if (o) f.objects.push_back(std::move(*o));
+  for (std::size_t i = 0; i < prepared.size(); ++i) {
+    f.octreesMs += octreeMs[i];
+    f.visibilityMs += visibilityMs[i];
   }
   if (f.objects.size() > 65535) throw ArgumentError("too many objects for one frame");
   prepareBricks(f, scene);
