@@ -239,7 +239,8 @@ std::vector<Case> prepareCases(const Opts& o, const fs::path& dir) {
     if (wanted("cardiac-fan")) {
       const fs::path f = dir / "cardiac_fan.json";
       saveScene(f, s, specs);
-      cases.push_back({"cardiac-fan", "5 of 20 generated cardiac phases 512x512x300, fanned, 768x384", f, false});
+      cases.push_back(
+          {"cardiac-fan", "5 of 20 generated cardiac phases 512x512x300, fanned, 768x384", f, false});
     }
     if (wanted("cardiac-20")) {
       // All twenty: the same fan steps through phases 0-4, 5-9, 10-14 and 15-19, one fan a second
@@ -248,7 +249,8 @@ std::vector<Case> prepareCases(const Opts& o, const fs::path& dir) {
       for (int i = 0; i < 5; ++i) {
         specs[std::size_t(i)].id = "phase" + std::to_string(i);
         specs[std::size_t(i)].phantom->params["phase"] = double(i);
-        s.sources[std::size_t(i)] = synth::makeSource(specs[std::size_t(i)].id, Volume({1, 1, 1}, VoxelType::Int16, dmat4(1.0)));
+        s.sources[std::size_t(i)] =
+            synth::makeSource(specs[std::size_t(i)].id, Volume({1, 1, 1}, VoxelType::Int16, dmat4(1.0)));
         s.objects[std::size_t(i)].source = s.sources[std::size_t(i)];
       }
       const fs::path f = dir / "cardiac_20.json";
@@ -258,12 +260,16 @@ std::vector<Case> prepareCases(const Opts& o, const fs::path& dir) {
       for (int i = 0; i < 5; ++i) {
         json keys = json::array();
         for (int fan = 0; fan < 4; ++fan) keys.push_back({{"time", fan}, {"value", 5 * fan + i}});
-        tracks.push_back({{"object", s.objects[std::size_t(i)].id}, {"property", "time_index"},
-                          {"interpolation", "step"}, {"keys", keys}});
+        tracks.push_back({{"object", s.objects[std::size_t(i)].id},
+                          {"property", "time_index"},
+                          {"interpolation", "step"},
+                          {"keys", keys}});
       }
       doc["animation"] = {{"tracks", tracks}};
       std::ofstream(f) << doc.dump(2) << "\n";
-      cases.push_back({"cardiac-20", "all 20 generated cardiac phases 512x512x300 as four fans of five, 768x384", f, false});
+      cases.push_back({"cardiac-20",
+                       "all 20 generated cardiac phases 512x512x300 as four fans of five, 768x384", f,
+                       false});
     }
   }
   return cases;
@@ -360,10 +366,11 @@ int runFirstImage(const Opts& o) {
                   {"derived_peak_mb", med(*rs, &Result::derivedPeakMb)},
                   {"memory_budget_mb", med(*rs, &Result::budgetMb)}};
       if (rs->front().frames > 1)
-        std::printf("%-17s %-10s %d frames: later frames %.0f ms in all; peak %.0f MB, derived data at most %.0f MB, "
-                    "default memory budget %.0f MB\n",
-                    "", name.c_str(), rs->front().frames, med(*rs, &Result::laterFramesMs), med(*rs, &Result::peakMb),
-                    med(*rs, &Result::derivedPeakMb), med(*rs, &Result::budgetMb));
+        std::printf(
+            "%-17s %-10s %d frames: later frames %.0f ms in all; peak %.0f MB, derived data at most %.0f MB, "
+            "default memory budget %.0f MB\n",
+            "", name.c_str(), rs->front().frames, med(*rs, &Result::laterFramesMs), med(*rs, &Result::peakMb),
+            med(*rs, &Result::derivedPeakMb), med(*rs, &Result::budgetMb));
     }
     const double speedup = med(ref, &Result::firstMs) / med(seg, &Result::firstMs);
     const double renderSpeedup = med(ref, &Result::renderMs) / med(seg, &Result::renderMs);
@@ -388,7 +395,9 @@ const Registrar reg{"first-image",
                       sub.add_option("--cache", o->cache,
                                      "folder for the scene files and the generated torso (default: the "
                                      "temporary folder's vobj-bench-first-image)");
-                      sub.add_option("--only", o->only, "cases to run: acrin-ct, acrin-ct-overlap, torso-900, cardiac-fan, cardiac-20");
+                      sub.add_option(
+                          "--only", o->only,
+                          "cases to run: acrin-ct, acrin-ct-overlap, torso-900, cardiac-fan, cardiac-20");
                       sub.add_option("--child-scene", o->childScene)->group("");  // one case (internal)
                       sub.add_option("--child-renderer", o->childRenderer)->group("");
                       sub.add_option("--child-out", o->childOut)->group("");

@@ -137,14 +137,15 @@ TEST(Synthetic, CardiacSpansEqualEvaluatingEveryVoxel) {
   for (const Grid& g : grids)
     for (const VoxelType type : {VoxelType::Int16, VoxelType::UInt8, VoxelType::Float32})
       for (int phase = 0; phase < 8; phase += 3) {
-        SCOPED_TRACE(testing::Message() << g.dims.x << "x" << g.dims.y << "x" << g.dims.z << " " << toString(type)
-                                        << " phase " << phase);
+        SCOPED_TRACE(testing::Message() << g.dims.x << "x" << g.dims.y << "x" << g.dims.z << " "
+                                        << toString(type) << " phase " << phase);
         const Volume spans = synth::makeCardiacPhase(phase, 8, g.dims, g.spacing, type);
         const Volume each = synth::makeVolume(g.dims, g.spacing, type, [&](const dvec3& p) {
           return synth::cardiacPhaseValue(p, phase, 8, g.dims, g.spacing);
         });
         std::size_t differing = 0;
-        for (std::size_t i = 0; i < std::size_t(each.voxelCount()); ++i) differing += spans.storedValue(i) != each.storedValue(i);
+        for (std::size_t i = 0; i < std::size_t(each.voxelCount()); ++i)
+          differing += spans.storedValue(i) != each.storedValue(i);
         EXPECT_EQ(differing, 0u);
         ASSERT_NE(spans.ranges(), nullptr);
         EXPECT_EQ(spans.ranges()->lo(), each.ranges()->lo());

@@ -114,7 +114,8 @@ TEST(Visibility, BricksTestedFirstGiveEveryLeafItsOwnVerdict) {
   scenes.back().objects[0].clipPlanes.push_back({dvec3(1.0, 0.2, 0.0), 30.0});
   for (const float band : {0.5f, 20.0f}) {
     Volume v = synth::makeVolume({45, 38, 29}, dvec3(1.0), VoxelType::Float32, [](const dvec3& p) {
-      return 100.0 + 90.0 * std::sin(0.21 * p.x) * std::cos(0.17 * p.y) + 5.0 * synth::hashNoise(int(p.x), int(p.y), int(p.z), 3);
+      return 100.0 + 90.0 * std::sin(0.21 * p.x) * std::cos(0.17 * p.y) +
+             5.0 * synth::hashNoise(int(p.x), int(p.y), int(p.z), 3);
     });
     v.setStoredValue(v.index(30, 5, 7), std::nan(""));
     v.rescaleSlope = 0.5;

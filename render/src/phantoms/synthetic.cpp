@@ -308,7 +308,8 @@ Volume makeCardiacPhase(int phase, int phaseCount, glm::ivec3 dims, dvec3 spacin
                           {{std::max(inWall.lo, nearCavity.hi), inWall.hi}, wall}};
     int i = near.lo;
     const auto evaluate = [&](int end) {
-      for (; i < end; ++i) vol.setStoredValue(row + std::size_t(i), shape.at(transformPoint(w, dvec3(i, j, double(k)))));
+      for (; i < end; ++i)
+        vol.setStoredValue(row + std::size_t(i), shape.at(transformPoint(w, dvec3(i, j, double(k)))));
     };
     for (const Fill& f : fills) {
       const int lo = std::clamp(f.s.lo, i, near.hi), hi = std::clamp(f.s.hi, lo, near.hi);

@@ -1052,10 +1052,16 @@ Image SegmentedRenderer::render(const Scene& scene, RenderStats* stats) {
   stats->samples = sum.monoSamples + sum.multiSamples + sum.mipSamples;
   stats->earlyTerminations = sum.earlyTerminations;
   const double th = double(std::max<std::int64_t>(1, std::min<std::int64_t>(threads, tiles)));
-  stats->phaseMs = {
-      {"prepare", prepareMs},      {"prepare_octrees", f.octreesMs}, {"prepare_visibility", f.visibilityMs},
-      {"prepare_bricks", f.bricksMs}, {"prepare_packets", f.packetMs}, {"segmentation", sum.segmentationMs / th}, {"mono", sum.monoMs / th},
-      {"multi", sum.multiMs / th}, {"compositing", sum.compositingMs / th},   {"march", marchMs}};
+  stats->phaseMs = {{"prepare", prepareMs},
+                    {"prepare_octrees", f.octreesMs},
+                    {"prepare_visibility", f.visibilityMs},
+                    {"prepare_bricks", f.bricksMs},
+                    {"prepare_packets", f.packetMs},
+                    {"segmentation", sum.segmentationMs / th},
+                    {"mono", sum.monoMs / th},
+                    {"multi", sum.multiMs / th},
+                    {"compositing", sum.compositingMs / th},
+                    {"march", marchMs}};
   stats->counters = sum.named();
   stats->counters.insert(stats->counters.end(),
                          {{"packet_lanes", double(packetLanes)},
