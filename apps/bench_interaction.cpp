@@ -67,13 +67,15 @@ Camera orbited(const Camera& c, double degrees) {
 }
 
 // A drag as the viewer renders it: the orbit's frames in turn, --runs times over, each at the level
-// InteractiveDetail chooses from the frames before (the scene's level and --budget-ms), timed as
-// the viewer's frames are (the whole renderAtDetail call, wall clock).
+// InteractiveDetail chooses from the full frame shown before the drag and the frames before (the
+// scene's level and --budget-ms), timed as the viewer's frames are (the whole renderAtDetail
+// call, wall clock).
 json adaptiveDrag(Renderer& renderer, const std::vector<Scene>& frames, const std::vector<Image>& full,
-                  const Opts& o) {
+                  double fullFrameMs, const Opts& o) {
   RenderSettings rs = frames.front().render;
   rs.interactionBudgetMs = o.budgetMs;
   InteractiveDetail detail(rs);
+  detail.startFromFullFrame(fullFrameMs);  // as the viewer's drag follows the full frame it showed
   std::vector<double> wall, cpu;
   std::vector<int> sizes;
   double sumSq = 0.0, maxAbs = 0.0;
@@ -217,7 +219,7 @@ int run(const Opts& o) {
               "per frame; speedup: full frame's CPU time over the level's; errors against the full frame of "
               "the same camera, over all frames\n",
               o.budgetMs);
-  out["adaptive"] = adaptiveDrag(*renderer, frames, full, o);
+  out["adaptive"] = adaptiveDrag(*renderer, frames, full, fullWall, o);
   writeJson(o.json, out);
   return 0;
 }

@@ -65,6 +65,7 @@ FrameResult RenderView::renderScene(render::Renderer& renderer, const render::Sc
   r.revision = revision;
   r.interactive = interactive;
   r.level = level;
+  r.settings = scene.render;
   try {
     const auto image = interactive ? render::renderAtDetail(renderer, scene, level, &r.stats)
                                    : renderer.render(scene, &r.stats);
@@ -90,6 +91,7 @@ void RenderView::renderNow() {
     emit renderFailed(r.error);
     return;
   }
+  fullFrameTook(scene.render, r.stats.totalMs);
   image_ = r.image;
   stats_ = r.stats;
   fullRevision_ = r.revision;
@@ -134,7 +136,7 @@ void RenderView::startFrame() {
       }));
 }
 
-render::LevelOfDetail RenderView::nextInteractiveLevel(const render::RenderSettings& rs) {
+bool RenderView::detailFor(const render::RenderSettings& rs) {
   const bool same = detailSet_ && rs.width == detailFor_.width && rs.height == detailFor_.height &&
                     rs.interaction == detailFor_.interaction &&
                     rs.interactionBudgetMs == detailFor_.interactionBudgetMs;
@@ -142,12 +144,21 @@ render::LevelOfDetail RenderView::nextInteractiveLevel(const render::RenderSetti
     try {
       detail_.reset(rs);
     } catch (const ArgumentError&) {  // the view-model validates these: a bad level renders as given
-      return rs.interaction;
+      detailSet_ = false;
+      return false;
     }
     detailFor_ = rs;
     detailSet_ = true;
   }
-  return detail_.next();
+  return true;
+}
+
+render::LevelOfDetail RenderView::nextInteractiveLevel(const render::RenderSettings& rs) {
+  return detailFor(rs) ? detail_.next() : rs.interaction;
+}
+
+void RenderView::fullFrameTook(const render::RenderSettings& rs, double ms) {
+  if (detailFor(rs)) detail_.startFromFullFrame(ms);
 }
 
 void RenderView::frameDone() {
@@ -158,7 +169,10 @@ void RenderView::frameDone() {
   } else if (!r.error.isEmpty()) {
     emit renderFailed(r.error);
   } else {
-    if (r.interactive) detail_.record(r.level, r.stats.totalMs);
+    if (r.interactive)
+      detail_.record(r.level, r.stats.totalMs);
+    else
+      fullFrameTook(r.settings, r.stats.totalMs);
     image_ = r.image;
     stats_ = r.stats;
     update();

@@ -33,6 +33,7 @@ struct FrameResult {
   std::uint64_t revision = 0;
   bool interactive = false;
   render::LevelOfDetail level;  // what an interactive frame was rendered at
+  render::RenderSettings settings;  // the frame's size and interaction settings
   bool cancelled = false;  // given up for a newer camera (RenderCancelled): nothing to show
   QString error;
 };
@@ -90,7 +91,12 @@ class RenderView : public QWidget {
   void frameDone();
   static FrameResult renderScene(render::Renderer& renderer, const render::Scene& scene,
                                  std::uint64_t revision, bool interactive, render::LevelOfDetail level);
+  // detail_ set up for rs (started over when its size or interaction settings changed); false
+  // when they are invalid.
+  bool detailFor(const render::RenderSettings& rs);
   render::LevelOfDetail nextInteractiveLevel(const render::RenderSettings& rs);
+  // A full frame of rs took ms: the first drag's first frame starts at a level that fits the budget.
+  void fullFrameTook(const render::RenderSettings& rs, double ms);
 
   ViewModel& model_;
   std::string renderer_;

@@ -243,6 +243,35 @@ TEST(LevelOfDetail, ARaisedCancelFlagStopsTheFrame) {
 // frames are within the budget, stays there (no swing between two levels), refines when frames get
 // cheaper, never goes finer than the scene's level, does not coarsen without end when the fixed
 // part alone is over the budget, and holds every frame at the scene's level without a budget.
+TEST(LevelOfDetail, ADragStartsFromTheFullFramesTime) {
+  // The full frame shown before the drag took 1200 ms for 800 x 600 rays (2.5 us a ray): the first
+  // coarse frame gets the finest pixel size whose share of it fits 100 ms, 4 (200 x 150 rays,
+  // 75 ms; 3: 267 x 200, 133 ms), not the scene's 2.
+  RenderSettings rs;
+  rs.width = 800;
+  rs.height = 600;
+  rs.interaction = {2, 1.5};
+  rs.interactionBudgetMs = 100.0;
+  InteractiveDetail d(rs);
+  d.startFromFullFrame(1200.0);
+  EXPECT_EQ(d.next(), (LevelOfDetail{4, 1.5}));
+  // A cheap full frame: the scene's level, never finer.
+  InteractiveDetail cheap(rs);
+  cheap.startFromFullFrame(20.0);
+  EXPECT_EQ(cheap.next().pixelSize, 2);
+  // Once a drag's frames are recorded they alone decide: a later full frame changes nothing.
+  InteractiveDetail later(rs);
+  later.record(later.next(), 50.0);
+  const LevelOfDetail before = later.next();
+  later.startFromFullFrame(100000.0);
+  EXPECT_EQ(later.next(), before);
+  // No budget: the scene's level whatever the full frame took.
+  rs.interactionBudgetMs = 0.0;
+  InteractiveDetail fixed(rs);
+  fixed.startFromFullFrame(1200.0);
+  EXPECT_EQ(fixed.next(), rs.interaction);
+}
+
 TEST(LevelOfDetail, InteractiveFramesAreHeldToTheBudget) {
   RenderSettings rs;
   rs.width = 800;

@@ -171,6 +171,13 @@ void InteractiveDetail::fit() {
   msPerRay_ = sy_ / sx_;
 }
 
+void InteractiveDetail::startFromFullFrame(double wallMs) {
+  if (!(budgetMs_ > 0.0) || !(wallMs >= 0.0) || !std::isfinite(wallMs) || sw_ > 0.0) return;
+  const double perRay = wallMs / raysAt(1);
+  int p = base_.pixelSize;
+  while (p < kMaxLodPixelSize && perRay * raysAt(p) > budgetMs_) ++p;
+  pixelSize_ = p;
+}
 void InteractiveDetail::record(const LevelOfDetail& used, double wallMs) {
   if (!(budgetMs_ > 0.0) || !(wallMs >= 0.0) || !std::isfinite(wallMs)) return;
   if (const auto p = check(used)) throw ArgumentError("level of detail " + p->message);

@@ -49,6 +49,11 @@ class InteractiveDetail {
   void reset(const RenderSettings& rs);
   // The level for the next frame.
   LevelOfDetail next() const { return {pixelSize_, base_.stepScale}; }
+  // A full frame (pixel size 1, the full step) took `wallMs`: until the first interactive frame is
+  // recorded, the first one starts at the finest pixel size whose share of those rays fits the
+  // budget, so that a drag's first frame is within it too. A coarse frame costs at most its rays'
+  // share of the full frame (its step is as long or longer); afterwards only record() decides.
+  void startFromFullFrame(double wallMs);
   // A frame at `used` took `wallMs` from request to image (renderAtDetail's whole call).
   void record(const LevelOfDetail& used, double wallMs);
   // Predicted wall time of a frame at pixel size p (negative before the first record).
