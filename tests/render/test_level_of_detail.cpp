@@ -238,20 +238,23 @@ TEST(LevelOfDetail, ARaisedCancelFlagStopsTheFrame) {
   }
 }
 
-// InteractiveDetail against frames whose time is a known function of their rays (a fixed part and
-// a cost per coarse ray, as a renderer's frame has): from the scene's level it coarsens until the
-// frames are within the budget, stays there (no swing between two levels), refines when frames get
-// cheaper, never goes finer than the scene's level, does not coarsen without end when the fixed
-// part alone is over the budget, and holds every frame at the scene's level without a budget.
-TEST(LevelOfDetail, ADragStartsFromTheFullFramesTime) {
-  // The full frame shown before the drag took 1200 ms for 800 x 600 rays (2.5 us a ray): the first
-  // coarse frame gets the finest pixel size whose share of it fits 100 ms, 4 (200 x 150 rays,
-  // 75 ms; 3: 267 x 200, 133 ms), not the scene's 2.
+namespace {
+// A drag's settings: 800 x 600, the scene's level 2 x 1.5, a budget of 100 ms.
+RenderSettings dragSettings() {
   RenderSettings rs;
   rs.width = 800;
   rs.height = 600;
   rs.interaction = {2, 1.5};
   rs.interactionBudgetMs = 100.0;
+  return rs;
+}
+}  // namespace
+
+TEST(LevelOfDetail, ADragStartsFromTheFullFramesTime) {
+  // The full frame shown before the drag took 1200 ms for 800 x 600 rays (2.5 us a ray): the first
+  // coarse frame gets the finest pixel size whose share of it fits 100 ms, 4 (200 x 150 rays,
+  // 75 ms; 3: 267 x 200, 133 ms), not the scene's 2.
+  RenderSettings rs = dragSettings();
   InteractiveDetail d(rs);
   d.startFromFullFrame(1200.0);
   EXPECT_EQ(d.next(), (LevelOfDetail{4, 1.5}));
@@ -272,12 +275,13 @@ TEST(LevelOfDetail, ADragStartsFromTheFullFramesTime) {
   EXPECT_EQ(fixed.next(), rs.interaction);
 }
 
+// InteractiveDetail against frames whose time is a known function of their rays (a fixed part and
+// a cost per coarse ray, as a renderer's frame has): from the scene's level it coarsens until the
+// frames are within the budget, stays there (no swing between two levels), refines when frames get
+// cheaper, never goes finer than the scene's level, does not coarsen without end when the fixed
+// part alone is over the budget, and holds every frame at the scene's level without a budget.
 TEST(LevelOfDetail, InteractiveFramesAreHeldToTheBudget) {
-  RenderSettings rs;
-  rs.width = 800;
-  rs.height = 600;
-  rs.interaction = {2, 1.5};
-  rs.interactionBudgetMs = 100.0;
+  RenderSettings rs = dragSettings();
   const auto rays = [&](int p) { return double((rs.width + p - 1) / p) * double((rs.height + p - 1) / p); };
   double usPerRay = 3.0;  // 360 ms at 400 x 300 rays
   const auto frameMs = [&](const LevelOfDetail& l) { return 8.0 + usPerRay * 1e-3 * rays(l.pixelSize); };
